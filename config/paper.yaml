@@ -1,0 +1,46 @@
+# Section 5 of Kurtoglu et al., "Periodic disturbance estimation based adaptive robust
+# control of marine vehicles": eq. (47), eq. (48), the listed gains, h = 5.
+# A ROS 2 params file: each node reads its own section; the offline run reads them all.
+vessel_sim:
+  ros__parameters:
+    mass_matrix: [1.0852, 0.0, 0.0, 0.0, 2.0575, -0.4087, 0.0, -0.4087, 0.2153]
+    damping_matrix: [0.08656, 0.0, 0.0, 0.0, 0.0762, 0.1510, 0.0, 0.0151, 0.0031]
+    initial_eta: [1.0, -1.0, 1.0]
+    initial_yaw_unit: rad
+    initial_nu: [0.0, 0.0, 0.0]
+    disturbance:
+      type: paper
+    integration_step: 0.001
+    step_period: 0.001
+
+trajectory:
+  ros__parameters:
+    reference:
+      type: eq48
+      amplitude: [10.0, 10.0, 5.0]
+      frequency: 0.2
+      phase: [0.0, 1.5707963267948966, 0.0]
+      ramp_rate: 0.3
+      yaw_unit: rad
+
+dp_controller:
+  ros__parameters:
+    k1: [7.25, 7.25, 8.0]
+    k2: [6.0, 4.0, 4.5]
+    gamma: [4.0, 5.0, 6.0, 4.0, 5.0, 7.0, 8.0, 5.0, 6.0]
+    psi: [2.0, 4.0, 6.0]
+    psi_l: [2.0, 4.0, 6.0]
+    harmonics: 5
+    theta0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    control_period: 0.001
+    discretisation:
+      integration: forward_euler
+      tau_uses: after_update
+
+offline_run:
+  ros__parameters:
+    duration: 50.0
+    control: continuous
+    integration_step: 0.001
+    l2_norm: integral
+    harmonics_sweep: [0.0, 1.0, 3.0, 5.0]

@@ -1,0 +1,387 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Parameters of every node, their checks, and ROS 2 params-file loading.
+
+One schema per node (:data:`SCHEMAS`) is the single source of truth: the ROS nodes
+declare their parameters from it (with descriptors and ranges), and the offline run
+validates a params file against the same schema, so both read the same file the same
+way.  Nothing here imports rclpy.
+"""
+
+import math
+
+import numpy as np
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration value is wrong; the message names the parameter and the problem."""
+
+    def __init__(self, name, problem):
+        super().__init__(f'{name}: {problem}')
+        self.name = name
+        self.problem = problem
+
+
+def require_finite(name, value):
+    """Raise ConfigError if ``value`` holds NaN or Inf."""
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(name, f'must be finite, got {arr.tolist()}')
+
+
+class Param:
+    """
+    One parameter of a node.
+
+    Parameters
+    ----------
+    name : str
+        Dotted parameter name, as ROS 2 sees it.
+    default
+        Default value; its Python type fixes the ROS parameter type (float, int,
+        str, bool, or a list of floats).
+    description : str
+        What it is, with units.
+    lengths : tuple of int, optional
+        Allowed lengths of an array parameter (``None``: any length).
+    low, high : float, optional
+        Inclusive bounds of a number, or of every entry of an array.
+    positive : bool
+        Strictly greater than zero (a number, or every array entry).
+    choices : tuple of str, optional
+        Allowed values of a string parameter.
+    read_only : bool
+        Fixed after start-up (structure, not tuning).
+
+    """
+
+    def __init__(self, name, default, description, lengths=None, low=None, high=None,
+                 positive=False, choices=None, read_only=False):
+        self.name = name
+        self.default = default
+        self.description = description
+        self.lengths = lengths
+        self.low = low
+        self.high = high
+        self.positive = positive
+        self.choices = choices
+        self.read_only = read_only
+
+    @property
+    def kind(self):
+        """One of 'double', 'integer', 'string', 'bool', 'double_array'."""
+        d = self.default
+        if isinstance(d, bool):
+            return 'bool'
+        if isinstance(d, int):
+            return 'integer'
+        if isinstance(d, float):
+            return 'double'
+        if isinstance(d, str):
+            return 'string'
+        return 'double_array'
+
+    def check(self, value):
+        """Return ``value`` converted to this parameter's type, or raise ConfigError."""
+        kind = self.kind
+        if kind == 'bool':
+            if not isinstance(value, bool):
+                raise ConfigError(self.name, f'must be true or false, got {value!r}')
+            return value
+        if kind == 'string':
+            if not isinstance(value, str):
+                raise ConfigError(self.name, f'must be a string, got {value!r}')
+            if self.choices is not None and value not in self.choices:
+                raise ConfigError(self.name, f'{value!r} is not one of {list(self.choices)}')
+            return value
+        if kind == 'integer':
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                if isinstance(value, float) and value.is_integer():
+                    raise ConfigError(self.name, f'must be an integer, got the float {value!r}')
+                raise ConfigError(self.name, f'must be an integer, got {value!r}')
+            self._bounds(float(value))
+            return int(value)
+        if kind == 'double':
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+                raise ConfigError(self.name, f'must be a number, got {value!r}')
+            value = float(value)
+            if not math.isfinite(value):
+                raise ConfigError(self.name, f'must be finite, got {value}')
+            self._bounds(value)
+            return value
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
+            raise ConfigError(self.name, f'must be a list of numbers, got {value!r}')
+        if any(isinstance(v, (bool, str)) for v in value):
+            raise ConfigError(self.name, f'must be a list of numbers, got {list(value)!r}')
+        try:
+            arr = [float(v) for v in value]
+        except (TypeError, ValueError):
+            raise ConfigError(self.name, f'must be a list of numbers, got {value!r}') from None
+        if self.lengths is not None and len(arr) not in self.lengths:
+            want = ' or '.join(str(n) for n in self.lengths)
+            raise ConfigError(self.name, f'must have {want} entries, got {len(arr)}')
+        if not all(math.isfinite(v) for v in arr):
+            raise ConfigError(self.name, f'must be finite, got {arr}')
+        for v in arr:
+            self._bounds(v)
+        return arr
+
+    def _bounds(self, v):
+        if self.positive and not v > 0.0:
+            raise ConfigError(self.name, f'must be positive, got {v}')
+        if self.low is not None and v < self.low:
+            raise ConfigError(self.name, f'must be >= {self.low}, got {v}')
+        if self.high is not None and v > self.high:
+            raise ConfigError(self.name, f'must be <= {self.high}, got {v}')
+
+
+# Section 5 of the paper: eq. (47) and the listed gains.
+PAPER_M = [1.0852, 0.0, 0.0, 0.0, 2.0575, -0.4087, 0.0, -0.4087, 0.2153]
+PAPER_D = [0.08656, 0.0, 0.0, 0.0, 0.0762, 0.1510, 0.0, 0.0151, 0.0031]
+
+_TIME_MODES = ('realtime', 'lockstep')
+_FRAMES = ('enu', 'ned')
+
+_COMMON = [
+    Param('frame_convention', 'enu',
+          "Frames on the wire: 'enu' (REP-103/105: world ENU, body FLU) or 'ned' "
+          '(world NED, body FRD); the model works in NED/FRD inside', choices=_FRAMES,
+          read_only=True),
+    Param('time_mode', 'realtime',
+          "'realtime': timers on the node clock; 'lockstep': advance only when the "
+          'answer to the current step has arrived (deterministic, as fast as messages flow)',
+          choices=_TIME_MODES, read_only=True),
+]
+
+SCHEMAS = {
+    'vessel_sim': _COMMON + [
+        Param('mass_matrix', PAPER_M,
+              'M of eq. (2), 3x3 row-major, symmetric positive definite (kg, kg m, kg m^2)',
+              lengths=(9,), read_only=True),
+        Param('damping_matrix', PAPER_D, 'D of eq. (2), 3x3 row-major (kg/s, kg m/s, ...)',
+              lengths=(9,), read_only=True),
+        Param('initial_eta', [1.0, -1.0, 1.0],
+              'Initial pose [north m, east m, yaw] in the model frame (NED)', lengths=(3,),
+              read_only=True),
+        Param('initial_yaw_unit', 'rad', 'Unit of initial_eta[2]', choices=('rad', 'deg'),
+              read_only=True),
+        Param('initial_nu', [0.0, 0.0, 0.0],
+              'Initial body velocity [u m/s, v m/s, r rad/s] (FRD)', lengths=(3,),
+              read_only=True),
+        Param('disturbance.type', 'paper',
+              "Body-frame disturbance d(t): 'none', 'constant' (bias), 'sinusoids' "
+              "(bias + components) or 'paper' ([sin t, sin t, sin t])",
+              choices=('none', 'constant', 'sinusoids', 'paper'), read_only=True),
+        Param('disturbance.bias', [0.0, 0.0, 0.0], 'Constant disturbance [N, N, N m]',
+              lengths=(3,), read_only=True),
+        Param('disturbance.amplitude', [0.0, 0.0, 0.0],
+              'Sinusoid amplitudes, 3 per component [N, N, N m], component-major',
+              read_only=True),
+        Param('disturbance.frequency', [0.0, 0.0, 0.0],
+              'Sinusoid angular frequencies, 3 per component (rad/s)', read_only=True),
+        Param('disturbance.phase', [0.0, 0.0, 0.0],
+              'Sinusoid phases, 3 per component (rad)', read_only=True),
+        Param('integration_step', 0.001, 'RK4 step of the plant (s)', positive=True,
+              high=1.0, read_only=True),
+        Param('step_period', 0.001,
+              'Simulated time between published states (s); in realtime mode also the '
+              'wall-clock timer period', positive=True, high=10.0, read_only=True),
+        Param('publish_clock', True,
+              'Publish /clock with the simulation time (lockstep mode)', read_only=True),
+        Param('duration', 0.0,
+              'Stop after this much simulated time (s); 0 runs until shut down', low=0.0,
+              read_only=True),
+    ],
+    'trajectory': _COMMON + [
+        Param('reference.type', 'eq48',
+              "'eq48': the paper's eq. (48) family (amplitude, frequency, phase, ramp); "
+              "'setpoint': constant pose (station keeping)",
+              choices=('eq48', 'setpoint')),
+        Param('reference.amplitude', [10.0, 10.0, 5.0],
+              'eq48 amplitudes [m, m, yaw in reference.yaw_unit]', lengths=(3,)),
+        Param('reference.frequency', 0.2, 'eq48 angular frequency (rad/s)', low=0.0),
+        Param('reference.phase', [0.0, 0.5 * math.pi, 0.0],
+              'eq48 phases (rad); pi/2 turns sin into the cos of the y row', lengths=(3,)),
+        Param('reference.ramp_rate', 0.3, 'c of the start-up ramp 1 - exp(-c t^3) (1/s^3)',
+              positive=True),
+        Param('reference.yaw_unit', 'rad',
+              "Unit of the yaw amplitude. eq. (48) writes [deg], but only 'rad' reproduces "
+              'the tables (see README)',
+              choices=('rad', 'deg')),
+        Param('reference.setpoint', [0.0, 0.0, 0.0],
+              'Setpoint pose [north m, east m, yaw rad] (NED)', lengths=(3,)),
+        Param('publish_period', 0.001,
+              'Wall-clock publish period in realtime mode (s)', positive=True, high=10.0,
+              read_only=True),
+    ],
+    'dp_controller': _COMMON + [
+        Param('k1', [7.25, 7.25, 8.0], 'K1 of eq. (8), diagonal, positive (1/s)',
+              lengths=(3,), positive=True),
+        Param('k2', [6.0, 4.0, 4.5],
+              'K2 of eq. (24): 3 entries (diagonal) or 9 (row-major, symmetric positive '
+              'definite)', lengths=(3, 9)),
+        Param('gamma', [4.0, 5.0, 6.0, 4.0, 5.0, 7.0, 8.0, 5.0, 6.0],
+              'Gamma of eq. (25), diagonal, positive', lengths=(9,), positive=True),
+        Param('psi', [2.0, 4.0, 6.0], 'psi of eq. (26), diagonal, positive', lengths=(3,),
+              positive=True),
+        Param('psi_l', [2.0, 4.0, 6.0],
+              'psi_l of eqs. (27)-(28), diagonal, positive: 3 entries for every harmonic, '
+              'or 3*harmonics entries', positive=True),
+        Param('harmonics', 5, 'Harmonic limit h of eq. (19) (h >= 0)', low=0, high=200,
+              read_only=True),
+        Param('theta0', [0.0] * 9,
+              'Initial estimate of theta = [m11 m22 m23 m33 d11 d22 d23 d32 d33]',
+              lengths=(9,), read_only=True),
+        Param('control_period', 0.001, 'Control period (s)', positive=True, high=1.0,
+              read_only=True),
+        Param('discretisation.integration', 'forward_euler',
+              "How eqs. (25)-(28) are integrated over a period: 'forward_euler' (rates at "
+              "this sample, held) or 'trapezoidal' (mean of this and the last sample)",
+              choices=('forward_euler', 'trapezoidal'), read_only=True),
+        Param('discretisation.tau_uses', 'after_update',
+              "Whether tau uses the estimates 'before_update' or 'after_update' of this "
+              'sample', choices=('before_update', 'after_update'), read_only=True),
+        Param('adaptation.normalisation', 0.0,
+              'Normalised-gradient constant kappa: rates divided by 1 + kappa |regressor|^2 '
+              '(0: the paper law)', low=0.0),
+        Param('adaptation.leakage', 0.0,
+              'sigma-modification leakage sigma (1/s) towards the initial estimates '
+              '(0: the paper law)', low=0.0),
+        Param('input_timeout', 0.5,
+              'Odometry or reference older than this (s, node clock) counts as lost',
+              positive=True),
+    ],
+}
+
+#: Offline-run settings (not a node; a section of the same params file).
+SCHEMAS['offline_run'] = [
+    Param('duration', 50.0, 'Simulated horizon (s)', positive=True),
+    Param('control', 'continuous',
+          "'continuous': the paper's continuous-time law, integrated with the plant; "
+          "'sampled': controller at dp_controller.control_period with zero-order hold",
+          choices=('continuous', 'sampled')),
+    Param('integration_step', 0.001, 'Fixed RK4 step of the continuous run (s)',
+          positive=True),
+    Param('l2_norm', 'integral',
+          "How the tables' L2 norm is computed: 'integral' sqrt(int z^2 dt) or 'rms' "
+          'sqrt(mean z^2)', choices=('integral', 'rms')),
+    Param('harmonics_sweep', [0.0, 1.0, 3.0, 5.0], 'Harmonic limits of Table 1'),
+]
+
+
+def defaults(node):
+    """Return ``{name: default}`` of a node's schema."""
+    return {p.name: p.default for p in SCHEMAS[node]}
+
+
+def validate(node, values):
+    """
+    Check a node's parameter values against its schema.
+
+    Parameters
+    ----------
+    node : str
+        A key of :data:`SCHEMAS`.
+    values : dict
+        ``{dotted_name: value}``; missing names take their defaults.
+
+    Returns
+    -------
+    dict
+        Every parameter of the node, converted and checked.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown key or a bad value, naming it.
+
+    """
+    schema = {p.name: p for p in SCHEMAS[node]}
+    unknown = sorted(set(values) - set(schema))
+    if unknown:
+        raise ConfigError(f'{node}.{unknown[0]}',
+                          f'unknown parameter (known: {", ".join(sorted(schema))})')
+    out = {}
+    for name, p in schema.items():
+        out[name] = p.check(values[name]) if name in values else p.default
+    return out
+
+
+def _flatten(prefix, tree, out):
+    for key, value in tree.items():
+        name = f'{prefix}.{key}' if prefix else str(key)
+        if isinstance(value, dict):
+            _flatten(name, value, out)
+        else:
+            out[name] = value
+    return out
+
+
+def load_params_file(path):
+    """
+    Read a ROS 2 params file into ``{node_name: {dotted_param: value}}``.
+
+    Accepts ``node_name: ros__parameters: {...}`` sections (nested keys become dotted
+    names, as ROS 2 does) and the wildcard ``/**``, whose parameters every section
+    inherits.  A leading ``/`` of a node name is dropped.
+
+    Raises
+    ------
+    ConfigError
+        If the file is not a params file.
+
+    """
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except OSError as exc:
+        raise ConfigError(str(path), f'cannot be read ({exc.strerror})') from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f'is not valid YAML ({exc})') from None
+    if not isinstance(doc, dict):
+        raise ConfigError(str(path), 'is not a ROS 2 params file (no node sections)')
+    sections = {}
+    for node, body in doc.items():
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise ConfigError(f'{path}: {node}', 'section has no ros__parameters')
+        params = body['ros__parameters'] or {}
+        sections[str(node).lstrip('/') or '**'] = _flatten('', params, {})
+    wildcard = sections.pop('**', {})
+    return {node: {**wildcard, **params} for node, params in sections.items()}
+
+
+def load_scenario(path):
+    """
+    Load and validate a params file for the offline run.
+
+    Returns
+    -------
+    dict
+        ``{node: validated_params}`` for every node in :data:`SCHEMAS`; sections absent
+        from the file take defaults.
+
+    """
+    sections = load_params_file(path)
+    unknown = sorted(set(sections) - set(SCHEMAS))
+    if unknown:
+        raise ConfigError(unknown[0], f'unknown section in {path} (known: {sorted(SCHEMAS)})')
+    out = {}
+    for node in SCHEMAS:
+        # use_sim_time is every ROS node's own parameter, not part of the schema.
+        values = {k: v for k, v in sections.get(node, {}).items() if k != 'use_sim_time'}
+        out[node] = validate(node, values)
+    return out

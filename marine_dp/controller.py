@@ -1,0 +1,425 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The paper's adaptive backstepping law with periodic disturbance estimation.
+
+Eqs. (6)-(28), re-derived (the paper's typos are noted where they matter)::
+
+    z1 = eta - eta_d                                        (6)
+    alpha = J(psi)^T (eta_d_dot - K1 z1)                    (8)
+    z2 = nu - alpha                                         (7)
+    tau = -K2 z2 - J^T z1 + Y_d theta_hat + d_hat           (24)
+    d_hat = E^T Tanh(z2) + sum_l D_l^T Cos(l z2) + F_l^T Sin(l z2)
+    theta_hat_dot = -Gamma Y_d^T z2                         (25)
+    E_hat_dot = -psi Tanh(z2) z2^T                          (26)
+    D_l_hat_dot = -psi_l Cos(l z2) z2^T                     (27)
+    F_l_hat_dot = -psi_l Sin(l z2) z2^T                     (28)
+
+``Y_d theta = M nu_d_dot + D nu_d`` (eq. 5) with the desired body velocity
+``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J(psi_d)^T eta_d_ddot - S(r_d) nu_d``,
+``r_d = psi_d_dot`` (``J_dot(eta_d) J(eta_d)^T = S(r_d)`` in 3 DOF).  The parameter
+vector (p = 9) is ``theta = [m11, m22, m23, m33, d11, d22, d23, d32, d33]``.
+
+Typos in the paper that this code does not copy: (16)-(17) write ``eta_d_dot`` for
+the ``eta_d_ddot`` term (the missing dot), and (36) writes ``- Y_d theta_tilde``
+where, with ``theta_tilde = theta_hat - theta`` of (30), the closed loop has
+``+ Y_d theta_tilde``; the update law (25) is the one that cancels that term in
+``V_dot``, so (25) is right as printed.  The Lyapunov test checks all of this.
+
+The Fourier weights are stored stacked: ``W = [E; D_1; ...; D_h; F_1; ...; F_h]``,
+shape ``(3 (2h + 1), 3)``, with the basis ``phi = [Tanh(z2), Cos(z2), ..., Cos(h z2),
+Sin(z2), ..., Sin(h z2)]`` of length ``3 (2h + 1)``, so that ``d_hat = W^T phi`` and
+eqs. (26)-(28) are the one outer product ``W_dot = -(psi_all * phi) z2^T``.
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.config import ConfigError
+
+#: Number of uncertain parameters: four distinct entries of M, five of D.
+P = 9
+
+THETA_NAMES = ('m11', 'm22', 'm23', 'm33', 'd11', 'd22', 'd23', 'd32', 'd33')
+
+
+def desired_body_motion(psi_d, eta_d_dot, eta_d_ddot):
+    """
+    Return ``(nu_d, nu_d_dot)``, the body-frame velocity and acceleration of eta_d.
+
+    Parameters
+    ----------
+    psi_d : float
+        Desired yaw (rad).
+    eta_d_dot, eta_d_ddot : array_like, shape (3,)
+        World-frame (NED) first and second derivatives of eta_d.
+
+    Returns
+    -------
+    tuple of numpy.ndarray, shape (3,)
+        ``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J^T eta_d_ddot - S(r_d) nu_d``.
+
+    """
+    ud, vd, rd, a1, a2, a3 = _desired_body(psi_d, eta_d_dot, eta_d_ddot)
+    return np.array([ud, vd, rd]), np.array([a1, a2, a3])
+
+
+def _desired_body(psi_d, eta_d_dot, eta_d_ddot):
+    c, s = math.cos(psi_d), math.sin(psi_d)
+    xd, yd, rd = float(eta_d_dot[0]), float(eta_d_dot[1]), float(eta_d_dot[2])
+    xdd, ydd = float(eta_d_ddot[0]), float(eta_d_ddot[1])
+    ud, vd = c * xd + s * yd, -s * xd + c * yd
+    return (ud, vd, rd,
+            c * xdd + s * ydd + rd * vd, -s * xdd + c * ydd - rd * ud, float(eta_d_ddot[2]))
+
+
+def regressor(eta_d, eta_d_dot, eta_d_ddot):
+    """
+    Return Y_d of eq. (5), shape (3, 9), with ``Y_d theta = M nu_d_dot + D nu_d``.
+
+    Parameters
+    ----------
+    eta_d, eta_d_dot, eta_d_ddot : array_like, shape (3,)
+        Desired NED pose (m, m, rad) and its first two time derivatives.
+
+    """
+    b1, b2, b3, a1, a2, a3 = _desired_body(eta_d[2], eta_d_dot, eta_d_ddot)
+    return np.array([[a1, 0.0, 0.0, 0.0, b1, 0.0, 0.0, 0.0, 0.0],
+                     [0.0, a2, a3, 0.0, 0.0, b2, b3, 0.0, 0.0],
+                     [0.0, 0.0, a2, a3, 0.0, 0.0, 0.0, b2, b3]])
+
+
+def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
+    """
+    Return the time derivative of alpha, eq. (15), shape (3,).
+
+    ``alpha_dot = -S J^T eta_d_dot + S J^T K1 z1 + J^T eta_d_ddot - J^T K1 eta_dot
+    + J^T K1 eta_d_dot`` with ``S = S(r)``, ``J = J(psi)``.  Used for diagnostics
+    (chi of eq. 34) and tests; the control law does not need it.
+    """
+    psi, r = eta[2], nu[2]
+    c, s = math.cos(psi), math.sin(psi)
+    J = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    S = np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    K1 = np.diag(k1)
+    z1 = np.asarray(eta) - eta_d
+    eta_dot = J @ nu
+    return (-S @ J.T @ eta_d_dot + S @ J.T @ K1 @ z1 + J.T @ eta_d_ddot
+            - J.T @ K1 @ eta_dot + J.T @ K1 @ eta_d_dot)
+
+
+class Gains:
+    """
+    Gains and harmonic limit of the law, validated.
+
+    Parameters
+    ----------
+    k1 : array_like, shape (3,)
+        Diagonal of K1 (1/s), > 0.
+    k2 : array_like, shape (3,) or (9,)
+        Diagonal of K2, or K2 row-major (symmetric positive definite).
+    gamma : array_like, shape (9,)
+        Diagonal of Gamma, > 0.
+    psi : array_like, shape (3,)
+        Diagonal of psi (eq. 26), > 0.
+    psi_l : array_like, shape (3,) or (3 h,)
+        Diagonal of psi_l (eqs. 27-28): one for all harmonics, or one per harmonic.
+    harmonics : int
+        Harmonic limit h >= 0.
+
+    Raises
+    ------
+    ConfigError
+        Naming the gain and the problem.
+
+    """
+
+    def __init__(self, k1, k2, gamma, psi, psi_l, harmonics):
+        if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)):
+            raise ConfigError('harmonics', f'must be an integer, got {harmonics!r}')
+        if harmonics < 0:
+            raise ConfigError('harmonics', f'must be >= 0, got {harmonics}')
+        self.h = int(harmonics)
+        self.k1 = _positive('k1', k1, 3)
+        k2 = np.array(k2, dtype=float).reshape(-1)
+        if k2.size == 3:
+            self.K2 = np.diag(_positive('k2', k2, 3))
+        elif k2.size == 9:
+            K2 = k2.reshape(3, 3)
+            _finite('k2', K2)
+            if not np.allclose(K2, K2.T):
+                raise ConfigError('k2', 'must be symmetric')
+            if np.linalg.eigvalsh(K2).min() <= 0.0:
+                raise ConfigError('k2', 'must be positive definite')
+            self.K2 = K2
+        else:
+            raise ConfigError('k2', f'must have 3 or 9 entries, got {k2.size}')
+        self.gamma = _positive('gamma', gamma, P)
+        self.psi = _positive('psi', psi, 3)
+        psi_l = np.array(psi_l, dtype=float).reshape(-1)
+        if psi_l.size == 3:
+            psi_l = np.tile(psi_l, max(self.h, 1))[:3 * self.h]
+        elif psi_l.size != 3 * self.h:
+            raise ConfigError(
+                'psi_l', f'must have 3 or 3*harmonics = {3 * self.h} entries, got {psi_l.size}')
+        self.psi_l = _positive('psi_l', psi_l, 3 * self.h).reshape(self.h, 3)
+        # Gains of the stacked weight rows [E; D_1..D_h; F_1..F_h].
+        self.psi_all = np.concatenate([self.psi, self.psi_l.ravel(), self.psi_l.ravel()])
+        self.ell = np.arange(1, self.h + 1, dtype=float)[:, None]
+
+
+def _finite(name, arr):
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(name, f'must be finite, got {np.asarray(arr).tolist()}')
+
+
+def _positive(name, value, n):
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.size != n:
+        raise ConfigError(name, f'must have {n} entries, got {arr.size}')
+    _finite(name, arr)
+    if not np.all(arr > 0.0):
+        raise ConfigError(name, f'must be positive definite (all entries > 0), got {arr.tolist()}')
+    return arr
+
+
+def fourier_basis(z2, ell):
+    """
+    Return ``phi = [Tanh(z2), Cos(l z2) for l, Sin(l z2) for l]``, shape (3 (2h+1),).
+
+    Parameters
+    ----------
+    z2 : numpy.ndarray, shape (3,)
+        Auxiliary error of eq. (7).
+    ell : numpy.ndarray, shape (h, 1)
+        Harmonic numbers 1..h as a column.
+
+    """
+    lz = ell * z2
+    return np.concatenate([np.tanh(z2), np.cos(lz).ravel(), np.sin(lz).ravel()])
+
+
+class LawOutput:
+    """
+    What one evaluation of the law gives: tau and its parts, and the adaptive rates.
+
+    Attributes
+    ----------
+    z1, z2 : numpy.ndarray, shape (3,)
+        Errors of eqs. (6)-(7).
+    tau_feedback : numpy.ndarray, shape (3,)
+        ``-K2 z2 - J^T z1``.
+    Yd : numpy.ndarray, shape (3, 9)
+        Regressor.
+    phi : numpy.ndarray, shape (3 (2h+1),)
+        Fourier basis.
+    theta_rate : numpy.ndarray, shape (9,)
+        Right side of eq. (25) (with the optional robustness terms).
+    W_rate : numpy.ndarray, shape (3 (2h+1), 3)
+        Right side of eqs. (26)-(28).
+
+    """
+
+    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi', 'theta_rate', 'W_rate')
+
+
+def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, theta0=None,
+                 normalisation=0.0, leakage=0.0):
+    """
+    Evaluate the law's errors, feedback part and adaptive rates (no state change).
+
+    Parameters
+    ----------
+    eta : array_like, shape (3,)
+        NED pose (m, m, rad).
+    nu : array_like, shape (3,)
+        FRD body velocity (m/s, m/s, rad/s).
+    eta_d, eta_d_dot, eta_d_ddot : array_like, shape (3,)
+        Reference and its derivatives (NED).
+    theta_hat : numpy.ndarray, shape (9,)
+        Parameter estimate.
+    W : numpy.ndarray, shape (3 (2h+1), 3)
+        Stacked Fourier weights.
+    gains : Gains
+        Gains and harmonic limit.
+    theta0 : numpy.ndarray, optional
+        Leakage target (the initial estimate).
+    normalisation : float
+        kappa >= 0: rates divided by ``1 + kappa |Y_d|^2`` (resp. ``|phi|^2``);
+        0 is the paper's law.
+    leakage : float
+        sigma >= 0: sigma-modification ``-sigma Gamma (theta_hat - theta0)``
+        (resp. ``-sigma psi W``); 0 is the paper's law.
+
+    Returns
+    -------
+    LawOutput
+
+    """
+    psi = float(eta[2])
+    c, s = math.cos(psi), math.sin(psi)
+    z1x, z1y, z1r = float(eta[0] - eta_d[0]), float(eta[1] - eta_d[1]), psi - float(eta_d[2])
+    k1 = gains.k1
+    # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
+    px = eta_d_dot[0] - k1[0] * z1x
+    py = eta_d_dot[1] - k1[1] * z1y
+    z2 = np.array([nu[0] - (c * px + s * py), nu[1] - (-s * px + c * py),
+                   nu[2] - (eta_d_dot[2] - k1[2] * z1r)])
+    # -J^T z1
+    jtz1 = np.array([c * z1x + s * z1y, -s * z1x + c * z1y, z1r])
+    out = LawOutput()
+    out.z1 = np.array([z1x, z1y, z1r])
+    out.z2 = z2
+    out.tau_feedback = -(gains.K2 @ z2) - jtz1
+    Yd = regressor(eta_d, eta_d_dot, eta_d_ddot)
+    phi = fourier_basis(z2, gains.ell)
+    theta_rate = -gains.gamma * (Yd.T @ z2)
+    W_rate = np.multiply.outer(-gains.psi_all * phi, z2)
+    if normalisation > 0.0:
+        theta_rate /= 1.0 + normalisation * float(np.sum(Yd * Yd))
+        W_rate /= 1.0 + normalisation * float(phi @ phi)
+    if leakage > 0.0:
+        theta_rate -= leakage * gains.gamma * (theta_hat - theta0)
+        W_rate -= leakage * gains.psi_all[:, None] * W
+    out.Yd, out.phi, out.theta_rate, out.W_rate = Yd, phi, theta_rate, W_rate
+    return out
+
+
+def control_from(law, theta_hat, W):
+    """Return tau of eq. (24) from an evaluated law and the estimates to use."""
+    return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
+
+
+class AdaptiveController:
+    """
+    The sampled controller: the law at a fixed period with its own adaptive state.
+
+    Parameters
+    ----------
+    gains : Gains
+    theta0 : array_like, shape (9,)
+        Initial estimate of theta.
+    integration : {'forward_euler', 'trapezoidal'}
+        How eqs. (25)-(28) are integrated over a period: with the rates of this
+        sample held (explicit Euler), or with the mean of this and the previous
+        sample's rates.
+    tau_uses : {'before_update', 'after_update'}
+        Whether tau of this sample uses the estimates before or after this sample's
+        update.
+    normalisation, leakage : float
+        Optional robustness terms (see :func:`evaluate_law`); 0 is the paper's law.
+
+    """
+
+    INTEGRATIONS = ('forward_euler', 'trapezoidal')
+    TAU_USES = ('before_update', 'after_update')
+
+    def __init__(self, gains, theta0=None, integration='forward_euler',
+                 tau_uses='after_update', normalisation=0.0, leakage=0.0):
+        if integration not in self.INTEGRATIONS:
+            raise ConfigError('discretisation.integration',
+                              f'{integration!r} is not one of {list(self.INTEGRATIONS)}')
+        if tau_uses not in self.TAU_USES:
+            raise ConfigError('discretisation.tau_uses',
+                              f'{tau_uses!r} is not one of {list(self.TAU_USES)}')
+        for name, v in (('adaptation.normalisation', normalisation),
+                        ('adaptation.leakage', leakage)):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ConfigError(name, f'must be a finite number >= 0, got {v}')
+        self.gains = gains
+        self.theta0 = np.zeros(P) if theta0 is None else np.array(theta0, dtype=float)
+        if self.theta0.shape != (P,):
+            raise ConfigError('theta0', f'must have {P} entries, got {self.theta0.size}')
+        _finite('theta0', self.theta0)
+        self.integration = integration
+        self.tau_uses = tau_uses
+        self.normalisation = float(normalisation)
+        self.leakage = float(leakage)
+        self.reset()
+
+    def reset(self):
+        """Set the estimates back to theta0 and zero Fourier weights."""
+        self.theta_hat = self.theta0.copy()
+        self.W = np.zeros((3 * (2 * self.gains.h + 1), 3))
+        self._last_rates = None
+        self.last = None
+
+    def step(self, dt, eta, nu, reference):
+        """
+        Compute tau for this sample and advance the estimates by ``dt``.
+
+        Parameters
+        ----------
+        dt : float
+            Control period (s).
+        eta, nu : array_like, shape (3,)
+            Measured NED pose and FRD velocity.
+        reference : tuple
+            ``(eta_d, eta_d_dot, eta_d_ddot)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            tau in the body frame (FRD; N, N, N m).
+
+        """
+        law = evaluate_law(eta, nu, *reference, self.theta_hat, self.W, self.gains,
+                           self.theta0, self.normalisation, self.leakage)
+        if self.tau_uses == 'before_update':
+            tau = control_from(law, self.theta_hat, self.W)
+        rates = (law.theta_rate, law.W_rate)
+        if self.integration == 'trapezoidal':
+            prev = self._last_rates if self._last_rates is not None else rates
+            self._last_rates = rates
+            self.theta_hat = self.theta_hat + (0.5 * dt) * (rates[0] + prev[0])
+            self.W = self.W + (0.5 * dt) * (rates[1] + prev[1])
+        else:
+            self.theta_hat = self.theta_hat + dt * rates[0]
+            self.W = self.W + dt * rates[1]
+        if self.tau_uses == 'after_update':
+            tau = control_from(law, self.theta_hat, self.W)
+        self.last = law
+        return tau
+
+    def disturbance_estimate(self, phi=None):
+        """Return d_hat = W^T phi (N, N, N m) at the last sample's z2 (or at ``phi``)."""
+        if phi is None:
+            if self.last is None:
+                return np.zeros(3)
+            phi = self.last.phi
+        return self.W.T @ phi
+
+    def weights(self):
+        """Return (E_hat (3,3), D_hat (h,3,3), F_hat (h,3,3)) from the stacked weights."""
+        h = self.gains.h
+        return split_weights(self.W, h)
+
+
+def split_weights(W, h):
+    """Split stacked weights into ``(E_hat, D_hat, F_hat)``; D_hat[l-1] is D_l, etc."""
+    E = W[0:3]
+    D = W[3:3 + 3 * h].reshape(h, 3, 3)
+    F = W[3 + 3 * h:].reshape(h, 3, 3)
+    return E, D, F
+
+
+def make_controller(params):
+    """Build an AdaptiveController from validated ``dp_controller`` parameters."""
+    gains = Gains(params['k1'], params['k2'], params['gamma'], params['psi'],
+                  params['psi_l'], params['harmonics'])
+    return AdaptiveController(gains, params['theta0'], params['discretisation.integration'],
+                              params['discretisation.tau_uses'],
+                              params['adaptation.normalisation'], params['adaptation.leakage'])

@@ -1,0 +1,333 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The 3-DOF vessel model, its fixed-step integrator and the disturbances.
+
+Paper eqs. (1)-(2)::
+
+    eta_dot = J(psi) nu
+    M nu_dot + D nu + d(t) = tau
+
+with ``eta = [x, y, psi]`` in the world frame (NED; m, m, rad), ``nu = [u, v, r]``
+in the body frame (FRD; m/s, m/s, rad/s), ``tau`` the control wrench and ``d`` the
+disturbance wrench, both in the body frame (N, N, N m).  The state vector is
+``x = [eta, nu]``, shape (6,).
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.config import ConfigError, require_finite
+
+
+class VesselParameters:
+    """
+    Inertia and damping of a 3-DOF vessel, validated at construction.
+
+    Parameters
+    ----------
+    M : array_like, shape (3, 3)
+        Mass-inertia matrix including added mass (kg, kg m, kg m^2); must be
+        symmetric positive definite.
+    D : array_like, shape (3, 3)
+        Linear damping matrix (kg/s, ...); any finite matrix.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``mass_matrix`` or ``damping_matrix`` and the problem.
+
+    """
+
+    def __init__(self, M, D):
+        self.M = _matrix3('mass_matrix', M)
+        self.D = _matrix3('damping_matrix', D)
+        if not np.allclose(self.M, self.M.T, rtol=0.0, atol=1e-12 * max(1.0, abs(self.M).max())):
+            raise ConfigError('mass_matrix', 'is not symmetric')
+        eig = np.linalg.eigvalsh(self.M)
+        if eig.min() <= 0.0:
+            raise ConfigError(
+                'mass_matrix', f'is not positive definite (smallest eigenvalue {eig.min():.6g})')
+        self.M_inv = np.linalg.inv(self.M)
+        self.M_inv_D = self.M_inv @ self.D
+        # Row-major float tuples for the plain-float plant kernel.
+        self.M_inv_rows = tuple(float(v) for v in self.M_inv.ravel())
+        self.M_inv_D_rows = tuple(float(v) for v in self.M_inv_D.ravel())
+        self.M.setflags(write=False)
+        self.D.setflags(write=False)
+
+    def theta(self):
+        """
+        Return the true parameter vector theta of the regressor, shape (9,).
+
+        Order: ``[m11, m22, m23, m33, d11, d22, d23, d32, d33]``, the four distinct
+        entries of M and the five non-zero entries of D in the paper's structure.
+        """
+        M, D = self.M, self.D
+        return np.array([M[0, 0], M[1, 1], M[1, 2], M[2, 2],
+                         D[0, 0], D[1, 1], D[1, 2], D[2, 1], D[2, 2]])
+
+
+def _matrix3(name, value):
+    arr = np.array(value, dtype=float)
+    if arr.shape == (9,):
+        arr = arr.reshape(3, 3)
+    if arr.shape != (3, 3):
+        raise ConfigError(name, f'must have 9 entries (3x3 row-major), got shape {arr.shape}')
+    require_finite(name, arr)
+    return arr
+
+
+def vessel_dynamics(t, x, u, params, disturbance=None):
+    """
+    Right-hand side of paper eqs. (1)-(2): ``x_dot = f(t, x, u)``.
+
+    Parameters
+    ----------
+    t : float
+        Time in s.
+    x : array_like, shape (6,)
+        State ``[x_n, y_e, psi, u, v, r]``: NED pose (m, m, rad) and FRD body
+        velocity (m/s, m/s, rad/s).  Not modified.
+    u : array_like, shape (3,)
+        Control wrench ``tau`` in the body frame (N, N, N m).  Not modified.
+    params : VesselParameters
+        M and D.
+    disturbance : Disturbance or None
+        The body-frame disturbance ``d(t)`` of eq. (2).
+
+    Returns
+    -------
+    numpy.ndarray, shape (6,)
+        ``[eta_dot, nu_dot]``.
+
+    """
+    d = disturbance.values(t) if disturbance is not None else (0.0, 0.0, 0.0)
+    return np.array(_plant_rhs([float(v) for v in x], [float(v) for v in u], d,
+                               params.M_inv_rows, params.M_inv_D_rows))
+
+
+def _plant_rhs(x, tau, d, minv, minvd):
+    """Eqs. (1)-(2) on plain floats (lists of 6, 3, 3): the one formula of the plant."""
+    c, s = math.cos(x[2]), math.sin(x[2])
+    u, v, r = x[3], x[4], x[5]
+    f0, f1, f2 = tau[0] - d[0], tau[1] - d[1], tau[2] - d[2]
+    a, b = minv, minvd
+    return [c * u - s * v, s * u + c * v, r,
+            a[0] * f0 + a[1] * f1 + a[2] * f2 - (b[0] * u + b[1] * v + b[2] * r),
+            a[3] * f0 + a[4] * f1 + a[5] * f2 - (b[3] * u + b[4] * v + b[5] * r),
+            a[6] * f0 + a[7] * f1 + a[8] * f2 - (b[6] * u + b[7] * v + b[8] * r)]
+
+
+def _plant_rk4(x, t, h, tau, params, disturbance):
+    """One RK4 step of the plant on plain floats, tau held, d(t) at the stage times."""
+    minv, minvd = params.M_inv_rows, params.M_inv_D_rows
+    dist = disturbance.values if disturbance is not None else (lambda _t: (0.0, 0.0, 0.0))
+    half = 0.5 * h
+    d0, dm, d1 = dist(t), dist(t + half), dist(t + h)
+    k1 = _plant_rhs(x, tau, d0, minv, minvd)
+    k2 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k1)], tau, dm, minv, minvd)
+    k3 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k2)], tau, dm, minv, minvd)
+    k4 = _plant_rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, d1, minv, minvd)
+    w = h / 6.0
+    return [xi + w * (a + 2.0 * (b + c) + e) for xi, a, b, c, e in zip(x, k1, k2, k3, k4)]
+
+
+def rk4_step(f, t, x, dt, *args):
+    """
+    Advance ``x_dot = f(t, x, *args)`` by one classical Runge-Kutta step.
+
+    Inputs in ``args`` are held constant over the step (zero-order hold).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t, x, *args) -> x_dot``.
+    t : float
+        Time at the start of the step, s.
+    x : numpy.ndarray
+        State at ``t``.  Not modified.
+    dt : float
+        Step, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        State at ``t + dt``.
+
+    """
+    half = 0.5 * dt
+    k1 = f(t, x, *args)
+    k2 = f(t + half, x + half * k1, *args)
+    k3 = f(t + half, x + half * k2, *args)
+    k4 = f(t + dt, x + dt * k3, *args)
+    return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+class VesselSimulator:
+    """
+    Integrate the vessel with RK4 and a zero-order-hold wrench.
+
+    Used as is by the offline closed loop and by the ``vessel_sim`` node, so both
+    produce the same trajectory bit for bit.
+
+    Parameters
+    ----------
+    params : VesselParameters
+    eta0, nu0 : array_like, shape (3,)
+        Initial NED pose (m, m, rad) and FRD velocity (m/s, m/s, rad/s).
+    disturbance : Disturbance
+        Body-frame disturbance ``d(t)``.
+    dt : float
+        Integration step, s (> 0).
+    t0 : float
+        Initial time, s.
+
+    """
+
+    def __init__(self, params, eta0, nu0, disturbance, dt, t0=0.0):
+        if not dt > 0.0 or not math.isfinite(dt):
+            raise ConfigError('integration_step',
+                              f'must be a positive number of seconds, got {dt}')
+        self.params = params
+        self.disturbance = disturbance
+        self.dt = float(dt)
+        self.t = float(t0)
+        self.x = np.concatenate([np.asarray(eta0, float), np.asarray(nu0, float)])
+        require_finite('initial_eta', self.x[:3])
+        require_finite('initial_nu', self.x[3:])
+        self.steps = 0
+
+    @property
+    def eta(self):
+        """NED pose [m, m, rad], shape (3,)."""
+        return self.x[:3]
+
+    @property
+    def nu(self):
+        """FRD body velocity [m/s, m/s, rad/s], shape (3,)."""
+        return self.x[3:]
+
+    def advance(self, tau, duration):
+        """
+        Integrate over ``duration`` seconds holding ``tau``; return the new state.
+
+        ``duration`` is split into ``round(duration / dt)`` equal RK4 steps (at least one).
+        """
+        n = max(1, int(round(duration / self.dt)))
+        h = duration / n
+        tau = [float(v) for v in tau]
+        x, t0 = self.x.tolist(), self.t
+        for i in range(n):
+            x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance)
+        self.steps += n
+        self.x = np.array(x)
+        self.t = t0 + duration
+        return self.x
+
+
+class Disturbance:
+    """
+    Body-frame disturbance wrench ``d(t)`` of eq. (2): bias plus sums of sinusoids.
+
+    ``d_i(t) = bias_i + sum_k amplitude[k, i] * sin(frequency[k, i] * t + phase[k, i])``
+    for each DOF ``i`` in (surge, sway, yaw); N, N, N m.
+
+    Parameters
+    ----------
+    bias : array_like, shape (3,)
+        Constant part (N, N, N m).
+    amplitude, frequency, phase : array_like, shape (n, 3)
+        One row per sinusoidal component: amplitude (N, N, N m), angular frequency
+        (rad/s) and phase (rad) per DOF.
+
+    """
+
+    def __init__(self, bias=(0.0, 0.0, 0.0), amplitude=(), frequency=(), phase=()):
+        self.bias = _vector3('disturbance.bias', bias)
+        self.amplitude = _components('disturbance.amplitude', amplitude)
+        n = self.amplitude.shape[0]
+        self.frequency = _components('disturbance.frequency', frequency, n)
+        self.phase = _components('disturbance.phase', phase, n)
+
+        self._bias = [float(b) for b in self.bias]
+        # Non-zero terms as (dof, amplitude, frequency, phase), for the plain-float path.
+        self._terms = [(i, float(self.amplitude[k, i]), float(self.frequency[k, i]),
+                        float(self.phase[k, i]))
+                       for k in range(n) for i in range(3) if self.amplitude[k, i] != 0.0]
+
+    def values(self, t):
+        """Return ``d(t)`` as a list of three floats (N, N, N m), body frame (FRD)."""
+        out = list(self._bias)
+        sin = math.sin
+        for i, a, w, p in self._terms:
+            out[i] += a * sin(w * t + p)
+        return out
+
+    def __call__(self, t):
+        """Return ``d(t)``, shape (3,), in the body frame (FRD)."""
+        return np.array(self.values(t))
+
+
+DISTURBANCE_TYPES = ('none', 'constant', 'sinusoids', 'paper')
+
+
+def make_disturbance(kind, bias=(0.0, 0.0, 0.0), amplitude=(), frequency=(), phase=()):
+    """
+    Build a Disturbance by type name.
+
+    Parameters
+    ----------
+    kind : str
+        ``'none'``; ``'constant'`` (``bias`` only); ``'sinusoids'`` (bias plus the
+        components, flat lists of length 3n, component-major: ``[a_surge_1,
+        a_sway_1, a_yaw_1, a_surge_2, ...]``); ``'paper'`` (``[sin t, sin t, sin t]``
+        of Section 5).
+    bias : array_like, shape (3,)
+        Constant part (N, N, N m).
+    amplitude, frequency, phase : array_like, shape (3 n,)
+        Components: amplitude (N, N, N m), angular frequency (rad/s), phase (rad).
+
+    """
+    if kind == 'none':
+        return Disturbance()
+    if kind == 'constant':
+        return Disturbance(bias=bias)
+    if kind == 'sinusoids':
+        return Disturbance(bias, amplitude, frequency, phase)
+    if kind == 'paper':
+        return Disturbance(amplitude=[1.0] * 3, frequency=[1.0] * 3, phase=[0.0] * 3)
+    raise ConfigError('disturbance.type', f'{kind!r} is not one of {DISTURBANCE_TYPES}')
+
+
+def _vector3(name, value):
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise ConfigError(name, f'must have 3 entries, got {arr.size}')
+    require_finite(name, arr)
+    return arr
+
+
+def _components(name, value, n=None):
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.size % 3:
+        raise ConfigError(name, f'must have a multiple of 3 entries (one per DOF), got {arr.size}')
+    arr = arr.reshape(-1, 3)
+    if n is not None and arr.shape[0] != n:
+        raise ConfigError(
+            name, f'must have {3 * n} entries to match disturbance.amplitude, got {arr.size}')
+    require_finite(name, arr)
+    return arr

@@ -1,0 +1,105 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Desired trajectories eta_d(t) with analytic first and second derivatives.
+
+Every reference returns ``(eta_d, eta_d_dot, eta_d_ddot)``, each shape (3,), in the
+model's world frame (NED; m, m, rad and their rates).
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.config import ConfigError
+
+
+class RampedSinusoid:
+    """
+    The family of paper eq. (48): ``a_i sin(w t + phi_i) (1 - exp(-c t^3))``.
+
+    With ``amplitude=[10, 10, 5 deg]``, ``frequency=0.2``, ``phase=[0, pi/2, 0]`` and
+    ``ramp_rate=0.3`` it is eq. (48) exactly (``sin(x + pi/2) = cos x``).
+
+    Parameters
+    ----------
+    amplitude : array_like, shape (3,)
+        ``[m, m, rad]``.
+    frequency : float
+        Angular frequency ``w`` (rad/s).
+    phase : array_like, shape (3,)
+        Phases (rad).
+    ramp_rate : float
+        ``c`` of the ramp (1/s^3), > 0.
+
+    """
+
+    def __init__(self, amplitude, frequency, phase, ramp_rate):
+        self.a = np.array(amplitude, dtype=float)
+        self.w = float(frequency)
+        self.phi = np.array(phase, dtype=float)
+        self.c = float(ramp_rate)
+        if not self.c > 0.0:
+            raise ConfigError('reference.ramp_rate', f'must be positive, got {ramp_rate}')
+
+        self._rows = [(float(a), float(p)) for a, p in zip(self.a, self.phi)]
+
+    def __call__(self, t):
+        """Return ``(eta_d, eta_d_dot, eta_d_ddot)`` at time ``t`` (s)."""
+        c, w = self.c, self.w
+        e = math.exp(-c * t ** 3)
+        g = 1.0 - e
+        g1 = 3.0 * c * t * t * e
+        g2 = (6.0 * c * t - 9.0 * c * c * t ** 4) * e
+        p0, p1, p2 = [], [], []
+        for a, phi in self._rows:
+            sn, cs = math.sin(w * t + phi), math.cos(w * t + phi)
+            s, s1, s2 = a * sn, a * w * cs, -a * w * w * sn
+            p0.append(s * g)
+            p1.append(s1 * g + s * g1)
+            p2.append(s2 * g + 2.0 * s1 * g1 + s * g2)
+        return np.array(p0), np.array(p1), np.array(p2)
+
+
+class Setpoint:
+    """
+    A constant pose (station keeping): zero first and second derivatives.
+
+    Parameters
+    ----------
+    eta : array_like, shape (3,)
+        ``[north m, east m, yaw rad]``.
+
+    """
+
+    def __init__(self, eta):
+        self.eta = np.array(eta, dtype=float)
+        self._zero = np.zeros(3)
+
+    def __call__(self, t):
+        """Return ``(eta_d, 0, 0)``."""
+        return self.eta.copy(), self._zero.copy(), self._zero.copy()
+
+
+def make_reference(params):
+    """Build the reference described by validated ``trajectory`` parameters."""
+    kind = params['reference.type']
+    if kind == 'setpoint':
+        return Setpoint(params['reference.setpoint'])
+    amplitude = list(params['reference.amplitude'])
+    if params['reference.yaw_unit'] == 'deg':
+        amplitude[2] = math.radians(amplitude[2])
+    return RampedSinusoid(amplitude, params['reference.frequency'],
+                          params['reference.phase'], params['reference.ramp_rate'])

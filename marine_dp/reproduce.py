@@ -1,0 +1,227 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Reproduce Tables 1 and 2 of the paper offline (no ROS) and compare with its numbers.
+
+``reproduce_paper [--config config/paper.yaml] [--output paper_tables.json]``
+runs the Section 5 setup for every harmonic limit of ``offline_run.harmonics_sweep``
+and prints each metric beside the paper's and the relative difference.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from marine_dp.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
+
+#: The numbers printed in the paper (not results of this package): Table 1, per h and
+#: DOF, (max of z1, L2 norm of z1).
+PAPER_TABLE1 = {
+    0: {'x': (1.0119, 0.6513), 'y': (0.5671, 0.6059), 'psi': (1.0, 0.3443)},
+    1: {'x': (1.0117, 0.5108), 'y': (0.4274, 0.5233), 'psi': (1.0, 0.3224)},
+    3: {'x': (1.0114, 0.4894), 'y': (0.3596, 0.4942), 'psi': (1.0, 0.3163)},
+    5: {'x': (1.0112, 0.4805), 'y': (0.3305, 0.4784), 'psi': (1.0, 0.3133)},
+}
+#: Table 2, proposed controller (h = 5): (L2 of z1, L2 of tau) per DOF.
+PAPER_TABLE2 = {'x': (0.4805, 29.1535), 'y': (0.4784, 113.0200), 'psi': (0.3133, 25.2283)}
+
+
+def default_config():
+    """Return the path of the installed (or source-tree) config/paper.yaml."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [os.path.join(here, '..', 'config', 'paper.yaml')]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('marine_dp'), 'config',
+                                       'paper.yaml'))
+    except Exception:  # noqa: B902 - no ament index (plain pip install): use the source tree
+        pass
+    for path in candidates:
+        if os.path.exists(path):
+            return os.path.normpath(path)
+    share = os.path.join(sys.prefix, 'share', 'marine_dp', 'config', 'paper.yaml')
+    return share
+
+
+def run_case(scenario, harmonics):
+    """Run the scenario at harmonic limit ``harmonics``; return (metrics, seconds)."""
+    sc = Scenario({**scenario.sections,
+                   'dp_controller': {**scenario.controller_params, 'harmonics': harmonics}})
+    t0 = time.perf_counter()
+    if sc.offline['control'] == 'sampled':
+        trace = SampledLoop(sc).run(sc.offline['duration'])
+    else:
+        trace = run_continuous(sc)
+    return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
+
+
+def rel(ours, paper):
+    """Relative difference (ours - paper) / |paper|."""
+    return (ours - paper) / abs(paper)
+
+
+def compare(results):
+    """Build the comparison rows of Tables 1 and 2 from ``{h: metrics}``."""
+    table1 = []
+    for h, m in sorted(results.items()):
+        for dof in DOF:
+            row = {'h': h, 'dof': dof, 'max_z1': m[dof]['max_z1'], 'l2_z1': m[dof]['l2_z1'],
+                   'l2_tau': m[dof]['l2_tau']}
+            if h in PAPER_TABLE1:
+                pmax, pl2 = PAPER_TABLE1[h][dof]
+                row.update(paper_max_z1=pmax, paper_l2_z1=pl2,
+                           rel_max_z1=rel(row['max_z1'], pmax), rel_l2_z1=rel(row['l2_z1'], pl2))
+            table1.append(row)
+    table2 = []
+    if 5 in results:
+        for dof in DOF:
+            pz, pt = PAPER_TABLE2[dof]
+            z, tau = results[5][dof]['l2_z1'], results[5][dof]['l2_tau']
+            table2.append({'dof': dof, 'l2_z1': z, 'paper_l2_z1': pz, 'rel_l2_z1': rel(z, pz),
+                           'l2_tau': tau, 'paper_l2_tau': pt, 'rel_l2_tau': rel(tau, pt)})
+    return table1, table2
+
+
+def format_tables(table1, table2):
+    """Return Tables 1 and 2 as Markdown text."""
+    lines = ['Table 1: max and L2 norm of z1 (ours | paper | relative difference)', '',
+             '| h | DOF | max z1 | paper | rel. | L2 z1 | paper | rel. |',
+             '|---|-----|--------|-------|------|-------|-------|------|']
+    for r in table1:
+        if 'paper_l2_z1' in r:
+            lines.append(f"| {r['h']} | {r['dof']} | {r['max_z1']:.4f} | {r['paper_max_z1']:.4f}"
+                         f" | {100 * r['rel_max_z1']:+.2f} % | {r['l2_z1']:.4f} | "
+                         f"{r['paper_l2_z1']:.4f} | {100 * r['rel_l2_z1']:+.2f} % |")
+        else:
+            lines.append(f"| {r['h']} | {r['dof']} | {r['max_z1']:.4f} | - | - | "
+                         f"{r['l2_z1']:.4f} | - | - |")
+    if table2:
+        lines += ['', 'Table 2, proposed controller (h = 5): L2 norms (ours | paper | rel.)', '',
+                  '| DOF | L2 z1 | paper | rel. | L2 tau | paper | rel. |',
+                  '|-----|-------|-------|------|--------|-------|------|']
+        for r in table2:
+            lines.append(f"| {r['dof']} | {r['l2_z1']:.4f} | {r['paper_l2_z1']:.4f} | "
+                         f"{100 * r['rel_l2_z1']:+.2f} % | {r['l2_tau']:.4f} | "
+                         f"{r['paper_l2_tau']:.4f} | {100 * r['rel_l2_tau']:+.2f} % |")
+    return '\n'.join(lines)
+
+
+def reproduce(config, overrides=None, harmonics=None, log=print):
+    """Run the sweep; return ``(table1, table2, setup)``."""
+    scenario = Scenario.from_file(config, overrides)
+    sweep = harmonics if harmonics is not None else [
+        int(h) for h in scenario.offline['harmonics_sweep']]
+    results = {}
+    for h in sweep:
+        results[h], seconds = run_case(scenario, h)
+        log(f'h = {h}: {seconds:.1f} s wall')
+    setup = {'config': os.path.abspath(config), 'offline_run': scenario.offline,
+             'yaw_unit': scenario.trajectory_params['reference.yaw_unit'],
+             'initial_yaw_unit': scenario.sim_params['initial_yaw_unit'],
+             'control_period': scenario.controller_params['control_period']}
+    table1, table2 = compare(results)
+    return table1, table2, setup
+
+
+def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None, log=print):
+    """
+    Run Section 5 (h = 5) with the controller sampled at ``rates`` (Hz).
+
+    The plant is integrated with RK4 at min(1 ms, period) between samples.  Returns rows
+    with the L2 of z1 per DOF relative to the continuous-time law, or ``unstable`` when
+    the run diverges (an error above 1e3 or a non-finite value).
+    """
+    base = Scenario.from_file(config)
+    cont = metrics(run_continuous(base, dt=0.0005))
+    variants = variants or {
+        'paper law, tau before update': {'discretisation.tau_uses': 'before_update'},
+        'paper law, tau after update': {'discretisation.tau_uses': 'after_update'},
+        'normalised gradient (kappa=1), before': {'discretisation.tau_uses': 'before_update',
+                                                  'adaptation.normalisation': 1.0},
+    }
+    rows = []
+    for label, change in variants.items():
+        for rate in rates:
+            period = 1.0 / rate
+            sc = Scenario({**base.sections,
+                           'dp_controller': {**base.controller_params, **change,
+                                             'control_period': period}})
+            with np.errstate(all='ignore'):
+                trace = SampledLoop(sc, period, min(period, 0.001)).run(sc.offline['duration'])
+            z1 = trace.z1
+            stable = bool(np.all(np.isfinite(z1)) and np.abs(z1).max() < 1e3)
+            row = {'variant': label, 'rate_hz': rate, 'stable': stable}
+            if stable:
+                m = metrics(trace, sc.offline['l2_norm'])
+                row.update({f'rel_l2_z1_{d}': m[d]['l2_z1'] / cont[d]['l2_z1'] - 1 for d in DOF})
+                row.update({f'l2_tau_{d}': m[d]['l2_tau'] for d in DOF})
+            rows.append(row)
+            log(format_sampling_row(row))
+    return rows
+
+
+def format_sampling_row(row):
+    """One line of the sampling study."""
+    head = f"{row['variant']:40s} {row['rate_hz']:5d} Hz"
+    if not row['stable']:
+        return head + '  unstable'
+    return head + ''.join(f"  {d}: {100 * row[f'rel_l2_z1_{d}']:+7.2f} %" for d in DOF)
+
+
+def main(argv=None):
+    """Console entry point: print the tables and write them as JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--config', default=None, help='ROS 2 params file (config/paper.yaml)')
+    parser.add_argument('--output', default='paper_tables.json', help='JSON file to write')
+    parser.add_argument('--harmonics', type=int, nargs='*', default=None,
+                        help='harmonic limits to run (default: offline_run.harmonics_sweep)')
+    parser.add_argument('--yaw-unit', choices=('rad', 'deg'), default=None,
+                        help='reading of the yaw amplitude of eq. (48)')
+    parser.add_argument('--control', choices=('continuous', 'sampled'), default=None)
+    parser.add_argument('--duration', type=float, default=None,
+                        help='horizon in s (default: offline_run.duration, 50 s)')
+    parser.add_argument('--sampling-study', action='store_true',
+                        help='instead: L2 of z1 against the continuous law at 50..2000 Hz')
+    args = parser.parse_args(argv)
+    config = args.config or default_config()
+    if args.sampling_study:
+        print('L2 of z1 relative to the continuous-time law (h = 5, 50 s)')
+        rows = sampling_study(config)
+        with open(args.output, 'w', encoding='utf-8') as f:
+            json.dump({'sampling_study': rows}, f, indent=2)
+        print(f'\nwrote {os.path.abspath(args.output)}')
+        return 0
+    overrides = {}
+    if args.yaw_unit:
+        overrides['trajectory'] = {'reference.yaw_unit': args.yaw_unit}
+    overrides['offline_run'] = {}
+    if args.control:
+        overrides['offline_run']['control'] = args.control
+    if args.duration:
+        overrides['offline_run']['duration'] = args.duration
+    table1, table2, setup = reproduce(config, overrides, args.harmonics)
+    print(format_tables(table1, table2))
+    with open(args.output, 'w', encoding='utf-8') as f:
+        json.dump({'setup': setup, 'table1': table1, 'table2': table2}, f, indent=2)
+    print(f'\nwrote {os.path.abspath(args.output)}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

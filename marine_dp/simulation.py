@@ -1,0 +1,322 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Closed-loop runs (plant + controller + reference + disturbance) and their metrics.
+
+Two forms of the same loop:
+
+* :func:`run_continuous`: the paper's continuous-time law; the plant state and the
+  adaptive estimates form one ODE, integrated by fixed-step RK4 or by
+  ``scipy.integrate.solve_ivp``.
+* :class:`SampledLoop`: the controller at a fixed control period with zero-order
+  hold, the plant integrated by :class:`~marine_dp.model.VesselSimulator` in
+  between.  The ROS nodes reproduce this loop message for message in lockstep.
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.config import load_scenario
+from marine_dp.controller import control_from, evaluate_law, make_controller, P
+from marine_dp.model import (make_disturbance, rk4_step, VesselParameters,
+                             VesselSimulator)
+from marine_dp.reference import make_reference
+
+DOF = ('x', 'y', 'psi')
+
+
+class Scenario:
+    """
+    Everything a run needs, built from validated params-file sections.
+
+    Attributes
+    ----------
+    params : VesselParameters
+    eta0, nu0 : numpy.ndarray, shape (3,)
+    disturbance : Disturbance
+    reference : callable
+    controller_params : dict
+        Validated ``dp_controller`` parameters.
+    sim_params, offline : dict
+        Validated ``vessel_sim`` and ``offline_run`` parameters.
+
+    """
+
+    def __init__(self, sections):
+        sim = sections['vessel_sim']
+        self.sections = sections
+        self.sim_params = sim
+        self.controller_params = sections['dp_controller']
+        self.trajectory_params = sections['trajectory']
+        self.offline = sections['offline_run']
+        self.params = VesselParameters(sim['mass_matrix'], sim['damping_matrix'])
+        eta0 = list(sim['initial_eta'])
+        if sim['initial_yaw_unit'] == 'deg':
+            eta0[2] = math.radians(eta0[2])
+        self.eta0 = np.array(eta0)
+        self.nu0 = np.array(sim['initial_nu'], dtype=float)
+        self.disturbance = make_disturbance(
+            sim['disturbance.type'], sim['disturbance.bias'], sim['disturbance.amplitude'],
+            sim['disturbance.frequency'], sim['disturbance.phase'])
+        self.reference = make_reference(self.trajectory_params)
+
+    @classmethod
+    def from_file(cls, path, overrides=None):
+        """Load a params file; ``overrides`` is ``{section: {name: value}}``."""
+        sections = load_scenario(path)
+        for node, values in (overrides or {}).items():
+            sections[node] = {**sections[node], **values}
+        from marine_dp.config import validate
+        return cls({node: validate(node, values) for node, values in sections.items()})
+
+    def controller(self):
+        """Return a fresh AdaptiveController of this scenario."""
+        return make_controller(self.controller_params)
+
+
+class Trace:
+    """
+    Sampled signals of a run, each an array with one row per sample.
+
+    Attributes: ``t`` (n,), ``eta``, ``nu``, ``eta_d``, ``z1``, ``z2``, ``tau``,
+    ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, 9).
+    """
+
+    FIELDS = ('t', 'eta', 'nu', 'eta_d', 'z1', 'z2', 'tau', 'd', 'd_hat', 'theta_hat')
+
+    def __init__(self, **arrays):
+        for name in self.FIELDS:
+            setattr(self, name, np.asarray(arrays[name]))
+
+
+def continuous_rhs(t, x, scenario_params, disturbance, reference, gains, h_rows):
+    """
+    Right side of the continuous-time closed loop, ``x_dot = f(t, x)``.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    x : numpy.ndarray, shape (6 + 9 + 9 (2h+1),)
+        ``[eta, nu, theta_hat, W.ravel()]``.  Not modified.
+    scenario_params : VesselParameters
+        M and D of the plant.
+    disturbance : callable
+        ``disturbance(t, eta, nu) -> d`` (body frame).
+    reference : callable
+        ``reference(t) -> (eta_d, eta_d_dot, eta_d_ddot)``.
+    gains : Gains
+        Controller gains and harmonic limit.
+    h_rows : int
+        ``3 (2h + 1)``, the rows of W.
+
+    """
+    eta, nu = x[0:3], x[3:6]
+    theta_hat = x[6:6 + P]
+    W = x[6 + P:].reshape(h_rows, 3)
+    ref = reference(t)
+    law = evaluate_law(eta, nu, *ref, theta_hat, W, gains)
+    tau = control_from(law, theta_hat, W)
+    d = disturbance(t, eta, nu)
+    p = scenario_params
+    nu_dot = p.M_inv @ (tau - d) - p.M_inv_D @ nu
+    c, s = math.cos(eta[2]), math.sin(eta[2])
+    out = np.empty_like(x)
+    out[0] = c * nu[0] - s * nu[1]
+    out[1] = s * nu[0] + c * nu[1]
+    out[2] = nu[2]
+    out[3:6] = nu_dot
+    out[6:6 + P] = law.theta_rate
+    out[6 + P:] = law.W_rate.ravel()
+    return out
+
+
+def _time_disturbance(disturbance):
+    return lambda t, eta, nu: disturbance(t)
+
+
+def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, atol=1e-10,
+                   disturbance=None, theta0=None):
+    """
+    Integrate the continuous-time closed loop; return a :class:`Trace`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Plant, reference, disturbance and controller settings.
+    duration : float, optional
+        Horizon (s); default ``offline_run.duration``.
+    dt : float, optional
+        Output (and, for 'rk4', integration) step (s); default
+        ``offline_run.integration_step``.
+    method : {'rk4', 'RK45', 'DOP853', ...}
+        Fixed-step RK4, or a ``solve_ivp`` method (its output sampled every ``dt``).
+    rtol, atol : float
+        Tolerances of ``solve_ivp``.
+    disturbance : callable, optional
+        ``d(t, eta, nu)``; default the scenario's ``d(t)``.
+    theta0 : array_like, optional
+        Initial estimate; default the scenario's ``theta0``.
+
+    """
+    duration = scenario.offline['duration'] if duration is None else duration
+    dt = scenario.offline['integration_step'] if dt is None else dt
+    controller = scenario.controller()
+    gains = controller.gains
+    rows = controller.W.shape[0]
+    dist = disturbance or _time_disturbance(scenario.disturbance)
+    theta_init = controller.theta0 if theta0 is None else np.asarray(theta0, float)
+    x0 = np.concatenate([scenario.eta0, scenario.nu0, theta_init, np.zeros(rows * 3)])
+    n = int(round(duration / dt))
+    t_grid = np.arange(n + 1) * dt
+    args = (scenario.params, dist, scenario.reference, gains, rows)
+    if method == 'rk4':
+        xs = np.empty((n + 1, x0.size))
+        xs[0] = x0
+        x = x0
+        for k in range(n):
+            x = rk4_step(continuous_rhs, t_grid[k], x, dt, *args)
+            xs[k + 1] = x
+    else:
+        from scipy.integrate import solve_ivp
+        sol = solve_ivp(continuous_rhs, (0.0, t_grid[-1]), x0, method=method, t_eval=t_grid,
+                        args=args, rtol=rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(f'solve_ivp failed: {sol.message}')
+        xs = sol.y.T
+    return _trace_from_states(t_grid, xs, scenario, gains, rows, dist)
+
+
+def _trace_from_states(t_grid, xs, scenario, gains, rows, dist):
+    rec = {k: [] for k in Trace.FIELDS if k not in ('t', 'eta', 'nu', 'theta_hat')}
+    for t, x in zip(t_grid, xs):
+        eta, nu, theta_hat = x[0:3], x[3:6], x[6:6 + P]
+        W = x[6 + P:].reshape(rows, 3)
+        ref = scenario.reference(t)
+        law = evaluate_law(eta, nu, *ref, theta_hat, W, gains)
+        rec['eta_d'].append(ref[0])
+        rec['z1'].append(law.z1)
+        rec['z2'].append(law.z2)
+        rec['tau'].append(control_from(law, theta_hat, W))
+        rec['d'].append(dist(t, eta, nu))
+        rec['d_hat'].append(W.T @ law.phi)
+    return Trace(t=t_grid, eta=xs[:, 0:3], nu=xs[:, 3:6], theta_hat=xs[:, 6:6 + P], **rec)
+
+
+class SampledLoop:
+    """
+    The sampled closed loop: one controller step, then the plant over one period.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    control_period : float, optional
+        Controller period (s); default ``dp_controller.control_period``.
+    integration_step : float, optional
+        Plant RK4 step (s); default ``vessel_sim.integration_step``.
+
+    """
+
+    def __init__(self, scenario, control_period=None, integration_step=None):
+        self.scenario = scenario
+        self.period = (scenario.controller_params['control_period']
+                       if control_period is None else float(control_period))
+        step = (scenario.sim_params['integration_step']
+                if integration_step is None else integration_step)
+        self.plant = VesselSimulator(scenario.params, scenario.eta0, scenario.nu0,
+                                     scenario.disturbance, step)
+        self.controller = scenario.controller()
+        self.k = 0
+
+    @property
+    def t(self):
+        """Time of the current sample (s): ``k * period``, free of accumulated rounding."""
+        return self.k * self.period
+
+    def step(self):
+        """Run one control period; return ``(t, eta, nu, reference, tau)`` of its start."""
+        t = self.t
+        eta, nu = self.plant.eta.copy(), self.plant.nu.copy()
+        ref = self.scenario.reference(t)
+        tau = self.controller.step(self.period, eta, nu, ref)
+        self.plant.t = t
+        self.plant.advance(tau, self.period)
+        self.k += 1
+        return t, eta, nu, ref, tau
+
+    def run(self, duration, record=True):
+        """Run for ``duration`` seconds; return a :class:`Trace` (or None)."""
+        n = int(round(duration / self.period))
+        if not record:
+            for _ in range(n):
+                self.step()
+            return None
+        rec = {k: np.empty((n, 3)) for k in Trace.FIELDS}
+        rec['t'] = np.empty(n)
+        rec['theta_hat'] = np.empty((n, P))
+        c, dist = self.controller, self.scenario.disturbance
+        for k in range(n):
+            t, eta, nu, ref, tau = self.step()
+            law = c.last
+            rec['t'][k] = t
+            rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = eta, nu, ref[0]
+            rec['z1'][k], rec['z2'][k], rec['tau'][k] = law.z1, law.z2, tau
+            rec['d'][k] = dist.values(t)
+            rec['d_hat'][k] = c.disturbance_estimate()
+            rec['theta_hat'][k] = c.theta_hat
+        return Trace(**rec)
+
+
+def l2_norm(t, y, kind='integral'):
+    """
+    Per-column L2 norm of samples ``y`` (n, k) over times ``t`` (n,).
+
+    ``'integral'``: ``sqrt(int y^2 dt)`` by the trapezoidal rule; ``'rms'``:
+    ``sqrt(mean y^2)`` over the samples.
+    """
+    y = np.asarray(y, dtype=float)
+    if kind == 'rms':
+        return np.sqrt(np.mean(y * y, axis=0))
+    sq = y * y
+    dt = np.diff(t)[:, None]
+    return np.sqrt(np.sum(0.5 * (sq[1:] + sq[:-1]) * dt, axis=0))
+
+
+def metrics(trace, l2='integral'):
+    """
+    Per-DOF metrics of a run.
+
+    Returns
+    -------
+    dict
+        ``{dof: {'max_z1', 'l2_z1', 'l2_tau', 'rms_z1', 'final_z1'}}`` for dof in
+        ('x', 'y', 'psi').  ``max_z1`` is the largest signed value, as Table 1
+        reports it (z1_y starts at -1 and its maximum is its overshoot);
+        ``final_z1`` is the error at the last sample.  Units: m for x and y, rad for psi;
+        tau in N or N m.
+
+    """
+    l2_z1 = l2_norm(trace.t, trace.z1, l2)
+    l2_tau = l2_norm(trace.t, trace.tau, l2)
+    rms = l2_norm(trace.t, trace.z1, 'rms')
+    out = {}
+    for i, dof in enumerate(DOF):
+        out[dof] = {'max_z1': float(trace.z1[:, i].max()),
+                    'l2_z1': float(l2_z1[i]),
+                    'l2_tau': float(l2_tau[i]),
+                    'rms_z1': float(rms[i]),
+                    'final_z1': float(trace.z1[-1, i])}
+    return out

@@ -1,0 +1,107 @@
+"""Params files and their validation: every error names the key and the problem."""
+
+import subprocess
+import sys
+import textwrap
+
+from marine_dp.config import ConfigError, load_params_file, load_scenario, SCHEMAS, validate
+from marine_dp.simulation import Scenario
+import pytest
+
+
+def write(tmp_path, text):
+    path = tmp_path / 'params.yaml'
+    path.write_text(textwrap.dedent(text))
+    return str(path)
+
+
+def test_paper_file_loads_with_every_section(paper_config):
+    sections = load_scenario(paper_config)
+    assert set(sections) == set(SCHEMAS)
+    assert sections['dp_controller']['harmonics'] == 5
+    assert sections['vessel_sim']['mass_matrix'][4] == 2.0575
+
+
+def test_nested_keys_become_dotted_and_wildcard_applies(tmp_path):
+    path = write(tmp_path, '''
+        /**:
+          ros__parameters:
+            frame_convention: ned
+        /vessel_sim:
+          ros__parameters:
+            disturbance:
+              type: constant
+              bias: [1.0, 0.0, 0.0]
+        ''')
+    sections = load_params_file(path)
+    assert sections['vessel_sim'] == {'frame_convention': 'ned', 'disturbance.type': 'constant',
+                                      'disturbance.bias': [1.0, 0.0, 0.0]}
+
+
+@pytest.mark.parametrize('node, values, key, words', [
+    ('dp_controller', {'k1': [1.0, 2.0]}, 'k1', '3 entries'),
+    ('dp_controller', {'k1': [1.0, -2.0, 1.0]}, 'k1', 'positive'),
+    ('dp_controller', {'harmonics': -1}, 'harmonics', '>= 0'),
+    ('dp_controller', {'harmonics': 2.0}, 'harmonics', 'integer'),
+    ('dp_controller', {'gamma': [1.0] * 8 + [float('nan')]}, 'gamma', 'finite'),
+    ('dp_controller', {'discretisation.tau_uses': 'sometimes'}, 'discretisation.tau_uses',
+     'not one of'),
+    ('dp_controller', {'kp': 1.0}, 'dp_controller.kp', 'unknown parameter'),
+    ('vessel_sim', {'initial_eta': [1.0, 2.0]}, 'initial_eta', '3 entries'),
+    ('vessel_sim', {'integration_step': 0.0}, 'integration_step', 'positive'),
+    ('trajectory', {'reference.type': 'lissajous'}, 'reference.type', 'not one of'),
+])
+def test_bad_values_name_the_key(node, values, key, words):
+    with pytest.raises(ConfigError, match=words) as info:
+        validate(node, values)
+    assert info.value.name == key
+
+
+@pytest.mark.parametrize('section, body, key, words', [
+    ('dp_controller', 'k2: [1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]', 'k2',
+     'positive definite'),
+    ('dp_controller', 'psi_l: [1.0, 1.0, 1.0, 1.0]', 'psi_l', '3*harmonics'),
+    ('vessel_sim', 'mass_matrix: [1.0, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]', 'mass_matrix',
+     'not symmetric'),
+    ('vessel_sim', 'mass_matrix: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0]', 'mass_matrix',
+     'not positive definite'),
+])
+def test_bad_scenario_files_name_the_key(tmp_path, section, body, key, words):
+    path = write(tmp_path, f'''
+        {section}:
+          ros__parameters:
+            {body}
+        ''')
+    with pytest.raises(ConfigError, match=words) as info:
+        s = Scenario.from_file(path)
+        s.controller()
+    assert info.value.name == key
+
+
+def test_not_a_params_file(tmp_path):
+    with pytest.raises(ConfigError, match='ros__parameters'):
+        load_params_file(write(tmp_path, 'vessel_sim: {k1: 1}\n'))
+    with pytest.raises(ConfigError, match='unknown section'):
+        load_scenario(write(tmp_path, 'boat:\n  ros__parameters: {}\n'))
+    with pytest.raises(ConfigError, match='cannot be read'):
+        load_params_file(str(tmp_path / 'missing.yaml'))
+
+
+def test_core_imports_without_rclpy():
+    # The numerical core must not pull in ROS: block rclpy and import every core module.
+    code = textwrap.dedent('''
+        import sys
+        class Block:
+            def find_spec(self, name, path=None, target=None):
+                if name.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'nav_msgs'):
+                    raise ImportError('blocked ' + name)
+        sys.meta_path.insert(0, Block())
+        import marine_dp.kinematics, marine_dp.model, marine_dp.reference
+        import marine_dp.controller, marine_dp.simulation, marine_dp.config
+        import marine_dp.reproduce
+        assert 'rclpy' not in sys.modules
+        print('ok')
+        ''')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'ok'
