@@ -50,6 +50,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
+            'vessel_sim = marine_dp.vessel_sim_node:main',
+            'trajectory = marine_dp.trajectory_node:main',
+            'dp_controller = marine_dp.dp_controller_node:main',
+            'dp_demo = marine_dp.bringup:main',
             'reproduce_paper = marine_dp.reproduce:main',
             'benchmark = marine_dp.benchmark:main',
         ],

@@ -165,6 +165,15 @@ _COMMON = [
           "'realtime': timers on the node clock; 'lockstep': advance only when the "
           'answer to the current step has arrived (deterministic, as fast as messages flow)',
           choices=_TIME_MODES, read_only=True),
+    Param('world_frame_id', '',
+          "World frame id on the wire; '' takes the convention's ('odom' or 'odom_ned')",
+          read_only=True),
+    Param('body_frame_id', '',
+          "Body frame id on the wire; '' takes the convention's ('base_link' or "
+          "'base_link_frd')", read_only=True),
+    Param('diagnostics_period', 1.0,
+          'Period of /diagnostics (s; node clock, or stamps in lockstep)', positive=True,
+          read_only=True),
 ]
 
 SCHEMAS = {
@@ -203,7 +212,11 @@ SCHEMAS = {
         Param('publish_clock', True,
               'Publish /clock with the simulation time (lockstep mode)', read_only=True),
         Param('duration', 0.0,
-              'Stop after this much simulated time (s); 0 runs until shut down', low=0.0,
+              'Simulated time to run (s): states at 0, step_period, ... before it; 0 runs '
+              'until shut down', low=0.0, read_only=True),
+        Param('lockstep_resend_timeout', 1.0,
+              'Lockstep: wall seconds without an answer before the current state is sent '
+              'again (liveness only; the results do not depend on it)', positive=True,
               read_only=True),
     ],
     'trajectory': _COMMON + [
@@ -264,6 +277,12 @@ SCHEMAS = {
         Param('input_timeout', 0.5,
               'Odometry or reference older than this (s, node clock) counts as lost',
               positive=True),
+        Param('tuning_decimation', 10,
+              'Publish z1, z2, d_hat, theta_hat and the Fourier weights every this many steps',
+              low=1, high=1_000_000, read_only=True),
+        Param('require_reference', True,
+              'Lockstep: wait for the reference of each step; false holds the first pose '
+              'when no trajectory runs', read_only=True),
     ],
 }
 

@@ -17,7 +17,7 @@ The paper's adaptive backstepping law with periodic disturbance estimation.
 
 Eqs. (6)-(28), re-derived (the paper's typos are noted where they matter)::
 
-    z1 = eta - eta_d                                        (6)
+    z1 = eta - eta_d   (yaw row wrapped to [-pi, pi))       (6)
     alpha = J(psi)^T (eta_d_dot - K1 z1)                    (8)
     z2 = nu - alpha                                         (7)
     tau = -K2 z2 - J^T z1 + Y_d theta_hat + d_hat           (24)
@@ -102,6 +102,11 @@ def regressor(eta_d, eta_d_dot, eta_d_ddot):
                      [0.0, 0.0, a2, a3, 0.0, 0.0, 0.0, b2, b3]])
 
 
+def _wrap(angle):
+    """Wrap a yaw error to [-pi, pi): headings that differ by full turns are the same."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     """
     Return the time derivative of alpha, eq. (15), shape (3,).
@@ -115,7 +120,8 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     J = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     S = np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
     K1 = np.diag(k1)
-    z1 = np.asarray(eta) - eta_d
+    z1 = np.asarray(eta, dtype=float) - eta_d
+    z1[2] = _wrap(z1[2])
     eta_dot = J @ nu
     return (-S @ J.T @ eta_d_dot + S @ J.T @ K1 @ z1 + J.T @ eta_d_ddot
             - J.T @ K1 @ eta_dot + J.T @ K1 @ eta_d_dot)
@@ -271,7 +277,8 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     """
     psi = float(eta[2])
     c, s = math.cos(psi), math.sin(psi)
-    z1x, z1y, z1r = float(eta[0] - eta_d[0]), float(eta[1] - eta_d[1]), psi - float(eta_d[2])
+    z1x, z1y = float(eta[0] - eta_d[0]), float(eta[1] - eta_d[1])
+    z1r = _wrap(psi - float(eta_d[2]))
     k1 = gains.k1
     # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
     px = eta_d_dot[0] - k1[0] * z1x

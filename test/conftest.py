@@ -1,9 +1,18 @@
-"""Shared fixtures: the paper's scenario from config/paper.yaml."""
+"""
+Shared fixtures: the paper's scenario, and a fresh ROS context per test.
+
+DDS traffic crosses processes on one machine, so the suite picks its own domain id
+(from its process id) and keeps discovery on localhost before rclpy is first used:
+parallel runs never see each other.
+"""
 
 import os
 
-from marine_dp.simulation import Scenario
-import pytest
+os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 200)
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+from marine_dp.simulation import Scenario  # noqa: E402 (after the environment is set)
+import pytest  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')
 
@@ -18,3 +27,14 @@ def paper_config():
 def paper():
     """Return the Section 5 scenario (h = 5)."""
     return Scenario.from_file(CONFIG)
+
+
+@pytest.fixture
+def ros_context():
+    """Yield a fresh, initialised rclpy Context; shut it down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

@@ -9,7 +9,8 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
-EXECUTABLES = ('reproduce_paper', 'benchmark')
+EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'reproduce_paper',
+               'benchmark')
 
 
 def colcon():
@@ -65,3 +66,47 @@ def test_installed_executable_runs_with_the_installed_config(workspace, tmp_path
     import json
     setup = json.loads((tmp_path / 't.json').read_text())['setup']
     assert setup['config'].startswith(str(workspace / 'install'))
+
+
+def run_installed(ws, exe, *args, seconds=None, timeout=60):
+    """Start an installed executable; after ``seconds`` send SIGINT; return (rc, output)."""
+    import signal
+    path = ws / 'install' / 'marine_dp' / 'lib' / 'marine_dp' / exe
+    proc = subprocess.Popen([str(path), *args], env=installed_env(ws), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    if seconds is not None:
+        try:
+            out, _ = proc.communicate(timeout=seconds)
+            return proc.returncode, out  # it ended by itself
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=timeout)
+    return proc.returncode, out
+
+
+@pytest.mark.parametrize('exe', ['vessel_sim', 'trajectory', 'dp_controller'])
+def test_installed_nodes_run_with_the_installed_params_file(workspace, exe):
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    rc, out = run_installed(workspace, exe, '--ros-args', '--params-file', str(config),
+                            seconds=3.0)
+    assert rc == 0, out
+    assert 'refusing' not in out and 'Traceback' not in out, out
+
+
+def test_installed_node_refuses_a_bad_params_file_with_the_reason(workspace, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('dp_controller:\n  ros__parameters:\n    k2: [1.0, 2.0, 0.0, 2.0, 1.0, '
+                   '0.0, 0.0, 0.0, 1.0]\n')
+    rc, out = run_installed(workspace, 'dp_controller', '--ros-args', '--params-file',
+                            str(bad), timeout=60)
+    assert rc == 2, out
+    assert 'k2: must be positive definite' in out, out
+
+
+def test_installed_demo_runs_the_lockstep_loop_to_its_end(workspace, tmp_path):
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    rc, out = run_installed(
+        workspace, 'dp_demo', '--ros-args', '--params-file', str(config),
+        '-p', 'time_mode:=lockstep', '-p', 'vessel_sim:duration:=0.5', timeout=120)
+    assert rc == 0, out
+    assert 'simulated 0.5 s: done' in out, out

@@ -225,3 +225,14 @@ def test_bad_gains_name_the_key(change, key, words):
 def test_harmonics_zero_keeps_the_mean_term():
     g = Gains(**{**GOOD, 'harmonics': 0})
     assert g.psi_all.size == 3 and fourier_basis(np.ones(3), g.ell).size == 3
+
+
+def test_yaw_error_is_wrapped_so_full_turns_do_not_matter(paper):
+    g = paper.controller().gains
+    ref = paper.reference(3.0)
+    eta, nu = np.array([1.0, -0.5, 0.2]), np.array([0.1, 0.0, 0.05])
+    a = evaluate_law(eta, nu, *ref, np.zeros(9), np.zeros((33, 3)), g)
+    b = evaluate_law(eta + [0.0, 0.0, 4 * math.pi], nu, *ref, np.zeros(9), np.zeros((33, 3)), g)
+    np.testing.assert_allclose(a.z1, b.z1, atol=1e-12)
+    np.testing.assert_allclose(a.tau_feedback, b.tau_feedback, atol=1e-9)
+    assert -math.pi <= a.z1[2] < math.pi

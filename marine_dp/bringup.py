@@ -1,0 +1,159 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``vessel_sim``, ``trajectory`` and ``dp_controller`` in one process, one executor.
+
+``ros2 run marine_dp dp_demo [--executor events|single|multi] --ros-args --params-file
+<yaml>`` brings the loop up; with ``vessel_sim.duration`` set it exits when the
+simulation is done.  The default executor is rclpy's EventsExecutor: the benchmark
+measures all three on the lockstep loop (see README).
+"""
+
+import argparse
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from marine_dp.config import ConfigError, load_params_file
+from marine_dp.dp_controller_node import DpControllerNode
+from marine_dp.trajectory_node import TrajectoryNode
+from marine_dp.vessel_sim_node import VesselSimNode
+
+NODE_CLASSES = (VesselSimNode, TrajectoryNode, DpControllerNode)
+
+
+def make_executor(kind, context=None):
+    """Return an executor: 'events' (rclpy.experimental.EventsExecutor), 'single', 'multi'."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        return SingleThreadedExecutor(context=context)
+    if kind == 'multi':
+        return MultiThreadedExecutor(num_threads=2, context=context)
+    raise ValueError(f'executor: {kind!r} is not one of events, single, multi')
+
+
+def parameter_overrides(values):
+    """Turn ``{dotted_name: value}`` (from a params file) into rclpy Parameters."""
+    out = []
+    for name, value in values.items():
+        if isinstance(value, (list, tuple)) and value and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            value = [float(v) for v in value]
+        out.append(Parameter(name, value=value))
+    return out
+
+
+def build_nodes(params_file=None, overrides=None, context=None, classes=NODE_CLASSES):
+    """
+    Create the nodes with a params file's sections and ``{node: {name: value}}`` overrides.
+
+    Raises
+    ------
+    ConfigError
+        If a node refuses its parameters (the nodes built so far are destroyed).
+
+    """
+    sections = load_params_file(params_file) if params_file else {}
+    nodes = []
+    try:
+        for cls in classes:
+            values = {**sections.get(cls.NAME, {}), **(overrides or {}).get(cls.NAME, {})}
+            nodes.append(cls(context=context, parameter_overrides=parameter_overrides(values)))
+    except ConfigError:
+        for n in nodes:
+            n.destroy_node()
+        raise
+    return nodes
+
+
+def spin_until(executor, condition, timeout_s, step_s=0.1):
+    """Spin ``executor`` until ``condition()`` holds or ``timeout_s`` wall seconds pass."""
+    end = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > end:
+            return False
+        executor.spin_once(timeout_sec=step_s)
+    return True
+
+
+def lockstep_overrides(duration, overrides=None):
+    """Return overrides that put the three nodes in lockstep for ``duration`` simulated s."""
+    names = ('vessel_sim', 'trajectory', 'dp_controller')
+    out = {name: {'time_mode': 'lockstep'} for name in names}
+    out['vessel_sim']['duration'] = float(duration)
+    for node, values in (overrides or {}).items():
+        out.setdefault(node, {}).update(values)
+    return out
+
+
+def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
+             until=None, timeout_s=600.0):
+    """
+    Bring the three nodes up in ``context``, spin until ``until()`` or the sim is done.
+
+    Returns ``(nodes, finished)``; the caller destroys the nodes.
+    """
+    nodes = build_nodes(params_file, overrides, context=context)
+    ex = make_executor(executor, context)
+    for n in list(nodes) + list(extra_nodes):
+        ex.add_node(n)
+    sim = nodes[0]
+    try:
+        finished = spin_until(ex, until or (lambda: sim.done), timeout_s, step_s=0.05)
+    finally:
+        ex.shutdown()
+    return nodes, finished
+
+
+def main(args=None):
+    """Run the three nodes in one process."""
+    argv = sys.argv if args is None else args
+    parser = argparse.ArgumentParser(description='vessel_sim, trajectory and dp_controller '
+                                                 'in one process')
+    parser.add_argument('--executor', choices=('events', 'single', 'multi'), default='events')
+    cli = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    nodes, executor = [], None
+    try:
+        try:
+            nodes = build_nodes()
+        except ConfigError as exc:
+            print(f'[dp_demo] refusing to start: {exc}', flush=True)
+            return 2
+        executor = make_executor(cli.executor)
+        for n in nodes:
+            executor.add_node(n)
+        sim = nodes[0]
+        while rclpy.ok() and not sim.done:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

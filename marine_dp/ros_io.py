@@ -1,0 +1,431 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the nodes share: messages to and from the core, input checks, parameters.
+
+Every conversion between the model's frames (NED world, FRD body) and the wire goes
+through :mod:`marine_dp.kinematics`; this module only packs and unpacks messages.
+Times are integer nanoseconds, so that lockstep stamps are exact.
+"""
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Transform, Twist, WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from marine_dp import kinematics as kin
+from marine_dp.config import ConfigError, SCHEMAS, validate
+
+#: Reliable, deep enough that a burst is never dropped by the history.
+STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+
+#: How far a quaternion's norm may be from 1 before the message is refused.
+QUATERNION_TOLERANCE = 1e-3
+
+# Topic names, relative so that a namespace or a remap moves them.
+ODOM_TOPIC = 'odom'
+REFERENCE_TOPIC = 'reference'
+WRENCH_TOPIC = 'wrench'
+DISTURBANCE_TOPIC = 'disturbance'
+
+
+class InputError(ValueError):
+    """A message that must be dropped; ``reason`` is a short key for the counters."""
+
+    def __init__(self, reason, detail):
+        super().__init__(f'{reason}: {detail}')
+        self.reason = reason
+
+
+# --- time --------------------------------------------------------------------------------
+
+def stamp_to_ns(stamp):
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns):
+    """Return integer nanoseconds as builtin_interfaces/Time."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def seconds_to_ns(seconds):
+    """Round seconds to integer nanoseconds."""
+    return int(round(seconds * 1e9))
+
+
+# --- frames ------------------------------------------------------------------------------
+
+class Frames:
+    """Wire convention and frame ids of a node (from its validated parameters)."""
+
+    def __init__(self, params):
+        self.convention = params['frame_convention']
+        world, body = kin.frame_ids(self.convention)
+        self.world = params['world_frame_id'] or world
+        self.body = params['body_frame_id'] or body
+
+    def check(self, what, got, want):
+        """Raise InputError('frame') if frame id ``got`` is not ``want``."""
+        if got != want:
+            raise InputError('frame', f'{what} is {got!r}, expected {want!r}')
+
+
+def _finite(values, what):
+    for v in values:
+        if not math.isfinite(v):
+            raise InputError('non_finite', f'{what} holds {v}')
+
+
+def _yaw(q, what):
+    _finite((q.x, q.y, q.z, q.w), what)
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+        raise InputError('quaternion', f'{what} has norm {norm:.6g}, not 1')
+    return kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
+
+
+def _set_quaternion(q, yaw):
+    q.x, q.y, q.z, q.w = kin.quaternion_from_yaw(yaw)
+
+
+# --- odometry ----------------------------------------------------------------------------
+
+def odometry_msg(eta, nu, stamp_ns, frames):
+    """
+    Pack a model state (NED pose, FRD velocity) as nav_msgs/Odometry on the wire.
+
+    The pose is in ``frames.world``, the twist in ``frames.body`` (child frame), as
+    nav_msgs/Odometry defines.
+    """
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frames.world
+    msg.child_frame_id = frames.body
+    pose = kin.pose_to_wire(eta, frames.convention)
+    twist = kin.body_to_wire(nu, frames.convention)
+    p = msg.pose.pose
+    p.position.x, p.position.y = float(pose[0]), float(pose[1])
+    _set_quaternion(p.orientation, float(pose[2]))
+    t = msg.twist.twist
+    t.linear.x, t.linear.y, t.angular.z = float(twist[0]), float(twist[1]), float(twist[2])
+    return msg
+
+
+def state_from_odometry(msg, frames):
+    """
+    Unpack nav_msgs/Odometry into the model's ``(eta, nu)`` (NED, FRD).
+
+    Raises
+    ------
+    InputError
+        'frame' (wrong frame id), 'non_finite' (NaN or Inf anywhere used), or
+        'quaternion' (orientation not of unit length).
+
+    """
+    frames.check('odometry header.frame_id', msg.header.frame_id, frames.world)
+    frames.check('odometry child_frame_id', msg.child_frame_id, frames.body)
+    p, t = msg.pose.pose, msg.twist.twist
+    _finite((p.position.x, p.position.y, p.position.z), 'odometry position')
+    _finite((t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z),
+            'odometry twist')
+    yaw = _yaw(p.orientation, 'odometry orientation')
+    eta = kin.pose_from_wire((p.position.x, p.position.y, yaw), frames.convention)
+    nu = kin.body_from_wire((t.linear.x, t.linear.y, t.angular.z), frames.convention)
+    return eta, nu
+
+
+# --- reference ---------------------------------------------------------------------------
+
+def reference_msg(reference, stamp_ns, frames, joint='vessel'):
+    """
+    Pack ``(eta_d, eta_d_dot, eta_d_ddot)`` (NED) as a one-point MultiDOFJointTrajectory.
+
+    The point's transform is the desired pose in ``frames.world``; its velocity and
+    acceleration are the world-frame first and second time derivatives (``linear.x/y``
+    and ``angular.z``), analytic; ``time_from_start`` is zero: the point holds at the
+    header stamp.
+    """
+    eta_d, d1, d2 = reference
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frames.world
+    msg.joint_names = [joint]
+    point = MultiDOFJointTrajectoryPoint()
+    pose = kin.pose_to_wire(eta_d, frames.convention)
+    tf = Transform()
+    tf.translation.x, tf.translation.y = float(pose[0]), float(pose[1])
+    _set_quaternion(tf.rotation, float(pose[2]))
+    vel, acc = Twist(), Twist()
+    for twist, rate in ((vel, d1), (acc, d2)):
+        r = kin.rate_to_wire(rate, frames.convention)
+        twist.linear.x, twist.linear.y, twist.angular.z = float(r[0]), float(r[1]), float(r[2])
+    point.transforms = [tf]
+    point.velocities = [vel]
+    point.accelerations = [acc]
+    msg.points = [point]
+    return msg
+
+
+def reference_from_msg(msg, frames):
+    """
+    Unpack a one-point MultiDOFJointTrajectory into ``(eta_d, eta_d_dot, eta_d_ddot)``.
+
+    Raises
+    ------
+    InputError
+        'frame', 'non_finite', 'quaternion', or 'shape' (not one point with a transform,
+        a velocity and an acceleration).
+
+    """
+    frames.check('reference header.frame_id', msg.header.frame_id, frames.world)
+    if (len(msg.points) != 1 or len(msg.points[0].transforms) != 1
+            or len(msg.points[0].velocities) != 1 or len(msg.points[0].accelerations) != 1):
+        raise InputError('shape', 'reference must be one point with one transform, velocity '
+                                  'and acceleration')
+    point = msg.points[0]
+    tf = point.transforms[0]
+    _finite((tf.translation.x, tf.translation.y, tf.translation.z), 'reference translation')
+    yaw = _yaw(tf.rotation, 'reference rotation')
+    eta_d = kin.pose_from_wire((tf.translation.x, tf.translation.y, yaw), frames.convention)
+    rates = []
+    pairs = ((point.velocities[0], 'velocity'), (point.accelerations[0], 'acceleration'))
+    for twist, what in pairs:
+        values = (twist.linear.x, twist.linear.y, twist.angular.z)
+        _finite(values, f'reference {what}')
+        rates.append(kin.rate_from_wire(values, frames.convention))
+    return eta_d, rates[0], rates[1]
+
+
+def extrapolate(reference, dt):
+    """Second-order Taylor step of a reference by ``dt`` seconds (its acceleration held)."""
+    eta_d, d1, d2 = reference
+    return eta_d + d1 * dt + 0.5 * d2 * dt * dt, d1 + d2 * dt, d2
+
+
+# --- wrench ------------------------------------------------------------------------------
+
+def wrench_msg(tau, stamp_ns, frame_id, convention):
+    """Pack a body-frame (FRD) wrench as geometry_msgs/WrenchStamped on the wire."""
+    msg = WrenchStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame_id
+    w = kin.body_to_wire(tau, convention)
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = (float(w[0]), float(w[1]),
+                                                                   float(w[2]))
+    return msg
+
+
+def tau_from_wrench(msg, frames):
+    """
+    Unpack geometry_msgs/WrenchStamped into a body-frame (FRD) tau.
+
+    Raises
+    ------
+    InputError
+        'frame' or 'non_finite'.
+
+    """
+    frames.check('wrench header.frame_id', msg.header.frame_id, frames.body)
+    f, t = msg.wrench.force, msg.wrench.torque
+    _finite((f.x, f.y, f.z, t.x, t.y, t.z), 'wrench')
+    return kin.body_from_wire((f.x, f.y, t.z), frames.convention)
+
+
+# --- input bookkeeping -------------------------------------------------------------------
+
+class InputMonitor:
+    """Checks the stamps of one input topic and counts what was dropped, by reason."""
+
+    def __init__(self, node, topic):
+        self.node = node
+        self.topic = topic
+        self.dropped = {}
+        self.received = 0
+        self.last_stamp_ns = None
+
+    def drop(self, reason, detail):
+        """Count a dropped message and log it, throttled."""
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        self.node.get_logger().warning(f'{self.topic}: dropped a message ({reason}: {detail})',
+                                       throttle_duration_sec=1.0)
+
+    def accept_stamp(self, stamp_ns, allow_equal=False):
+        """Return True if the stamp does not go backwards; else count a drop."""
+        last = self.last_stamp_ns
+        if last is not None and (stamp_ns < last or (stamp_ns == last and not allow_equal)):
+            self.drop('stamp_backwards', f'stamp {stamp_ns} ns after {last} ns')
+            return False
+        self.last_stamp_ns = stamp_ns
+        self.received += 1
+        return True
+
+    def total_dropped(self):
+        """Return the number of dropped messages."""
+        return sum(self.dropped.values())
+
+    def key_values(self):
+        """Return diagnostics entries of this input."""
+        out = [KeyValue(key=f'{self.topic} received', value=str(self.received))]
+        for reason, n in sorted(self.dropped.items()):
+            out.append(KeyValue(key=f'{self.topic} dropped ({reason})', value=str(n)))
+        return out
+
+
+def diagnostic_array(node, stamp_ns, level, message, values):
+    """Build a DiagnosticArray with one status named after the node."""
+    status = DiagnosticStatus(level=level, name=f'marine_dp: {node.get_name()}',
+                              message=message, hardware_id=node.get_fully_qualified_name())
+    status.values = list(values)
+    arr = DiagnosticArray()
+    arr.header.stamp = ns_to_stamp(stamp_ns)
+    arr.status = [status]
+    return arr
+
+
+# --- parameters --------------------------------------------------------------------------
+
+def descriptor(p):
+    """Return the ParameterDescriptor of a schema Param."""
+    d = ParameterDescriptor(description=p.description, read_only=p.read_only,
+                            dynamic_typing=True)
+    notes = []
+    if p.lengths:
+        notes.append('entries: ' + ' or '.join(str(n) for n in p.lengths))
+    if p.positive:
+        notes.append('> 0')
+    if p.low is not None:
+        notes.append(f'>= {p.low}')
+    if p.high is not None:
+        notes.append(f'<= {p.high}')
+    if p.choices:
+        notes.append('one of ' + ', '.join(p.choices))
+    d.additional_constraints = '; '.join(notes)
+    lo = p.low if p.low is not None else (0.0 if p.positive else None)
+    if p.kind == 'double' and lo is not None:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(lo), to_value=float(p.high) if p.high is not None else 1e300,
+            step=0.0)]
+    elif p.kind == 'integer' and lo is not None and p.high is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(p.high), step=1)]
+    return d
+
+
+def declare_schema(node, schema):
+    """
+    Declare every parameter of ``SCHEMAS[schema]`` on ``node``; return them validated.
+
+    Raises
+    ------
+    ConfigError
+        If a value given at start (a params file, ``-p``, parameter_overrides) is bad.
+
+    """
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    values = {}
+    for p in SCHEMAS[schema]:
+        try:
+            values[p.name] = node.declare_parameter(p.name, p.default, descriptor(p)).value
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ConfigError(p.name, f'refused by rclpy ({exc})') from None
+    return validate(schema, values)
+
+
+class ParameterGuard:
+    """
+    Validate run-time parameter changes against the schema and a deeper check.
+
+    ``check(merged_values)`` builds whatever the node would build from the new values
+    (gains, a reference, ...) and raises ConfigError if that fails; ``apply(merged,
+    built)`` is called after the change is accepted.  An invalid change is refused with
+    the reason and leaves the node untouched.
+    """
+
+    def __init__(self, node, schema, values, check, apply):
+        self.node, self.schema, self.values = node, schema, values
+        self._check, self._apply = check, apply
+        self._pending = None
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_post_set)
+
+    def _on_set(self, params):
+        merged = dict(self.values)
+        names = {p.name for p in SCHEMAS[self.schema]}
+        for param in params:
+            if param.name not in names:
+                continue  # use_sim_time and the like: rclpy's own
+            merged[param.name] = param.value
+        try:
+            merged = validate(self.schema, merged)
+            built = self._check(merged)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending = (merged, built)
+        return SetParametersResult(successful=True)
+
+    def _on_post_set(self, params):
+        if self._pending is None:
+            return
+        merged, built = self._pending
+        self._pending = None
+        self.values.clear()
+        self.values.update(merged)
+        self._apply(merged, built)
+
+
+def duration_s(seconds):
+    """Return an rclpy Duration of ``seconds``."""
+    return Duration(nanoseconds=seconds_to_ns(seconds))
+
+
+def finite(vec):
+    """Return True if every entry is finite."""
+    return bool(np.all(np.isfinite(vec)))
+
+
+def run_node(node_class, args=None):
+    """
+    Run one node the Jazzy way; return the process exit code.
+
+    A bad parameter at start stops the node with the reason and exit code 2.
+    """
+    import rclpy
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = node_class()
+        except ConfigError as exc:
+            print(f'[{node_class.NAME}] refusing to start: {exc}', flush=True)
+            return 2
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,206 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``vessel_sim`` node: the 3-DOF model integrated with RK4, the wrench held.
+
+Publishes ``odom`` (nav_msgs/Odometry), ``disturbance`` (the true d(t) it applies,
+geometry_msgs/WrenchStamped) and, in lockstep, ``/clock``; subscribes to ``wrench``.
+
+* realtime: a timer on the node clock advances the plant by ``step_period`` and
+  publishes; the last wrench is held (zero-order hold) until a new one arrives.
+* lockstep: the node is the clock.  It publishes the state of step k stamped
+  ``t_k = k * step_period`` and advances to step k+1 only when the wrench stamped
+  ``t_k`` has arrived.  If none comes within ``lockstep_resend_timeout`` wall seconds
+  it sends the same state again (liveness only: a repeat is identical).
+"""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from marine_dp import ros_io
+from marine_dp.config import ConfigError
+from marine_dp.model import make_disturbance, VesselParameters, VesselSimulator
+
+
+def build_simulator(p):
+    """Build the VesselSimulator of validated ``vessel_sim`` parameters."""
+    eta0 = list(p['initial_eta'])
+    if p['initial_yaw_unit'] == 'deg':
+        eta0[2] = math.radians(eta0[2])
+    disturbance = make_disturbance(p['disturbance.type'], p['disturbance.bias'],
+                                   p['disturbance.amplitude'], p['disturbance.frequency'],
+                                   p['disturbance.phase'])
+    return VesselSimulator(VesselParameters(p['mass_matrix'], p['damping_matrix']), eta0,
+                           p['initial_nu'], disturbance, p['integration_step'])
+
+
+class VesselSimNode(Node):
+    """Simulate the vessel and publish its state; see the module docstring."""
+
+    NAME = 'vessel_sim'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.params = ros_io.declare_schema(self, 'vessel_sim')
+        p = self.params
+        self.frames = ros_io.Frames(p)
+        self.sim = build_simulator(p)
+        self.period_ns = ros_io.seconds_to_ns(p['step_period'])
+        if self.period_ns <= 0:
+            raise ConfigError('step_period', 'rounds to zero nanoseconds')
+        self.lockstep = p['time_mode'] == 'lockstep'
+        self.end_ns = ros_io.seconds_to_ns(p['duration']) if p['duration'] > 0 else None
+        self.tau = np.zeros(3)
+        self.k = 0
+        self.done = False
+        self.wrench_monitor = ros_io.InputMonitor(self, ros_io.WRENCH_TOPIC)
+        self.last_wrench_ns = None
+        self.odom_pub = self.create_publisher(Odometry, ros_io.ODOM_TOPIC, ros_io.STREAM_QOS)
+        self.dist_pub = self.create_publisher(WrenchStamped, ros_io.DISTURBANCE_TOPIC,
+                                              ros_io.STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.clock_pub = None
+        if self.lockstep and p['publish_clock']:
+            self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
+        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
+                                 ros_io.STREAM_QOS)
+        self.diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:
+            self.started = False
+            self.sent_wall_ns = None
+            self.create_timer(0.01, self.lockstep_watchdog, clock=self._wall)
+        else:
+            self.start_ns = self.get_clock().now().nanoseconds
+            self.create_timer(p['step_period'], self.realtime_tick)
+        ros_io.ParameterGuard(self, 'vessel_sim', self.params, lambda merged: None,
+                              lambda merged, built: None)
+
+    # --- state out ---------------------------------------------------------------------
+
+    def stamp_ns(self):
+        """Stamp of the current step: ``k * step_period`` (lockstep) or the node clock."""
+        if self.lockstep:
+            return self.k * self.period_ns
+        return self.get_clock().now().nanoseconds
+
+    def publish_state(self, stamp_ns):
+        """Publish /clock (lockstep), the disturbance and the odometry of the current step."""
+        if self.clock_pub is not None:
+            self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(stamp_ns)))
+        d = self.sim.disturbance(self.sim.t)
+        self.dist_pub.publish(ros_io.wrench_msg(d, stamp_ns, self.frames.body,
+                                                self.frames.convention))
+        self.odom_pub.publish(ros_io.odometry_msg(self.sim.eta, self.sim.nu, stamp_ns,
+                                                  self.frames))
+        if self.k % self.diag_every == 0:
+            self.publish_diagnostics(stamp_ns)
+
+    def publish_diagnostics(self, stamp_ns):
+        """Publish the node's status on /diagnostics."""
+        level, message = DiagnosticStatus.OK, 'simulating'
+        if self.wrench_monitor.total_dropped():
+            level, message = DiagnosticStatus.WARN, 'dropped wrench messages'
+        values = self.wrench_monitor.key_values() + [
+            ros_io.KeyValue(key='sim time (s)', value=f'{self.sim.t:.6f}'),
+            ros_io.KeyValue(key='steps', value=str(self.k))]
+        self.diag_pub.publish(ros_io.diagnostic_array(self, stamp_ns, level, message, values))
+
+    # --- wrench in ---------------------------------------------------------------------
+
+    def on_wrench(self, msg):
+        """Take a wrench command; in lockstep, the answer that advances the simulation."""
+        stamp = ros_io.stamp_to_ns(msg.header.stamp)
+        try:
+            tau = ros_io.tau_from_wrench(msg, self.frames)
+        except ros_io.InputError as exc:
+            self.wrench_monitor.drop(exc.reason, str(exc))
+            return
+        if self.lockstep:
+            if not self.started or self.done or stamp != self.stamp_ns():
+                return  # an answer to a step already taken (after a resend): ignore
+            self.wrench_monitor.accept_stamp(stamp)
+            self.tau = tau
+            self.advance()
+            return
+        if self.wrench_monitor.accept_stamp(stamp, allow_equal=True):
+            self.tau = tau
+
+    def advance(self):
+        """Integrate one step with the held wrench and publish the new state."""
+        self.sim.t = self.k * self.sim_period()
+        self.sim.advance(self.tau, self.sim_period())
+        self.k += 1
+        stamp = self.stamp_ns()
+        if self.end_ns is not None and stamp >= self.end_ns:
+            self.done = True
+            self.get_logger().info(f'simulated {self.params["duration"]} s: done')
+            return
+        self.publish_state(stamp)
+        self.sent_wall_ns = self._wall.now().nanoseconds
+
+    def sim_period(self):
+        """Return the simulated seconds per step."""
+        return self.params['step_period']
+
+    # --- drivers -----------------------------------------------------------------------
+
+    def lockstep_watchdog(self):
+        """Start when the loop is connected; resend the current state if no answer came."""
+        if self.done:
+            return
+        now = self._wall.now().nanoseconds
+        if not self.started:
+            if (self.odom_pub.get_subscription_count() == 0
+                    or self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) == 0):
+                return
+            self.started = True
+            self.publish_state(self.stamp_ns())
+            self.sent_wall_ns = now
+            return
+        timeout = ros_io.seconds_to_ns(self.params['lockstep_resend_timeout'])
+        if now - self.sent_wall_ns > timeout:
+            self.get_logger().warning(f'no wrench for step {self.k} within the resend '
+                                      'timeout: sending the state again',
+                                      throttle_duration_sec=5.0)
+            self.publish_state(self.stamp_ns())
+            self.sent_wall_ns = now
+
+    def realtime_tick(self):
+        """Advance one step_period of simulated time and publish (realtime mode)."""
+        if self.done:
+            return
+        self.sim.advance(self.tau, self.sim_period())
+        self.k += 1
+        if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
+            self.done = True
+            return
+        self.publish_state(self.stamp_ns())
+
+
+def main(args=None):
+    """Run the vessel_sim node."""
+    return ros_io.run_node(VesselSimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

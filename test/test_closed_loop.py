@@ -1,0 +1,89 @@
+"""The three nodes closed-loop in one process over real DDS, lockstep and realtime."""
+
+from geometry_msgs.msg import WrenchStamped
+from marine_dp import ros_io
+from marine_dp.bringup import lockstep_overrides, run_loop
+from marine_dp.simulation import metrics, SampledLoop, Scenario
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.context import Context
+
+ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
+
+
+def lockstep_run(paper_config, duration, executor='events', overrides=None):
+    """Run the loop in a fresh context; return the wrench sequence (stamp_ns, tau FRD)."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    got = []
+    listener = rclpy.create_node('listener', context=ctx)
+    listener.create_subscription(
+        WrenchStamped, 'wrench',
+        lambda m: got.append((ros_io.stamp_to_ns(m.header.stamp),
+                              ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
+    try:
+        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
+                                   executor, [listener], timeout_s=300)
+        assert finished
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        listener.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return got
+
+
+def test_lockstep_is_deterministic_and_equals_the_offline_loop(paper_config, paper):
+    duration = 3.0
+    first = lockstep_run(paper_config, duration)
+    second = lockstep_run(paper_config, duration, executor='single')
+    assert len(first) == 3000
+    stamps = [s for s, _ in first]
+    assert stamps == [k * 1_000_000 for k in range(3000)]
+    # Bit for bit on a repeat, even with another executor.
+    assert all(np.array_equal(a[1], b[1]) and a[0] == b[0] for a, b in zip(first, second))
+    # The offline sampled loop of the same configuration, to 1e-9.
+    loop = SampledLoop(paper)
+    trace = loop.run(duration)
+    wrenches = np.array([tau for _, tau in first])
+    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+    # And it tracks: the same metrics as offline, the error well down from its start.
+    m = metrics(trace)
+    assert abs(trace.z1[-1]).max() < 0.1 * abs(trace.z1[0]).max()
+    assert m['x']['max_z1'] > 1.0  # the overshoot of Table 1 is there
+
+
+def test_lockstep_with_h0_matches_offline_too(paper_config, paper):
+    got = lockstep_run(paper_config, 0.5, overrides={'dp_controller': {'harmonics': 0}})
+    sc = Scenario({**paper.sections,
+                   'dp_controller': {**paper.controller_params, 'harmonics': 0}})
+    trace = SampledLoop(sc).run(0.5)
+    np.testing.assert_allclose(np.array([t for _, t in got]), trace.tau, rtol=0, atol=1e-9)
+
+
+def test_realtime_loop_tracks_for_a_few_seconds(paper_config):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    odom = []
+    listener = rclpy.create_node('listener', context=ctx)
+    listener.create_subscription(Odometry, 'odom', odom.append, ros_io.STREAM_QOS)
+    try:
+        # 100 Hz control and simulation in real time, for 4 s of wall clock.
+        overrides = {'vessel_sim': {'step_period': 0.01, 'duration': 4.0},
+                     'trajectory': {'publish_period': 0.01},
+                     'dp_controller': {'control_period': 0.01}}
+        nodes, finished = run_loop(ctx, paper_config, overrides, 'events', [listener],
+                                   timeout_s=30)
+        sim, traj, ctl = nodes
+        assert finished and len(odom) > 200
+        assert ctl.steps > 200
+        assert ctl.odom_monitor.total_dropped() == 0
+        z1 = ctl.controller.last.z1
+        # From |z1(0)| = sqrt(3) to well below it after 4 s of real time.
+        assert np.linalg.norm(z1) < 0.3, z1
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        listener.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,384 @@
+"""Each node on its own, against a test node that publishes and listens, over real DDS."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from marine_dp import kinematics as kin
+from marine_dp import ros_io
+from marine_dp.bringup import make_executor, parameter_overrides, spin_until
+from marine_dp.config import ConfigError, load_params_file
+from marine_dp.dp_controller_node import DpControllerNode
+from marine_dp.simulation import Scenario
+from marine_dp.trajectory_node import TrajectoryNode
+from marine_dp.vessel_sim_node import build_simulator, VesselSimNode
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
+NED = ros_io.Frames({'frame_convention': 'ned', 'world_frame_id': '', 'body_frame_id': ''})
+
+
+class Harness:
+    """A test node in the test's context, an executor, and what it heard."""
+
+    def __init__(self, context, *nodes):
+        self.node = rclpy.create_node('harness', context=context)
+        self.executor = make_executor('single', context)
+        self.nodes = list(nodes)
+        for n in self.nodes + [self.node]:
+            self.executor.add_node(n)
+        self.heard = {}
+
+    def listen(self, msg_type, topic):
+        self.heard[topic] = []
+        self.node.create_subscription(msg_type, topic, self.heard[topic].append,
+                                      ros_io.STREAM_QOS)
+
+    def publisher(self, msg_type, topic):
+        return self.node.create_publisher(msg_type, topic, ros_io.STREAM_QOS)
+
+    def spin_until(self, condition, timeout=10.0):
+        return spin_until(self.executor, condition, timeout, step_s=0.01)
+
+    def wait_matched(self, pub, count=1):
+        assert self.spin_until(lambda: pub.get_subscription_count() >= count)
+
+    def close(self):
+        self.executor.shutdown()
+        for n in self.nodes + [self.node]:
+            n.destroy_node()
+
+
+def node_overrides(paper_config, name, **changes):
+    values = {**load_params_file(paper_config)[name], **changes}
+    return parameter_overrides(values)
+
+
+@pytest.fixture
+def harness_factory(ros_context):
+    made = []
+
+    def make(*nodes):
+        h = Harness(ros_context, *nodes)
+        made.append(h)
+        return h
+    yield make
+    for h in made:
+        h.close()
+
+
+# --- vessel_sim ----------------------------------------------------------------------------
+
+def test_vessel_sim_lockstep_waits_for_the_answer_and_integrates_like_the_core(
+        ros_context, paper_config, harness_factory):
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', time_mode='lockstep'))
+    h = harness_factory(sim)
+    h.listen(Odometry, 'odom')
+    h.listen(ClockMsg, '/clock')
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    assert h.spin_until(lambda: len(h.heard['odom']) == 1)
+    first = h.heard['odom'][0]
+    assert ros_io.stamp_to_ns(first.header.stamp) == 0
+    assert (first.header.frame_id, first.child_frame_id) == ('odom', 'base_link')
+    eta, nu = ros_io.state_from_odometry(first, ENU)
+    np.testing.assert_allclose(eta, [1.0, -1.0, 1.0], atol=1e-12)
+    # ENU on the wire: x is east (-1), y is north (1), yaw = pi/2 - 1.
+    assert first.pose.pose.position.x == -1.0 and first.pose.pose.position.y == 1.0
+    # Nothing advances without the answer.
+    h.spin_until(lambda: False, timeout=0.2)
+    assert len(h.heard['odom']) == 1
+    tau = np.array([0.5, -0.2, 0.1])
+    wrench.publish(ros_io.wrench_msg(tau, 0, 'base_link', 'enu'))
+    assert h.spin_until(lambda: len(h.heard['odom']) == 2 and len(h.heard['/clock']) == 2)
+    second = h.heard['odom'][1]
+    assert ros_io.stamp_to_ns(second.header.stamp) == 1_000_000
+    assert ros_io.stamp_to_ns(h.heard['/clock'][-1].clock) == 1_000_000
+    core = build_simulator(sim.params)
+    core.advance(tau, 0.001)
+    eta2, nu2 = ros_io.state_from_odometry(second, ENU)
+    np.testing.assert_allclose(eta2, core.eta, atol=1e-12)
+    np.testing.assert_allclose(nu2, core.nu, atol=1e-12)
+
+
+def test_vessel_sim_drops_bad_wrenches(ros_context, paper_config, harness_factory):
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', time_mode='lockstep'))
+    h = harness_factory(sim)
+    h.listen(Odometry, 'odom')
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    assert h.spin_until(lambda: len(h.heard['odom']) == 1)
+    wrench.publish(ros_io.wrench_msg([float('nan'), 0.0, 0.0], 0, 'base_link', 'enu'))
+    wrench.publish(ros_io.wrench_msg([1.0, 0.0, 0.0], 0, 'base_link_frd', 'enu'))
+    assert h.spin_until(lambda: sum(sim.wrench_monitor.dropped.values()) == 2)
+    assert sim.wrench_monitor.dropped == {'non_finite': 1, 'frame': 1}
+    assert sim.k == 0 and np.all(np.isfinite(sim.sim.x))
+
+
+def test_vessel_sim_realtime_publishes_on_its_timer(ros_context, paper_config,
+                                                    harness_factory):
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', step_period=0.01))
+    h = harness_factory(sim)
+    h.listen(Odometry, 'odom')
+    h.listen(WrenchStamped, 'disturbance')
+    assert h.spin_until(lambda: len(h.heard['odom']) >= 20)
+    stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in h.heard['odom']]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    d = h.heard['disturbance'][-1]
+    t = sim.sim.t
+    assert abs(d.wrench.force.x - math.sin(t)) < 0.05  # d(t) = sin t, FLU x = FRD x
+
+
+# --- trajectory ----------------------------------------------------------------------------
+
+def test_trajectory_lockstep_answers_the_clock_with_analytic_derivatives(
+        ros_context, paper_config, harness_factory, paper):
+    traj = TrajectoryNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'trajectory', time_mode='lockstep'))
+    h = harness_factory(traj)
+    h.listen(MultiDOFJointTrajectory, 'reference')
+    clock = h.publisher(ClockMsg, '/clock')
+    h.wait_matched(clock)
+    for ns in (0, 1_500_000_000, 7_250_000_000):
+        clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(ns)))
+    assert h.spin_until(lambda: len(h.heard['reference']) == 3)
+    for msg, ns in zip(h.heard['reference'], (0, 1_500_000_000, 7_250_000_000)):
+        assert ros_io.stamp_to_ns(msg.header.stamp) == ns
+        got = ros_io.reference_from_msg(msg, ENU)
+        want = paper.reference(ns * 1e-9)
+        np.testing.assert_allclose(got[0][:2], want[0][:2], atol=1e-12)
+        assert abs(kin.wrap_angle(got[0][2] - want[0][2])) < 1e-12
+        np.testing.assert_allclose(got[1], want[1], atol=1e-12)
+        np.testing.assert_allclose(got[2], want[2], atol=1e-12)
+
+
+def test_trajectory_parameters_change_at_run_time_or_are_refused(ros_context, paper_config):
+    traj = TrajectoryNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'trajectory', time_mode='lockstep'))
+    try:
+        bad = traj.set_parameters([Parameter('reference.type', value='lissajous')])[0]
+        assert not bad.successful and 'reference.type' in bad.reason
+        ok = traj.set_parameters([Parameter('reference.type', value='setpoint'),
+                                  Parameter('reference.setpoint', value=[2.0, 3.0, 0.5])])
+        assert all(r.successful for r in ok)
+        np.testing.assert_array_equal(traj.reference(4.0)[0], [2.0, 3.0, 0.5])
+    finally:
+        traj.destroy_node()
+
+
+# --- dp_controller -------------------------------------------------------------------------
+
+def controller_node(ctx, paper_config, **changes):
+    return DpControllerNode(context=ctx, parameter_overrides=node_overrides(
+        paper_config, 'dp_controller', **changes))
+
+
+def test_controller_lockstep_answers_each_stamp_like_the_core(
+        ros_context, paper_config, harness_factory, paper):
+    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    odom = h.publisher(Odometry, 'odom')
+    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
+    h.wait_matched(odom)
+    h.wait_matched(ref)
+    core = paper.controller()
+    eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
+    for k in range(3):
+        ns = k * 1_000_000
+        odom.publish(ros_io.odometry_msg(eta, nu, ns, ENU))
+        assert not h.spin_until(lambda: len(h.heard['wrench']) > k, timeout=0.1)  # waits
+        ref.publish(ros_io.reference_msg(paper.reference(ns * 1e-9), ns, ENU))
+        assert h.spin_until(lambda: len(h.heard['wrench']) == k + 1)
+        msg = h.heard['wrench'][k]
+        assert ros_io.stamp_to_ns(msg.header.stamp) == ns
+        want = core.step(0.001, eta, nu, paper.reference(ns * 1e-9))
+        np.testing.assert_allclose(ros_io.tau_from_wrench(msg, ENU), want, atol=1e-9)
+        eta = eta + 0.001 * np.array([0.1, 0.2, -0.3])
+    # A resent odometry of the last step gets the same wrench, not a second step.
+    steps = ctl.steps
+    odom.publish(ros_io.odometry_msg(eta - 0.001 * np.array([0.1, 0.2, -0.3]), nu, 2_000_000,
+                                     ENU))
+    assert h.spin_until(lambda: len(h.heard['wrench']) == 4)
+    assert ctl.steps == steps
+    assert h.heard['wrench'][3].wrench == h.heard['wrench'][2].wrench
+
+
+def test_controller_drops_and_counts_every_kind_of_bad_input(
+        ros_context, paper_config, harness_factory, paper):
+    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    odom = h.publisher(Odometry, 'odom')
+    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
+    h.wait_matched(odom)
+    h.wait_matched(ref)
+    eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
+    good = ros_io.odometry_msg(eta, nu, 5_000_000, ENU)
+    nan = ros_io.odometry_msg(eta, [float('nan'), 0.0, 0.0], 6_000_000, ENU)
+    inf = ros_io.odometry_msg([float('inf'), 0.0, 0.0], nu, 6_000_000, ENU)
+    quat = ros_io.odometry_msg(eta, nu, 6_000_000, ENU)
+    quat.pose.pose.orientation.w = 2.0
+    frame = ros_io.odometry_msg(eta, nu, 6_000_000, NED)
+    older = ros_io.odometry_msg(eta, nu, 4_000_000, ENU)
+    for m in (good, nan, inf, quat, frame, older):
+        odom.publish(m)
+    bad_ref = ros_io.reference_msg(paper.reference(0.005), 5_000_000, ENU)
+    bad_ref.points[0].accelerations[0].angular.z = float('nan')
+    ref.publish(bad_ref)
+    assert h.spin_until(lambda: ctl.odom_monitor.total_dropped() == 5
+                        and ctl.ref_monitor.total_dropped() == 1)
+    assert ctl.odom_monitor.dropped == {'non_finite': 2, 'quaternion': 1, 'frame': 1,
+                                        'stamp_backwards': 1}
+    assert ctl.ref_monitor.dropped == {'non_finite': 1}
+    # The bad reference did not produce a command; the good one does, finite.
+    assert h.heard['wrench'] == []
+    ref.publish(ros_io.reference_msg(paper.reference(0.005), 5_000_000, ENU))
+    assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
+    w = h.heard['wrench'][0].wrench
+    assert all(math.isfinite(v) for v in (w.force.x, w.force.y, w.torque.z))
+    # The counts reach /diagnostics.
+    arr = ros_io.diagnostic_array(ctl, 0, 0, '', ctl.odom_monitor.key_values())
+    keys = {kv.key: kv.value for kv in arr.status[0].values}
+    assert keys['odom dropped (quaternion)'] == '1'
+
+
+def test_controller_never_publishes_a_non_finite_wrench(
+        ros_context, paper_config, harness_factory, paper):
+    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    odom = h.publisher(Odometry, 'odom')
+    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
+    h.wait_matched(odom)
+    h.wait_matched(ref)
+    ctl.controller.theta_hat[:] = 1e308  # estimates blown up: tau overflows to inf
+    odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], [5.0, 5.0, 1.0], 0, ENU))
+    ref.publish(ros_io.reference_msg(paper.reference(3.0), 0, ENU))
+    assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
+    w = h.heard['wrench'][0].wrench
+    assert (w.force.x, w.force.y, w.torque.z) == (0.0, 0.0, 0.0)
+    assert ctl.suppressed == 1 and ctl.status[0] == DiagnosticStatus.ERROR
+    np.testing.assert_array_equal(ctl.controller.theta_hat, ctl.controller.theta0)
+
+
+def test_controller_realtime_timeouts_zero_wrench_and_recovery(
+        ros_context, paper_config, harness_factory, paper):
+    ctl = controller_node(ros_context, paper_config, control_period=0.01, input_timeout=0.2,
+                          diagnostics_period=0.05)
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    h.listen(DiagnosticArray, '/diagnostics')
+    odom = h.publisher(Odometry, 'odom')
+    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
+    clock = ctl.get_clock()
+
+    def levels():
+        return [s.level for a in h.heard['/diagnostics'] for s in a.status
+                if s.name == 'marine_dp: dp_controller']
+
+    # No odometry at all: zero wrench, ERROR.
+    assert h.spin_until(lambda: len(h.heard['wrench']) >= 3 and DiagnosticStatus.ERROR
+                        in levels())
+    assert all(m.wrench.force.x == 0.0 for m in h.heard['wrench'])
+    # Odometry but never a reference: hold the first pose (WARN), a real command.
+    eta = np.array([1.0, -1.0, 1.0])
+
+    def send_odom(e):
+        odom.publish(ros_io.odometry_msg(e, np.zeros(3), clock.now().nanoseconds, ENU))
+    send_odom(eta)
+    h.spin_until(lambda: False, timeout=0.05)
+    n = len(h.heard['wrench'])
+    for _ in range(10):
+        send_odom(eta + [0.5, 0.0, 0.0])  # pushed 0.5 m north of the held pose
+        h.spin_until(lambda: False, timeout=0.02)
+    assert ctl.status[0] == DiagnosticStatus.WARN and 'holding' in ctl.status[1]
+    assert h.heard['wrench'][-1].wrench.force.x < 0.0  # pushes back south
+    assert len(h.heard['wrench']) > n
+    # A reference arrives: tracking, OK.
+    for _ in range(10):
+        send_odom(eta)
+        ref.publish(ros_io.reference_msg(paper.reference(0.0), clock.now().nanoseconds, ENU))
+        h.spin_until(lambda: False, timeout=0.02)
+    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    # Inputs stop: after the timeout, zero wrench and ERROR; then recovery.
+    h.spin_until(lambda: False, timeout=0.4)
+    assert ctl.status[0] == DiagnosticStatus.ERROR and 'odometry' in ctl.status[1]
+    assert h.heard['wrench'][-1].wrench.force.x == 0.0
+    for _ in range(10):
+        send_odom(eta)
+        ref.publish(ros_io.reference_msg(paper.reference(0.0), clock.now().nanoseconds, ENU))
+        h.spin_until(lambda: False, timeout=0.02)
+    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('k2', [1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0], 'positive definite'),
+    ('k1', [1.0, -1.0, 1.0], 'positive'),
+    ('harmonics', -2, 'out of range'),
+    ('psi_l', [1.0, 1.0], '3 or 3\\*harmonics'),
+    ('discretisation.tau_uses', 'sometimes', 'not one of'),
+    ('gamma', [1.0] * 8 + [float('nan')], 'finite'),
+])
+def test_controller_refuses_to_start_with_a_bad_parameter(
+        ros_context, paper_config, name, value, words):
+    with pytest.raises(ConfigError, match=words) as info:
+        controller_node(ros_context, paper_config, **{name: value})
+    assert info.value.name == name
+
+
+def test_controller_refuses_bad_run_time_changes_and_keeps_running(ros_context, paper_config):
+    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
+    try:
+        K2 = ctl.controller.gains.K2.copy()
+        res = ctl.set_parameters([Parameter('k2', value=[1.0, 2.0, 0.0, 2.0, 1.0, 0.0,
+                                                         0.0, 0.0, 1.0])])[0]
+        assert not res.successful and res.reason.startswith('k2:')
+        np.testing.assert_array_equal(ctl.controller.gains.K2, K2)
+        assert ctl.get_parameter('k2').value == pytest.approx([6.0, 4.0, 4.5])
+        res = ctl.set_parameters([Parameter('harmonics', value=3)])[0]
+        assert not res.successful and 'read-only' in res.reason
+        res = ctl.set_parameters([Parameter('k2', value=[5.0, 5.0, 5.0])])[0]
+        assert res.successful
+        np.testing.assert_array_equal(ctl.controller.gains.K2, np.diag([5.0, 5.0, 5.0]))
+    finally:
+        ctl.destroy_node()
+
+
+def test_parameters_are_declared_with_descriptors(ros_context, paper_config):
+    ctl = controller_node(ros_context, paper_config)
+    try:
+        d = ctl.describe_parameters(['harmonics', 'k1', 'input_timeout'])
+        assert d[0].read_only and d[0].integer_range[0].from_value == 0
+        assert 'K1' in d[1].description and not d[1].read_only
+        assert d[2].floating_point_range[0].from_value == 0.0
+    finally:
+        ctl.destroy_node()
+
+
+def test_frames_ned_convention_round_trips_on_the_wire(paper):
+    eta, nu = np.array([3.0, -2.0, 0.4]), np.array([1.0, 0.2, -0.1])
+    for frames in (ENU, NED):
+        got = ros_io.state_from_odometry(ros_io.odometry_msg(eta, nu, 0, frames), frames)
+        np.testing.assert_allclose(got[0], eta, atol=1e-12)
+        np.testing.assert_allclose(got[1], nu, atol=1e-12)
+        tau = ros_io.tau_from_wrench(ros_io.wrench_msg(nu, 0, frames.body, frames.convention),
+                                     frames)
+        np.testing.assert_allclose(tau, nu)
+    msg = ros_io.odometry_msg(eta, nu, 0, NED)
+    assert (msg.header.frame_id, msg.child_frame_id) == ('odom_ned', 'base_link_frd')
+    with pytest.raises(ros_io.InputError) as info:
+        ros_io.state_from_odometry(msg, ENU)
+    assert info.value.reason == 'frame'
+
+
+def test_scenario_file_sections_match_the_node_schemas(paper_config):
+    # The params file is the one the nodes read: every section validates as its node.
+    Scenario.from_file(paper_config)
