@@ -47,7 +47,6 @@ setup(
     maintainer_email='marine-dp@example.com',
     description='Adaptive DP controller, Fossen-model simulator and MCAP recording for ROS 2',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'vessel_sim = marine_dp.vessel_sim_node:main',

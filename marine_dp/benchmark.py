@@ -28,7 +28,9 @@ Targets are reported, never asserted: the exit code is 0 whatever the figures.
 """
 
 import argparse
+import os
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -75,11 +77,173 @@ def verdict(ok):
     return 'meets target' if ok else 'MISSES target'
 
 
+# --- ROS figures (rclpy imported only here) -----------------------------------------------
+
+def _fresh_context():
+    import rclpy
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx)
+    return ctx
+
+
+def ping_pong_rate(kind, n=3000):
+    """
+    Round trips per second of a bare rclpy Odometry -> WrenchStamped ping-pong.
+
+    Two nodes in one process on one executor of ``kind``, the QoS of the package's
+    streams: the baseline of the lockstep loop.
+    """
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from marine_dp import ros_io
+    from marine_dp.bringup import make_executor, spin_until
+    ctx = _fresh_context()
+    ping = rclpy.create_node('bench_ping', context=ctx)
+    pong = rclpy.create_node('bench_pong', context=ctx)
+    qos = ros_io.STREAM_QOS
+    odom_pub = ping.create_publisher(Odometry, 'bench_odom', qos)
+    wrench_pub = pong.create_publisher(WrenchStamped, 'bench_wrench', qos)
+    count = [0]
+
+    def on_odom(msg):
+        answer = WrenchStamped()
+        answer.header = msg.header
+        answer.wrench.force.x = msg.twist.twist.linear.x
+        wrench_pub.publish(answer)
+
+    def on_wrench(msg):
+        count[0] += 1
+        if count[0] < n:
+            out = Odometry()
+            out.header.stamp = ros_io.ns_to_stamp(count[0])
+            odom_pub.publish(out)
+
+    pong.create_subscription(Odometry, 'bench_odom', on_odom, qos)
+    ping.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, qos)
+    ex = make_executor(kind, ctx)
+    ex.add_node(ping)
+    ex.add_node(pong)
+    spin_until(ex, lambda: odom_pub.get_subscription_count() and
+               wrench_pub.get_subscription_count(), 10.0, 0.01)
+    t0 = time.perf_counter()
+    odom_pub.publish(Odometry())
+    spin_until(ex, lambda: count[0] >= n, 120.0, 0.01)
+    rate = count[0] / (time.perf_counter() - t0)
+    ex.shutdown()
+    ping.destroy_node()
+    pong.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return rate
+
+
+def lockstep_rate(config, kind, duration):
+    """Return (steps per wall second, wall seconds) of the three-node lockstep loop."""
+    import rclpy
+    from marine_dp.bringup import lockstep_overrides, run_loop
+    ctx = _fresh_context()
+    nodes, finished = run_loop(ctx, config, lockstep_overrides(duration), kind,
+                               timeout_s=max(600.0, 10 * duration))
+    sim = nodes[0]
+    wall = (sim.wall_done_ns - sim.wall_started_ns) * 1e-9 if finished else float('nan')
+    steps = sim.k
+    for n in nodes:
+        n.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return steps / wall, wall
+
+
+def _cpu_seconds(pid):
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def realtime_latency(config, seconds=10.0, warmup=2.0):
+    """
+    Realtime at 100 Hz, each node its own process: odometry-to-wrench delay and CPU.
+
+    Returns ``(delays_ms, {node: cpu share})``; a delay is the wrench's arrival time here
+    minus its stamp, which is the publish time of the odometry it answers.
+    """
+    import subprocess
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from marine_dp import ros_io
+    from marine_dp.bringup import spin_until
+    from rclpy.executors import SingleThreadedExecutor
+    env = dict(os.environ)
+    mods = {'vessel_sim': ['-p', 'step_period:=0.01'],
+            'trajectory': ['-p', 'publish_period:=0.01'],
+            'dp_controller': ['-p', 'control_period:=0.01']}
+    procs = {name: subprocess.Popen(
+        [sys.executable, '-m', f'marine_dp.{name}_node', '--ros-args', '--params-file',
+         config, *extra], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for name, extra in mods.items()}
+    ctx = _fresh_context()
+    node = rclpy.create_node('bench_latency', context=ctx)
+    delays, measuring = [], [False]
+
+    def on_wrench(msg):
+        if measuring[0] and (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.torque.z):
+            now = time.time_ns()
+            delays.append((now - ros_io.stamp_to_ns(msg.header.stamp)) * 1e-6)
+
+    node.create_subscription(WrenchStamped, 'wrench', on_wrench, ros_io.STREAM_QOS)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    spin_until(ex, lambda: False, warmup, 0.01)
+    cpu0 = {n: _cpu_seconds(p.pid) for n, p in procs.items()}
+    t0 = time.monotonic()
+    measuring[0] = True
+    spin_until(ex, lambda: False, seconds, 0.01)
+    measuring[0] = False
+    wall = time.monotonic() - t0
+    share = {n: (_cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
+    for p in procs.values():
+        p.send_signal(2)
+    for p in procs.values():
+        p.wait(timeout=20)
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return delays, share
+
+
+def ros_figures(config, duration):
+    """Print the ROS figures of the nodes issue."""
+    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    print('\nLockstep loop against a bare rclpy ping-pong (one process, one executor)')
+    rates = {}
+    for kind in ('events', 'single'):
+        base = ping_pong_rate(kind)
+        loop, _ = lockstep_rate(config, kind, 2.0)
+        rates[kind] = (base, loop)
+        print(f'  {kind:6s} executor: ping-pong {base:8.0f} round trips/s, lockstep loop '
+              f'{loop:7.0f} steps/s, ratio {loop / base:.2f} (target >= 0.50: '
+              f'{verdict(loop / base >= 0.5)})')
+    steps, wall = lockstep_rate(config, 'events', duration)
+    print(f'  Section 5 in lockstep, {duration:g} s at 1 kHz, events executor: {wall:.1f} s '
+          f'wall, {duration / wall:.2f}x real time (target > 1: {verdict(duration / wall > 1)})')
+    delays, share = realtime_latency(config)
+    if delays:
+        p50, p99 = np.percentile(delays, [50, 99])
+        print(f'\nRealtime, 100 Hz, one process per node: {len(delays)} wrenches, odometry '
+              f'publish to wrench arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms '
+              f'(target p99 < 2 ms: {verdict(p99 < 2.0)})')
+    else:
+        print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
+    print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))
+
+
 def main(argv=None):
     """Print the figures."""
     parser = argparse.ArgumentParser(description='marine_dp speed figures')
     parser.add_argument('--config', default=None)
     parser.add_argument('--quick', action='store_true', help='10 s runs instead of 50 s')
+    parser.add_argument('--no-ros', action='store_true', help='only the core figures')
     args = parser.parse_args(argv)
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
@@ -112,6 +276,8 @@ def main(argv=None):
               f'({100 * r:+.3f} %)')
     print(f'  target >= 25x real time: {verdict(rtf >= 25.0)}; '
           f'L2 within 1 % of solve_ivp: {verdict(worst <= 0.01)}')
+    if not args.no_ros:
+        ros_figures(args.config or default_config(), duration)
     return 0
 
 

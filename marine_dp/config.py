@@ -214,6 +214,10 @@ SCHEMAS = {
         Param('duration', 0.0,
               'Simulated time to run (s): states at 0, step_period, ... before it; 0 runs '
               'until shut down', low=0.0, read_only=True),
+        Param('disturbance_decimation', 10,
+              'Publish the true disturbance every this many steps (as dp_controller '
+              'publishes its estimate every tuning_decimation steps)', low=1, high=1_000_000,
+              read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
@@ -280,6 +284,10 @@ SCHEMAS = {
         Param('tuning_decimation', 10,
               'Publish z1, z2, d_hat, theta_hat and the Fourier weights every this many steps',
               low=1, high=1_000_000, read_only=True),
+        Param('realtime_trigger', 'odometry',
+              "Realtime: run the law on each fresh 'odometry' message (the wrench stamped "
+              "with it; a watchdog at control_period enforces the timeouts) or on a 'timer' "
+              'at control_period', choices=('odometry', 'timer'), read_only=True),
         Param('require_reference', True,
               'Lockstep: wait for the reference of each step; false holds the first pose '
               'when no trajectory runs', read_only=True),

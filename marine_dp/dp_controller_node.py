@@ -23,10 +23,13 @@ rows in the wire's world and body frames), ``~/disturbance_estimate`` (d_hat,
 WrenchStamped), ``~/theta_hat`` and ``~/fourier_weights`` (std_msgs/Float64MultiArray
 with labelled dimensions); and ``/diagnostics``.
 
-* realtime: a timer on the node clock runs the law with the latest inputs; odometry
-  or a reference older than ``input_timeout`` is lost: zero wrench and an ERROR
-  status until it returns.  Before any reference has arrived the controller holds
-  the first pose it received (station keeping), with a WARN status.
+* realtime: the law runs on each fresh odometry message, with the latest reference
+  extrapolated to its stamp, and the wrench carries the odometry's stamp
+  (``realtime_trigger: timer`` runs it on a timer at ``control_period`` instead).
+  A watchdog on the node clock treats odometry or a reference older than
+  ``input_timeout`` as lost: zero wrench and an ERROR status until it returns.
+  Before any reference has arrived the controller holds the first pose it received
+  (station keeping), with a WARN status.
 * lockstep: it answers each odometry stamp with one wrench of the same stamp, once
   the reference of that stamp has arrived.  A repeated odometry stamp (the
   simulator's resend) gets the same wrench again, not a second controller step.
@@ -75,6 +78,7 @@ class DpControllerNode(Node):
         self.status = (DiagnosticStatus.OK, 'starting')
         self._reported_drops = 0
 
+        self._wrench_out = WrenchStamped()  # filled again each step (publish copies it)
         qos = ros_io.STREAM_QOS
         self.wrench_pub = self.create_publisher(WrenchStamped, ros_io.WRENCH_TOPIC, qos)
         self.z1_pub = self.create_publisher(Vector3Stamped, '~/z1', qos)
@@ -90,7 +94,7 @@ class DpControllerNode(Node):
         self.diag_ns = ros_io.seconds_to_ns(p['diagnostics_period'])
         self._next_diag_ns = 0
         if not self.lockstep:
-            self._last_tick_ns = None
+            self._last_step_ns = None
             self.create_timer(p['control_period'], self.on_timer)
             self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
         ros_io.ParameterGuard(self, 'dp_controller', self.params, make_controller,
@@ -123,6 +127,8 @@ class DpControllerNode(Node):
         self.latest_odom = (stamp, eta, nu)
         if self.lockstep:
             self.answer_lockstep()
+        elif self.params['realtime_trigger'] == 'odometry':
+            self.realtime_step(self.get_clock().now().nanoseconds, stamp)
 
     def on_reference(self, msg):
         """Take a reference."""
@@ -173,34 +179,48 @@ class DpControllerNode(Node):
     # --- realtime ----------------------------------------------------------------------
 
     def on_timer(self):
-        """Run one control step with the latest inputs (realtime mode)."""
+        """Run a step (timer trigger), or only watch the inputs' age (odometry trigger)."""
         now = self.get_clock().now().nanoseconds
+        if self.params['realtime_trigger'] == 'timer':
+            self.realtime_step(now, now)
+        else:
+            self.inputs_lost(now)
+
+    def inputs_lost(self, now):
+        """If an input is older than the timeout, publish zero, set ERROR and return True."""
         timeout = ros_io.seconds_to_ns(self.params['input_timeout'])
         lost = []
         if self.latest_odom is None or now - self.latest_odom[0] > timeout:
             lost.append('odometry')
         if self.ever_referenced and now - self.latest_ref[0] > timeout:
             lost.append('reference')
-        if lost:
-            self.status = (DiagnosticStatus.ERROR,
-                           f'no {" or ".join(lost)} within {self.params["input_timeout"]} s: '
-                           'zero wrench')
-            self.wrench_pub.publish(ros_io.wrench_msg(np.zeros(3), now, self.frames.body,
-                                                      self.frames.convention))
-            self._last_tick_ns = None
+        if not lost:
+            return False
+        self.status = (DiagnosticStatus.ERROR,
+                       f'no {" or ".join(lost)} within {self.params["input_timeout"]} s: '
+                       'zero wrench')
+        self.wrench_pub.publish(ros_io.wrench_msg(np.zeros(3), now, self.frames.body,
+                                                  self.frames.convention))
+        self._last_step_ns = None
+        return True
+
+    def realtime_step(self, now, stamp):
+        """Run the law with the latest inputs at ``stamp`` (realtime mode)."""
+        if self.inputs_lost(now):
             return
-        stamp, eta, nu = self.latest_odom
+        odom_stamp, eta, nu = self.latest_odom
         if self.ever_referenced:
             ref_stamp, ref = self.latest_ref
-            ref = ros_io.extrapolate(ref, (now - ref_stamp) * 1e-9)
+            ref = ros_io.extrapolate(ref, (stamp - ref_stamp) * 1e-9)
             self.status = (DiagnosticStatus.OK, 'tracking')
         else:
             ref = self.hold_reference()
             self.status = (DiagnosticStatus.WARN, 'no reference yet: holding the first pose')
         period = self.params['control_period']
-        dt = period if self._last_tick_ns is None else (now - self._last_tick_ns) * 1e-9
-        self._last_tick_ns = now
-        self.control(now, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
+        last = self._last_step_ns
+        dt = period if last is None else (stamp - last) * 1e-9
+        self._last_step_ns = stamp
+        self.control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
 
     def on_diagnostics_timer(self):
         """Publish diagnostics (realtime mode)."""
@@ -222,7 +242,8 @@ class DpControllerNode(Node):
                                     throttle_duration_sec=1.0)
             self.controller.reset()
             tau = np.zeros(3)
-        msg = ros_io.wrench_msg(tau, stamp, self.frames.body, self.frames.convention)
+        msg = ros_io.wrench_msg(tau, stamp, self.frames.body, self.frames.convention,
+                                self._wrench_out)
         self.wrench_pub.publish(msg)
         if self.steps % self.params['tuning_decimation'] == 0 and self.controller.last:
             self.publish_tuning(stamp)

@@ -72,6 +72,11 @@ def ns_to_stamp(ns):
     return Time(sec=sec, nanosec=nanosec)
 
 
+def set_stamp(stamp, ns):
+    """Write integer nanoseconds into an existing builtin_interfaces/Time."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
 def seconds_to_ns(seconds):
     """Round seconds to integer nanoseconds."""
     return int(round(seconds * 1e9))
@@ -114,15 +119,16 @@ def _set_quaternion(q, yaw):
 
 # --- odometry ----------------------------------------------------------------------------
 
-def odometry_msg(eta, nu, stamp_ns, frames):
+def odometry_msg(eta, nu, stamp_ns, frames, out=None):
     """
     Pack a model state (NED pose, FRD velocity) as nav_msgs/Odometry on the wire.
 
     The pose is in ``frames.world``, the twist in ``frames.body`` (child frame), as
-    nav_msgs/Odometry defines.
+    nav_msgs/Odometry defines.  ``out``, if given, is filled and returned instead of a
+    new message (publishing copies it, so a node can reuse one).
     """
-    msg = Odometry()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg = Odometry() if out is None else out
+    set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frames.world
     msg.child_frame_id = frames.body
     pose = kin.pose_to_wire(eta, frames.convention)
@@ -160,34 +166,35 @@ def state_from_odometry(msg, frames):
 
 # --- reference ---------------------------------------------------------------------------
 
-def reference_msg(reference, stamp_ns, frames, joint='vessel'):
+def reference_msg(reference, stamp_ns, frames, joint='vessel', out=None):
     """
     Pack ``(eta_d, eta_d_dot, eta_d_ddot)`` (NED) as a one-point MultiDOFJointTrajectory.
 
     The point's transform is the desired pose in ``frames.world``; its velocity and
     acceleration are the world-frame first and second time derivatives (``linear.x/y``
     and ``angular.z``), analytic; ``time_from_start`` is zero: the point holds at the
-    header stamp.
+    header stamp.  ``out``: a message made by this function before, to fill again.
     """
     eta_d, d1, d2 = reference
-    msg = MultiDOFJointTrajectory()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.header.frame_id = frames.world
-    msg.joint_names = [joint]
-    point = MultiDOFJointTrajectoryPoint()
+    if out is None:
+        out = MultiDOFJointTrajectory()
+        out.header.frame_id = frames.world
+        out.joint_names = [joint]
+        point = MultiDOFJointTrajectoryPoint()
+        point.transforms = [Transform()]
+        point.velocities = [Twist()]
+        point.accelerations = [Twist()]
+        out.points = [point]
+    set_stamp(out.header.stamp, stamp_ns)
+    point = out.points[0]
     pose = kin.pose_to_wire(eta_d, frames.convention)
-    tf = Transform()
+    tf = point.transforms[0]
     tf.translation.x, tf.translation.y = float(pose[0]), float(pose[1])
     _set_quaternion(tf.rotation, float(pose[2]))
-    vel, acc = Twist(), Twist()
-    for twist, rate in ((vel, d1), (acc, d2)):
+    for twist, rate in ((point.velocities[0], d1), (point.accelerations[0], d2)):
         r = kin.rate_to_wire(rate, frames.convention)
         twist.linear.x, twist.linear.y, twist.angular.z = float(r[0]), float(r[1]), float(r[2])
-    point.transforms = [tf]
-    point.velocities = [vel]
-    point.accelerations = [acc]
-    msg.points = [point]
-    return msg
+    return out
 
 
 def reference_from_msg(msg, frames):
@@ -228,10 +235,10 @@ def extrapolate(reference, dt):
 
 # --- wrench ------------------------------------------------------------------------------
 
-def wrench_msg(tau, stamp_ns, frame_id, convention):
-    """Pack a body-frame (FRD) wrench as geometry_msgs/WrenchStamped on the wire."""
-    msg = WrenchStamped()
-    msg.header.stamp = ns_to_stamp(stamp_ns)
+def wrench_msg(tau, stamp_ns, frame_id, convention, out=None):
+    """Pack a body-frame (FRD) wrench as geometry_msgs/WrenchStamped (``out``: to refill)."""
+    msg = WrenchStamped() if out is None else out
+    set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frame_id
     w = kin.body_to_wire(tau, convention)
     msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = (float(w[0]), float(w[1]),

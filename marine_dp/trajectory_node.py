@@ -46,6 +46,7 @@ class TrajectoryNode(Node):
         self.pub = self.create_publisher(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
                                          ros_io.STREAM_QOS)
         self.published = 0
+        self._out = None  # the outgoing message, filled again each time
         if self.params['time_mode'] == 'lockstep':
             self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS)
         else:
@@ -60,7 +61,9 @@ class TrajectoryNode(Node):
 
     def publish_at(self, stamp_ns, t):
         """Publish eta_d(t) stamped ``stamp_ns``."""
-        self.pub.publish(ros_io.reference_msg(self.reference(t), stamp_ns, self.frames))
+        self._out = ros_io.reference_msg(self.reference(t), stamp_ns, self.frames,
+                                         out=self._out)
+        self.pub.publish(self._out)
         self.published += 1
 
     def on_clock(self, msg):

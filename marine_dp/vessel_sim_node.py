@@ -16,7 +16,8 @@
 The ``vessel_sim`` node: the 3-DOF model integrated with RK4, the wrench held.
 
 Publishes ``odom`` (nav_msgs/Odometry), ``disturbance`` (the true d(t) it applies,
-geometry_msgs/WrenchStamped) and, in lockstep, ``/clock``; subscribes to ``wrench``.
+geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps) and, in lockstep,
+``/clock``; subscribes to ``wrench``.
 
 * realtime: a timer on the node clock advances the plant by ``step_period`` and
   publishes; the last wrench is held (zero-order hold) until a new one arrives.
@@ -72,6 +73,7 @@ class VesselSimNode(Node):
         self.tau = np.zeros(3)
         self.k = 0
         self.done = False
+        self.wall_started_ns = self.wall_done_ns = None  # for rate figures
         self.wrench_monitor = ros_io.InputMonitor(self, ros_io.WRENCH_TOPIC)
         self.last_wrench_ns = None
         self.odom_pub = self.create_publisher(Odometry, ros_io.ODOM_TOPIC, ros_io.STREAM_QOS)
@@ -81,6 +83,8 @@ class VesselSimNode(Node):
         self.clock_pub = None
         if self.lockstep and p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
+        # Outgoing messages are filled again each step (publish copies them).
+        self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
                                  ros_io.STREAM_QOS)
         self.diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
@@ -106,12 +110,14 @@ class VesselSimNode(Node):
     def publish_state(self, stamp_ns):
         """Publish /clock (lockstep), the disturbance and the odometry of the current step."""
         if self.clock_pub is not None:
-            self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(stamp_ns)))
-        d = self.sim.disturbance(self.sim.t)
-        self.dist_pub.publish(ros_io.wrench_msg(d, stamp_ns, self.frames.body,
-                                                self.frames.convention))
+            ros_io.set_stamp(self._clock_out.clock, stamp_ns)
+            self.clock_pub.publish(self._clock_out)
+        if self.k % self.params['disturbance_decimation'] == 0:
+            d = self.sim.disturbance(self.sim.t)
+            self.dist_pub.publish(ros_io.wrench_msg(d, stamp_ns, self.frames.body,
+                                                    self.frames.convention, self._dist_out))
         self.odom_pub.publish(ros_io.odometry_msg(self.sim.eta, self.sim.nu, stamp_ns,
-                                                  self.frames))
+                                                  self.frames, self._odom_out))
         if self.k % self.diag_every == 0:
             self.publish_diagnostics(stamp_ns)
 
@@ -153,6 +159,7 @@ class VesselSimNode(Node):
         stamp = self.stamp_ns()
         if self.end_ns is not None and stamp >= self.end_ns:
             self.done = True
+            self.wall_done_ns = self._wall.now().nanoseconds
             self.get_logger().info(f'simulated {self.params["duration"]} s: done')
             return
         self.publish_state(stamp)
@@ -174,6 +181,7 @@ class VesselSimNode(Node):
                     or self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) == 0):
                 return
             self.started = True
+            self.wall_started_ns = now
             self.publish_state(self.stamp_ns())
             self.sent_wall_ns = now
             return

@@ -124,16 +124,20 @@ def test_vessel_sim_drops_bad_wrenches(ros_context, paper_config, harness_factor
 def test_vessel_sim_realtime_publishes_on_its_timer(ros_context, paper_config,
                                                     harness_factory):
     sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
-        paper_config, 'vessel_sim', step_period=0.01))
+        paper_config, 'vessel_sim', step_period=0.01, disturbance_decimation=1))
     h = harness_factory(sim)
     h.listen(Odometry, 'odom')
     h.listen(WrenchStamped, 'disturbance')
-    assert h.spin_until(lambda: len(h.heard['odom']) >= 20)
+    assert h.spin_until(lambda: len(h.heard['odom']) >= 20
+                        and len(h.heard['disturbance']) >= 20)
     stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in h.heard['odom']]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
-    d = h.heard['disturbance'][-1]
-    t = sim.sim.t
-    assert abs(d.wrench.force.x - math.sin(t)) < 0.05  # d(t) = sin t, FLU x = FRD x
+    # Each tick advances 10 ms of simulated time and publishes d(t) = sin t of that time
+    # (FLU: x as in FRD, y and yaw negated).
+    for i, d in enumerate(h.heard['disturbance'][:20]):
+        t = 0.01 * (i + 1)
+        assert d.wrench.force.x == pytest.approx(math.sin(t), abs=1e-12)
+        assert d.wrench.torque.z == pytest.approx(-math.sin(t), abs=1e-12)
 
 
 # --- trajectory ----------------------------------------------------------------------------
@@ -269,10 +273,11 @@ def test_controller_never_publishes_a_non_finite_wrench(
     np.testing.assert_array_equal(ctl.controller.theta_hat, ctl.controller.theta0)
 
 
+@pytest.mark.parametrize('trigger', ['odometry', 'timer'])
 def test_controller_realtime_timeouts_zero_wrench_and_recovery(
-        ros_context, paper_config, harness_factory, paper):
+        ros_context, paper_config, harness_factory, paper, trigger):
     ctl = controller_node(ros_context, paper_config, control_period=0.01, input_timeout=0.2,
-                          diagnostics_period=0.05)
+                          diagnostics_period=0.05, realtime_trigger=trigger)
     h = harness_factory(ctl)
     h.listen(WrenchStamped, 'wrench')
     h.listen(DiagnosticArray, '/diagnostics')
