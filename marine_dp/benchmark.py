@@ -211,6 +211,107 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     return delays, share
 
 
+_BLAST = """
+import os, sys, time
+import rclpy
+from rosgraph_msgs.msg import Clock
+from marine_dp import ros_io
+rclpy.init()
+node = rclpy.create_node('bench_blaster')
+pub = node.create_publisher(Clock, 'bench_stream', ros_io.STREAM_QOS)
+end = time.monotonic() + 20
+while pub.get_subscription_count() < 2 and time.monotonic() < end:
+    time.sleep(0.01)
+time.sleep(0.5)
+rate, seconds = float(sys.argv[1]), float(sys.argv[2])
+n, t0 = 0, time.monotonic()
+msg = Clock()
+while True:
+    now = time.monotonic() - t0
+    if now >= seconds:
+        break
+    due = int(now * rate)
+    while n < due:
+        msg.clock.nanosec = n % 1000000000
+        pub.publish(msg)
+        n += 1
+    time.sleep(0.0005)
+print(n, flush=True)
+time.sleep(1.0)
+"""
+
+
+def recorder_throughput(rate_hz, seconds=5.0):
+    """
+    Kept messages of the recorder and of a bare counting subscriber on one stream.
+
+    A separate process publishes small messages (rosgraph_msgs/Clock) at ``rate_hz``;
+    here one EventsExecutor spins a bare subscriber that only counts and the recorder.
+    Returns ``(sent, bare kept, recorder kept)``.
+    """
+    import subprocess
+    import tempfile
+    import rclpy
+    from marine_dp import ros_io
+    from marine_dp.bringup import make_executor, parameter_overrides, spin_until
+    from marine_dp.recorder_node import RecorderNode
+    from rosgraph_msgs.msg import Clock
+    ctx = _fresh_context()
+    counted = [0]
+    bare = rclpy.create_node('bench_bare', context=ctx)
+    bare.create_subscription(Clock, 'bench_stream', lambda m: counted.__setitem__(
+        0, counted[0] + 1), ros_io.STREAM_QOS)
+    with tempfile.TemporaryDirectory() as tmp:
+        rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides({
+            'output': os.path.join(tmp, 'bag'), 'topics': ['bench_stream'],
+            'discovery_period': 0.05, 'source_timestamps': False}))
+        ex = make_executor('events', ctx)
+        ex.add_node(bare)
+        ex.add_node(rec)
+        proc = subprocess.Popen([sys.executable, '-c', _BLAST, str(rate_hz), str(seconds)],
+                                stdout=subprocess.PIPE, text=True, env=dict(os.environ))
+        while proc.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        spin_until(ex, lambda: False, 0.5, 0.01)
+        sent = int(proc.stdout.read().strip() or 0)
+        kept = rec.received.get(rec.resolve_topic_name('bench_stream'), 0)
+        ex.shutdown()
+        rec.close()
+        rec.destroy_node()
+    bare.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return sent, counted[0], kept
+
+
+def recording_figures(config):
+    """Print the recorder and report figures of the recording issue."""
+    import shutil
+    import tempfile
+    print('\nRecorder against a bare subscriber on the same stream (small messages, 5 s)')
+    for rate in (1000, 5000, 10000, 20000):
+        sent, bare, kept = recorder_throughput(rate)
+        ratio = kept / bare if bare else float('nan')
+        print(f'  offered {rate:6d}/s: sent {sent / 5:8.0f}/s, bare subscriber kept '
+              f'{bare / 5:8.0f}/s, recorder kept {kept / 5:8.0f}/s, ratio {ratio:.2f} '
+              f'(target >= 0.80: {verdict(ratio >= 0.8)})')
+    from marine_dp.paper_run import record_run
+    from marine_dp.report import write_report
+    tmp = tempfile.mkdtemp()
+    try:
+        t0 = time.perf_counter()
+        bag = record_run(config, os.path.join(tmp, 'bag'), 5, 50.0, show_progress=False)
+        t_rec = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        write_report([bag], os.path.join(tmp, 'report'))
+        t_rep = time.perf_counter() - t0
+        from marine_dp.bag import open_bag
+        n = sum(open_bag(bag).message_counts().values())
+        print(f'\nSection 5 (h = 5, 50 s, 1 kHz) recorded in lockstep: {t_rec:.1f} s wall, '
+              f'{n} messages; report (metrics, 5 figures): {t_rep:.1f} s')
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def ros_figures(config, duration):
     """Print the ROS figures of the nodes issue."""
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
@@ -236,6 +337,7 @@ def ros_figures(config, duration):
     else:
         print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
     print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))
+    recording_figures(config)
 
 
 def main(argv=None):

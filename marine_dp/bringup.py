@@ -105,19 +105,35 @@ def lockstep_overrides(duration, overrides=None):
 
 
 def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
-             until=None, timeout_s=600.0):
+             until=None, timeout_s=600.0, drain_s=0.2, progress=None):
     """
     Bring the three nodes up in ``context``, spin until ``until()`` or the sim is done.
+
+    A lockstep simulator waits for every ``extra_nodes`` member with a ``ready()``
+    method (the recorder) before its first step.  After the end the executor spins
+    ``drain_s`` more seconds so that messages still in flight (the last wrench) reach
+    every subscriber.  ``progress(sim)`` is called as the loop spins.
 
     Returns ``(nodes, finished)``; the caller destroys the nodes.
     """
     nodes = build_nodes(params_file, overrides, context=context)
+    sim = nodes[0]
+    gates = [n for n in extra_nodes if hasattr(n, 'ready')]
+    sim.start_allowed = not gates
     ex = make_executor(executor, context)
     for n in list(nodes) + list(extra_nodes):
         ex.add_node(n)
-    sim = nodes[0]
+    done = until or (lambda: sim.done)
+
+    def condition():
+        if not sim.start_allowed and all(g.ready() for g in gates):
+            sim.start_allowed = True
+        if progress is not None:
+            progress(sim)
+        return done()
     try:
-        finished = spin_until(ex, until or (lambda: sim.done), timeout_s, step_s=0.05)
+        finished = spin_until(ex, condition, timeout_s, step_s=0.05)
+        spin_until(ex, lambda: False, drain_s, step_s=0.01)
     finally:
         ex.shutdown()
     return nodes, finished

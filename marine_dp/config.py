@@ -83,7 +83,7 @@ class Param:
 
     @property
     def kind(self):
-        """One of 'double', 'integer', 'string', 'bool', 'double_array'."""
+        """One of 'double', 'integer', 'string', 'bool', 'double_array', 'string_array'."""
         d = self.default
         if isinstance(d, bool):
             return 'bool'
@@ -93,6 +93,8 @@ class Param:
             return 'double'
         if isinstance(d, str):
             return 'string'
+        if d and all(isinstance(v, str) for v in d):
+            return 'string_array'
         return 'double_array'
 
     def check(self, value):
@@ -123,6 +125,10 @@ class Param:
                 raise ConfigError(self.name, f'must be finite, got {value}')
             self._bounds(value)
             return value
+        if kind == 'string_array':
+            if isinstance(value, (str, bytes)) or not all(isinstance(v, str) for v in value):
+                raise ConfigError(self.name, f'must be a list of strings, got {value!r}')
+            return list(value)
         if isinstance(value, (str, bytes)) or not hasattr(value, '__len__'):
             raise ConfigError(self.name, f'must be a list of numbers, got {value!r}')
         if any(isinstance(v, (bool, str)) for v in value):
@@ -218,6 +224,9 @@ SCHEMAS = {
               'Publish the true disturbance every this many steps (as dp_controller '
               'publishes its estimate every tuning_decimation steps)', low=1, high=1_000_000,
               read_only=True),
+        Param('wait_for_subscribers', 1,
+              'Lockstep: start when odom has this many subscribers (2 with a recorder in '
+              'another process)', low=1, high=1000, read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
@@ -293,6 +302,28 @@ SCHEMAS = {
               'when no trajectory runs', read_only=True),
     ],
 }
+
+SCHEMAS['recorder'] = [
+    Param('output', '',
+          "Bag directory to create; '' makes runs/marine_dp_<date-time>", read_only=True),
+    Param('topics', [''],
+          "Topics to record; [''] records every topic the package publishes, /clock and "
+          '/diagnostics', read_only=True),
+    Param('all_topics', False, 'Also record every other topic discovered', read_only=True),
+    Param('compression', 'zstd', 'MCAP chunk compression', choices=('zstd', 'lz4', 'none'),
+          read_only=True),
+    Param('chunk_size', 1 << 20, 'Bytes per MCAP chunk (a complete chunk is on disk)',
+          low=4096, high=1 << 30, read_only=True),
+    Param('discovery_period', 0.5, 'Wall seconds between looks for new topics',
+          positive=True, read_only=True),
+    Param('qos_depth', 1000, 'History depth of the recording subscriptions', low=1,
+          high=1_000_000, read_only=True),
+    Param('source_timestamps', True,
+          'Take the publish time from the message info (the DDS source timestamp); false '
+          "uses the receive time: rclpy 7.1's EventsExecutor fails on message-info "
+          'callbacks (SystemError), so the one-process bringup turns this off',
+          read_only=True),
+]
 
 #: Offline-run settings (not a node; a section of the same params file).
 SCHEMAS['offline_run'] = [

@@ -74,6 +74,7 @@ class VesselSimNode(Node):
         self.k = 0
         self.done = False
         self.wall_started_ns = self.wall_done_ns = None  # for rate figures
+        self.start_allowed = True  # an in-process bringup may hold the start (recorder)
         self.wrench_monitor = ros_io.InputMonitor(self, ros_io.WRENCH_TOPIC)
         self.last_wrench_ns = None
         self.odom_pub = self.create_publisher(Odometry, ros_io.ODOM_TOPIC, ros_io.STREAM_QOS)
@@ -177,7 +178,8 @@ class VesselSimNode(Node):
             return
         now = self._wall.now().nanoseconds
         if not self.started:
-            if (self.odom_pub.get_subscription_count() == 0
+            if (not self.start_allowed
+                    or self.odom_pub.get_subscription_count() < self.params['wait_for_subscribers']
                     or self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) == 0):
                 return
             self.started = True

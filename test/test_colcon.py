@@ -9,8 +9,8 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
-EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'reproduce_paper',
-               'benchmark')
+EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'recorder', 'player',
+               'report', 'marine_dp_bag', 'run_paper', 'reproduce_paper', 'benchmark')
 
 
 def colcon():

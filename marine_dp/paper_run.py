@@ -1,0 +1,103 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The main job: the paper's Section 5 through the three nodes in lockstep, recorded.
+
+``run_paper [--config paper.yaml] [--output runs/paper_<date>] [--harmonics 0 1 3 5]
+[--duration 50]`` runs, for each harmonic limit, ``vessel_sim``, ``trajectory``,
+``dp_controller`` and the ``recorder`` in one process over Fast DDS (lockstep, 1 kHz
+control), one bag per run, then writes the report of all bags and prints where they
+are and Tables 1 and 2 beside the paper's numbers.
+"""
+
+import argparse
+import os
+import sys
+
+from marine_dp.bag import default_bag_name
+
+
+def record_run(config, bag, harmonics, duration, executor='events', show_progress=True):
+    """Run one lockstep Section 5 run at ``harmonics`` into bag directory ``bag``."""
+    import rclpy
+    from rclpy.context import Context
+    from marine_dp.bringup import lockstep_overrides, parameter_overrides, run_loop
+    from marine_dp.recorder_node import RecorderNode
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = Context()
+    rclpy.init(context=ctx)
+    bar = None
+    if show_progress:
+        from tqdm import tqdm
+        bar = tqdm(total=duration, unit='sim s', desc=f'h = {harmonics}',
+                   bar_format='{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.0f} sim s '
+                              '[{elapsed}<{remaining}]')
+
+    def progress(sim):
+        if bar is not None:
+            bar.update(sim.sim.t - bar.n)
+    recorder = RecorderNode(context=ctx, parameter_overrides=parameter_overrides({
+        'output': bag, 'use_sim_time': True, 'source_timestamps': executor != 'events'}))
+    try:
+        overrides = lockstep_overrides(duration, {'dp_controller': {'harmonics': harmonics}})
+        nodes, finished = run_loop(ctx, config, overrides, executor, [recorder],
+                                   timeout_s=max(600.0, 20.0 * duration), progress=progress)
+        for n in nodes:
+            n.destroy_node()
+        if not finished:
+            raise RuntimeError(f'the lockstep run h = {harmonics} did not finish')
+    finally:
+        if bar is not None:
+            bar.close()
+        recorder.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return recorder.bag_path
+
+
+def main(argv=None):
+    """Run the sweep, record, report."""
+    from marine_dp.report import paper_comparison, write_report
+    from marine_dp.reproduce import default_config, format_tables
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--config', default=None)
+    parser.add_argument('--output', default=None, help='run directory (default runs/paper_...)')
+    parser.add_argument('--harmonics', type=int, nargs='*', default=[0, 1, 3, 5])
+    parser.add_argument('--duration', type=float, default=50.0, help='simulated seconds')
+    args = parser.parse_args(argv)
+    config = args.config or default_config()
+    out = os.path.abspath(args.output or os.path.join('runs', default_bag_name('paper')))
+    os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
+    bags = []
+    for h in args.harmonics:
+        bags.append(record_run(config, os.path.join(out, f'bag_h{h}'), h, args.duration))
+    report_dir = os.path.join(out, 'report')
+    runs, _ = write_report(bags, report_dir)
+    t1, t2 = paper_comparison(runs)
+    tables = format_tables(t1, t2)
+    with open(os.path.join(report_dir, 'paper_tables.md'), 'w', encoding='utf-8') as f:
+        f.write(tables + '\n')
+    print('\nbags:')
+    for b in bags:
+        print(f'  {b}')
+    print(f'report: {report_dir} (metrics.md, metrics.json, paper_tables.md, figures)')
+    print('\nLockstep ROS run, controller sampled at 1 kHz (the paper integrates the '
+          'continuous-time law; see README, Sampled control):\n')
+    print(tables)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

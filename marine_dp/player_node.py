@@ -1,0 +1,238 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``player`` executable: publish a bag's messages with their recorded timing.
+
+``player BAG [--rate R] [--start-offset S] [--loop] [--topics T ...] [--remap A:=B ...]
+[--clock [HZ]] [--lockstep TRIGGER:ANSWER]`` -- as ``ros2 bag play``: messages keep
+their log-time spacing divided by the rate; ``--clock`` publishes ``/clock`` from the
+bag's time so that nodes with ``use_sim_time`` follow it.
+
+``--lockstep odom:wrench`` replays as fast as the system under test answers: before
+each ``odom`` message after the first it waits for one more ``wrench``, so a fresh
+dp_controller in lockstep mode sees exactly the recorded inputs, step by step, and
+answers with the recorded wrench sequence.
+"""
+
+import argparse
+import sys
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from marine_dp import ros_io
+from marine_dp.bag import BagError, open_bag
+from marine_dp.recorder_node import message_class
+
+
+def _qos(offered):
+    """Return the QoS to publish a topic with: its recorded offer, else reliable."""
+    if offered:
+        first = offered[0]
+        reliable = first.get('reliability') != 'best_effort'
+        latched = first.get('durability') == 'transient_local'
+    else:
+        reliable, latched = True, False
+    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def schedule(log_time_ns, begin_ns, rate):
+    """Wall seconds after the start at which a message logged at ``log_time_ns`` is due."""
+    return (log_time_ns - begin_ns) * 1e-9 / rate
+
+
+class PlayerNode(Node):
+    """Publish a bag; see the module docstring."""
+
+    NAME = 'player'
+
+    def __init__(self, bag_path, rate=1.0, start_offset=0.0, loop=False, topics=None,
+                 remap=None, clock_hz=0.0, lockstep=None, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        if not rate > 0:
+            raise BagError(bag_path, f'--rate must be positive, got {rate}')
+        self.bag = open_bag(bag_path)
+        self.rate, self.start_offset, self.loop = rate, start_offset, loop
+        self.clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
+        remap = dict(remap or {})
+        selected = list(self.bag.topics) if not topics else [
+            self.resolve_topic_name(t) for t in topics]
+        missing = [t for t in selected if t not in self.bag.topics]
+        if missing:
+            raise BagError(bag_path, f'has no topic {missing[0]} (it has '
+                                     f'{", ".join(sorted(self.bag.topics))})')
+        self.topics = selected
+        info = self.bag.info or {}
+        offers = {t['topic_metadata']['name']: t['topic_metadata'].get('offered_qos_profiles')
+                  for t in info.get('topics_with_message_count', [])}
+        self.publishers_by_topic = {}
+        for topic in selected:
+            out = remap.get(topic, topic)
+            self.publishers_by_topic[topic] = self.create_publisher(
+                message_class(self.bag.topics[topic]), out, _qos(offers.get(topic)))
+        self.clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
+                          if self.clock_period_ns else None)
+        self.lockstep = None
+        self.answers = 0
+        if lockstep:
+            trigger, answer = lockstep
+            trigger = self.resolve_topic_name(trigger)
+            if trigger not in selected:
+                raise BagError(bag_path, f'lockstep trigger {trigger} is not played')
+            self.lockstep = (trigger, answer)
+            self.create_subscription(message_class(self.bag.topics.get(
+                self.resolve_topic_name(answer), 'geometry_msgs/msg/WrenchStamped')),
+                answer, self._on_answer, ros_io.STREAM_QOS)
+        self.published = {t: 0 for t in selected}
+
+    def _on_answer(self, msg):
+        self.answers += 1
+
+    def play(self, spin_once, timeout_s=30.0):
+        """
+        Publish the bag once (or forever with ``loop``); ``spin_once(t)`` spins the executor.
+
+        Returns the number of messages published.
+        """
+        total = 0
+        while True:
+            total += self._play_once(spin_once, timeout_s)
+            if not self.loop:
+                return total
+
+    def _play_once(self, spin_once, timeout_s):
+        messages = self.bag.messages(topics=self.topics)
+        first = None
+        wall0 = time.monotonic()
+        next_clock = None
+        triggers = 0
+        count = 0
+        for m in messages:
+            if first is None:
+                first = m.log_time
+                begin = first + int(self.start_offset * 1e9)
+            if m.log_time < begin:
+                continue
+            if self.lockstep is not None:
+                if m.topic == self.lockstep[0]:
+                    if triggers:
+                        self._wait_answers(triggers, spin_once, timeout_s)
+                    triggers += 1
+            else:
+                due = wall0 + schedule(m.log_time, begin, self.rate)
+                while True:
+                    left = due - time.monotonic()
+                    if left <= 0:
+                        break
+                    spin_once(min(left, 0.01))
+            if self.clock_pub is not None and (next_clock is None or m.log_time >= next_clock):
+                self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(m.log_time)))
+                next_clock = m.log_time + self.clock_period_ns
+            self.publishers_by_topic[m.topic].publish(m.data)
+            self.published[m.topic] += 1
+            count += 1
+            spin_once(0.0)
+        if self.lockstep is not None and triggers:
+            self._wait_answers(triggers, spin_once, timeout_s)
+        return count
+
+    def _wait_answers(self, n, spin_once, timeout_s):
+        end = time.monotonic() + timeout_s
+        while self.answers < n:
+            if time.monotonic() > end:
+                raise BagError(self.bag.path, f'no {self.lockstep[1]} answer to '
+                                              f'{self.lockstep[0]} message {n} within '
+                                              f'{timeout_s} s')
+            spin_once(0.01)
+
+    def wait_for_subscribers(self, spin_once, timeout_s=10.0):
+        """Spin until every publisher has a subscriber (or the timeout)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if all(p.get_subscription_count() > 0 for p in self.publishers_by_topic.values()):
+                return True
+            spin_once(0.01)
+        return False
+
+
+def parse_args(argv):
+    """Parse the player's own (non-ROS) arguments."""
+    parser = argparse.ArgumentParser(description='publish a bag with its recorded timing')
+    parser.add_argument('bag')
+    parser.add_argument('--rate', type=float, default=1.0)
+    parser.add_argument('--start-offset', type=float, default=0.0, help='seconds to skip')
+    parser.add_argument('--loop', action='store_true')
+    parser.add_argument('--topics', nargs='*', default=None)
+    parser.add_argument('--remap', nargs='*', default=[], help='FROM:=TO pairs')
+    parser.add_argument('--clock', type=float, nargs='?', const=100.0, default=0.0,
+                        help='publish /clock from bag time at this rate (Hz; default 100)')
+    parser.add_argument('--lockstep', default=None, help='TRIGGER:ANSWER, e.g. odom:wrench')
+    parser.add_argument('--wait-for-subscribers', type=float, default=2.0,
+                        help='seconds to wait for subscribers before playing')
+    args = parser.parse_args(argv)
+    remap = {}
+    for pair in args.remap:
+        if ':=' not in pair:
+            parser.error(f'--remap {pair!r}: expected FROM:=TO')
+        a, b = pair.split(':=', 1)
+        remap[a if a.startswith('/') else '/' + a] = b
+    lockstep = None
+    if args.lockstep:
+        if ':' not in args.lockstep:
+            parser.error('--lockstep: expected TRIGGER:ANSWER')
+        lockstep = tuple(args.lockstep.split(':', 1))
+    return args, remap, lockstep
+
+
+def main(args=None):
+    """Play a bag; exit 2 with the reason if it is not a playable bag."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    argv = sys.argv if args is None else args
+    cli, remap, lockstep = parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node = None
+    try:
+        try:
+            node = PlayerNode(cli.bag, cli.rate, cli.start_offset, cli.loop, cli.topics, remap,
+                              cli.clock, lockstep)
+        except BagError as exc:
+            print(f'[player] {exc}', flush=True)
+            return 2
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        node.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t), cli.wait_for_subscribers)
+        n = node.play(lambda t: ex.spin_once(timeout_sec=t))
+        print(f'[player] published {n} messages', flush=True)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagError as exc:
+        print(f'[player] {exc}', flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

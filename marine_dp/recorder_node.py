@@ -1,0 +1,194 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``recorder`` node: topics to a rosbag2 MCAP bag, serialized CDR, never deserialised.
+
+The package's own topics (``odom``, ``reference``, ``wrench``, ``disturbance``, the
+controller's tuning topics), ``/clock`` and ``/diagnostics`` are subscribed at start
+(their types are known), so a lockstep run can wait for the recorder before its first
+step; other topics (``topics`` or ``all_topics``) are found by discovery.  The log
+time of a message is its receive time on the node clock (simulation time under
+``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
+close the bag; a write error (full disk) stops the node with the reason.
+"""
+
+import importlib
+import os
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from marine_dp import ros_io
+from marine_dp.bag import BagError, BagWriter, default_bag_name, INFINITE, qos_profile
+
+#: What the package publishes, with types: recorded by default.
+PACKAGE_TOPICS = {
+    ros_io.ODOM_TOPIC: 'nav_msgs/msg/Odometry',
+    ros_io.REFERENCE_TOPIC: 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+    ros_io.WRENCH_TOPIC: 'geometry_msgs/msg/WrenchStamped',
+    ros_io.DISTURBANCE_TOPIC: 'geometry_msgs/msg/WrenchStamped',
+    'dp_controller/z1': 'geometry_msgs/msg/Vector3Stamped',
+    'dp_controller/z2': 'geometry_msgs/msg/Vector3Stamped',
+    'dp_controller/disturbance_estimate': 'geometry_msgs/msg/WrenchStamped',
+    'dp_controller/theta_hat': 'std_msgs/msg/Float64MultiArray',
+    'dp_controller/fourier_weights': 'std_msgs/msg/Float64MultiArray',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def message_class(type_name):
+    """Import the Python class of ``pkg/msg/Type``."""
+    package, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def _duration(d):
+    ns = d.nanoseconds
+    if ns >= 9223372036854775807 or ns < 0:
+        return dict(INFINITE)
+    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+
+
+def offered_profile(qos):
+    """Serialise an rclpy QoSProfile as rosbag2 version 9 does."""
+    def name(policy):
+        return policy.name.lower()
+    return qos_profile(reliability=name(qos.reliability), durability=name(qos.durability),
+                       history=name(qos.history), depth=qos.depth,
+                       deadline=_duration(qos.deadline), lifespan=_duration(qos.lifespan),
+                       liveliness=name(qos.liveliness),
+                       lease=_duration(qos.liveliness_lease_duration),
+                       avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
+
+
+class RecorderNode(Node):
+    """Record topics into a bag; see the module docstring."""
+
+    NAME = 'recorder'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.params = ros_io.declare_schema(self, 'recorder')
+        p = self.params
+        output = p['output'] or os.path.join('runs', default_bag_name())
+        self.writer = BagWriter(output, compression=p['compression'],
+                                chunk_size=p['chunk_size'])
+        self.bag_path = self.writer.directory
+        self.received = {}
+        self.subscriptions_by_topic = {}
+        wanted = [t for t in p['topics'] if t] or list(PACKAGE_TOPICS)
+        self.wanted = {self.resolve_topic_name(t): t for t in wanted}
+        for resolved, topic in self.wanted.items():
+            type_name = PACKAGE_TOPICS.get(topic)
+            if type_name is not None:
+                self.subscribe(resolved, type_name)
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(p['discovery_period'], self.discover, clock=self._wall)
+        self.get_logger().info(f'recording to {self.bag_path}')
+
+    def subscribe(self, topic, type_name, reliable=True, transient_local=False):
+        """Subscribe raw to ``topic``; its channel is registered at the first message."""
+        qos = QoSProfile(depth=self.params['qos_depth'], history=HistoryPolicy.KEEP_LAST,
+                         reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                      else ReliabilityPolicy.BEST_EFFORT),
+                         durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient_local
+                                     else DurabilityPolicy.VOLATILE))
+        self.received[topic] = 0
+        if self.params['source_timestamps']:
+            def callback(data, info):
+                self.on_message(topic, type_name, data, info)
+        else:
+            def callback(data):
+                self.on_message(topic, type_name, data, {})
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            message_class(type_name), topic, callback, qos, raw=True)
+
+    def discover(self):
+        """Subscribe to wanted (or, with all_topics, any) topics that have appeared."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or not types:
+                continue
+            if topic not in self.wanted and not self.params['all_topics']:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                           for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                          for i in infos)
+            self.subscribe(topic, types[0], reliable, latched)
+
+    def on_message(self, topic, type_name, data, info):
+        """Write one serialized message with its receive time on the node clock."""
+        now = self.get_clock().now().nanoseconds
+        if topic not in self.writer.topics:
+            infos = self.get_publishers_info_by_topic(topic)
+            offered = [offered_profile(i.qos_profile) for i in infos]
+            tth = str(infos[0].topic_type_hash) if infos else None
+            self.writer.add_topic(topic, type_name, offered, tth or None)
+        self.writer.write(topic, data, now, info.get('source_timestamp') or now,
+                          info.get('publication_sequence_number') or 0)
+        self.received[topic] += 1
+
+    def ready(self):
+        """Return True when every subscription has matched every publisher in the graph."""
+        return all(s.get_publisher_count() >= self.count_publishers(topic)
+                   for topic, s in self.subscriptions_by_topic.items())
+
+    def close(self):
+        """Close the bag (metadata record, summary, metadata.yaml)."""
+        if not self.writer.closed:
+            self.writer.close()
+            self.get_logger().info(f'closed {self.bag_path}: {self.writer.message_count()} '
+                                   'messages')
+
+
+def main(args=None):
+    """Run the recorder until SIGINT or SIGTERM; a write error stops it with the reason."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from marine_dp.config import ConfigError
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = RecorderNode()
+        except (ConfigError, BagError) as exc:
+            print(f'[recorder] refusing to start: {exc}', flush=True)
+            return 2
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagError as exc:
+        print(f'[recorder] stopped: {exc}', flush=True)
+        code = 1
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except BagError as exc:
+                print(f'[recorder] could not close the bag: {exc}', flush=True)
+                code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,296 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Turn recorded runs into the paper's tables and figures, without ROS.
+
+``report BAG [BAG ...] [--output DIR] [--paper]`` reads each bag (messages decoded
+from the bag's own ``ros2msg`` schemas), computes per DOF the max and L2 norm of z1,
+the L2 norm of tau, the RMS and the final error, and writes ``metrics.md``,
+``metrics.json`` and PNG figures like the paper's Figs. 1-4 (z1, z2, tau, theta_hat)
+plus the disturbance against its estimate.  Several bags give Table 1 side by side,
+labelled by the harmonic limit each controller reported on ``/diagnostics``.
+
+z1 is recomputed from the recorded odometry and reference at every control step
+(full rate); z2, theta_hat and d_hat are the controller's own, published every
+``tuning_decimation`` steps.
+"""
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from marine_dp import kinematics as kin
+from marine_dp.bag import BagError, open_bag
+from marine_dp.controller import THETA_NAMES
+from marine_dp.simulation import DOF, metrics
+
+UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
+TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
+
+
+class Run:
+    """The signals of one recorded run, in the model's frames (NED world, FRD body)."""
+
+    def __init__(self, path):
+        from mcap_ros2.decoder import DecoderFactory
+        self.path = os.path.abspath(path)
+        self.name = os.path.basename(self.path.rstrip(os.sep))
+        bag = open_bag(path)
+        factory = DecoderFactory()
+        decoders = {}
+        rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist')}
+        self.harmonics = None
+        self.convention = None
+        for m in bag.messages():
+            key = m.schema.id
+            if key not in decoders:
+                decoders[key] = factory.decoder_for('cdr', m.schema)
+            msg = decoders[key](m.data)
+            self._take(m.topic, m.log_time, msg, rows)
+        if not rows['odom'] or not rows['wrench']:
+            raise BagError(path, 'has no odom or wrench messages: not a marine_dp run')
+        self.convention = self.convention or 'enu'
+        self._arrays(rows)
+
+    def _take(self, topic, log_time, msg, rows):
+        """Keep what the report needs of one message (topics matched by their last part)."""
+        def is_(suffix):
+            return topic == suffix or topic.endswith('/' + suffix.lstrip('/'))
+        if is_('odom'):
+            if self.convention is None:
+                self.convention = 'ned' if 'ned' in msg.header.frame_id else 'enu'
+            p, t = msg.pose.pose, msg.twist.twist
+            q = p.orientation
+            yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
+            rows['odom'].append((_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
+                                 t.linear.x, t.linear.y, t.angular.z))
+        elif is_('reference'):
+            tf = msg.points[0].transforms[0]
+            r = tf.rotation
+            rows['ref'].append((_ns(msg.header.stamp), tf.translation.x, tf.translation.y,
+                                kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
+        elif is_('wrench') or is_('disturbance') or is_('dp_controller/disturbance_estimate'):
+            key = 'wrench' if is_('wrench') else ('dist' if is_('disturbance') else 'dhat')
+            w = msg.wrench
+            rows[key].append((_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
+        elif is_('dp_controller/z2'):
+            v = msg.vector
+            rows['z2'].append((_ns(msg.header.stamp), v.x, v.y, v.z))
+        elif is_('dp_controller/theta_hat'):
+            rows['theta'].append((log_time, *msg.data))
+        elif topic == '/diagnostics':
+            for status in msg.status:
+                if status.name.endswith('dp_controller'):
+                    for kv in status.values:
+                        if kv.key == 'harmonics':
+                            self.harmonics = int(kv.value)
+
+    def _arrays(self, rows):
+        conv = self.convention
+        odom = _unique(np.array(rows['odom']))
+        self.t0 = odom[0, 0]
+        self.t = (odom[:, 0] - self.t0) * 1e-9
+        self.eta = np.array([kin.pose_from_wire(r, conv) for r in odom[:, 1:4]])
+        self.nu = np.array([kin.body_from_wire(r, conv) for r in odom[:, 4:7]])
+        wrench = _unique(np.array(rows['wrench']))
+        idx = _match(wrench[:, 0], odom[:, 0])
+        keep = idx >= 0
+        self.tau = np.full((self.t.size, 3), np.nan)
+        self.tau[idx[keep]] = [kin.body_from_wire(r, conv) for r in wrench[keep, 1:4]]
+        if rows['ref']:
+            ref = _unique(np.array(rows['ref']))
+            eta_d = np.array([kin.pose_from_wire(r, conv) for r in ref[:, 1:4]])
+            eta_d[:, 2] = np.unwrap(eta_d[:, 2])
+            self.eta_d = np.column_stack([np.interp(odom[:, 0], ref[:, 0], eta_d[:, i])
+                                          for i in range(3)])
+        else:
+            self.eta_d = np.repeat(self.eta[:1], self.t.size, axis=0)
+        z1 = self.eta - self.eta_d
+        z1[:, 2] = kin.wrap_angle(z1[:, 2])
+        self.z1 = z1
+        answered = ~np.isnan(self.tau[:, 0])
+        self.answered = answered
+
+        def series(key, convert):
+            if not rows[key]:
+                return np.zeros(0), np.zeros((0, 3))
+            a = np.array(rows[key])
+            return (a[:, 0] - self.t0) * 1e-9, np.array([convert(r) for r in a[:, 1:4]])
+        self.z2_t, self.z2 = series('z2', lambda r: kin.body_from_wire(r, conv))
+        self.dhat_t, self.dhat = series('dhat', lambda r: kin.body_from_wire(r, conv))
+        self.dist_t, self.dist = series('dist', lambda r: kin.body_from_wire(r, conv))
+        if rows['theta']:
+            a = np.array(rows['theta'])
+            self.theta_t, self.theta = (a[:, 0] - self.t0) * 1e-9, a[:, 1:]
+        else:
+            self.theta_t, self.theta = np.zeros(0), np.zeros((0, 9))
+
+    def metrics(self):
+        """Per-DOF metrics over the control steps that have a wrench (as the core's)."""
+        class _Trace:
+            pass
+        tr = _Trace()
+        ok = self.answered
+        tr.t, tr.z1, tr.tau = self.t[ok], self.z1[ok], self.tau[ok]
+        return metrics(tr)
+
+
+def _ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _unique(a):
+    """Keep the first row of each stamp (a lockstep resend repeats a step), sorted."""
+    _, first = np.unique(a[:, 0], return_index=True)
+    return a[np.sort(first)]
+
+
+def _match(stamps, reference):
+    """Index into ``reference`` of each stamp, or -1."""
+    pos = np.searchsorted(reference, stamps)
+    pos = np.clip(pos, 0, reference.size - 1)
+    return np.where(reference[pos] == stamps, pos, -1)
+
+
+# --- output ------------------------------------------------------------------------------
+
+def metrics_markdown(runs):
+    """Return the metrics of ``runs`` as a Markdown table (one block of rows per run)."""
+    lines = ['| run | h | DOF | max z1 | L2 z1 | L2 tau | RMS z1 | final z1 |',
+             '|-----|---|-----|--------|-------|--------|--------|----------|']
+    for run in runs:
+        m = run.metrics()
+        for d in DOF:
+            r = m[d]
+            lines.append(f'| {run.name} | {run.harmonics} | {d} ({UNITS[d]}) | '
+                         f'{r["max_z1"]:.4f} | {r["l2_z1"]:.4f} | {r["l2_tau"]:.4f} | '
+                         f'{r["rms_z1"]:.4f} | {r["final_z1"]:.2e} |')
+    return '\n'.join(lines)
+
+
+def figures(run, directory):
+    """Write the PNG figures of one run into ``directory``; return their paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    os.makedirs(directory, exist_ok=True)
+    out = []
+    labels = {'x': 'surge / x', 'y': 'sway / y', 'psi': 'yaw / psi'}
+
+    def three(title, t, y, unit_of, fname, extra=None):
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        for i, d in enumerate(DOF):
+            axes[i].plot(t, y[:, i], lw=1.0, label=title.split(':')[0])
+            if extra is not None:
+                axes[i].plot(extra[0], extra[1][:, i], lw=1.0, ls='--', label=extra[2])
+                axes[i].legend(loc='upper right', fontsize=8)
+            axes[i].set_ylabel(f'{labels[d]} [{unit_of[d]}]')
+            axes[i].grid(True, alpha=0.3)
+        axes[-1].set_xlabel('time [s]')
+        fig.suptitle(f'{title} ({run.name}, h = {run.harmonics})')
+        fig.tight_layout()
+        path = os.path.join(directory, fname)
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append(path)
+
+    ok = run.answered
+    three('z1: tracking error (Fig. 1)', run.t, run.z1, UNITS, 'fig1_z1.png')
+    if run.z2.size:
+        vel = {'x': 'm/s', 'y': 'm/s', 'psi': 'rad/s'}
+        three('z2: auxiliary error (Fig. 2)', run.z2_t, run.z2, vel, 'fig2_z2.png')
+    three('tau: control input (Fig. 3)', run.t[ok], run.tau[ok], TAU_UNITS, 'fig3_tau.png')
+    if run.theta.size:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        for i, name in enumerate(THETA_NAMES):
+            ax.plot(run.theta_t, run.theta[:, i], lw=1.0, label=name)
+        ax.set_xlabel('time [s]')
+        ax.set_ylabel('estimate [kg, kg m, kg m^2; kg/s, ...]')
+        ax.set_title(f'theta_hat: estimates of M and D entries (Fig. 4) ({run.name})')
+        ax.legend(ncol=3, fontsize=8)
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        path = os.path.join(directory, 'fig4_theta_hat.png')
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append(path)
+    if run.dist.size:
+        extra = (run.dhat_t, run.dhat, 'd_hat (estimate)') if run.dhat.size else None
+        three('d: true disturbance against its estimate d_hat', run.dist_t, run.dist, TAU_UNITS,
+              'fig5_disturbance.png', extra)
+    return out
+
+
+def write_report(bags, directory, with_figures=True):
+    """
+    Read ``bags`` and write metrics.md, metrics.json and figures into ``directory``.
+
+    Returns
+    -------
+    tuple
+        ``(runs, {run name: metrics})``.
+
+    """
+    runs = [Run(b) for b in bags]
+    os.makedirs(directory, exist_ok=True)
+    table = metrics_markdown(runs)
+    results = {r.name: {'bag': r.path, 'harmonics': r.harmonics, 'metrics': r.metrics()}
+               for r in runs}
+    with open(os.path.join(directory, 'metrics.md'), 'w', encoding='utf-8') as f:
+        f.write(table + '\n')
+    with open(os.path.join(directory, 'metrics.json'), 'w', encoding='utf-8') as f:
+        json.dump(results, f, indent=2)
+    if with_figures:
+        for r in runs:
+            figures(r, os.path.join(directory, r.name) if len(runs) > 1 else directory)
+    return runs, results
+
+
+def paper_comparison(runs):
+    """Return Tables 1 and 2 (ours beside the paper) from runs labelled by harmonics."""
+    from marine_dp.reproduce import compare
+    by_h = {r.harmonics: r.metrics() for r in runs if r.harmonics is not None}
+    return compare(by_h)
+
+
+def main(argv=None):
+    """Console entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('bags', nargs='+')
+    parser.add_argument('--output', default='report')
+    parser.add_argument('--paper', action='store_true',
+                        help="also print Tables 1 and 2 beside the paper's numbers")
+    parser.add_argument('--no-figures', action='store_true')
+    args = parser.parse_args(argv)
+    try:
+        runs, _ = write_report(args.bags, args.output, not args.no_figures)
+    except BagError as exc:
+        print(f'report: {exc}', file=sys.stderr)
+        return 2
+    print(metrics_markdown(runs))
+    if args.paper:
+        from marine_dp.reproduce import format_tables
+        t1, t2 = paper_comparison(runs)
+        print()
+        print(format_tables(t1, t2))
+    print(f'\nwrote {os.path.abspath(args.output)}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

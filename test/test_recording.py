@@ -1,0 +1,492 @@
+"""Recording to rosbag2 MCAP, replay, repair and report: checked with independent readers."""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from geometry_msgs.msg import WrenchStamped
+from marine_dp import ros_io
+from marine_dp.bag import BagError, BagWriter, message_definition, open_bag, qos_profile, repair
+from marine_dp.bringup import lockstep_overrides, make_executor, parameter_overrides, run_loop
+from marine_dp.player_node import PlayerNode, schedule
+from marine_dp.recorder_node import PACKAGE_TOPICS, RecorderNode
+from marine_dp.report import Run, write_report
+from marine_dp.simulation import metrics, SampledLoop
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.serialization import serialize_message
+import yaml
+
+ROOT = os.path.join(os.path.dirname(__file__), '..')
+
+
+def count_publishes(nodes, counts=None):
+    """Wrap every publisher of ``nodes`` so that publishes are counted by topic."""
+    counts = {} if counts is None else counts
+    for node in nodes:
+        for pub in node.publishers:
+            topic = pub.topic_name
+            counts.setdefault(topic, 0)
+            real = pub.publish
+
+            def counted(msg, _real=real, _topic=topic):
+                counts[_topic] += 1
+                _real(msg)
+            pub.publish = counted
+    return counts
+
+
+def recorded_lockstep(paper_config, bag, duration, overrides=None, count=False):
+    """Record a lockstep run in-process; return (bag path, publisher-side counts)."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(bag), 'use_sim_time': True, 'source_timestamps': False}))
+    counts = {}
+    try:
+        from marine_dp import bringup
+        real_build = bringup.build_nodes
+
+        def build_and_count(*args, **kwargs):
+            nodes = real_build(*args, **kwargs)
+            if count:
+                count_publishes(nodes, counts)
+            return nodes
+        bringup.build_nodes = build_and_count
+        try:
+            nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
+                                       'events', [rec], timeout_s=300)
+        finally:
+            bringup.build_nodes = real_build
+        assert finished
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        rec.close()
+        rec.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return rec.bag_path, counts
+
+
+@pytest.fixture(scope='module')
+def lockstep_bag(tmp_path_factory):
+    """One recorded 2 s lockstep run of the paper's scenario, with publish counts."""
+    config = os.path.join(ROOT, 'config', 'paper.yaml')
+    return recorded_lockstep(config, tmp_path_factory.mktemp('bags') / 'run', 2.0, count=True)
+
+
+# --- the format --------------------------------------------------------------------------
+
+def test_bag_is_rosbag2_jazzy_mcap(lockstep_bag):
+    path, _ = lockstep_bag
+    files = sorted(os.listdir(path))
+    assert files == ['metadata.yaml', 'run_0.mcap']
+    meta = yaml.safe_load(Path(path, 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    for key in ('version', 'storage_identifier', 'duration', 'starting_time', 'message_count',
+                'topics_with_message_count', 'compression_format', 'compression_mode',
+                'relative_file_paths', 'files', 'custom_data', 'ros_distro'):
+        assert key in meta, key
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    assert meta['ros_distro'] == 'jazzy' and meta['relative_file_paths'] == ['run_0.mcap']
+    topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+    odom = topics['/odom']['topic_metadata']
+    assert odom['type'] == 'nav_msgs/msg/Odometry' and odom['serialization_format'] == 'cdr'
+    assert odom['type_description_hash'].startswith('RIHS01_')
+    qos = odom['offered_qos_profiles'][0]
+    assert qos['reliability'] == 'reliable' and qos['durability'] == 'volatile'
+    assert qos['deadline'] == {'sec': 9223372036, 'nsec': 854775807}
+    # The MCAP side, read with mcap's own reader.
+    from mcap.reader import make_reader
+    with open(Path(path, 'run_0.mcap'), 'rb') as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        records = list(reader.iter_metadata())
+    schemas = {s.name: s for s in summary.schemas.values()}
+    odom_schema = schemas['nav_msgs/msg/Odometry']
+    assert odom_schema.encoding == 'ros2msg'
+    text = odom_schema.data.decode()
+    assert '\n' + '=' * 80 + '\nMSG: geometry_msgs/PoseWithCovariance\n' in text
+    assert 'MSG: std_msgs/Header' in text and 'MSG: builtin_interfaces/Time' in text
+    ch = next(c for c in summary.channels.values() if c.topic == '/odom')
+    assert ch.message_encoding == 'cdr'
+    assert yaml.safe_load(ch.metadata['offered_qos_profiles'])[0]['history'] in (
+        'keep_last', 'unknown')
+    assert ch.metadata['topic_type_hash'] == odom['type_description_hash']
+    rosbag2 = [r for r in records if r.name == 'rosbag2']
+    assert len(rosbag2) == 1
+    assert yaml.safe_load(rosbag2[0].metadata['serialized_metadata']) == meta
+
+
+def test_type_hash_is_what_rclpy_reports(lockstep_bag):
+    from nav_msgs.msg import Odometry
+    path, _ = lockstep_bag
+    meta = yaml.safe_load(Path(path, 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
+              for t in meta['topics_with_message_count']}
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node('hash_probe', context=ctx)
+    try:
+        node.create_publisher(Odometry, 'probe_odom', 10)
+        info = node.get_publishers_info_by_topic('/probe_odom')[0]
+        assert str(info.topic_type_hash) == hashes['/odom']
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_independent_readers_decode_every_message(lockstep_bag):
+    path, _ = lockstep_bag
+    from rosbags.highlevel import AnyReader
+    with AnyReader([Path(path)]) as reader:
+        n = 0
+        for conn, _, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            n += 1
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert n == sum(counts.values())
+    assert type(msg).__name__  # the last one decoded
+    # mcap_ros2 decodes with the bag's own ros2msg schemas (not a built-in type store).
+    from mcap_ros2.reader import read_ros2_messages
+    k = 0
+    for m in read_ros2_messages(str(Path(path, 'run_0.mcap'))):
+        k += 1
+        if m.channel.topic == '/odom':
+            odom = m.ros_msg
+    assert k == n
+    assert odom.child_frame_id == 'base_link'
+
+
+def test_nothing_is_lost_in_lockstep(lockstep_bag):
+    path, published = lockstep_bag
+    bag = open_bag(path)
+    recorded = bag.message_counts()
+    assert published['/odom'] == 2000 and published['/wrench'] == 2000
+    for topic in ('/odom', '/reference', '/wrench', '/clock', '/disturbance',
+                  '/dp_controller/z1', '/dp_controller/theta_hat', '/diagnostics'):
+        assert recorded[topic] == published[topic], topic
+
+
+def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(tmp_path / 'rt'), 'source_timestamps': False}))
+    try:
+        from marine_dp.bringup import build_nodes
+        overrides = {'vessel_sim': {'step_period': 0.001, 'duration': 30.0},
+                     'trajectory': {'publish_period': 0.001},
+                     'dp_controller': {'control_period': 0.001}}
+        nodes = build_nodes(paper_config, overrides, context=ctx)
+        published = count_publishes(nodes)
+        # Start publishing once the recorder is connected (discovery runs without spinning;
+        # the nodes' timers fire only once the executor spins them).
+        end = time.monotonic() + 20
+        recorded_pubs = [p for n in nodes for p in n.publishers
+                         if p.topic_name in rec.subscriptions_by_topic]
+        while not (rec.ready() and all(p.get_subscription_count() > 0 for p in recorded_pubs)):
+            assert time.monotonic() < end, 'the recorder did not connect'
+            time.sleep(0.01)
+        ex = make_executor('events', ctx)
+        for n in nodes + [rec]:
+            ex.add_node(n)
+        sim = nodes[0]
+        end = time.monotonic() + 120
+        while not sim.done and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        # Stop the publishers (trajectory and controller run on), then let the recorder
+        # take what is still in flight.
+        for n in nodes:
+            ex.remove_node(n)
+        t_stop = time.monotonic() + 0.5
+        while time.monotonic() < t_stop:
+            ex.spin_once(timeout_sec=0.01)
+        ex.shutdown()
+        assert sim.done
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        rec.close()
+        rec.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    recorded = open_bag(rec.bag_path).message_counts()
+    assert published['/odom'] >= 29000  # 30 s at 1 kHz
+    for topic, n in published.items():
+        if topic in recorded or n:
+            assert recorded.get(topic, 0) == n, (topic, recorded.get(topic), n)
+
+
+# --- signals, kill, disk -----------------------------------------------------------------
+
+def start_recorder(bag, chunk_size=1 << 20):
+    env = dict(os.environ)
+    return subprocess.Popen(
+        [sys.executable, '-m', 'marine_dp.recorder_node', '--ros-args', '-p',
+         f'output:={bag}', '-p', f'chunk_size:={chunk_size}', '-p', 'topics:=[chatter]',
+         '-p', 'discovery_period:=0.1'], env=env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+
+
+def publish_for(ctx_node, pub, seconds, period=0.002):
+    from std_msgs.msg import String
+    ex = make_executor('single', ctx_node.context)
+    ex.add_node(ctx_node)
+    n = 0
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        pub.publish(String(data=f'message {n:06d} ' + 'x' * 200))
+        n += 1
+        ex.spin_once(timeout_sec=period)
+    ex.remove_node(ctx_node)
+    return n
+
+
+@pytest.fixture
+def chatter(ros_context):
+    from std_msgs.msg import String
+    node = rclpy.create_node('chatter_pub', context=ros_context)
+    pub = node.create_publisher(String, 'chatter', ros_io.STREAM_QOS)
+    yield node, pub
+    node.destroy_node()
+
+
+def wait_subscribed(node, pub, timeout=20.0):
+    ex = make_executor('single', node.context)
+    ex.add_node(node)
+    end = time.monotonic() + timeout
+    while pub.get_subscription_count() == 0 and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    ex.remove_node(node)
+    assert pub.get_subscription_count() > 0, 'recorder did not subscribe'
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_sigint_and_sigterm_close_the_bag(chatter, tmp_path, sig):
+    node, pub = chatter
+    bag = tmp_path / 'sig'
+    proc = start_recorder(bag)
+    try:
+        wait_subscribed(node, pub)
+        sent = publish_for(node, pub, 1.5)
+        time.sleep(0.3)
+    finally:
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    b = open_bag(bag)
+    assert b.message_counts()['/chatter'] == sent
+    assert (bag / 'metadata.yaml').exists()
+
+
+def test_sigkill_keeps_complete_chunks_and_repair_makes_a_valid_bag(chatter, tmp_path):
+    node, pub = chatter
+    bag = tmp_path / 'killed'
+    proc = start_recorder(bag, chunk_size=8192)
+    try:
+        wait_subscribed(node, pub)
+        sent = publish_for(node, pub, 2.0)
+        time.sleep(0.3)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+    assert not (bag / 'metadata.yaml').exists()
+    with pytest.raises(BagError, match='truncated|repair'):
+        open_bag(bag)
+    result = repair(str(bag))
+    b = open_bag(bag)
+    from std_msgs.msg import String
+    from rclpy.serialization import deserialize_message
+    texts = [deserialize_message(m.data, String).data for m in b.messages()]
+    # Every complete chunk survived: most of what was sent, as a gap-free prefix.
+    assert result['messages'] == len(texts) > 0.5 * sent
+    assert [int(t.split()[1]) for t in texts] == list(range(len(texts)))
+    assert (bag / 'metadata.yaml').exists() and (bag / 'killed_0.mcap.damaged').exists()
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        assert sum(c.msgcount for c in reader.connections) == len(texts)
+
+
+def test_full_disk_fails_at_once_with_the_reason(tmp_path):
+    with pytest.raises(BagError, match='No space left on device'):
+        BagWriter(str(tmp_path / 'full'), open_file=lambda p: open('/dev/full', 'wb',
+                                                                   buffering=0))
+
+
+def test_unwritable_path_fails_at_once_naming_it(tmp_path):
+    with pytest.raises(BagError, match='/dev/null/bag: cannot be written'):
+        BagWriter('/dev/null/bag')
+    (tmp_path / 'exists').mkdir()
+    with pytest.raises(BagError, match='already exists'):
+        BagWriter(str(tmp_path / 'exists'))
+    out = subprocess.run([sys.executable, '-m', 'marine_dp.recorder_node', '--ros-args', '-p',
+                          'output:=/dev/null/bag'], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert 'refusing to start: /dev/null/bag: cannot be written (Not a directory)' in out.stdout
+
+
+# --- bad bags ----------------------------------------------------------------------------
+
+def test_bad_bags_name_the_file_and_the_problem(tmp_path, lockstep_bag):
+    with pytest.raises(BagError, match='does not exist'):
+        open_bag(str(tmp_path / 'nothing.mcap'))
+    (tmp_path / 'empty').mkdir()
+    with pytest.raises(BagError, match='is not a bag'):
+        open_bag(str(tmp_path / 'empty'))
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'not an mcap file at all')
+    with pytest.raises(BagError, match='junk.mcap: is not an MCAP file'):
+        open_bag(str(junk))
+    data = Path(lockstep_bag[0], 'run_0.mcap').read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[:len(data) // 2])
+    with pytest.raises(BagError, match='cut.mcap: .*truncated'):
+        open_bag(str(cut))
+    # A channel whose schema is not a ros2msg definition.
+    from mcap.writer import Writer
+    odd = tmp_path / 'odd.mcap'
+    with open(odd, 'wb') as f:
+        w = Writer(f)
+        w.start(profile='ros2')
+        sid = w.register_schema('x/msg/Y', 'jsonschema', b'{}')
+        w.register_channel('/y', 'cdr', sid)
+        w.finish()
+    with pytest.raises(BagError, match='topic /y: unknown schema'):
+        open_bag(str(odd))
+
+
+# --- replay ------------------------------------------------------------------------------
+
+def test_schedule_keeps_recorded_spacing_over_the_rate():
+    assert schedule(3_000_000_000, 1_000_000_000, 2.0) == pytest.approx(1.0)
+    assert schedule(1_500_000_000, 1_000_000_000, 0.5) == pytest.approx(1.0)
+
+
+def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep_bag,
+                                                                        paper_config):
+    path, _ = lockstep_bag
+    recorded = [m.data for m in open_bag(path).messages(topics=['/wrench'])]
+    ctx = Context()
+    rclpy.init(context=ctx)
+    got = []
+    try:
+        from marine_dp.dp_controller_node import DpControllerNode
+        from marine_dp.config import load_params_file
+        values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
+        ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
+        listener = rclpy.create_node('wrench_listener', context=ctx)
+        listener.create_subscription(WrenchStamped, 'wrench',
+                                     lambda m: got.append(serialize_message(m)),
+                                     ros_io.STREAM_QOS)
+        player = PlayerNode(path, topics=['odom', 'reference'], lockstep=('odom', 'wrench'),
+                            context=ctx)
+        ex = make_executor('events', ctx)
+        for n in (ctl, listener, player):
+            ex.add_node(n)
+        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
+        player.play(lambda t: ex.spin_once(timeout_sec=t))
+        end = time.monotonic() + 5
+        while len(got) < len(recorded) and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        ex.shutdown()
+        for n in (ctl, listener, player):
+            n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert len(recorded) == 2000
+    assert got == recorded  # byte for byte: the same stamps and the same doubles
+
+
+def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros_context):
+    from rosgraph_msgs.msg import Clock
+    path, _ = lockstep_bag
+    heard, clocks = [], []
+    node = rclpy.create_node('play_listener', context=ros_context)
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(WrenchStamped, 'cmd', heard.append, deep)
+    node.create_subscription(Clock, '/clock', clocks.append, 10)
+    player = PlayerNode(path, rate=50.0, start_offset=1.0, topics=['wrench'],
+                        remap={'/wrench': 'cmd'}, clock_hz=100.0, context=ros_context)
+    ex = make_executor('single', ros_context)
+    ex.add_node(node)
+    ex.add_node(player)
+    try:
+        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
+        n = player.play(lambda t: ex.spin_once(timeout_sec=t))
+        end = time.monotonic() + 3
+        while len(heard) < n and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        ex.shutdown()
+        player.destroy_node()
+        node.destroy_node()
+    # Only the wrench topic, remapped, from 1 s into the bag on.
+    assert 950 <= n <= 1000 and len(heard) == n
+    first = ros_io.stamp_to_ns(heard[0].header.stamp)
+    assert 0.99e9 <= first <= 1.01e9
+    assert clocks and ros_io.stamp_to_ns(clocks[0].clock) >= 0.99e9
+
+
+# --- report ------------------------------------------------------------------------------
+
+def test_report_of_a_bag_equals_the_core_metrics(lockstep_bag, paper, tmp_path):
+    path, _ = lockstep_bag
+    runs, results = write_report([path], str(tmp_path / 'report'))
+    want = metrics(SampledLoop(paper).run(2.0))
+    got = results['run']['metrics']
+    for dof in want:
+        for key in want[dof]:
+            assert got[dof][key] == pytest.approx(want[dof][key], rel=1e-9, abs=1e-12)
+    assert results['run']['harmonics'] == 5
+    for name in ('fig1_z1', 'fig2_z2', 'fig3_tau', 'fig4_theta_hat', 'fig5_disturbance'):
+        png = tmp_path / 'report' / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
+    assert '| run | 5 | y (m) |' in (tmp_path / 'report' / 'metrics.md').read_text()
+
+
+def test_report_of_several_bags_gives_table_1_by_harmonics(paper_config, tmp_path):
+    bags = [recorded_lockstep(paper_config, tmp_path / f'h{h}', 1.0,
+                              {'dp_controller': {'harmonics': h}})[0] for h in (0, 3)]
+    runs, results = write_report(bags, str(tmp_path / 'report'), with_figures=False)
+    from marine_dp.report import paper_comparison
+    table1, _ = paper_comparison(runs)
+    want = [(h, d) for h in (0, 3) for d in ('x', 'y', 'psi')]
+    assert [(r['h'], r['dof']) for r in table1] == want
+    assert all('paper_l2_z1' in r for r in table1)
+    # More harmonics, less tracking error (over the same first second).
+    l2 = {r.harmonics: r.metrics()['y']['l2_z1'] for r in runs}
+    assert l2[3] < l2[0]
+
+
+def test_report_needs_no_ros():
+    code = ('import sys\n'
+            'class Block:\n'
+            '    def find_spec(self, name, path=None, target=None):\n'
+            "        if name.split('.')[0] in ('rclpy', 'nav_msgs', 'geometry_msgs'):\n"
+            "            raise ImportError('blocked ' + name)\n"
+            'sys.meta_path.insert(0, Block())\n'
+            'import marine_dp.report, marine_dp.bag\n'
+            "print('ok')\n")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr
+
+
+def test_message_definition_matches_the_recorded_schema_text(lockstep_bag):
+    path, _ = lockstep_bag
+    bag = open_bag(path)
+    schema = next(s for s in bag.schemas.values() if s.name == 'geometry_msgs/msg/WrenchStamped')
+    assert schema.data.decode() == message_definition('geometry_msgs/msg/WrenchStamped')
+    assert qos_profile()['liveliness'] == 'automatic'
+    assert set(PACKAGE_TOPICS) >= {'odom', 'wrench', '/clock', '/diagnostics'}
+
+
+def test_run_reads_its_signals_in_model_frames(lockstep_bag):
+    run = Run(lockstep_bag[0])
+    np.testing.assert_allclose(run.eta[0], [1.0, -1.0, 1.0], atol=1e-12)
+    assert run.convention == 'enu' and run.answered.all()
