@@ -56,28 +56,13 @@ P = 9
 THETA_NAMES = ('m11', 'm22', 'm23', 'm33', 'd11', 'd22', 'd23', 'd32', 'd33')
 
 
-def desired_body_motion(psi_d, eta_d_dot, eta_d_ddot):
-    """
-    Return ``(nu_d, nu_d_dot)``, the body-frame velocity and acceleration of eta_d.
-
-    Parameters
-    ----------
-    psi_d : float
-        Desired yaw (rad).
-    eta_d_dot, eta_d_ddot : array_like, shape (3,)
-        World-frame (NED) first and second derivatives of eta_d.
-
-    Returns
-    -------
-    tuple of numpy.ndarray, shape (3,)
-        ``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J^T eta_d_ddot - S(r_d) nu_d``.
-
-    """
-    ud, vd, rd, a1, a2, a3 = _desired_body(psi_d, eta_d_dot, eta_d_ddot)
-    return np.array([ud, vd, rd]), np.array([a1, a2, a3])
-
-
 def _desired_body(psi_d, eta_d_dot, eta_d_ddot):
+    """
+    Return ``(nu_d, nu_d_dot)`` of the reference as six floats.
+
+    ``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J^T eta_d_ddot - S(r_d) nu_d`` with
+    ``r_d = psi_d_dot``: the body-frame velocity and acceleration in eq. (5).
+    """
     c, s = math.cos(psi_d), math.sin(psi_d)
     xd, yd, rd = float(eta_d_dot[0]), float(eta_d_dot[1]), float(eta_d_dot[2])
     xdd, ydd = float(eta_d_ddot[0]), float(eta_d_ddot[1])
@@ -408,19 +393,6 @@ class AdaptiveController:
                 return np.zeros(3)
             phi = self.last.phi
         return self.W.T @ phi
-
-    def weights(self):
-        """Return (E_hat (3,3), D_hat (h,3,3), F_hat (h,3,3)) from the stacked weights."""
-        h = self.gains.h
-        return split_weights(self.W, h)
-
-
-def split_weights(W, h):
-    """Split stacked weights into ``(E_hat, D_hat, F_hat)``; D_hat[l-1] is D_l, etc."""
-    E = W[0:3]
-    D = W[3:3 + 3 * h].reshape(h, 3, 3)
-    F = W[3 + 3 * h:].reshape(h, 3, 3)
-    return E, D, F
 
 
 def make_controller(params):

@@ -209,7 +209,6 @@ class VesselSimulator:
         self.x = np.concatenate([np.asarray(eta0, float), np.asarray(nu0, float)])
         require_finite('initial_eta', self.x[:3])
         require_finite('initial_nu', self.x[3:])
-        self.steps = 0
 
     @property
     def eta(self):
@@ -233,7 +232,6 @@ class VesselSimulator:
         x, t0 = self.x.tolist(), self.t
         for i in range(n):
             x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance)
-        self.steps += n
         self.x = np.array(x)
         self.t = t0 + duration
         return self.x

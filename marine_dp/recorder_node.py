@@ -160,34 +160,8 @@ class RecorderNode(Node):
 
 def main(args=None):
     """Run the recorder until SIGINT or SIGTERM; a write error stops it with the reason."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from marine_dp.config import ConfigError
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        try:
-            node = RecorderNode()
-        except (ConfigError, BagError) as exc:
-            print(f'[recorder] refusing to start: {exc}', flush=True)
-            return 2
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as exc:
-        print(f'[recorder] stopped: {exc}', flush=True)
-        code = 1
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            except BagError as exc:
-                print(f'[recorder] could not close the bag: {exc}', flush=True)
-                code = 1
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return ros_io.run_node(RecorderNode, args, start_errors=(BagError,),
+                           stop_errors=(BagError,), close=RecorderNode.close)
 
 
 if __name__ == '__main__':

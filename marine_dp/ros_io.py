@@ -29,7 +29,6 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -403,36 +402,44 @@ class ParameterGuard:
         self._apply(merged, built)
 
 
-def duration_s(seconds):
-    """Return an rclpy Duration of ``seconds``."""
-    return Duration(nanoseconds=seconds_to_ns(seconds))
-
-
 def finite(vec):
     """Return True if every entry is finite."""
     return bool(np.all(np.isfinite(vec)))
 
 
-def run_node(node_class, args=None):
+def run_node(node_class, args=None, start_errors=(), stop_errors=(), close=None):
     """
     Run one node the Jazzy way; return the process exit code.
 
-    A bad parameter at start stops the node with the reason and exit code 2.
+    A bad parameter at start (ConfigError, or one of ``start_errors``) stops the node
+    with the reason and exit code 2; one of ``stop_errors`` raised while spinning stops
+    it with the reason and exit code 1.  ``close(node)`` runs before the node is
+    destroyed, whatever ended it (the recorder closes its bag there).
     """
     import rclpy
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         try:
             node = node_class()
-        except ConfigError as exc:
+        except (ConfigError, *start_errors) as exc:
             print(f'[{node_class.NAME}] refusing to start: {exc}', flush=True)
             return 2
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except stop_errors as exc:
+        print(f'[{node_class.NAME}] stopped: {exc}', flush=True)
+        code = 1
     finally:
         if node is not None:
+            if close is not None:
+                try:
+                    close(node)
+                except stop_errors as exc:
+                    print(f'[{node_class.NAME}] could not close: {exc}', flush=True)
+                    code = 1
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from marine_dp.config import load_scenario
+from marine_dp.config import load_scenario, validate
 from marine_dp.controller import control_from, evaluate_law, make_controller, P
 from marine_dp.model import (make_disturbance, rk4_step, VesselParameters,
                              VesselSimulator)
@@ -79,7 +79,6 @@ class Scenario:
         sections = load_scenario(path)
         for node, values in (overrides or {}).items():
             sections[node] = {**sections[node], **values}
-        from marine_dp.config import validate
         return cls({node: validate(node, values) for node, values in sections.items()})
 
     def controller(self):

@@ -184,8 +184,9 @@ def controller_node(ctx, paper_config, **changes):
         paper_config, 'dp_controller', **changes))
 
 
-def test_controller_lockstep_answers_each_stamp_like_the_core(
-        ros_context, paper_config, harness_factory, paper):
+@pytest.fixture
+def lockstep_controller(ros_context, paper_config, harness_factory):
+    """Return a lockstep dp_controller with a harness publishing odom and reference to it."""
     ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
     h = harness_factory(ctl)
     h.listen(WrenchStamped, 'wrench')
@@ -193,6 +194,11 @@ def test_controller_lockstep_answers_each_stamp_like_the_core(
     ref = h.publisher(MultiDOFJointTrajectory, 'reference')
     h.wait_matched(odom)
     h.wait_matched(ref)
+    return ctl, h, odom, ref
+
+
+def test_controller_lockstep_answers_each_stamp_like_the_core(lockstep_controller, paper):
+    ctl, h, odom, ref = lockstep_controller
     core = paper.controller()
     eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
     for k in range(3):
@@ -215,15 +221,8 @@ def test_controller_lockstep_answers_each_stamp_like_the_core(
     assert h.heard['wrench'][3].wrench == h.heard['wrench'][2].wrench
 
 
-def test_controller_drops_and_counts_every_kind_of_bad_input(
-        ros_context, paper_config, harness_factory, paper):
-    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
-    h = harness_factory(ctl)
-    h.listen(WrenchStamped, 'wrench')
-    odom = h.publisher(Odometry, 'odom')
-    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
-    h.wait_matched(odom)
-    h.wait_matched(ref)
+def test_controller_drops_and_counts_every_kind_of_bad_input(lockstep_controller, paper):
+    ctl, h, odom, ref = lockstep_controller
     eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
     good = ros_io.odometry_msg(eta, nu, 5_000_000, ENU)
     nan = ros_io.odometry_msg(eta, [float('nan'), 0.0, 0.0], 6_000_000, ENU)
@@ -254,15 +253,8 @@ def test_controller_drops_and_counts_every_kind_of_bad_input(
     assert keys['odom dropped (quaternion)'] == '1'
 
 
-def test_controller_never_publishes_a_non_finite_wrench(
-        ros_context, paper_config, harness_factory, paper):
-    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
-    h = harness_factory(ctl)
-    h.listen(WrenchStamped, 'wrench')
-    odom = h.publisher(Odometry, 'odom')
-    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
-    h.wait_matched(odom)
-    h.wait_matched(ref)
+def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, paper):
+    ctl, h, odom, ref = lockstep_controller
     ctl.controller.theta_hat[:] = 1e308  # estimates blown up: tau overflows to inf
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], [5.0, 5.0, 1.0], 0, ENU))
     ref.publish(ros_io.reference_msg(paper.reference(3.0), 0, ENU))

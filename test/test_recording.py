@@ -153,12 +153,15 @@ def test_independent_readers_decode_every_message(lockstep_bag):
     assert n == sum(counts.values())
     assert type(msg).__name__  # the last one decoded
     # mcap_ros2 decodes with the bag's own ros2msg schemas (not a built-in type store).
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
     k = 0
-    for m in read_ros2_messages(str(Path(path, 'run_0.mcap'))):
-        k += 1
-        if m.channel.topic == '/odom':
-            odom = m.ros_msg
+    with open(Path(path, 'run_0.mcap'), 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages():
+            k += 1
+            if channel.topic == '/odom':
+                odom = decoded
     assert k == n
     assert odom.child_frame_id == 'base_link'
 
