@@ -106,16 +106,17 @@ class PlayerNode(Node):
     def _on_answer(self, msg):
         self.answers += 1
 
-    def play(self, spin_once, timeout_s=30.0):
+    def play(self, spin_once, timeout_s=30.0, max_loops=None):
         """
-        Publish the bag once (or forever with ``loop``); ``spin_once(t)`` spins the executor.
+        Publish the bag once, or again and again with ``loop`` (``max_loops`` times at most).
 
-        Returns the number of messages published.
+        ``spin_once(t)`` spins the executor.  Returns the number of messages published.
         """
-        total = 0
+        total, loops = 0, 0
         while True:
             total += self._play_once(spin_once, timeout_s)
-            if not self.loop:
+            loops += 1
+            if not self.loop or (max_loops is not None and loops >= max_loops):
                 return total
 
     def _play_once(self, spin_once, timeout_s):

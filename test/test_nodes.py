@@ -316,6 +316,38 @@ def test_controller_realtime_timeouts_zero_wrench_and_recovery(
     assert ctl.status == (DiagnosticStatus.OK, 'tracking')
 
 
+def test_controller_takes_time_from_its_clock_under_use_sim_time(
+        ros_context, paper_config, harness_factory, paper):
+    ctl = controller_node(ros_context, paper_config, control_period=0.01, input_timeout=0.2,
+                          use_sim_time=True)
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    clock = h.publisher(ClockMsg, '/clock')
+    odom = h.publisher(Odometry, 'odom')
+    ref = h.publisher(MultiDOFJointTrajectory, 'reference')
+    h.wait_matched(odom)
+    h.wait_matched(ref)
+    h.wait_matched(clock)
+    t1 = 1_000_000_000
+    clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(t1)))
+    assert h.spin_until(lambda: ctl.get_clock().now().nanoseconds == t1)
+    ref.publish(ros_io.reference_msg(paper.reference(1.0), t1, ENU))
+    h.spin_until(lambda: ctl.latest_ref is not None)
+    odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), t1, ENU))
+    # (Before the odometry, the watchdog may already have published a zero wrench at t1.)
+    assert h.spin_until(lambda: any(ros_io.stamp_to_ns(m.header.stamp) == t1
+                                    and m.wrench.force.x != 0.0 for m in h.heard['wrench']))
+    assert ctl.steps == 1 and ctl.status == (DiagnosticStatus.OK, 'tracking')
+    # Half a second of wall time with the simulated clock stopped: no timeout.
+    h.spin_until(lambda: False, timeout=0.5)
+    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    # The simulated clock moves past the timeout: inputs are lost, zero wrench.
+    clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(t1 + 300_000_000)))
+    assert h.spin_until(lambda: ctl.status[0] == DiagnosticStatus.ERROR)
+    assert 'odometry' in ctl.status[1]
+    assert h.spin_until(lambda: h.heard['wrench'][-1].wrench.force.x == 0.0)
+
+
 @pytest.mark.parametrize('name, value, words', [
     ('k2', [1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0], 'positive definite'),
     ('k1', [1.0, -1.0, 1.0], 'positive'),

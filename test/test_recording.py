@@ -19,10 +19,12 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.serialization import serialize_message
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 import yaml
 
 ROOT = os.path.join(os.path.dirname(__file__), '..')
+#: A listener deep enough for the player's bursts (keep-last histories drop the oldest).
+DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def count_publishes(nodes, counts=None):
@@ -365,6 +367,32 @@ def test_bad_bags_name_the_file_and_the_problem(tmp_path, lockstep_bag):
 
 # --- replay ------------------------------------------------------------------------------
 
+def test_player_loops(lockstep_bag, ros_context):
+    path, _ = lockstep_bag
+    heard = []
+    node = rclpy.create_node('loop_listener', context=ros_context)
+    node.create_subscription(WrenchStamped, 'wrench', heard.append, DEEP_QOS)
+    player = PlayerNode(path, rate=100.0, start_offset=1.9, loop=True, topics=['wrench'],
+                        context=ros_context)
+    ex = make_executor('single', ros_context)
+    ex.add_node(node)
+    ex.add_node(player)
+    try:
+        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
+        n = player.play(lambda t: ex.spin_once(timeout_sec=t), max_loops=3)
+        end = time.monotonic() + 3
+        while len(heard) < n and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        ex.shutdown()
+        player.destroy_node()
+        node.destroy_node()
+    # The last 0.1 s of the bag (100 wrenches), three times over, stamps repeating.
+    assert n == 300 and len(heard) == 300
+    stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in heard]
+    assert stamps[:100] == stamps[100:200] == stamps[200:]
+
+
 def test_schedule_keeps_recorded_spacing_over_the_rate():
     assert schedule(3_000_000_000, 1_000_000_000, 2.0) == pytest.approx(1.0)
     assert schedule(1_500_000_000, 1_000_000_000, 0.5) == pytest.approx(1.0)
@@ -372,8 +400,10 @@ def test_schedule_keeps_recorded_spacing_over_the_rate():
 
 def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep_bag,
                                                                         paper_config):
+    from rclpy.serialization import deserialize_message
     path, _ = lockstep_bag
-    recorded = [m.data for m in open_bag(path).messages(topics=['/wrench'])]
+    recorded = [deserialize_message(m.data, WrenchStamped)
+                for m in open_bag(path).messages(topics=['/wrench'])]
     ctx = Context()
     rclpy.init(context=ctx)
     got = []
@@ -383,9 +413,7 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep
         values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
         ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
         listener = rclpy.create_node('wrench_listener', context=ctx)
-        listener.create_subscription(WrenchStamped, 'wrench',
-                                     lambda m: got.append(serialize_message(m)),
-                                     ros_io.STREAM_QOS)
+        listener.create_subscription(WrenchStamped, 'wrench', got.append, ros_io.STREAM_QOS)
         player = PlayerNode(path, topics=['odom', 'reference'], lockstep=('odom', 'wrench'),
                             context=ctx)
         ex = make_executor('events', ctx)
@@ -402,7 +430,9 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep
     finally:
         rclpy.try_shutdown(context=ctx)
     assert len(recorded) == 2000
-    assert got == recorded  # byte for byte: the same stamps and the same doubles
+    # The same stamps and frame ids and bit-identical doubles.  (Not the raw CDR bytes: the
+    # alignment padding after the frame id string is not initialised by the serialiser.)
+    assert got == recorded
 
 
 def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros_context):
@@ -410,9 +440,7 @@ def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros
     path, _ = lockstep_bag
     heard, clocks = [], []
     node = rclpy.create_node('play_listener', context=ros_context)
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(WrenchStamped, 'cmd', heard.append, deep)
+    node.create_subscription(WrenchStamped, 'cmd', heard.append, DEEP_QOS)
     node.create_subscription(Clock, '/clock', clocks.append, 10)
     player = PlayerNode(path, rate=50.0, start_offset=1.0, topics=['wrench'],
                         remap={'/wrench': 'cmd'}, clock_hz=100.0, context=ros_context)
