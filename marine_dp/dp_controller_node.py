@@ -90,7 +90,6 @@ class DpControllerNode(Node):
         self.create_subscription(Odometry, ros_io.ODOM_TOPIC, self.on_odom, qos)
         self.create_subscription(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
                                  self.on_reference, qos)
-        self.period_ns = ros_io.seconds_to_ns(p['control_period'])
         self.diag_ns = ros_io.seconds_to_ns(p['diagnostics_period'])
         self._next_diag_ns = 0
         if not self.lockstep:

@@ -367,26 +367,33 @@ def test_bad_bags_name_the_file_and_the_problem(tmp_path, lockstep_bag):
 
 # --- replay ------------------------------------------------------------------------------
 
-def test_player_loops(lockstep_bag, ros_context):
-    path, _ = lockstep_bag
-    heard = []
-    node = rclpy.create_node('loop_listener', context=ros_context)
-    node.create_subscription(WrenchStamped, 'wrench', heard.append, DEEP_QOS)
-    player = PlayerNode(path, rate=100.0, start_offset=1.9, loop=True, topics=['wrench'],
-                        context=ros_context)
-    ex = make_executor('single', ros_context)
+def play_and_listen(path, context, listen_topic, extra=None, max_loops=None, **player):
+    """Play ``path`` with ``player`` options; return (published, wrenches heard, extra heard)."""
+    heard, other = [], []
+    node = rclpy.create_node('play_listener', context=context)
+    node.create_subscription(WrenchStamped, listen_topic, heard.append, DEEP_QOS)
+    if extra is not None:
+        node.create_subscription(extra[0], extra[1], other.append, 10)
+    player_node = PlayerNode(path, context=context, **player)
+    ex = make_executor('single', context)
     ex.add_node(node)
-    ex.add_node(player)
+    ex.add_node(player_node)
     try:
-        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
-        n = player.play(lambda t: ex.spin_once(timeout_sec=t), max_loops=3)
+        assert player_node.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
+        n = player_node.play(lambda t: ex.spin_once(timeout_sec=t), max_loops=max_loops)
         end = time.monotonic() + 3
         while len(heard) < n and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
     finally:
         ex.shutdown()
-        player.destroy_node()
+        player_node.destroy_node()
         node.destroy_node()
+    return n, heard, other
+
+
+def test_player_loops(lockstep_bag, ros_context):
+    n, heard, _ = play_and_listen(lockstep_bag[0], ros_context, 'wrench', max_loops=3,
+                                  rate=100.0, start_offset=1.9, loop=True, topics=['wrench'])
     # The last 0.1 s of the bag (100 wrenches), three times over, stamps repeating.
     assert n == 300 and len(heard) == 300
     stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in heard]
@@ -437,26 +444,9 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep
 
 def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros_context):
     from rosgraph_msgs.msg import Clock
-    path, _ = lockstep_bag
-    heard, clocks = [], []
-    node = rclpy.create_node('play_listener', context=ros_context)
-    node.create_subscription(WrenchStamped, 'cmd', heard.append, DEEP_QOS)
-    node.create_subscription(Clock, '/clock', clocks.append, 10)
-    player = PlayerNode(path, rate=50.0, start_offset=1.0, topics=['wrench'],
-                        remap={'/wrench': 'cmd'}, clock_hz=100.0, context=ros_context)
-    ex = make_executor('single', ros_context)
-    ex.add_node(node)
-    ex.add_node(player)
-    try:
-        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
-        n = player.play(lambda t: ex.spin_once(timeout_sec=t))
-        end = time.monotonic() + 3
-        while len(heard) < n and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
-    finally:
-        ex.shutdown()
-        player.destroy_node()
-        node.destroy_node()
+    n, heard, clocks = play_and_listen(
+        lockstep_bag[0], ros_context, 'cmd', extra=(Clock, '/clock'), rate=50.0,
+        start_offset=1.0, topics=['wrench'], remap={'/wrench': 'cmd'}, clock_hz=100.0)
     # Only the wrench topic, remapped, from 1 s into the bag on.
     assert 950 <= n <= 1000 and len(heard) == n
     first = ros_io.stamp_to_ns(heard[0].header.stamp)
