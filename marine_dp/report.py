@@ -31,6 +31,7 @@ import argparse
 import json
 import os
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -142,12 +143,8 @@ class Run:
 
     def metrics(self):
         """Per-DOF metrics over the control steps that have a wrench (as the core's)."""
-        class _Trace:
-            pass
-        tr = _Trace()
         ok = self.answered
-        tr.t, tr.z1, tr.tau = self.t[ok], self.z1[ok], self.tau[ok]
-        return metrics(tr)
+        return metrics(SimpleNamespace(t=self.t[ok], z1=self.z1[ok], tau=self.tau[ok]))
 
 
 def _ns(stamp):

@@ -31,8 +31,7 @@ import numpy as np
 
 from marine_dp.config import load_scenario, validate
 from marine_dp.controller import control_from, evaluate_law, make_controller, P
-from marine_dp.model import (make_disturbance, rk4_step, VesselParameters,
-                             VesselSimulator)
+from marine_dp.model import rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.reference import make_reference
 
 DOF = ('x', 'y', 'psi')
@@ -62,15 +61,7 @@ class Scenario:
         self.controller_params = sections['dp_controller']
         self.trajectory_params = sections['trajectory']
         self.offline = sections['offline_run']
-        self.params = VesselParameters(sim['mass_matrix'], sim['damping_matrix'])
-        eta0 = list(sim['initial_eta'])
-        if sim['initial_yaw_unit'] == 'deg':
-            eta0[2] = math.radians(eta0[2])
-        self.eta0 = np.array(eta0)
-        self.nu0 = np.array(sim['initial_nu'], dtype=float)
-        self.disturbance = make_disturbance(
-            sim['disturbance.type'], sim['disturbance.bias'], sim['disturbance.amplitude'],
-            sim['disturbance.frequency'], sim['disturbance.phase'])
+        self.params, self.eta0, self.nu0, self.disturbance = vessel_from_params(sim)
         self.reference = make_reference(self.trajectory_params)
 
     @classmethod

@@ -27,8 +27,6 @@ geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps) and, in loc
   it sends the same state again (liveness only: a repeat is identical).
 """
 
-import math
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -39,19 +37,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from marine_dp import ros_io
 from marine_dp.config import ConfigError
-from marine_dp.model import make_disturbance, VesselParameters, VesselSimulator
+from marine_dp.model import vessel_from_params, VesselSimulator
 
 
 def build_simulator(p):
     """Build the VesselSimulator of validated ``vessel_sim`` parameters."""
-    eta0 = list(p['initial_eta'])
-    if p['initial_yaw_unit'] == 'deg':
-        eta0[2] = math.radians(eta0[2])
-    disturbance = make_disturbance(p['disturbance.type'], p['disturbance.bias'],
-                                   p['disturbance.amplitude'], p['disturbance.frequency'],
-                                   p['disturbance.phase'])
-    return VesselSimulator(VesselParameters(p['mass_matrix'], p['damping_matrix']), eta0,
-                           p['initial_nu'], disturbance, p['integration_step'])
+    params, eta0, nu0, disturbance = vessel_from_params(p)
+    return VesselSimulator(params, eta0, nu0, disturbance, p['integration_step'])
 
 
 class VesselSimNode(Node):
