@@ -67,6 +67,8 @@ setup(
             'run_paper = marine_dp.paper_run:main',
             'reproduce_paper = marine_dp.reproduce:main',
             'benchmark = marine_dp.benchmark:main',
+            'marine_dp_robustness = marine_dp.robustness:main',
+            'marine_dp_realtime = marine_dp.realtime_run:main',
         ],
     },
 )

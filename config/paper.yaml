@@ -36,6 +36,13 @@ dp_controller:
     discretisation:
       integration: forward_euler
       tau_uses: after_update
+    # Not the paper's: the supervisor's limits for this vessel, above every value of the
+    # nominal runs (peak |tau| 156 / 733 / 154, |theta_hat| 40, |W| 59 at h = 0).
+    safety:
+      max_wrench: [1000.0, 2000.0, 1000.0]
+      max_tracking_error: [10.0, 10.0, 3.2]
+      max_parameter_estimate: 100.0
+      max_fourier_weight: 200.0
 
 offline_run:
   ros__parameters:

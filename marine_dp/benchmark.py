@@ -35,15 +35,21 @@ import time
 
 import numpy as np
 
+from marine_dp.controller import LAW_PRESETS
 from marine_dp.reproduce import default_config
 from marine_dp.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
 
 
-def controller_step_us(scenario, harmonics, steps=2000, repeats=5):
-    """Return the median microseconds of one AdaptiveController.step at ``harmonics``."""
+def controller_step_us(scenario, harmonics, steps=2000, repeats=5, supervised=False):
+    """
+    Return the median microseconds of one controller step at ``harmonics``.
+
+    ``supervised``: the safety Supervisor's step (what ``dp_controller`` runs) instead of the
+    bare AdaptiveController's.
+    """
     sc = Scenario({**scenario.sections,
                    'dp_controller': {**scenario.controller_params, 'harmonics': harmonics}})
-    ctl = sc.controller()
+    ctl = sc.supervisor() if supervised else sc.controller()
     refs = [sc.reference(0.01 * k) for k in range(steps)]
     eta, nu = np.array([1.0, -1.0, 0.5]), np.array([0.1, 0.2, 0.01])
     times = []
@@ -350,10 +356,13 @@ def main(argv=None):
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
 
-    print('Controller step (median of 5 x 2000 steps)')
+    print('Controller step (median of 5 x 2000 steps; the law, then supervised as the node '
+          'runs it)')
     us = {h: controller_step_us(scenario, h) for h in (0, 5, 20, 50)}
+    sup = {h: controller_step_us(scenario, h, supervised=True) for h in (0, 5, 20, 50)}
     for h, v in us.items():
-        print(f'  h = {h:2d}: {v:7.2f} us/step')
+        print(f'  h = {h:2d}: {v:7.2f} us/step, supervised {sup[h]:7.2f} us/step '
+              f'(ratio {sup[h] / v:.2f})')
     # Linear growth: the cost per harmonic from 20 to 50 is no steeper than from 5 to 20
     # (50 % slack for timer noise, 0.05 us absolute).
     slope_low, slope_high = (us[20] - us[5]) / 15.0, (us[50] - us[20]) / 30.0
@@ -362,9 +371,11 @@ def main(argv=None):
           f'{slope_low:.3f} us (5->20), {slope_high:.3f} us (20->50): '
           f'{"linear" if linear else "steeper than linear"}')
 
-    print(f'\nSection 5 run, h = 5, {duration:g} s')
-    wall, m = offline_run(scenario, duration)
-    base_wall, base_m = solve_ivp_run(scenario, duration)
+    print(f"\nSection 5 run, h = 5, {duration:g} s, the paper's law (as solve_ivp integrates it)")
+    paper = Scenario.from_file(args.config or default_config(),
+                               {'dp_controller': LAW_PRESETS['paper']})
+    wall, m = offline_run(paper, duration)
+    base_wall, base_m = solve_ivp_run(paper, duration)
     rtf = duration / wall
     print(f'  sampled loop at 1 kHz (RK4 plant): {wall:7.2f} s wall, {rtf:6.1f}x real time')
     print(f'  baseline solve_ivp RK45 rtol 1e-8: {base_wall:7.2f} s wall, '

@@ -72,10 +72,18 @@ def build_nodes(params_file=None, overrides=None, context=None, classes=NODE_CLA
 
     """
     sections = load_params_file(params_file) if params_file else {}
+    merged = {cls.NAME: {**sections.get(cls.NAME, {}), **(overrides or {}).get(cls.NAME, {})}
+              for cls in classes}
+    sim = merged.get('vessel_sim', {})
+    if sim.get('time_mode', 'realtime') == 'realtime' and sim.get('publish_clock', True):
+        # The simulator is the clock (README, Time modes): the others follow it unless told.
+        for name in ('trajectory', 'dp_controller'):
+            if name in merged:
+                merged[name].setdefault('use_sim_time', True)
     nodes = []
     try:
         for cls in classes:
-            values = {**sections.get(cls.NAME, {}), **(overrides or {}).get(cls.NAME, {})}
+            values = merged[cls.NAME]
             nodes.append(cls(context=context, parameter_overrides=parameter_overrides(values)))
     except ConfigError:
         for n in nodes:

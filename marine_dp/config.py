@@ -216,7 +216,9 @@ SCHEMAS = {
               'Simulated time between published states (s); in realtime mode also the '
               'wall-clock timer period', positive=True, high=10.0, read_only=True),
         Param('publish_clock', True,
-              'Publish /clock with the simulation time (lockstep mode)', read_only=True),
+              'Publish /clock with the simulation time and stamp states k * step_period, in '
+              'realtime too (run the other nodes with use_sim_time:=true); false stamps '
+              'realtime states with the node clock', read_only=True),
         Param('duration', 0.0,
               'Simulated time to run (s): states at 0, step_period, ... before it; 0 runs '
               'until shut down', low=0.0, read_only=True),
@@ -225,8 +227,9 @@ SCHEMAS = {
               'publishes its estimate every tuning_decimation steps)', low=1, high=1_000_000,
               read_only=True),
         Param('wait_for_subscribers', 1,
-              'Lockstep: start when odom has this many subscribers (2 with a recorder in '
-              'another process)', low=1, high=1000, read_only=True),
+              'Start (lockstep, or realtime with publish_clock) when odom has this many '
+              'subscribers and wrench a publisher (2 with a recorder in another process)',
+              low=1, high=1000, read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
@@ -272,8 +275,9 @@ SCHEMAS = {
         Param('theta0', [0.0] * 9,
               'Initial estimate of theta = [m11 m22 m23 m33 d11 d22 d23 d32 d33]',
               lengths=(9,), read_only=True),
-        Param('control_period', 0.001, 'Control period (s)', positive=True, high=1.0,
-              read_only=True),
+        Param('control_period', 0.001,
+              'Control period (s); at most 0.02 (50 Hz), the slowest rate the robustness '
+              'study covers', positive=True, high=0.02, read_only=True),
         Param('discretisation.integration', 'forward_euler',
               "How eqs. (25)-(28) are integrated over a period: 'forward_euler' (rates at "
               "this sample, held) or 'trapezoidal' (mean of this and the last sample)",
@@ -287,6 +291,25 @@ SCHEMAS = {
         Param('adaptation.leakage', 0.0,
               'sigma-modification leakage sigma (1/s) towards the initial estimates '
               '(0: the paper law)', low=0.0),
+        Param('adaptation.e_modification', 0.1,
+              'e-modification nu (s/m): leakage nu |z2| towards the initial estimates, fading '
+              'with the error; keeps the sampled law bounded (README, Robustness). 0: the '
+              "paper's law", low=0.0),
+        Param('safety.max_wrench', [1.0e6, 1.0e6, 1.0e6],
+              'Supervisor: |tau| limit per DOF [N, N, N m]; the command is clipped to it and '
+              'the estimates held while clipped', lengths=(3,), positive=True),
+        Param('safety.max_tracking_error', [100.0, 100.0, 3.2],
+              'Supervisor: |z1| per DOF [m, m, rad] beyond which adaptation is frozen (ERROR) '
+              'until every error is below half of it', lengths=(3,), positive=True),
+        Param('safety.max_parameter_estimate', 1.0e4,
+              'Supervisor: plausibility bound on every |theta_hat_i|; beyond it the estimates '
+              'are reset to theta0 (ERROR)', positive=True),
+        Param('safety.max_fourier_weight', 1.0e4,
+              'Supervisor: plausibility bound on every Fourier weight |W_ij| (N); beyond it '
+              'the estimates are reset (ERROR)', positive=True),
+        Param('safety.health_window', 5.0,
+              'Supervisor: window (s of controller time) of the health monitor that warns of '
+              'a growing error, saturation and drifting estimates', positive=True),
         Param('input_timeout', 0.5,
               'Odometry or reference older than this (s, node clock) counts as lost',
               positive=True),

@@ -55,6 +55,10 @@ P = 9
 
 THETA_NAMES = ('m11', 'm22', 'm23', 'm33', 'd11', 'd22', 'd23', 'd32', 'd33')
 
+#: Named laws as ``dp_controller`` overrides: the paper's unmodified law, and the package's
+#: default (the e-modification of ``adaptation.e_modification``; README, Robustness).
+LAW_PRESETS = {'paper': {'adaptation.e_modification': 0.0}, 'default': {}}
+
 
 def _desired_body(psi_d, eta_d_dot, eta_d_ddot):
     """
@@ -228,7 +232,7 @@ class LawOutput:
 
 
 def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, theta0=None,
-                 normalisation=0.0, leakage=0.0):
+                 normalisation=0.0, leakage=0.0, e_modification=0.0):
     """
     Evaluate the law's errors, feedback part and adaptive rates (no state change).
 
@@ -254,6 +258,10 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     leakage : float
         sigma >= 0: sigma-modification ``-sigma Gamma (theta_hat - theta0)``
         (resp. ``-sigma psi W``); 0 is the paper's law.
+    e_modification : float
+        nu >= 0 (s/m): e-modification (Narendra and Annaswamy, 1987)
+        ``-nu |z2| Gamma (theta_hat - theta0)`` (resp. ``-nu |z2| psi W``): a leakage that
+        fades as the error does; 0 is the paper's law.
 
     Returns
     -------
@@ -283,9 +291,10 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     if normalisation > 0.0:
         theta_rate /= 1.0 + normalisation * float(np.sum(Yd * Yd))
         W_rate /= 1.0 + normalisation * float(phi @ phi)
-    if leakage > 0.0:
-        theta_rate -= leakage * gains.gamma * (theta_hat - theta0)
-        W_rate -= leakage * gains.psi_all[:, None] * W
+    leak = leakage + e_modification * math.sqrt(float(z2 @ z2))
+    if leak > 0.0:
+        theta_rate -= leak * gains.gamma * (theta_hat - theta0)
+        W_rate -= leak * gains.psi_all[:, None] * W
     out.Yd, out.phi, out.theta_rate, out.W_rate = Yd, phi, theta_rate, W_rate
     return out
 
@@ -311,7 +320,7 @@ class AdaptiveController:
     tau_uses : {'before_update', 'after_update'}
         Whether tau of this sample uses the estimates before or after this sample's
         update.
-    normalisation, leakage : float
+    normalisation, leakage, e_modification : float
         Optional robustness terms (see :func:`evaluate_law`); 0 is the paper's law.
 
     """
@@ -320,7 +329,7 @@ class AdaptiveController:
     TAU_USES = ('before_update', 'after_update')
 
     def __init__(self, gains, theta0=None, integration='forward_euler',
-                 tau_uses='after_update', normalisation=0.0, leakage=0.0):
+                 tau_uses='after_update', normalisation=0.0, leakage=0.0, e_modification=0.0):
         if integration not in self.INTEGRATIONS:
             raise ConfigError('discretisation.integration',
                               f'{integration!r} is not one of {list(self.INTEGRATIONS)}')
@@ -328,7 +337,8 @@ class AdaptiveController:
             raise ConfigError('discretisation.tau_uses',
                               f'{tau_uses!r} is not one of {list(self.TAU_USES)}')
         for name, v in (('adaptation.normalisation', normalisation),
-                        ('adaptation.leakage', leakage)):
+                        ('adaptation.leakage', leakage),
+                        ('adaptation.e_modification', e_modification)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ConfigError(name, f'must be a finite number >= 0, got {v}')
         self.gains = gains
@@ -340,6 +350,7 @@ class AdaptiveController:
         self.tau_uses = tau_uses
         self.normalisation = float(normalisation)
         self.leakage = float(leakage)
+        self.e_modification = float(e_modification)
         self.reset()
 
     def reset(self):
@@ -349,7 +360,7 @@ class AdaptiveController:
         self._last_rates = None
         self.last = None
 
-    def step(self, dt, eta, nu, reference):
+    def step(self, dt, eta, nu, reference, adapt=True):
         """
         Compute tau for this sample and advance the estimates by ``dt``.
 
@@ -361,6 +372,8 @@ class AdaptiveController:
             Measured NED pose and FRD velocity.
         reference : tuple
             ``(eta_d, eta_d_dot, eta_d_ddot)``.
+        adapt : bool
+            False holds the estimates (the safety supervisor's frozen adaptation).
 
         Returns
         -------
@@ -369,9 +382,13 @@ class AdaptiveController:
 
         """
         law = evaluate_law(eta, nu, *reference, self.theta_hat, self.W, self.gains,
-                           self.theta0, self.normalisation, self.leakage)
-        if self.tau_uses == 'before_update':
+                           self.theta0, self.normalisation, self.leakage, self.e_modification)
+        if self.tau_uses == 'before_update' or not adapt:
             tau = control_from(law, self.theta_hat, self.W)
+            if not adapt:
+                self._last_rates = None
+                self.last = law
+                return tau
         rates = (law.theta_rate, law.W_rate)
         if self.integration == 'trapezoidal':
             prev = self._last_rates if self._last_rates is not None else rates
@@ -401,4 +418,5 @@ def make_controller(params):
                   params['psi_l'], params['harmonics'])
     return AdaptiveController(gains, params['theta0'], params['discretisation.integration'],
                               params['discretisation.tau_uses'],
-                              params['adaptation.normalisation'], params['adaptation.leakage'])
+                              params['adaptation.normalisation'], params['adaptation.leakage'],
+                              params['adaptation.e_modification'])

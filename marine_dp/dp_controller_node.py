@@ -23,20 +23,23 @@ rows in the wire's world and body frames), ``~/disturbance_estimate`` (d_hat,
 WrenchStamped), ``~/theta_hat`` and ``~/fourier_weights`` (std_msgs/Float64MultiArray
 with labelled dimensions); and ``/diagnostics``.
 
-* realtime: the law runs on each fresh odometry message, with the latest reference
-  extrapolated to its stamp, and the wrench carries the odometry's stamp
+* realtime: the law runs on each fresh odometry message, with the reference of its stamp
+  (or the latest before it, extrapolated to it), and the wrench carries the odometry's stamp
   (``realtime_trigger: timer`` runs it on a timer at ``control_period`` instead).
   A watchdog on the node clock treats odometry or a reference older than
   ``input_timeout`` as lost: zero wrench and an ERROR status until it returns.
-  Before any reference has arrived the controller holds the first pose it received
-  (station keeping), with a WARN status.
+  It waits up to ``input_timeout`` for the first reference (and then answers the odometry
+  that waited); with none by then it holds the first pose it received (station
+  keeping), with a WARN status.
 * lockstep: it answers each odometry stamp with one wrench of the same stamp, once
   the reference of that stamp has arrived.  A repeated odometry stamp (the
   simulator's resend) gets the same wrench again, not a second controller step.
 
 A message with NaN or Inf, a quaternion that is not of unit length, a stamp that
-goes backwards or a wrong frame id is dropped and counted, and the controller never
-publishes a non-finite wrench.
+goes backwards or a wrong frame id is dropped and counted.  Every step goes through the
+safety :class:`~marine_dp.safety.Supervisor`: the wrench is never non-finite nor beyond
+``safety.max_wrench``, implausible estimates are reset, a tracking error beyond its limit
+freezes the adaptation, and the health monitor's warnings reach ``/diagnostics``.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -49,8 +52,12 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp import kinematics as kin
 from marine_dp import ros_io
-from marine_dp.controller import make_controller, THETA_NAMES
-from marine_dp.reference import Setpoint
+from marine_dp import safety
+from marine_dp.controller import THETA_NAMES
+from marine_dp.reference import ReferenceBuffer, Setpoint
+
+_LEVELS = {safety.OK: DiagnosticStatus.OK, safety.WARN: DiagnosticStatus.WARN,
+           safety.ERROR: DiagnosticStatus.ERROR}
 
 
 class DpControllerNode(Node):
@@ -62,17 +69,20 @@ class DpControllerNode(Node):
         super().__init__(self.NAME, **kwargs)
         self.params = ros_io.declare_schema(self, 'dp_controller')
         p = self.params
-        self.controller = make_controller(p)
+        self.supervisor = safety.make_supervisor(p)
+        self.controller = self.supervisor.controller
         self.frames = ros_io.Frames(p)
         self.lockstep = p['time_mode'] == 'lockstep'
         self.odom_monitor = ros_io.InputMonitor(self, ros_io.ODOM_TOPIC)
         self.ref_monitor = ros_io.InputMonitor(self, ros_io.REFERENCE_TOPIC)
-        self.suppressed = 0
         self.steps = 0
         self.first_pose = None
         self.ever_referenced = False
         self.latest_odom = None     # (stamp_ns, eta, nu)
+        self.first_odom_ns = None   # realtime: when the first odometry came (node clock)
+        self.pending_odom = None    # realtime: an odometry stamp waiting for the first reference
         self.latest_ref = None      # (stamp_ns, reference)
+        self.realtime_refs = ReferenceBuffer()  # realtime: by stamp, the exact one if it came
         self.pending_refs = {}      # lockstep: stamp_ns -> reference
         self.last_answer = None     # lockstep: (stamp_ns, wrench message)
         self.status = (DiagnosticStatus.OK, 'starting')
@@ -96,14 +106,16 @@ class DpControllerNode(Node):
             self._last_step_ns = None
             self.create_timer(p['control_period'], self.on_timer)
             self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
-        ros_io.ParameterGuard(self, 'dp_controller', self.params, make_controller,
+        ros_io.ParameterGuard(self, 'dp_controller', self.params, safety.make_supervisor,
                               self._use_gains)
 
     def _use_gains(self, merged, built):
-        """Apply accepted gains; the adaptive estimates carry on."""
-        c = self.controller
-        c.gains = built.gains
-        c.normalisation, c.leakage = built.normalisation, built.leakage
+        """Apply accepted gains and limits; the adaptive estimates carry on."""
+        c, new = self.controller, built.controller
+        c.gains = new.gains
+        c.normalisation, c.leakage = new.normalisation, new.leakage
+        c.e_modification = new.e_modification
+        self.supervisor.limits = self.supervisor.health.limits = built.limits
         self.get_logger().info('gains updated')
 
     # --- inputs ------------------------------------------------------------------------
@@ -127,7 +139,14 @@ class DpControllerNode(Node):
         if self.lockstep:
             self.answer_lockstep()
         elif self.params['realtime_trigger'] == 'odometry':
-            self.realtime_step(self.get_clock().now().nanoseconds, stamp)
+            now = self.get_clock().now().nanoseconds
+            if self.first_odom_ns is None:
+                self.first_odom_ns = now
+            if self.ever_referenced or now - self.first_odom_ns > ros_io.seconds_to_ns(
+                    self.params['input_timeout']):
+                self.realtime_step(now, stamp)
+            else:
+                self.pending_odom = stamp  # answered when the first reference comes
 
     def on_reference(self, msg):
         """Take a reference."""
@@ -146,6 +165,11 @@ class DpControllerNode(Node):
         if self.lockstep:
             self.pending_refs[stamp] = ref
             self.answer_lockstep()
+        else:
+            self.realtime_refs.add(stamp, ref)
+            if self.pending_odom is not None:
+                pending, self.pending_odom = self.pending_odom, None
+                self.realtime_step(self.get_clock().now().nanoseconds, pending)
 
     def hold_reference(self):
         """Return a reference that holds the first pose received."""
@@ -195,9 +219,14 @@ class DpControllerNode(Node):
             lost.append('reference')
         if not lost:
             return False
+        hint = ''
+        if self.latest_odom is not None and abs(now - self.latest_odom[0]) > 1e9 * 3600:
+            hint = (f' (odometry stamped {abs(now - self.latest_odom[0]) * 1e-9:.3g} s away '
+                    "from this node's clock: with vessel_sim publishing /clock, run every "
+                    'node with use_sim_time:=true)')
         self.status = (DiagnosticStatus.ERROR,
                        f'no {" or ".join(lost)} within {self.params["input_timeout"]} s: '
-                       'zero wrench')
+                       'zero wrench' + hint)
         self.wrench_pub.publish(ros_io.wrench_msg(np.zeros(3), now, self.frames.body,
                                                   self.frames.convention))
         self._last_step_ns = None
@@ -209,8 +238,7 @@ class DpControllerNode(Node):
             return
         odom_stamp, eta, nu = self.latest_odom
         if self.ever_referenced:
-            ref_stamp, ref = self.latest_ref
-            ref = ros_io.extrapolate(ref, (stamp - ref_stamp) * 1e-9)
+            ref, _ = self.realtime_refs.at(stamp)
             self.status = (DiagnosticStatus.OK, 'tracking')
         else:
             ref = self.hold_reference()
@@ -228,19 +256,14 @@ class DpControllerNode(Node):
     # --- output ------------------------------------------------------------------------
 
     def control(self, stamp, eta, nu, ref, dt):
-        """Run the law, publish the wrench (never non-finite); return the wrench message."""
-        with np.errstate(all='ignore'):
-            tau = self.controller.step(dt, eta, nu, ref)
-        if not (ros_io.finite(tau) and ros_io.finite(self.controller.theta_hat)
-                and ros_io.finite(self.controller.W)):
-            self.suppressed += 1
-            self.status = (DiagnosticStatus.ERROR,
-                           'non-finite command suppressed; estimates reset to theta0')
-            self.get_logger().error('controller produced a non-finite command: publishing '
-                                    'zero and resetting the estimates',
-                                    throttle_duration_sec=1.0)
-            self.controller.reset()
-            tau = np.zeros(3)
+        """Run the supervised law, publish the wrench; return the wrench message."""
+        sup = self.supervisor
+        tau = sup.step(dt, eta, nu, ref)
+        if sup.level != safety.OK:
+            self.status = (_LEVELS[sup.level], sup.message)
+            log = self.get_logger()
+            (log.error if sup.level == safety.ERROR else log.warning)(
+                sup.message, throttle_duration_sec=1.0)
         msg = ros_io.wrench_msg(tau, stamp, self.frames.body, self.frames.convention,
                                 self._wrench_out)
         self.wrench_pub.publish(msg)
@@ -286,7 +309,7 @@ class DpControllerNode(Node):
         self._reported_drops = drops
         values = self.odom_monitor.key_values() + self.ref_monitor.key_values() + [
             ros_io.KeyValue(key='controller steps', value=str(self.steps)),
-            ros_io.KeyValue(key='non-finite commands suppressed', value=str(self.suppressed)),
+            *(ros_io.KeyValue(key=k, value=v) for k, v in self.supervisor.status_values()),
             ros_io.KeyValue(key='harmonics', value=str(self.controller.gains.h)),
             ros_io.KeyValue(key='time mode', value=self.params['time_mode'])]
         if self.controller.last is not None:

@@ -16,10 +16,12 @@
 The main job: the paper's Section 5 through the three nodes in lockstep, recorded.
 
 ``run_paper [--config paper.yaml] [--output runs/paper_<date>] [--harmonics 0 1 3 5]
-[--duration 50]`` runs, for each harmonic limit, ``vessel_sim``, ``trajectory``,
-``dp_controller`` and the ``recorder`` in one process over Fast DDS (lockstep, 1 kHz
-control), one bag per run, then writes the report of all bags and prints where they
-are and Tables 1 and 2 beside the paper's numbers.
+[--duration 50] [--law paper|default]`` runs, for each harmonic limit, ``vessel_sim``,
+``trajectory``, ``dp_controller`` and the ``recorder`` in one process over Fast DDS
+(lockstep, 1 kHz control), one bag per run, then writes the report of all bags and
+prints where they are and Tables 1 and 2 beside the paper's numbers.  ``--law paper``
+(the default here) is the paper's unmodified law (``adaptation.e_modification: 0``);
+``--law default`` is the package's default, with the e-modification.
 """
 
 import argparse
@@ -27,9 +29,11 @@ import os
 import sys
 
 from marine_dp.bag import default_bag_name
+from marine_dp.controller import LAW_PRESETS as LAWS
 
 
-def record_run(config, bag, harmonics, duration, executor='events', show_progress=True):
+def record_run(config, bag, harmonics, duration, executor='events', show_progress=True,
+               law='paper'):
     """Run one lockstep Section 5 run at ``harmonics`` into bag directory ``bag``."""
     import rclpy
     from rclpy.context import Context
@@ -51,7 +55,8 @@ def record_run(config, bag, harmonics, duration, executor='events', show_progres
     recorder = RecorderNode(context=ctx, parameter_overrides=parameter_overrides({
         'output': bag, 'use_sim_time': True, 'source_timestamps': executor != 'events'}))
     try:
-        overrides = lockstep_overrides(duration, {'dp_controller': {'harmonics': harmonics}})
+        overrides = lockstep_overrides(
+            duration, {'dp_controller': {'harmonics': harmonics, **LAWS[law]}})
         nodes, finished = run_loop(ctx, config, overrides, executor, [recorder],
                                    timeout_s=max(600.0, 20.0 * duration), progress=progress)
         for n in nodes:
@@ -76,13 +81,17 @@ def main(argv=None):
     parser.add_argument('--output', default=None, help='run directory (default runs/paper_...)')
     parser.add_argument('--harmonics', type=int, nargs='*', default=[0, 1, 3, 5])
     parser.add_argument('--duration', type=float, default=50.0, help='simulated seconds')
+    parser.add_argument('--law', choices=list(LAWS), default='paper',
+                        help="'paper': the unmodified law of the tables; 'default': with "
+                             'the e-modification')
     args = parser.parse_args(argv)
     config = args.config or default_config()
     out = os.path.abspath(args.output or os.path.join('runs', default_bag_name('paper')))
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
     bags = []
     for h in args.harmonics:
-        bags.append(record_run(config, os.path.join(out, f'bag_h{h}'), h, args.duration))
+        bags.append(record_run(config, os.path.join(out, f'bag_h{h}'), h, args.duration,
+                               law=args.law))
     report_dir = os.path.join(out, 'report')
     runs, _ = write_report(bags, report_dir)
     t1, t2 = paper_comparison(runs)
@@ -93,8 +102,8 @@ def main(argv=None):
     for b in bags:
         print(f'  {b}')
     print(f'report: {report_dir} (metrics.md, metrics.json, paper_tables.md, figures)')
-    print('\nLockstep ROS run, controller sampled at 1 kHz (the paper integrates the '
-          'continuous-time law; see README, Sampled control):\n')
+    print(f'\nLockstep ROS run, law {args.law!r}, controller sampled at 1 kHz (the paper '
+          'integrates the continuous-time law; see README, Sampled control):\n')
     print(tables)
     return 0
 

@@ -93,6 +93,59 @@ class Setpoint:
         return self.eta.copy(), self._zero.copy(), self._zero.copy()
 
 
+def extrapolate(reference, dt):
+    """Second-order Taylor step of ``(eta_d, eta_d_dot, eta_d_ddot)`` by ``dt`` s."""
+    eta_d, d1, d2 = reference
+    return eta_d + d1 * dt + 0.5 * d2 * dt * dt, d1 + d2 * dt, d2
+
+
+class ReferenceBuffer:
+    """
+    Received references by stamp, and the one to use at a given stamp.
+
+    The reference of exactly that stamp when it came (the trajectory on sim time publishes
+    each one a period ahead); else the latest one before it, extrapolated forward with its
+    own derivatives (:func:`extrapolate`); else the earliest after it, extrapolated back.
+    References older than the one used are forgotten; at most ``size`` are kept.
+
+    Parameters
+    ----------
+    size : int
+        Most references kept.
+
+    """
+
+    def __init__(self, size=64):
+        self.size = size
+        self._refs = {}
+
+    def __len__(self):
+        """Return how many references are held."""
+        return len(self._refs)
+
+    def add(self, stamp_ns, reference):
+        """Keep ``reference`` (``(eta_d, eta_d_dot, eta_d_ddot)``) stamped ``stamp_ns``."""
+        self._refs[stamp_ns] = reference
+        if len(self._refs) > self.size:
+            del self._refs[min(self._refs)]
+
+    def at(self, stamp_ns):
+        """Return ``(reference at stamp_ns, stamp it came from)``, or ``(None, None)``."""
+        if not self._refs:
+            return None, None
+        if stamp_ns in self._refs:
+            used = stamp_ns
+        else:
+            before = [s for s in self._refs if s < stamp_ns]
+            used = max(before) if before else min(self._refs)
+        for s in [s for s in self._refs if s < used]:
+            del self._refs[s]
+        ref = self._refs[used]
+        if used != stamp_ns:
+            ref = extrapolate(ref, (stamp_ns - used) * 1e-9)
+        return ref, used
+
+
 def make_reference(params):
     """Build the reference described by validated ``trajectory`` parameters."""
     kind = params['reference.type']

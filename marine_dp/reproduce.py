@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from marine_dp.controller import LAW_PRESETS
 from marine_dp.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
 
 #: The numbers printed in the paper (not results of this package): Table 1, per h and
@@ -149,11 +150,14 @@ def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None,
     """
     base = Scenario.from_file(config)
     cont = metrics(run_continuous(base, dt=0.0005))
+    paper = LAW_PRESETS['paper']
     variants = variants or {
-        'paper law, tau before update': {'discretisation.tau_uses': 'before_update'},
-        'paper law, tau after update': {'discretisation.tau_uses': 'after_update'},
-        'normalised gradient (kappa=1), before': {'discretisation.tau_uses': 'before_update',
+        'paper law, tau before update': {**paper, 'discretisation.tau_uses': 'before_update'},
+        'paper law, tau after update': {**paper, 'discretisation.tau_uses': 'after_update'},
+        'normalised gradient (kappa=1), before': {**paper,
+                                                  'discretisation.tau_uses': 'before_update',
                                                   'adaptation.normalisation': 1.0},
+        'default: e-modification 0.1, after': {'discretisation.tau_uses': 'after_update'},
     }
     rows = []
     for label, change in variants.items():
@@ -163,7 +167,9 @@ def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None,
                            'dp_controller': {**base.controller_params, **change,
                                              'control_period': period}})
             with np.errstate(all='ignore'):
-                trace = SampledLoop(sc, period, min(period, 0.001)).run(sc.offline['duration'])
+                # The law alone: the supervisor would contain a divergence (README, Robustness).
+                trace = SampledLoop(sc, period, min(period, 0.001),
+                                    supervised=False).run(sc.offline['duration'])
             z1 = trace.z1
             stable = bool(np.all(np.isfinite(z1)) and np.abs(z1).max() < 1e3)
             row = {'variant': label, 'rate_hz': rate, 'stable': stable}

@@ -226,12 +226,6 @@ def reference_from_msg(msg, frames):
     return eta_d, rates[0], rates[1]
 
 
-def extrapolate(reference, dt):
-    """Second-order Taylor step of a reference by ``dt`` seconds (its acceleration held)."""
-    eta_d, d1, d2 = reference
-    return eta_d + d1 * dt + 0.5 * d2 * dt * dt, d1 + d2 * dt, d2
-
-
 # --- wrench ------------------------------------------------------------------------------
 
 def wrench_msg(tau, stamp_ns, frame_id, convention, out=None):

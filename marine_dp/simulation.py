@@ -33,6 +33,7 @@ from marine_dp.config import load_scenario, validate
 from marine_dp.controller import control_from, evaluate_law, make_controller, P
 from marine_dp.model import rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.reference import make_reference
+from marine_dp.safety import make_supervisor
 
 DOF = ('x', 'y', 'psi')
 
@@ -75,6 +76,10 @@ class Scenario:
     def controller(self):
         """Return a fresh AdaptiveController of this scenario."""
         return make_controller(self.controller_params)
+
+    def supervisor(self):
+        """Return a fresh safety Supervisor (with its AdaptiveController) of this scenario."""
+        return make_supervisor(self.controller_params)
 
 
 class Trace:
@@ -208,7 +213,7 @@ def _trace_from_states(t_grid, xs, scenario, gains, rows, dist):
 
 class SampledLoop:
     """
-    The sampled closed loop: one controller step, then the plant over one period.
+    The sampled closed loop: one supervised controller step, then the plant over one period.
 
     Parameters
     ----------
@@ -217,10 +222,13 @@ class SampledLoop:
         Controller period (s); default ``dp_controller.control_period``.
     integration_step : float, optional
         Plant RK4 step (s); default ``vessel_sim.integration_step``.
+    supervised : bool
+        Step the controller through the safety Supervisor (as ``dp_controller`` does);
+        False runs the law alone (the robustness study).
 
     """
 
-    def __init__(self, scenario, control_period=None, integration_step=None):
+    def __init__(self, scenario, control_period=None, integration_step=None, supervised=True):
         self.scenario = scenario
         self.period = (scenario.controller_params['control_period']
                        if control_period is None else float(control_period))
@@ -228,7 +236,9 @@ class SampledLoop:
                 if integration_step is None else integration_step)
         self.plant = VesselSimulator(scenario.params, scenario.eta0, scenario.nu0,
                                      scenario.disturbance, step)
-        self.controller = scenario.controller()
+        self.supervisor = scenario.supervisor()
+        self.controller = self.supervisor.controller
+        self._step = self.supervisor.step if supervised else self.controller.step
         self.k = 0
 
     @property
@@ -241,7 +251,7 @@ class SampledLoop:
         t = self.t
         eta, nu = self.plant.eta.copy(), self.plant.nu.copy()
         ref = self.scenario.reference(t)
-        tau = self.controller.step(self.period, eta, nu, ref)
+        tau = self._step(self.period, eta, nu, ref)
         self.plant.t = t
         self.plant.advance(tau, self.period)
         self.k += 1

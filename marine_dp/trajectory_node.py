@@ -19,8 +19,12 @@ Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory, one point: the
 desired pose as its transform, the world-frame rates as its velocity and
 acceleration, stamped with the time it holds at).
 
-* realtime: a timer on the node clock publishes eta_d(now - start) every
-  ``publish_period``.
+* realtime: a timer on the node clock publishes eta_d(t) every ``publish_period``.
+  With ``use_sim_time:=true`` (vessel_sim publishing ``/clock``) it publishes on the
+  ``/clock`` messages instead, the one time base of every node (t = 0 is the simulator's
+  first state): at clock t, eta_d of the publish grid up to one period ahead, so the
+  reference of each state is there before the state; on the wall clock t counts from
+  this node's start.
 * lockstep: it answers every ``/clock`` message with eta_d at that stamp, so the
   controller gets the reference of exactly the step it is answering.
 """
@@ -49,6 +53,11 @@ class TrajectoryNode(Node):
         self._out = None  # the outgoing message, filled again each time
         if self.params['time_mode'] == 'lockstep':
             self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS)
+        elif self.get_parameter('use_sim_time').value:
+            # The simulator's clock: publish at its times, from t = 0 (its first state).
+            self.period_ns = ros_io.seconds_to_ns(self.params['publish_period'])
+            self._next_ns = 0
+            self.create_subscription(ClockMsg, '/clock', self.on_sim_clock, ros_io.STREAM_QOS)
         else:
             self.start_ns = self.get_clock().now().nanoseconds
             self.create_timer(self.params['publish_period'], self.on_timer)
@@ -70,6 +79,21 @@ class TrajectoryNode(Node):
         """Lockstep: answer the simulation's step with the reference at its stamp."""
         stamp = ros_io.stamp_to_ns(msg.clock)
         self.publish_at(stamp, stamp * 1e-9)
+
+    def on_sim_clock(self, msg):
+        """
+        Realtime on sim time: publish the references of the grid up to one period ahead.
+
+        At clock t the references of the ``publish_period`` grid points up to ``t + period``
+        not yet sent go out (at t = 0: those of 0 and of one period), so each one is there
+        before the simulator's state of that stamp: the controller uses it exactly.
+        """
+        stamp, period = ros_io.stamp_to_ns(msg.clock), self.period_ns
+        first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
+        last = (stamp // period + 1) * period
+        for grid in range(first, last + 1, period):
+            self.publish_at(grid, grid * 1e-9)
+        self._next_ns = max(self._next_ns, last + period)
 
     def on_timer(self):
         """Realtime: publish the reference at the node clock's now."""

@@ -19,8 +19,16 @@ Publishes ``odom`` (nav_msgs/Odometry), ``disturbance`` (the true d(t) it applie
 geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps) and, in lockstep,
 ``/clock``; subscribes to ``wrench``.
 
-* realtime: a timer on the node clock advances the plant by ``step_period`` and
-  publishes; the last wrench is held (zero-order hold) until a new one arrives.
+* realtime: a timer advances the plant by ``step_period`` and publishes; the last wrench
+  is held (zero-order hold) until a new one arrives.  With ``publish_clock`` (the
+  default) the simulator is the clock, as in lockstep: the timer runs on the steady wall
+  clock, the state of step k is stamped ``k * step_period`` and ``/clock`` carries that
+  time, so every node run with ``use_sim_time:=true`` shares one time base whatever
+  its start (a process started 58 ms later no longer sees a reference 58 ms off).
+  The first state waits (up to 5 s) for its wrench, so the run starts as in lockstep;
+  later steps whose wrench does not answer the previous state (it came late) are counted
+  in ``/diagnostics``, with the achieved real-time factor.  Without ``publish_clock`` the
+  timer and the stamps are the node clock's.
 * lockstep: the node is the clock.  It publishes the state of step k stamped
   ``t_k = k * step_period`` and advances to step k+1 only when the wrench stamped
   ``t_k`` has arrived.  If none comes within ``lockstep_resend_timeout`` wall seconds
@@ -50,6 +58,7 @@ class VesselSimNode(Node):
     """Simulate the vessel and publish its state; see the module docstring."""
 
     NAME = 'vessel_sim'
+    FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -73,9 +82,14 @@ class VesselSimNode(Node):
         self.dist_pub = self.create_publisher(WrenchStamped, ros_io.DISTURBANCE_TOPIC,
                                               ros_io.STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.sim_clock = self.lockstep or p['publish_clock']
+        if p['publish_clock'] and self.get_parameter('use_sim_time').value:
+            raise ConfigError('use_sim_time', 'must be false: vessel_sim publishes /clock '
+                                              '(publish_clock) and is the clock')
         self.clock_pub = None
-        if self.lockstep and p['publish_clock']:
+        if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
+        self.late_wrenches = 0      # realtime: steps integrated without the answer to the last
         # Outgoing messages are filled again each step (publish copies them).
         self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
@@ -88,15 +102,17 @@ class VesselSimNode(Node):
             self.create_timer(0.01, self.lockstep_watchdog, clock=self._wall)
         else:
             self.start_ns = self.get_clock().now().nanoseconds
-            self.create_timer(p['step_period'], self.realtime_tick)
+            self.started = False
+            self.create_timer(p['step_period'], self.realtime_tick,
+                              clock=self._wall if self.sim_clock else None)
         ros_io.ParameterGuard(self, 'vessel_sim', self.params, lambda merged: None,
                               lambda merged, built: None)
 
     # --- state out ---------------------------------------------------------------------
 
     def stamp_ns(self):
-        """Stamp of the current step: ``k * step_period`` (lockstep) or the node clock."""
-        if self.lockstep:
+        """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
+        if self.sim_clock:
             return self.k * self.period_ns
         return self.get_clock().now().nanoseconds
 
@@ -122,6 +138,11 @@ class VesselSimNode(Node):
         values = self.wrench_monitor.key_values() + [
             ros_io.KeyValue(key='sim time (s)', value=f'{self.sim.t:.6f}'),
             ros_io.KeyValue(key='steps', value=str(self.k))]
+        if not self.lockstep and self.wall_started_ns is not None:
+            wall = (self._wall.now().nanoseconds - self.wall_started_ns) * 1e-9
+            rtf = self.sim.t / wall if wall > 0 else 1.0
+            values += [ros_io.KeyValue(key='real-time factor', value=f'{rtf:.3f}'),
+                       ros_io.KeyValue(key='late wrenches', value=str(self.late_wrenches))]
         self.diag_pub.publish(ros_io.diagnostic_array(self, stamp_ns, level, message, values))
 
     # --- wrench in ---------------------------------------------------------------------
@@ -143,6 +164,7 @@ class VesselSimNode(Node):
             return
         if self.wrench_monitor.accept_stamp(stamp, allow_equal=True):
             self.tau = tau
+            self.last_wrench_ns = stamp
 
     def advance(self):
         """Integrate one step with the held wrench and publish the new state."""
@@ -164,15 +186,19 @@ class VesselSimNode(Node):
 
     # --- drivers -----------------------------------------------------------------------
 
+    def loop_connected(self):
+        """Return True once odom has its subscribers and wrench a publisher (start gate)."""
+        return (self.start_allowed
+                and self.odom_pub.get_subscription_count() >= self.params['wait_for_subscribers']
+                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0)
+
     def lockstep_watchdog(self):
         """Start when the loop is connected; resend the current state if no answer came."""
         if self.done:
             return
         now = self._wall.now().nanoseconds
         if not self.started:
-            if (not self.start_allowed
-                    or self.odom_pub.get_subscription_count() < self.params['wait_for_subscribers']
-                    or self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) == 0):
+            if not self.loop_connected():
                 return
             self.started = True
             self.wall_started_ns = now
@@ -191,10 +217,37 @@ class VesselSimNode(Node):
         """Advance one step_period of simulated time and publish (realtime mode)."""
         if self.done:
             return
+        if self.sim_clock and not self.started:
+            if not self.loop_connected():
+                return
+            self.started = True  # the initial state, stamped 0
+            self.wall_started_ns = self._clock_sent_ns = self._wall.now().nanoseconds
+            self.publish_state(self.stamp_ns())
+            return
+        if self.sim_clock and self.k == 0 and self.last_wrench_ns != 0:
+            now = self._wall.now().nanoseconds
+            waited = (now - self.wall_started_ns) * 1e-9
+            if waited < self.FIRST_ANSWER_TIMEOUT:
+                # The first step waits for its answer, as every step in lockstep.  /clock(0)
+                # goes out again every 0.1 s for a node matched after the first one (the
+                # trajectory answers it); odometry is not repeated (a repeat is refused).
+                if self.clock_pub is not None and now - self._clock_sent_ns > 100_000_000:
+                    self.clock_pub.publish(self._clock_out)
+                    self._clock_sent_ns = now
+                return
+            self.get_logger().warning(f'no wrench for the first state within {waited:.1f} s: '
+                                      'starting with zero wrench')
+        if self.sim_clock and self.k == 0:
+            self.wall_started_ns = self._wall.now().nanoseconds
+        if self.sim_clock:
+            if self.last_wrench_ns != self.stamp_ns():
+                self.late_wrenches += 1
+            self.sim.t = self.k * self.sim_period()
         self.sim.advance(self.tau, self.sim_period())
         self.k += 1
         if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
             self.done = True
+            self.get_logger().info(f'simulated {self.params["duration"]} s: done')
             return
         self.publish_state(self.stamp_ns())
 

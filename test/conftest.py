@@ -30,6 +30,12 @@ def paper():
 
 
 @pytest.fixture
+def paper_law():
+    """Return the Section 5 scenario with the paper's unmodified law (no e-modification)."""
+    return Scenario.from_file(CONFIG, {'dp_controller': {'adaptation.e_modification': 0.0}})
+
+
+@pytest.fixture
 def ros_context():
     """Yield a fresh, initialised rclpy Context; shut it down afterwards."""
     import rclpy

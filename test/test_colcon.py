@@ -10,7 +10,8 @@ import pytest
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
 EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'recorder', 'player',
-               'report', 'marine_dp_bag', 'run_paper', 'reproduce_paper', 'benchmark')
+               'report', 'marine_dp_bag', 'run_paper', 'reproduce_paper', 'benchmark',
+               'marine_dp_robustness', 'marine_dp_realtime')
 
 
 def colcon():

@@ -155,13 +155,13 @@ def test_paper_scenario_tracks_and_l2_falls_as_h_rises(paper):
         assert np.all(l2[hi] < l2[lo]), (lo, hi, l2[lo], l2[hi])
 
 
-def test_sampled_loop_converges_to_the_continuous_law(paper):
+def test_sampled_loop_converges_to_the_continuous_law(paper_law):
     # Sampling with zero-order hold is an approximation of the paper's law: the gap in L2
     # of z1 must shrink as the control period does (and is under 1 % at 2 kHz).
-    cont = metrics(run_continuous(paper, duration=10.0, dt=0.0005))
+    cont = metrics(run_continuous(paper_law, duration=10.0, dt=0.0005))
     gaps = []
     for period in (0.001, 0.0005):
-        samp = metrics(SampledLoop(paper, control_period=period,
+        samp = metrics(SampledLoop(paper_law, control_period=period,
                                    integration_step=period).run(10.0))
         gaps.append(max(abs(samp[d]['l2_z1'] / cont[d]['l2_z1'] - 1) for d in cont))
     assert gaps[1] < gaps[0] / 1.5, gaps

@@ -91,3 +91,24 @@ def test_bad_disturbance_names_the_key(kwargs, key):
     with pytest.raises(ConfigError) as info:
         make_disturbance(**kwargs)
     assert info.value.name == key
+
+
+def test_reference_buffer_uses_the_exact_stamp_else_extrapolates():
+    from marine_dp.reference import extrapolate, RampedSinusoid, ReferenceBuffer
+    ref = RampedSinusoid([10.0, 10.0, 5.0], 0.2, [0.0, 1.5707963267948966, 0.0], 0.3)
+    buf = ReferenceBuffer(size=4)
+    assert buf.at(0) == (None, None)
+    for k in (1, 2, 4):
+        buf.add(k * 10_000_000, ref(k * 0.01))
+    got, used = buf.at(20_000_000)  # exact: used as is, and the older one forgotten
+    assert used == 20_000_000 and len(buf) == 2
+    np.testing.assert_array_equal(got[0], ref(0.02)[0])
+    got, used = buf.at(30_000_000)  # none at 30 ms: the one of 20 ms, a Taylor step ahead
+    assert used == 20_000_000
+    np.testing.assert_allclose(got[0], extrapolate(ref(0.02), 0.01)[0], rtol=0, atol=0)
+    np.testing.assert_allclose(got[0], ref(0.03)[0], atol=1e-4)  # and close to the truth
+    got, used = buf.at(5_000_000)  # only later ones: the earliest, extrapolated back
+    assert used == 20_000_000
+    for k in range(5, 12):
+        buf.add(k * 10_000_000, ref(k * 0.01))
+    assert len(buf) == 4  # bounded

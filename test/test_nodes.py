@@ -121,10 +121,11 @@ def test_vessel_sim_drops_bad_wrenches(ros_context, paper_config, harness_factor
     assert sim.k == 0 and np.all(np.isfinite(sim.sim.x))
 
 
-def test_vessel_sim_realtime_publishes_on_its_timer(ros_context, paper_config,
-                                                    harness_factory):
+def test_vessel_sim_realtime_on_the_wall_clock_publishes_on_its_timer(
+        ros_context, paper_config, harness_factory):
     sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
-        paper_config, 'vessel_sim', step_period=0.01, disturbance_decimation=1))
+        paper_config, 'vessel_sim', step_period=0.01, disturbance_decimation=1,
+        publish_clock=False))
     h = harness_factory(sim)
     h.listen(Odometry, 'odom')
     h.listen(WrenchStamped, 'disturbance')
@@ -138,6 +139,31 @@ def test_vessel_sim_realtime_publishes_on_its_timer(ros_context, paper_config,
         t = 0.01 * (i + 1)
         assert d.wrench.force.x == pytest.approx(math.sin(t), abs=1e-12)
         assert d.wrench.torque.z == pytest.approx(-math.sin(t), abs=1e-12)
+
+
+def test_vessel_sim_realtime_is_the_clock_and_starts_when_step_0_is_answered(
+        ros_context, paper_config, harness_factory):
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', step_period=0.01, disturbance_decimation=1))
+    h = harness_factory(sim)
+    h.listen(Odometry, 'odom')
+    h.listen(WrenchStamped, 'disturbance')
+    h.listen(ClockMsg, '/clock')
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    assert h.spin_until(lambda: len(h.heard['odom']) >= 1)
+    h.spin_until(lambda: False, timeout=0.3)
+    assert len(h.heard['odom']) == 1  # the first state waits for its answer
+    wrench.publish(ros_io.wrench_msg(np.zeros(3), 0, 'base_link', 'enu'))
+    assert h.spin_until(lambda: len(h.heard['odom']) >= 20
+                        and len({m.clock.nanosec for m in h.heard['/clock']}) >= 20)
+    # Simulation time: state k stamped k * 10 ms on odom and /clock alike, d(t) of that time.
+    stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in h.heard['odom'][:20]]
+    assert stamps == [10_000_000 * k for k in range(20)]
+    clock = list(dict.fromkeys(ros_io.stamp_to_ns(m.clock) for m in h.heard['/clock']))
+    assert clock[:20] == stamps  # (/clock(0) is repeated while step 0 waits)
+    for k, d in enumerate(h.heard['disturbance'][:20]):
+        assert d.wrench.force.x == pytest.approx(math.sin(0.01 * k), abs=1e-12)
+    assert sim.late_wrenches == sim.k - 1  # only step 0 was answered: every later one late
 
 
 # --- trajectory ----------------------------------------------------------------------------
@@ -184,10 +210,9 @@ def controller_node(ctx, paper_config, **changes):
         paper_config, 'dp_controller', **changes))
 
 
-@pytest.fixture
-def lockstep_controller(ros_context, paper_config, harness_factory):
-    """Return a lockstep dp_controller with a harness publishing odom and reference to it."""
-    ctl = controller_node(ros_context, paper_config, time_mode='lockstep')
+def wired_controller(ctx, paper_config, harness_factory, **changes):
+    """Return a dp_controller with a harness publishing odom and reference to it."""
+    ctl = controller_node(ctx, paper_config, **changes)
     h = harness_factory(ctl)
     h.listen(WrenchStamped, 'wrench')
     odom = h.publisher(Odometry, 'odom')
@@ -195,6 +220,12 @@ def lockstep_controller(ros_context, paper_config, harness_factory):
     h.wait_matched(odom)
     h.wait_matched(ref)
     return ctl, h, odom, ref
+
+
+@pytest.fixture
+def lockstep_controller(ros_context, paper_config, harness_factory):
+    """Return a lockstep dp_controller with a harness publishing odom and reference to it."""
+    return wired_controller(ros_context, paper_config, harness_factory, time_mode='lockstep')
 
 
 def test_controller_lockstep_answers_each_stamp_like_the_core(lockstep_controller, paper):
@@ -261,7 +292,7 @@ def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, pap
     assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
     w = h.heard['wrench'][0].wrench
     assert (w.force.x, w.force.y, w.torque.z) == (0.0, 0.0, 0.0)
-    assert ctl.suppressed == 1 and ctl.status[0] == DiagnosticStatus.ERROR
+    assert ctl.supervisor.counts['non_finite'] == 1 and ctl.status[0] == DiagnosticStatus.ERROR
     np.testing.assert_array_equal(ctl.controller.theta_hat, ctl.controller.theta0)
 
 
@@ -346,6 +377,88 @@ def test_controller_takes_time_from_its_clock_under_use_sim_time(
     assert h.spin_until(lambda: ctl.status[0] == DiagnosticStatus.ERROR)
     assert 'odometry' in ctl.status[1]
     assert h.spin_until(lambda: h.heard['wrench'][-1].wrench.force.x == 0.0)
+
+
+def test_controller_waits_for_the_first_reference_then_answers_the_waiting_odometry(
+        ros_context, paper_config, harness_factory, paper):
+    ctl, h, odom, ref = wired_controller(ros_context, paper_config, harness_factory,
+                                         control_period=0.01, input_timeout=5.0)
+    stamp = ctl.get_clock().now().nanoseconds
+    odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), stamp, ENU))
+    assert h.spin_until(lambda: ctl.pending_odom == stamp)
+    h.spin_until(lambda: False, timeout=0.2)
+    assert ctl.steps == 0 and h.heard['wrench'] == []  # no command without a reference yet
+    ref.publish(ros_io.reference_msg(paper.reference(0.0), stamp, ENU))
+    assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
+    w = h.heard['wrench'][0]
+    assert ros_io.stamp_to_ns(w.header.stamp) == stamp  # the odometry that waited
+    core = paper.supervisor()
+    tau = core.step(0.01, np.array([1.0, -1.0, 1.0]), np.zeros(3), paper.reference(0.0))
+    assert w.wrench.force.x == pytest.approx(kin.body_to_wire(tau, 'enu')[0], abs=1e-9)
+    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+
+
+def test_controller_names_use_sim_time_when_odometry_is_on_another_clock(
+        ros_context, paper_config, harness_factory):
+    ctl = controller_node(ros_context, paper_config, control_period=0.01, input_timeout=0.2)
+    h = harness_factory(ctl)
+    h.listen(WrenchStamped, 'wrench')
+    odom = h.publisher(Odometry, 'odom')
+    h.wait_matched(odom)
+    # Stamped 5 s: the simulator's clock, while this node runs on the wall clock.
+    odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), 5_000_000_000, ENU))
+    assert h.spin_until(lambda: 'use_sim_time' in ctl.status[1])
+    assert ctl.status[0] == DiagnosticStatus.ERROR
+    assert all(m.wrench.force.x == 0.0 for m in h.heard['wrench'])
+
+
+def test_supervisor_state_reaches_diagnostics(lockstep_controller, paper):
+    ctl, h, odom, ref = lockstep_controller
+    h.listen(DiagnosticArray, '/diagnostics')
+    ctl.controller.theta_hat[3] = 1e6  # finite, absurd: m33 estimate
+    odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), 0, ENU))
+    ref.publish(ros_io.reference_msg(paper.reference(0.0), 0, ENU))
+
+    def statuses():
+        return [s for a in h.heard['/diagnostics'] for s in a.status
+                if s.name == 'marine_dp: dp_controller']
+    assert h.spin_until(lambda: statuses())
+    st = statuses()[0]
+    assert st.level == DiagnosticStatus.ERROR and 'theta_hat[m33]' in st.message
+    values = {kv.key: kv.value for kv in st.values}
+    assert values['safety: implausible'] == '1'
+    w = h.heard['wrench'][0].wrench
+    assert abs(w.force.x) <= 1000.0 and abs(w.force.y) <= 2000.0  # paper.yaml's limits
+
+
+def test_trajectory_on_sim_time_publishes_a_period_ahead_from_zero(
+        ros_context, paper_config, harness_factory, paper):
+    traj = TrajectoryNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'trajectory', publish_period=0.01, use_sim_time=True))
+    h = harness_factory(traj)
+    h.listen(MultiDOFJointTrajectory, 'reference')
+    clock = h.publisher(ClockMsg, '/clock')
+    h.wait_matched(clock, 2)  # the node's time source and its publish trigger
+    for ns in (0, 5_000_000, 10_000_000, 20_000_000):
+        clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(ns)))
+        h.spin_until(lambda: False, timeout=0.05)
+    assert h.spin_until(lambda: len(h.heard['reference']) >= 4)
+    got = h.heard['reference']
+    # One period ahead: at 0 the references of 0 and 10 ms, at 5 ms none, at 10 ms that of
+    # 20 ms, at 20 ms that of 30 ms.
+    stamps = [ros_io.stamp_to_ns(m.header.stamp) for m in got]
+    assert stamps == [0, 10_000_000, 20_000_000, 30_000_000]
+    for m in got:
+        t = ros_io.stamp_to_ns(m.header.stamp) * 1e-9
+        eta_d = ros_io.reference_from_msg(m, ENU)[0]
+        np.testing.assert_allclose(eta_d, paper.reference(t)[0], atol=1e-12)
+
+
+def test_vessel_sim_refuses_use_sim_time_while_it_is_the_clock(ros_context, paper_config):
+    with pytest.raises(ConfigError, match='vessel_sim publishes /clock') as info:
+        VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+            paper_config, 'vessel_sim', use_sim_time=True))
+    assert info.value.name == 'use_sim_time'
 
 
 @pytest.mark.parametrize('name, value, words', [

@@ -1,0 +1,137 @@
+"""The divergence fix: e-modification, the safety supervisor, the robustness study sample."""
+
+import math
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+from marine_dp import robustness, safety
+from marine_dp.controller import LAW_PRESETS
+from marine_dp.simulation import Scenario
+
+from conftest import CONFIG
+
+
+@pytest.fixture
+def supervisor(paper):
+    """Return the paper's supervised controller (paper.yaml's safety limits)."""
+    return paper.supervisor()
+
+
+def _step(sup, paper, t=3.0, eta=(1.0, -1.0, 1.0), nu=(0.0, 0.0, 0.0), dt=0.01):
+    return sup.step(dt, np.array(eta), np.array(nu), paper.reference(t))
+
+
+def test_implausible_but_finite_estimates_are_reset_and_named(supervisor, paper):
+    lim = supervisor.limits
+    supervisor.controller.theta_hat[1] = 50.0 * lim.max_parameter_estimate  # finite, absurd
+    tau = _step(supervisor, paper)
+    assert supervisor.level == safety.ERROR
+    assert 'theta_hat[m22]' in supervisor.message and 'reset' in supervisor.message
+    np.testing.assert_array_equal(supervisor.controller.theta_hat, supervisor.controller.theta0)
+    assert np.all(np.abs(tau) <= lim.max_wrench)
+    assert supervisor.counts['implausible'] == 1
+
+
+def test_non_finite_estimates_give_zero_and_a_reset(supervisor, paper):
+    supervisor.controller.W[0, 0] = math.inf
+    tau = _step(supervisor, paper)
+    np.testing.assert_array_equal(tau, np.zeros(3))
+    assert supervisor.level == safety.ERROR and 'non-finite' in supervisor.message
+    assert np.all(supervisor.controller.W == 0.0)
+
+
+def test_tracking_error_beyond_its_limit_freezes_adaptation_until_half(supervisor, paper):
+    lim = supervisor.limits
+    far = (paper.reference(3.0)[0] + np.array([2.0 * lim.max_tracking_error[0], 0.0, 0.0]))
+    _step(supervisor, paper, eta=far)
+    assert supervisor.level == safety.ERROR and 'z1_x' in supervisor.message
+    held = supervisor.controller.theta_hat.copy(), supervisor.controller.W.copy()
+    _step(supervisor, paper, eta=far)  # frozen: the estimates do not move
+    np.testing.assert_array_equal(supervisor.controller.theta_hat, held[0])
+    np.testing.assert_array_equal(supervisor.controller.W, held[1])
+    near = paper.reference(3.0)[0] + np.array([0.6 * lim.max_tracking_error[0], 0.0, 0.0])
+    _step(supervisor, paper, eta=near)  # below the limit, above half: still frozen
+    assert supervisor.frozen
+    _step(supervisor, paper, eta=paper.reference(3.0)[0] + 0.01)
+    assert not supervisor.frozen
+    before = supervisor.controller.theta_hat.copy()
+    _step(supervisor, paper, eta=paper.reference(3.0)[0] + 0.01)
+    assert np.any(supervisor.controller.theta_hat != before)  # adapting again
+
+
+def test_saturated_wrench_is_clipped_and_holds_the_estimates(paper):
+    sc = Scenario.from_file(CONFIG, {'dp_controller': {'safety.max_wrench': [1.0, 1.0, 1.0]}})
+    sup = sc.supervisor()
+    tau = _step(sup, sc, eta=(3.0, -3.0, 1.5))
+    assert np.all(np.abs(tau) <= 1.0) and np.any(np.abs(tau) == 1.0) and sup.saturated
+    held = sup.controller.theta_hat.copy()
+    _step(sup, sc, eta=(3.0, -3.0, 1.5))  # the last command was clipped: no windup
+    np.testing.assert_array_equal(sup.controller.theta_hat, held)
+
+
+def test_health_monitor_warns_of_a_growing_error(paper):
+    lim = safety.SafetyLimits.from_params(paper.controller_params)
+    mon = safety.HealthMonitor(lim)
+    steps = int(round(lim.health_window / 0.01))
+    for scale in (0.2, 1.0):  # the second window's largest error is 5x the first's
+        for _ in range(steps):
+            mon.update(0.01, np.array([scale, 0.0, 0.0]), False, np.zeros(9), np.zeros((3, 3)))
+    assert mon.warning and 'tracking error growing' in mon.warning and 'z1_x' in mon.warning
+    for _ in range(steps):  # steady: no warning
+        mon.update(0.01, np.array([1.0, 0.0, 0.0]), False, np.zeros(9), np.zeros((3, 3)))
+    assert mon.warning is None
+
+
+finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(max_examples=60, deadline=None)
+@given(eta=st.lists(finite_or_not, min_size=3, max_size=3),
+       nu=st.lists(finite_or_not, min_size=3, max_size=3),
+       theta=st.lists(st.floats(-1e12, 1e12), min_size=9, max_size=9),
+       t=st.floats(0.0, 1e4))
+def test_supervised_command_is_always_finite_and_within_limits(eta, nu, theta, t):
+    sc = Scenario.from_file(CONFIG)
+    sup = sc.supervisor()
+    sup.controller.theta_hat[:] = theta
+    tau = sup.step(0.01, np.array(eta), np.array(nu), sc.reference(t))
+    assert np.all(np.isfinite(tau))
+    assert np.all(np.abs(tau) <= sup.limits.max_wrench)
+
+
+def test_e_modification_is_off_in_the_paper_law_and_on_by_default(paper):
+    assert paper.controller().e_modification == 0.1
+    sc = Scenario.from_file(CONFIG, {'dp_controller': LAW_PRESETS['paper']})
+    assert sc.controller().e_modification == 0.0
+
+
+def test_perturbed_start_diverges_with_the_paper_law_not_with_the_default():
+    # The issue's case: 100 Hz, the reference 1 s ahead of the vessel.  The unmodified law
+    # first converges, then its Fourier weights' gain drifts until the sampled loop is
+    # unstable; the health monitor warns before the error blows up.
+    case = {'config': CONFIG, 'start': 'shift 1 s', 'reference': 'eq48', 'rate_hz': 100.0,
+            'horizon': 120.0, 'final_window': 30.0}
+    paper = robustness.run_case({**case, 'law': 'paper'})
+    default = robustness.run_case({**case, 'law': 'default'})
+    assert not paper['stable']
+    assert paper['first_warning_s'] is not None
+    assert paper['first_warning_s'] < paper['diverged_at_s']
+    assert default['stable'] and default['final_max_abs_z1'] < 0.01
+
+
+@pytest.mark.parametrize('rate, start, reference', [
+    (50.0, 'offset 5 m, -5 m, 2 rad', 'setpoint'),
+    (50.0, 'plant M x2', 'eq48-deg'),
+    (100.0, 'offset -10 m, 10 m, -3 rad', 'eq48'),
+    (100.0, 'plant M x2', 'eq48'),
+    (200.0, 'shift 2 s', 'eq48'),
+])
+def test_robustness_study_sample(rate, start, reference):
+    # A sample of the study (README, Robustness) with the default law: bounded, small.
+    row = robustness.run_case({'config': CONFIG, 'law': 'default', 'start': start,
+                               'reference': reference, 'rate_hz': rate, 'horizon': 120.0,
+                               'final_window': 30.0})
+    assert row['stable'], row
+    assert row['final_max_abs_z1'] < 0.05, row
