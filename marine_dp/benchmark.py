@@ -170,6 +170,9 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     """
     Realtime at 100 Hz, each node its own process: odometry-to-wrench delay and CPU.
 
+    The simulator runs on the wall clock here (``publish_clock: false``), so that stamps are
+    publish times; with the default (the simulator is the clock) the messages are the same.
+
     Returns ``(delays_ms, {node: cpu share})``; a delay is the wrench's arrival time here
     minus its stamp, which is the publish time of the odometry it answers.
     """
@@ -180,7 +183,9 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     from marine_dp.bringup import spin_until
     from rclpy.executors import SingleThreadedExecutor
     env = dict(os.environ)
-    mods = {'vessel_sim': ['-p', 'step_period:=0.01'],
+    # The wall-clock simulator (publish_clock false): a wrench's stamp is then the wall time
+    # its odometry was published, which is what the delay is measured against.
+    mods = {'vessel_sim': ['-p', 'step_period:=0.01', '-p', 'publish_clock:=false'],
             'trajectory': ['-p', 'publish_period:=0.01'],
             'dp_controller': ['-p', 'control_period:=0.01']}
     procs = {name: subprocess.Popen(

@@ -36,10 +36,15 @@ class ConfigError(ValueError):
         self.problem = problem
 
 
+def is_finite(value):
+    """Return True if every entry of ``value`` (a number or an array) is finite."""
+    return bool(np.all(np.isfinite(value)))
+
+
 def require_finite(name, value):
     """Raise ConfigError if ``value`` holds NaN or Inf."""
     arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not is_finite(arr):
         raise ConfigError(name, f'must be finite, got {arr.tolist()}')
 
 

@@ -48,7 +48,12 @@ import math
 
 import numpy as np
 
-from marine_dp.config import ConfigError
+from marine_dp.config import ConfigError, require_finite
+
+
+class NonFiniteInput(ValueError):
+    """The pose, velocity or reference given to the law holds NaN or Inf."""
+
 
 #: Number of uncertain parameters: four distinct entries of M, five of D.
 P = 9
@@ -85,10 +90,19 @@ def regressor(eta_d, eta_d_dot, eta_d_ddot):
         Desired NED pose (m, m, rad) and its first two time derivatives.
 
     """
-    b1, b2, b3, a1, a2, a3 = _desired_body(eta_d[2], eta_d_dot, eta_d_ddot)
+    return _regressor_matrix(*_desired_body(float(eta_d[2]), eta_d_dot, eta_d_ddot))
+
+
+def _regressor_matrix(b1, b2, b3, a1, a2, a3):
+    """Y_d from ``nu_d = (b1, b2, b3)`` and ``nu_d_dot = (a1, a2, a3)`` (eq. 5)."""
     return np.array([[a1, 0.0, 0.0, 0.0, b1, 0.0, 0.0, 0.0, 0.0],
                      [0.0, a2, a3, 0.0, 0.0, b2, b3, 0.0, 0.0],
                      [0.0, 0.0, a2, a3, 0.0, 0.0, 0.0, b2, b3]])
+
+
+def _floats(x):
+    """Return a 3-vector (numpy array, list or tuple) as a list of floats."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
 
 
 def _wrap(angle):
@@ -154,7 +168,7 @@ class Gains:
             self.K2 = np.diag(_positive('k2', k2, 3))
         elif k2.size == 9:
             K2 = k2.reshape(3, 3)
-            _finite('k2', K2)
+            require_finite('k2', K2)
             if not np.allclose(K2, K2.T):
                 raise ConfigError('k2', 'must be symmetric')
             if np.linalg.eigvalsh(K2).min() <= 0.0:
@@ -173,19 +187,18 @@ class Gains:
         self.psi_l = _positive('psi_l', psi_l, 3 * self.h).reshape(self.h, 3)
         # Gains of the stacked weight rows [E; D_1..D_h; F_1..F_h].
         self.psi_all = np.concatenate([self.psi, self.psi_l.ravel(), self.psi_l.ravel()])
+        # Plain-float copies for the per-sample scalar arithmetic of evaluate_law.
+        self.k1_rows = tuple(float(v) for v in self.k1)
+        self.K2_rows = tuple(float(v) for v in self.K2.ravel())
+        self.gamma_rows = tuple(float(v) for v in self.gamma)
         self.ell = np.arange(1, self.h + 1, dtype=float)[:, None]
-
-
-def _finite(name, arr):
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(name, f'must be finite, got {np.asarray(arr).tolist()}')
 
 
 def _positive(name, value, n):
     arr = np.array(value, dtype=float).reshape(-1)
     if arr.size != n:
         raise ConfigError(name, f'must have {n} entries, got {arr.size}')
-    _finite(name, arr)
+    require_finite(name, arr)
     if not np.all(arr > 0.0):
         raise ConfigError(name, f'must be positive definite (all entries > 0), got {arr.tolist()}')
     return arr
@@ -267,31 +280,53 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     -------
     LawOutput
 
+    Raises
+    ------
+    NonFiniteInput
+        If an input holds NaN or Inf; nothing has been computed then.
+
     """
-    psi = float(eta[2])
+    # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step otherwise.
+    e0, e1, psi = _floats(eta)
+    n0, n1, n2 = _floats(nu)
+    d0, d1, d2 = _floats(eta_d)
+    v0, v1, v2 = _floats(eta_d_dot)
+    w = _floats(eta_d_ddot)
+    if not math.isfinite(e0 + e1 + psi + n0 + n1 + n2 + d0 + d1 + d2 + v0 + v1 + v2
+                         + w[0] + w[1] + w[2]):
+        raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
     c, s = math.cos(psi), math.sin(psi)
-    z1x, z1y = float(eta[0] - eta_d[0]), float(eta[1] - eta_d[1])
-    z1r = _wrap(psi - float(eta_d[2]))
-    k1 = gains.k1
+    z1x, z1y = e0 - d0, e1 - d1
+    z1r = _wrap(psi - d2)
+    k1 = gains.k1_rows
     # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
-    px = eta_d_dot[0] - k1[0] * z1x
-    py = eta_d_dot[1] - k1[1] * z1y
-    z2 = np.array([nu[0] - (c * px + s * py), nu[1] - (-s * px + c * py),
-                   nu[2] - (eta_d_dot[2] - k1[2] * z1r)])
-    # -J^T z1
-    jtz1 = np.array([c * z1x + s * z1y, -s * z1x + c * z1y, z1r])
+    px = v0 - k1[0] * z1x
+    py = v1 - k1[1] * z1y
+    z = (n0 - (c * px + s * py), n1 - (-s * px + c * py), n2 - (v2 - k1[2] * z1r))
+    z2 = np.array(z)
+    K = gains.K2_rows
     out = LawOutput()
     out.z1 = np.array([z1x, z1y, z1r])
     out.z2 = z2
-    out.tau_feedback = -(gains.K2 @ z2) - jtz1
-    Yd = regressor(eta_d, eta_d_dot, eta_d_ddot)
+    # -K2 z2 - J^T z1
+    out.tau_feedback = np.array([
+        -(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
+        -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
+        -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r])
+    b1, b2, b3, a1, a2, a3 = _desired_body(d2, (v0, v1, v2), w)
+    Yd = _regressor_matrix(b1, b2, b3, a1, a2, a3)
     phi = fourier_basis(z2, gains.ell)
-    theta_rate = -gains.gamma * (Yd.T @ z2)
+    g = gains.gamma_rows
+    # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out
+    theta_rate = np.array([
+        -g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
+        -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]), -g[6] * (b3 * z[1]),
+        -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])])
     W_rate = np.multiply.outer(-gains.psi_all * phi, z2)
     if normalisation > 0.0:
         theta_rate /= 1.0 + normalisation * float(np.sum(Yd * Yd))
         W_rate /= 1.0 + normalisation * float(phi @ phi)
-    leak = leakage + e_modification * math.sqrt(float(z2 @ z2))
+    leak = leakage + e_modification * math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
     if leak > 0.0:
         theta_rate -= leak * gains.gamma * (theta_hat - theta0)
         W_rate -= leak * gains.psi_all[:, None] * W
@@ -345,7 +380,7 @@ class AdaptiveController:
         self.theta0 = np.zeros(P) if theta0 is None else np.array(theta0, dtype=float)
         if self.theta0.shape != (P,):
             raise ConfigError('theta0', f'must have {P} entries, got {self.theta0.size}')
-        _finite('theta0', self.theta0)
+        require_finite('theta0', self.theta0)
         self.integration = integration
         self.tau_uses = tau_uses
         self.normalisation = float(normalisation)
@@ -374,6 +409,11 @@ class AdaptiveController:
             ``(eta_d, eta_d_dot, eta_d_ddot)``.
         adapt : bool
             False holds the estimates (the safety supervisor's frozen adaptation).
+
+        Raises
+        ------
+        NonFiniteInput
+            If an input holds NaN or Inf; the estimates are untouched then.
 
         Returns
         -------

@@ -81,11 +81,12 @@ class DpControllerNode(Node):
         self.latest_odom = None     # (stamp_ns, eta, nu)
         self.first_odom_ns = None   # realtime: when the first odometry came (node clock)
         self.pending_odom = None    # realtime: an odometry stamp waiting for the first reference
-        self.latest_ref = None      # (stamp_ns, reference)
+        self.latest_ref_ns = None   # the newest reference's stamp (for the timeout)
         self.realtime_refs = ReferenceBuffer()  # realtime: by stamp, the exact one if it came
         self.pending_refs = {}      # lockstep: stamp_ns -> reference
         self.last_answer = None     # lockstep: (stamp_ns, wrench message)
         self.status = (DiagnosticStatus.OK, 'starting')
+        self._worst = None          # the worst status since the last diagnostics report
         self._reported_drops = 0
 
         self._wrench_out = WrenchStamped()  # filled again each step (publish copies it)
@@ -161,7 +162,7 @@ class DpControllerNode(Node):
         if not self.ref_monitor.accept_stamp(stamp):
             return
         self.ever_referenced = True
-        self.latest_ref = (stamp, ref)
+        self.latest_ref_ns = stamp
         if self.lockstep:
             self.pending_refs[stamp] = ref
             self.answer_lockstep()
@@ -215,7 +216,7 @@ class DpControllerNode(Node):
         lost = []
         if self.latest_odom is None or now - self.latest_odom[0] > timeout:
             lost.append('odometry')
-        if self.ever_referenced and now - self.latest_ref[0] > timeout:
+        if self.ever_referenced and now - self.latest_ref_ns > timeout:
             lost.append('reference')
         if not lost:
             return False
@@ -261,9 +262,12 @@ class DpControllerNode(Node):
         tau = sup.step(dt, eta, nu, ref)
         if sup.level != safety.OK:
             self.status = (_LEVELS[sup.level], sup.message)
-            log = self.get_logger()
-            (log.error if sup.level == safety.ERROR else log.warning)(
-                sup.message, throttle_duration_sec=1.0)
+            if self._worst is None or self.status[0] > self._worst[0]:
+                self._worst = self.status  # a one-sample ERROR still reaches /diagnostics
+            if sup.level == safety.ERROR:  # (one call site per severity, as rclpy wants)
+                self.get_logger().error(sup.message, throttle_duration_sec=1.0)
+            else:
+                self.get_logger().warning(sup.message, throttle_duration_sec=1.0)
         msg = ros_io.wrench_msg(tau, stamp, self.frames.body, self.frames.convention,
                                 self._wrench_out)
         self.wrench_pub.publish(msg)
@@ -301,8 +305,11 @@ class DpControllerNode(Node):
         self.weights_pub.publish(weights)
 
     def publish_diagnostics(self, stamp):
-        """Publish the controller's status on /diagnostics."""
+        """Publish the worst status since the last report (or the current one) on /diagnostics."""
         level, message = self.status
+        if self._worst is not None and self._worst[0] > level:
+            level, message = self._worst[0], f'{self._worst[1]} (since the last report)'
+        self._worst = None
         drops = self.odom_monitor.total_dropped() + self.ref_monitor.total_dropped()
         if level == DiagnosticStatus.OK and drops > self._reported_drops:
             level, message = DiagnosticStatus.WARN, 'dropped bad input messages'

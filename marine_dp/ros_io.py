@@ -26,7 +26,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Twist, WrenchStamped
 from nav_msgs.msg import Odometry
-import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException
@@ -394,11 +393,6 @@ class ParameterGuard:
         self.values.clear()
         self.values.update(merged)
         self._apply(merged, built)
-
-
-def finite(vec):
-    """Return True if every entry is finite."""
-    return bool(np.all(np.isfinite(vec)))
 
 
 def run_node(node_class, args=None, start_errors=(), stop_errors=(), close=None):

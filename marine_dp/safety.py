@@ -38,9 +38,11 @@ the largest error of a window more than twice that of the window before (and abo
 estimate past half its plausibility limit.
 """
 
+import math
+
 import numpy as np
 
-from marine_dp.controller import control_from, make_controller, THETA_NAMES
+from marine_dp.controller import control_from, make_controller, NonFiniteInput, THETA_NAMES
 
 OK, WARN, ERROR = 0, 1, 2
 LEVEL_NAMES = ('OK', 'WARN', 'ERROR')
@@ -73,6 +75,10 @@ class SafetyLimits:
         self.max_parameter_estimate = float(max_parameter_estimate)
         self.max_fourier_weight = float(max_fourier_weight)
         self.health_window = float(health_window)
+        # Plain floats for the per-sample checks (numpy's call overhead on 3-vectors is most
+        # of a step otherwise).
+        self.wrench_rows = tuple(float(v) for v in self.max_wrench)
+        self.error_rows = tuple(float(v) for v in self.max_tracking_error)
 
     @classmethod
     def from_params(cls, p):
@@ -82,8 +88,12 @@ class SafetyLimits:
                    p['safety.health_window'])
 
 
-def _finite(a):
-    return bool(np.all(np.isfinite(a)))
+def _beyond(x, limit):
+    """Return True if some |x_ij| exceeds ``limit`` (one dot product when none can)."""
+    v = x.ravel()
+    if float(v @ v) <= limit * limit:  # max |x_ij| <= the Frobenius norm
+        return False
+    return float(np.abs(v).max()) > limit
 
 
 class HealthMonitor:
@@ -110,14 +120,21 @@ class HealthMonitor:
         self.elapsed = 0.0
         self.samples = 0
         self.saturated = 0
-        self.window_max = np.zeros(3)
+        self.window_max = [0.0, 0.0, 0.0]
         self.previous_max = None
         self.warning = None
 
     def update(self, dt, z1, saturated, theta_hat, W):
-        """Account one sample; at the end of a window, set :attr:`warning` (or None)."""
-        lim = self.limits
-        self.window_max = np.maximum(self.window_max, np.abs(z1) / lim.max_tracking_error)
+        """
+        Account one sample; at the end of a window, set :attr:`warning` (or None).
+
+        ``z1`` is three floats (m, m, rad); ``theta_hat`` and ``W`` the estimates.
+        """
+        lim, wm = self.limits, self.window_max
+        for i in range(3):
+            v = abs(z1[i]) / lim.error_rows[i]
+            if v > wm[i]:
+                wm[i] = v
         self.samples += 1
         self.saturated += bool(saturated)
         self.elapsed += dt
@@ -125,9 +142,9 @@ class HealthMonitor:
             return
         reasons = []
         if self.previous_max is not None:
-            grow = (self.window_max > self.GROWTH * self.previous_max) & (
-                self.window_max > self.FLOOR)
-            for i in np.flatnonzero(grow):
+            for i in range(3):
+                if not (wm[i] > self.GROWTH * self.previous_max[i] and wm[i] > self.FLOOR):
+                    continue
                 reasons.append(
                     f'tracking error growing: max |z1_{DOF_NAMES[i]}| '
                     f'{self.previous_max[i] * lim.max_tracking_error[i]:.3g} -> '
@@ -146,8 +163,8 @@ class HealthMonitor:
             reasons.append(f'Fourier weights drifting: max |W| at {100 * w:.0f} % of '
                            'safety.max_fourier_weight')
         self.warning = '; '.join(reasons) or None
-        self.previous_max = self.window_max
-        self.window_max = np.zeros(3)
+        self.previous_max = wm
+        self.window_max = [0.0, 0.0, 0.0]
         self.elapsed, self.samples, self.saturated = 0.0, 0, 0
 
 
@@ -188,15 +205,15 @@ class Supervisor:
         Sets :attr:`level` and :attr:`message`.
         """
         c, lim = self.controller, self.limits
-        if not (_finite(eta) and _finite(nu) and all(_finite(r) for r in reference)):
-            self.counts['non_finite'] += 1
+        try:
+            tau = c.step(dt, eta, nu, reference, adapt=not (self.frozen or self.saturated))
+        except NonFiniteInput:
+            self.counts['non_finite'] += 1  # refused before it reaches the estimates
             self.level, self.message = ERROR, 'non-finite input refused: zero wrench'
             return np.zeros(3)
-        adapt = not (self.frozen or self.saturated)
-        with np.errstate(all='ignore'):
-            tau = c.step(dt, eta, nu, reference, adapt=adapt)
-        level, reasons = OK, []
-        if not (_finite(tau) and _finite(c.theta_hat) and _finite(c.W)):
+        t = tau.tolist()
+        # A non-finite estimate reaches tau (Y_d theta_hat, W^T phi; NaN * 0 is NaN).
+        if not (math.isfinite(t[0]) and math.isfinite(t[1]) and math.isfinite(t[2])):
             self.counts['non_finite'] += 1
             c.reset()
             self.health.reset()
@@ -204,53 +221,58 @@ class Supervisor:
             self.level, self.message = ERROR, ('non-finite command suppressed; estimates '
                                                'reset to theta0')
             return np.zeros(3)
+        level, reasons = OK, []
         law = c.last
         bad = self._implausible()
         if bad:
             self.counts['implausible'] += 1
             c.reset()
             c.last = law
-            tau = control_from(law, c.theta_hat, c.W)
+            t = control_from(law, c.theta_hat, c.W).tolist()
             self.health.reset()
             level = ERROR
             reasons.append(f'{bad}: estimates reset to theta0')
-        z1 = law.z1
-        over = np.abs(z1) > lim.max_tracking_error
-        if over.any():
-            i = int(np.flatnonzero(over)[0])
+        z1 = law.z1.tolist()
+        er = lim.error_rows
+        over = [i for i in range(3) if abs(z1[i]) > er[i]]
+        if over:
+            i = over[0]
             self.frozen = True
             level = ERROR
             reasons.append(f'tracking error |z1_{DOF_NAMES[i]}| = {abs(z1[i]):.3g} beyond '
-                           f'safety.max_tracking_error {lim.max_tracking_error[i]:g}: '
-                           'adaptation frozen')
-        elif self.frozen and np.all(np.abs(z1) < 0.5 * lim.max_tracking_error):
+                           f'safety.max_tracking_error {er[i]:g}: adaptation frozen')
+        elif self.frozen and all(abs(z1[i]) < 0.5 * er[i] for i in range(3)):
             self.frozen = False
         elif self.frozen:
             level = max(level, WARN)
             reasons.append('adaptation frozen until the tracking error is below half its '
                            'limit')
         self.counts['frozen'] += self.frozen
-        clipped = np.clip(tau, -lim.max_wrench, lim.max_wrench)
-        self.saturated = bool(np.any(clipped != tau))
+        wr = lim.wrench_rows
+        self.saturated = False
+        for i in range(3):
+            if t[i] > wr[i]:
+                t[i], self.saturated = wr[i], True
+            elif t[i] < -wr[i]:
+                t[i], self.saturated = -wr[i], True
         self.counts['saturated'] += self.saturated
         self.health.update(dt, z1, self.saturated, c.theta_hat, c.W)
-        if self.health.warning and level == OK:
-            level = WARN
         if self.health.warning:
+            level = max(level, WARN)
             reasons.append(self.health.warning)
         self.level = level
         self.message = '; '.join(reasons) if reasons else 'tracking'
-        return clipped
+        return np.array(t)
 
     def _implausible(self):
         """Name the first estimate beyond its plausibility limit, or return ''."""
         c, lim = self.controller, self.limits
-        th = np.abs(c.theta_hat)
-        if th.max() > lim.max_parameter_estimate:
-            i = int(th.argmax())
+        th = c.theta_hat
+        if _beyond(th, lim.max_parameter_estimate):
+            i = int(np.abs(th).argmax())
             return (f'theta_hat[{THETA_NAMES[i]}] = {c.theta_hat[i]:.3g} beyond '
                     f'safety.max_parameter_estimate {lim.max_parameter_estimate:g}')
-        if c.W.size and np.abs(c.W).max() > lim.max_fourier_weight:
+        if c.W.size and _beyond(c.W, lim.max_fourier_weight):
             return (f'Fourier weight max |W| = {np.abs(c.W).max():.3g} beyond '
                     f'safety.max_fourier_weight {lim.max_fourier_weight:g}')
         return ''

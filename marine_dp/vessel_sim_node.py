@@ -101,7 +101,6 @@ class VesselSimNode(Node):
             self.sent_wall_ns = None
             self.create_timer(0.01, self.lockstep_watchdog, clock=self._wall)
         else:
-            self.start_ns = self.get_clock().now().nanoseconds
             self.started = False
             self.create_timer(p['step_period'], self.realtime_tick,
                               clock=self._wall if self.sim_clock else None)

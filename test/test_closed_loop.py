@@ -87,3 +87,43 @@ def test_realtime_loop_tracks_for_a_few_seconds(paper_config):
     finally:
         listener.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded(paper_config):
+    # The paper's unmodified law at 100 Hz from a 5 m / 2 rad offset diverges on its own
+    # (README, Robustness: at 31 s).  Through the nodes, the supervisor is in the loop: on
+    # /diagnostics a WARN (weights drifting) comes before the ERROR of the reset, every
+    # wrench is finite and within paper.yaml's limits, and the run ends tracking.
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    ctx = Context()
+    rclpy.init(context=ctx)
+    wrenches, statuses = [], []
+    listener = rclpy.create_node('listener', context=ctx)
+    listener.create_subscription(WrenchStamped, 'wrench', wrenches.append, ros_io.STREAM_QOS)
+    listener.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda a: statuses.extend((ros_io.stamp_to_ns(a.header.stamp), s.level, s.message)
+                                  for s in a.status if s.name.endswith('dp_controller')), 100)
+    overrides = lockstep_overrides(15.0, {
+        'vessel_sim': {'step_period': 0.01, 'initial_eta': [6.0, -6.0, 3.0]},
+        'dp_controller': {'control_period': 0.01, 'adaptation.e_modification': 0.0}})
+    try:
+        nodes, finished = run_loop(ctx, paper_config, overrides, 'events', [listener],
+                                   timeout_s=120)
+        assert finished
+        ctl = nodes[2]
+        final = np.abs(ctl.controller.last.z1).max()
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        listener.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    warn = [t for t, lvl, msg in statuses if lvl == DiagnosticStatus.WARN and 'drifting' in msg]
+    reset = [t for t, lvl, msg in statuses
+             if lvl == DiagnosticStatus.ERROR and 'Fourier weight' in msg and 'reset' in msg]
+    assert warn and reset, statuses
+    assert min(warn) < min(reset)
+    tau = np.array([ros_io.tau_from_wrench(m, ENU) for m in wrenches])
+    assert len(tau) == 1500 and np.all(np.isfinite(tau))
+    assert np.all(np.abs(tau) <= [1000.0, 2000.0, 1000.0])
+    assert final < 0.05

@@ -284,6 +284,7 @@ def test_controller_drops_and_counts_every_kind_of_bad_input(lockstep_controller
     assert keys['odom dropped (quaternion)'] == '1'
 
 
+@pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, paper):
     ctl, h, odom, ref = lockstep_controller
     ctl.controller.theta_hat[:] = 1e308  # estimates blown up: tau overflows to inf
@@ -363,7 +364,7 @@ def test_controller_takes_time_from_its_clock_under_use_sim_time(
     clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(t1)))
     assert h.spin_until(lambda: ctl.get_clock().now().nanoseconds == t1)
     ref.publish(ros_io.reference_msg(paper.reference(1.0), t1, ENU))
-    h.spin_until(lambda: ctl.latest_ref is not None)
+    h.spin_until(lambda: ctl.latest_ref_ns is not None)
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), t1, ENU))
     # (Before the odometry, the watchdog may already have published a zero wrench at t1.)
     assert h.spin_until(lambda: any(ros_io.stamp_to_ns(m.header.stamp) == t1

@@ -34,6 +34,7 @@ def test_implausible_but_finite_estimates_are_reset_and_named(supervisor, paper)
     assert supervisor.counts['implausible'] == 1
 
 
+@pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 def test_non_finite_estimates_give_zero_and_a_reset(supervisor, paper):
     supervisor.controller.W[0, 0] = math.inf
     tau = _step(supervisor, paper)
@@ -87,6 +88,7 @@ def test_health_monitor_warns_of_a_growing_error(paper):
 finite_or_not = st.floats(allow_nan=True, allow_infinity=True, width=64)
 
 
+@pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 @settings(max_examples=60, deadline=None)
 @given(eta=st.lists(finite_or_not, min_size=3, max_size=3),
        nu=st.lists(finite_or_not, min_size=3, max_size=3),
