@@ -232,8 +232,9 @@ SCHEMAS = {
               'publishes its estimate every tuning_decimation steps)', low=1, high=1_000_000,
               read_only=True),
         Param('wait_for_subscribers', 1,
-              'Start (lockstep, or realtime with publish_clock) when odom has this many '
-              'subscribers and wrench a publisher (2 with a recorder in another process)',
+              'Start (lockstep, or realtime with publish_clock) when odom (and reference, '
+              'if a trajectory publishes it) has this many subscribers and wrench a '
+              'publisher, for 0.25 s (2 with a recorder in another process)',
               low=1, high=1000, read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '

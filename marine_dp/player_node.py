@@ -20,10 +20,13 @@ The ``player`` executable: publish a bag's messages with their recorded timing.
 their log-time spacing divided by the rate; ``--clock`` publishes ``/clock`` from the
 bag's time so that nodes with ``use_sim_time`` follow it.
 
-``--lockstep odom:wrench`` replays as fast as the system under test answers: before
-each ``odom`` message after the first it waits for one more ``wrench``, so a fresh
-dp_controller in lockstep mode sees exactly the recorded inputs, step by step, and
-answers with the recorded wrench sequence.
+``--lockstep odom:wrench`` replays as fast as the system under test answers, step by
+step, a step defined by header stamps (:mod:`marine_dp.replay`: the ``odom`` of stamp t_k,
+after every played stamped message up to t_k, the ``reference`` of t_k among them), and
+waits after each for the ``wrench`` stamped t_k; so a fresh dp_controller in lockstep
+mode sees exactly the recorded inputs and answers with the recorded wrench sequence,
+whatever order the recorder logged them in.  A replay that cannot go on says which
+answer it waits for and what the bag lacks for it.
 """
 
 import argparse
@@ -37,6 +40,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from marine_dp import ros_io
 from marine_dp.bag import BagError, open_bag
 from marine_dp.recorder_node import message_class
+from marine_dp.replay import describe_wait, header_stamp_ns, lockstep_steps, starts_with_header
 
 
 def _qos(offered):
@@ -91,20 +95,30 @@ class PlayerNode(Node):
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
                           if self.clock_period_ns else None)
         self.lockstep = None
-        self.answers = 0
+        self.answered = set()  # header stamps of the answers heard
         if lockstep:
             trigger, answer = lockstep
             trigger = self.resolve_topic_name(trigger)
             if trigger not in selected:
                 raise BagError(bag_path, f'lockstep trigger {trigger} is not played')
-            self.lockstep = (trigger, answer)
-            self.create_subscription(message_class(self.bag.topics.get(
-                self.resolve_topic_name(answer), 'geometry_msgs/msg/WrenchStamped')),
-                answer, self._on_answer, ros_io.STREAM_QOS)
+            schemas = {ch.topic: self.bag.schemas[ch.schema_id].data.decode()
+                       for ch in self.bag.channels.values()}
+            self.stamped = {t for t in selected if starts_with_header(schemas[t])}
+            if trigger not in self.stamped:
+                raise BagError(bag_path, f'lockstep trigger {trigger} '
+                                         f'({self.bag.topics[trigger]}) has no header stamp')
+            answer_type = self.bag.topics.get(self.resolve_topic_name(answer),
+                                              'geometry_msgs/msg/WrenchStamped')
+            answer_cls = message_class(answer_type)
+            if 'header' not in answer_cls.get_fields_and_field_types():
+                raise BagError(bag_path, f'lockstep answer {answer} ({answer_type}) has no '
+                                         'header stamp')
+            self.lockstep = (trigger, self.resolve_topic_name(answer))
+            self.create_subscription(answer_cls, answer, self._on_answer, ros_io.STREAM_QOS)
         self.published = {t: 0 for t in selected}
 
     def _on_answer(self, msg):
-        self.answers += 1
+        self.answered.add(ros_io.stamp_to_ns(msg.header.stamp))
 
     def play(self, spin_once, timeout_s=30.0, max_loops=None):
         """
@@ -119,12 +133,52 @@ class PlayerNode(Node):
             if not self.loop or (max_loops is not None and loops >= max_loops):
                 return total
 
+    def _publish(self, m):
+        self.publishers_by_topic[m.topic].publish(m.data)
+        self.published[m.topic] += 1
+
+    def _play_lockstep(self, spin_once, timeout_s):
+        """Publish step by step (header stamps), each answer awaited; return the count."""
+        trigger, answer = self.lockstep
+        begin = None
+        messages = []
+        for m in self.bag.messages(topics=self.topics):
+            if begin is None:
+                begin = m.log_time + int(self.start_offset * 1e9)
+            if m.log_time >= begin:
+                messages.append(m)
+        steps, rest = lockstep_steps(messages, trigger, self.stamped)
+        stamps = {t: set() for t in self.stamped if t != trigger}
+        for m in messages:
+            if m.topic in stamps:
+                stamps[m.topic].add(header_stamp_ns(m.data))
+        self.answered.clear()
+        count = 0
+        for step in steps:
+            if self.clock_pub is not None:
+                self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(step.stamp_ns)))
+            for m in step.before + [step.trigger]:
+                self._publish(m)
+                count += 1
+            end = time.monotonic() + timeout_s
+            spin_once(0.0)
+            while step.stamp_ns not in self.answered:
+                if time.monotonic() > end:
+                    raise BagError(self.bag.path, f'no answer within {timeout_s} s: ' +
+                                   describe_wait(step, answer, len(steps), stamps))
+                spin_once(0.01)
+        for m in rest:
+            self._publish(m)
+            count += 1
+        return count
+
     def _play_once(self, spin_once, timeout_s):
+        if self.lockstep is not None:
+            return self._play_lockstep(spin_once, timeout_s)
         messages = self.bag.messages(topics=self.topics)
         first = None
         wall0 = time.monotonic()
         next_clock = None
-        triggers = 0
         count = 0
         for m in messages:
             if first is None:
@@ -132,37 +186,19 @@ class PlayerNode(Node):
                 begin = first + int(self.start_offset * 1e9)
             if m.log_time < begin:
                 continue
-            if self.lockstep is not None:
-                if m.topic == self.lockstep[0]:
-                    if triggers:
-                        self._wait_answers(triggers, spin_once, timeout_s)
-                    triggers += 1
-            else:
-                due = wall0 + schedule(m.log_time, begin, self.rate)
-                while True:
-                    left = due - time.monotonic()
-                    if left <= 0:
-                        break
-                    spin_once(min(left, 0.01))
+            due = wall0 + schedule(m.log_time, begin, self.rate)
+            while True:
+                left = due - time.monotonic()
+                if left <= 0:
+                    break
+                spin_once(min(left, 0.01))
             if self.clock_pub is not None and (next_clock is None or m.log_time >= next_clock):
                 self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(m.log_time)))
                 next_clock = m.log_time + self.clock_period_ns
-            self.publishers_by_topic[m.topic].publish(m.data)
-            self.published[m.topic] += 1
+            self._publish(m)
             count += 1
             spin_once(0.0)
-        if self.lockstep is not None and triggers:
-            self._wait_answers(triggers, spin_once, timeout_s)
         return count
-
-    def _wait_answers(self, n, spin_once, timeout_s):
-        end = time.monotonic() + timeout_s
-        while self.answers < n:
-            if time.monotonic() > end:
-                raise BagError(self.bag.path, f'no {self.lockstep[1]} answer to '
-                                              f'{self.lockstep[0]} message {n} within '
-                                              f'{timeout_s} s')
-            spin_once(0.01)
 
     def wait_for_subscribers(self, spin_once, timeout_s=10.0):
         """Spin until every publisher has a subscriber (or the timeout)."""

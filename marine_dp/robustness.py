@@ -24,7 +24,8 @@ start, a column per rate, each cell the largest |z1| (m or rad) of the last
 non-finite value) and when the health monitor had warned.  The law is measured on
 its own (the supervisor's safe states off); a :class:`~marine_dp.safety.HealthMonitor`
 with the configured limits watches each run for its first warning after the start-up
-transient.
+transient.  ``--supervised`` steps it through the safety supervisor instead, as
+``dp_controller`` does, and counts the samples in each safe state.
 """
 
 import argparse
@@ -107,9 +108,12 @@ def run_case(case):
     t0 = time.perf_counter()
     sc = scenario_for(case['config'], case['law'], case['start'], case['reference'])
     period = 1.0 / case['rate_hz']
+    supervised = case.get('supervised', False)
     loop = SampledLoop(sc, period, min(period, sc.sim_params['integration_step']),
-                       supervised=False)
-    monitor = HealthMonitor(SafetyLimits.from_params(sc.controller_params))
+                       supervised=supervised)
+    # The law alone is watched by a monitor of its own; supervised, by the supervisor's.
+    monitor = (loop.supervisor.health if supervised
+               else HealthMonitor(SafetyLimits.from_params(sc.controller_params)))
     c = loop.controller
     n = int(round(case['horizon'] / period))
     final_from = n - int(round(case['final_window'] / period))
@@ -123,7 +127,8 @@ def run_case(case):
             if not math.isfinite(e) or e > DIVERGED or not np.all(np.isfinite(tau)):
                 diverged = t
                 break
-            monitor.update(period, z1, False, c.theta_hat, c.W)
+            if not supervised:
+                monitor.update(period, z1.tolist(), False, c.theta_hat, c.W)
             if warned is None and t >= TRANSIENT and monitor.warning:
                 warned = t
             if t >= TRANSIENT:
@@ -135,12 +140,17 @@ def run_case(case):
             'worst_abs_z1_after_transient': None if diverged else worst,
             'diverged_at_s': diverged, 'first_warning_s': warned,
             'first_warning': monitor.warning if warned else None,
+            'supervised': supervised,
+            'safe_states': dict(loop.supervisor.counts) if supervised else None,
             'wall_s': round(time.perf_counter() - t0, 2)}
 
 
 def cell(row):
     """Format one result as a table cell."""
     warn = f", warned {row['first_warning_s']:.0f} s" if row['first_warning_s'] else ''
+    acted = sum((row.get('safe_states') or {}).values())
+    if acted:
+        warn += f", {acted} safe-state samples"
     if not row['stable']:
         return f"**diverged {row['diverged_at_s']:.0f} s**{warn}"
     return f"{row['final_max_abs_z1']:.2g}{warn}"
@@ -156,8 +166,9 @@ def format_tables(rows, final_window):
             groups.append((r['law'], r['reference'], r['horizon']))
     for law, ref, horizon in groups:
         sub = [r for r in rows if (r['law'], r['reference'], r['horizon']) == (law, ref, horizon)]
-        out += [f'law `{law}`, reference `{ref}`, {horizon:g} s: max |z1| of the last '
-                f'{final_window:g} s (m or rad)', '',
+        how = 'supervised' if sub[0].get('supervised') else 'the law alone'
+        out += [f'law `{law}` ({how}), reference `{ref}`, {horizon:g} s: max |z1| of the '
+                f'last {final_window:g} s (m or rad)', '',
                 '| start | ' + ' | '.join(f'{r:g} Hz' for r in rates) + ' |',
                 '|---|' + '---|' * len(rates)]
         for start in dict.fromkeys(r['start'] for r in sub):
@@ -171,10 +182,10 @@ def format_tables(rows, final_window):
 
 
 def study(config, laws, rates, starts, references, horizon, final_window=50.0, jobs=1,
-          log=print):
+          log=print, supervised=False):
     """Run every combination; return the rows (in a stable order)."""
     cases = [{'config': config, 'law': law, 'start': s, 'reference': ref, 'rate_hz': rate,
-              'horizon': horizon, 'final_window': final_window}
+              'horizon': horizon, 'final_window': final_window, 'supervised': supervised}
              for law in laws for ref in references for s in starts for rate in rates]
     rows = []
     if jobs > 1:
@@ -233,6 +244,9 @@ def main(argv=None):
                         help='s at the end over which the error is reported')
     parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--json', default='robustness.json', help='JSON file to write')
+    parser.add_argument('--supervised', action='store_true',
+                        help='step the law through the safety supervisor, as dp_controller '
+                             'does (default: the law alone)')
     parser.add_argument('--table1', type=float, metavar='HZ', default=None,
                         help="instead: each law's cost on Table 1 (Section 5, 50 s) at HZ")
     args = parser.parse_args(argv)
@@ -247,7 +261,7 @@ def main(argv=None):
         print(f'wrote {os.path.abspath(args.json)} ({time.perf_counter() - t0:.0f} s)')
         return 0
     rows = study(config, args.laws, args.rates, args.starts, args.references, args.horizon,
-                 args.final_window, args.jobs)
+                 args.final_window, args.jobs, supervised=args.supervised)
     print()
     print(format_tables(rows, args.final_window))
     with open(args.json, 'w', encoding='utf-8') as f:

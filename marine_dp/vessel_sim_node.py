@@ -59,6 +59,7 @@ class VesselSimNode(Node):
 
     NAME = 'vessel_sim'
     FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
+    START_SETTLE = 0.25         # wall s the loop stays connected before the first state
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -90,6 +91,7 @@ class VesselSimNode(Node):
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
         self.late_wrenches = 0      # realtime: steps integrated without the answer to the last
+        self._connected_since = None  # wall ns since when the start gate has held
         # Outgoing messages are filled again each step (publish copies them).
         self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
@@ -186,10 +188,26 @@ class VesselSimNode(Node):
     # --- drivers -----------------------------------------------------------------------
 
     def loop_connected(self):
-        """Return True once odom has its subscribers and wrench a publisher (start gate)."""
-        return (self.start_allowed
-                and self.odom_pub.get_subscription_count() >= self.params['wait_for_subscribers']
-                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0)
+        """
+        Return True once the loop is connected and has stayed so for START_SETTLE s.
+
+        Connected: ``odom`` has ``wait_for_subscribers`` subscribers, ``wrench`` a
+        publisher, and, while a trajectory publishes ``reference``, that topic has as many
+        subscribers as ``odom`` needs.  No participant can see whether two others (the
+        trajectory and a recorder) have matched each other, so the simulator waits a little
+        longer than it can see: a recorder then has the first reference too.
+        """
+        n = self.params['wait_for_subscribers']
+        now = self._wall.now().nanoseconds
+        ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
+        if not (self.start_allowed and self.odom_pub.get_subscription_count() >= n
+                and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
+                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0):
+            self._connected_since = None
+            return False
+        if self._connected_since is None:
+            self._connected_since = now
+        return now - self._connected_since >= self.START_SETTLE * 1e9
 
     def lockstep_watchdog(self):
         """Start when the loop is connected; resend the current state if no answer came."""

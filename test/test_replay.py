@@ -1,0 +1,169 @@
+"""Lockstep replay: which messages make a step (header stamps, not log times)."""
+
+import struct
+
+import pytest
+
+from marine_dp.replay import describe_wait, header_stamp_ns, lockstep_steps, starts_with_header
+
+
+class Msg:
+    """A recorded message: topic, log time (ns) and CDR data with a header stamp."""
+
+    def __init__(self, topic, stamp_ns, log_time, stamped=True):
+        self.topic, self.log_time = topic, log_time
+        body = struct.pack('<iI', stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        self.data = b'\x00\x01\x00\x00' + (body if stamped else b'\x00' * 8) + b'\x00' * 8
+        self.stamp = stamp_ns
+
+
+MS = 1_000_000
+STAMPED = {'/odom', '/reference'}
+
+
+def test_header_stamp_is_read_from_real_cdr_messages():
+    # The offsets against rclpy's own serialisation of the three stamped types.
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    for cls in (Odometry, WrenchStamped, MultiDOFJointTrajectory):
+        m = cls()
+        m.header.stamp.sec, m.header.stamp.nanosec = 12, 345_678_901
+        m.header.frame_id = 'odom'
+        assert header_stamp_ns(serialize_message(m)) == 12_345_678_901
+
+
+def test_schemas_with_and_without_a_header():
+    assert starts_with_header('# comment\n\nstd_msgs/Header header\nfloat64 x\n')
+    assert starts_with_header('Header header  # old style\n')
+    assert not starts_with_header('builtin_interfaces/Time clock\n')
+    assert not starts_with_header('# only comments\n')
+
+
+def test_steps_follow_stamps_when_log_times_do_not():
+    # As recorded across processes: the reference of 170 ms logged after the odometry of
+    # 171 ms; a lockstep resend repeats odometry 172 ms.
+    msgs = [Msg('/odom', 169 * MS, 1000), Msg('/reference', 169 * MS, 1001),
+            Msg('/odom', 170 * MS, 1010), Msg('/odom', 171 * MS, 1020),
+            Msg('/reference', 170 * MS, 1021), Msg('/reference', 171 * MS, 1022),
+            Msg('/odom', 172 * MS, 1030), Msg('/odom', 172 * MS, 1040),
+            Msg('/reference', 172 * MS, 1041), Msg('/reference', 173 * MS, 1042)]
+    steps, rest = lockstep_steps(msgs, '/odom', STAMPED)
+    assert [s.stamp_ns for s in steps] == [169 * MS, 170 * MS, 171 * MS, 172 * MS]
+    for s in steps:  # each step sends the reference of its own stamp before its odometry
+        assert [m.stamp for m in s.before] == [s.stamp_ns]
+        assert s.trigger.topic == '/odom' and s.trigger.stamp == s.stamp_ns
+    assert steps[3].trigger.log_time == 1030  # the first of the repeated stamp
+    assert [(m.topic, m.stamp) for m in rest] == [('/reference', 173 * MS)]
+    assert [s.index for s in steps] == [1, 2, 3, 4]
+
+
+def test_unstamped_messages_keep_their_log_order_before_the_next_trigger():
+    msgs = [Msg('/odom', 0, 10), Msg('/clock', 0, 15, stamped=False),
+            Msg('/odom', 1 * MS, 20), Msg('/clock', 0, 25, stamped=False)]
+    steps, rest = lockstep_steps(msgs, '/odom', {'/odom'})
+    assert steps[0].before == [] and [m.log_time for m in steps[1].before] == [15]
+    assert [m.log_time for m in rest] == [25]
+
+
+def test_a_stalled_replay_names_what_it_waits_for_and_what_is_missing():
+    msgs = [Msg('/odom', 0, 10), Msg('/reference', 0, 11), Msg('/odom', 1 * MS, 20)]
+    steps, _ = lockstep_steps(msgs, '/odom', STAMPED)
+    said = describe_wait(steps[1], '/wrench', len(steps), {'/reference': {0}})
+    assert 'waiting for /wrench stamped 0.001000000 s' in said
+    assert 'the answer to /odom stamped 0.001000000 s (step 2 of 2)' in said
+    assert 'the bag has no /reference stamped 0.001000000 s' in said
+
+
+def test_a_trigger_without_a_header_is_refused():
+    with pytest.raises(ValueError, match='no header stamp'):
+        lockstep_steps([], '/clock', STAMPED)
+
+
+@pytest.mark.ros
+def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_path):
+    # The issue's workflow, one process per node: record a 2 s lockstep run with the
+    # recorder, trajectory, dp_controller and vessel_sim each in its own process; then
+    # replay its odom and reference into a fresh dp_controller process with
+    # `player --lockstep odom:wrench` while another recorder process records /wrench.
+    import os
+    import time
+    import numpy as np
+    from mcap_ros2.decoder import DecoderFactory
+    from marine_dp.bag import open_bag
+    from marine_dp.realtime_run import Process
+    from marine_dp.replay import header_stamp_ns
+    from conftest import CONFIG
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + (os.getpid() + 37) % 100),
+           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
+    ros = ['--ros-args', '--params-file', CONFIG, '-p', 'time_mode:=lockstep']
+    orig, again = str(tmp_path / 'orig'), str(tmp_path / 'again')
+
+    def stop(procs):
+        return {p.module: (p.stop(), p.lines) for p in procs}
+
+    rec = Process('marine_dp.recorder_node',
+                  ['--ros-args', '-p', f'output:={orig}', '-p', 'use_sim_time:=true'], env)
+    others = [Process('marine_dp.trajectory_node', ros, env),
+              Process('marine_dp.dp_controller_node', ros, env)]
+    sim = Process('marine_dp.vessel_sim_node',
+                  ros + ['-p', 'duration:=2.0', '-p', 'wait_for_subscribers:=2'], env)
+    done = sim.done.wait(120.0)
+    codes = stop([sim] + others + [rec])
+    assert done, codes
+    assert all(c == 0 for c, _ in codes.values()), codes
+
+    # The same bag with every reference logged after the odometry of the next step: the
+    # worst case of what a recorder on its own clock (this one, or `ros2 bag record`) logs.
+    from marine_dp.bag import BagWriter
+    src = open_bag(orig)
+    odom_log = {header_stamp_ns(m.data): m.log_time for m in src.messages(topics=['/odom'])}
+    late = str(tmp_path / 'late')
+    w = BagWriter(late)
+    for topic in ('/odom', '/reference'):
+        w.add_topic(topic, src.topics[topic])
+    moved = 0
+    for m in src.messages(topics=['/odom', '/reference']):
+        t = m.log_time
+        if m.topic == '/reference' and header_stamp_ns(m.data) + 1_000_000 in odom_log:
+            t, moved = odom_log[header_stamp_ns(m.data) + 1_000_000] + 1, moved + 1
+        w.write(m.topic, m.data, t)
+    w.close()
+    assert moved == 1999
+
+    def replay(bag, out):
+        # As a user would: the recorder first, then the controller, then the player.
+        rec2 = Process('marine_dp.recorder_node', ['--ros-args', '-p', f'output:={out}',
+                                                   '-p', 'topics:=[/wrench]'], env)
+        ctl = Process('marine_dp.dp_controller_node', ros, env)
+        end = time.monotonic() + 30.0
+        while not any('recording to' in line for line in rec2.lines) and (
+                time.monotonic() < end):
+            time.sleep(0.05)
+        time.sleep(2.0)  # discovery between the recorder and the controller
+        player = Process('marine_dp.player_node', [bag, '--topics', 'odom', 'reference',
+                                                   '--lockstep', 'odom:wrench',
+                                                   '--wait-for-subscribers', '10'], env)
+        code = player.proc.wait(120.0)
+        player.stop()
+        codes = stop([ctl, rec2])
+        assert code == 0, player.lines[-5:]
+        assert all(c == 0 for c, _ in codes.values()), codes
+
+    def wrenches(bag):
+        factory, out = DecoderFactory(), {}
+        for m in open_bag(bag).messages(topics=['/wrench']):
+            w = factory.decoder_for('cdr', m.schema)(m.data)
+            stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
+            out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
+        return out
+    recorded = wrenches(orig)
+    assert len(recorded) == 2000
+    for bag, out in ((orig, again), (late, str(tmp_path / 'again_late'))):
+        replay(bag, out)
+        replayed = wrenches(out)
+        assert sorted(replayed) == sorted(recorded), bag  # the same stamps
+        a = np.array([recorded[s] for s in sorted(recorded)])
+        b = np.array([replayed[s] for s in sorted(recorded)])
+        assert np.array_equal(a, b), bag  # bit-identical values
