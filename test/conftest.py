@@ -11,7 +11,7 @@ import os
 os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 200)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-from marine_dp.simulation import Scenario  # noqa: E402 (after the environment is set)
+from marine_dp.core.simulation import Scenario  # noqa: E402 (after the environment is set)
 import pytest  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')

@@ -1,9 +1,9 @@
 """The three nodes closed-loop in one process over real DDS, lockstep and realtime."""
 
 from geometry_msgs.msg import WrenchStamped
-from marine_dp import ros_io
-from marine_dp.bringup import lockstep_overrides, run_loop
-from marine_dp.simulation import metrics, SampledLoop, Scenario
+from marine_dp.ros import io as ros_io
+from marine_dp.ros.bringup import lockstep_overrides, run_loop
+from marine_dp.core.simulation import metrics, SampledLoop, Scenario
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy

@@ -4,8 +4,9 @@ import subprocess
 import sys
 import textwrap
 
-from marine_dp.config import ConfigError, load_params_file, load_scenario, SCHEMAS, validate
-from marine_dp.simulation import Scenario
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import load_params_file, load_scenario, SCHEMAS, validate
+from marine_dp.core.simulation import Scenario
 import pytest
 
 
@@ -96,9 +97,9 @@ def test_core_imports_without_rclpy():
                 if name.split('.')[0] in ('rclpy', 'rosidl_runtime_py', 'nav_msgs'):
                     raise ImportError('blocked ' + name)
         sys.meta_path.insert(0, Block())
-        import marine_dp.kinematics, marine_dp.model, marine_dp.reference
-        import marine_dp.controller, marine_dp.simulation, marine_dp.config
-        import marine_dp.reproduce
+        import marine_dp.core.kinematics, marine_dp.core.model, marine_dp.core.reference
+        import marine_dp.core.controller, marine_dp.core.simulation, marine_dp.core.params
+        import marine_dp.cli.reproduce
         assert 'rclpy' not in sys.modules
         print('ok')
         ''')

@@ -3,13 +3,13 @@
 import math
 
 from hypothesis import given, settings, strategies as st
-from marine_dp import kinematics as kin
-from marine_dp.config import ConfigError
-from marine_dp.controller import (alpha_dot, AdaptiveController, evaluate_law, fourier_basis,
-                                  Gains, regressor)
-from marine_dp.model import VesselParameters
-from marine_dp.reference import RampedSinusoid
-from marine_dp.simulation import metrics, run_continuous, SampledLoop, Scenario
+from marine_dp.core import kinematics as kin
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.controller import (alpha_dot, AdaptiveController, evaluate_law,
+                                       fourier_basis, Gains, regressor)
+from marine_dp.core.model import VesselParameters
+from marine_dp.core.reference import RampedSinusoid
+from marine_dp.core.simulation import metrics, run_continuous, SampledLoop, Scenario
 import numpy as np
 import pytest
 
@@ -64,8 +64,8 @@ def structured_disturbance(scenario, W_true, gains):
 
 def lyapunov_residual(sc, W_true, dt, duration):
     """Max |dV/dt of (39) - right side of (42)| along an RK4 run, relative to max |(42)|."""
-    from marine_dp.model import rk4_step
-    from marine_dp.simulation import continuous_rhs
+    from marine_dp.core.model import rk4_step
+    from marine_dp.core.simulation import continuous_rhs
     gains = sc.controller().gains
     dist = structured_disturbance(sc, W_true, gains)
     rows = W_true.shape[0]
@@ -111,7 +111,7 @@ def test_lyapunov_derivative_matches_eq_42(paper):
 
 def test_lyapunov_check_catches_a_sign_error(paper, monkeypatch):
     # The same check with the sign of (26)-(28) flipped must fail by far.
-    import marine_dp.controller as ctl
+    import marine_dp.core.controller as ctl
     real = ctl.evaluate_law
 
     def flipped(*args, **kwargs):
@@ -119,7 +119,7 @@ def test_lyapunov_check_catches_a_sign_error(paper, monkeypatch):
         out.W_rate = -out.W_rate
         return out
     monkeypatch.setattr(ctl, 'evaluate_law', flipped)
-    monkeypatch.setattr('marine_dp.simulation.evaluate_law', flipped)
+    monkeypatch.setattr('marine_dp.core.simulation.evaluate_law', flipped)
     sc = Scenario({**paper.sections,
                    'dp_controller': {**paper.controller_params, 'harmonics': 2}})
     W_true = np.random.default_rng(3).normal(0.0, 0.5, size=(15, 3))

@@ -3,7 +3,7 @@
 import math
 
 from hypothesis import given, strategies as st
-from marine_dp import kinematics as kin
+from marine_dp.core import kinematics as kin
 import numpy as np
 
 angles = st.floats(-20.0, 20.0, allow_nan=False)

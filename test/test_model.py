@@ -1,10 +1,11 @@
 """The vessel model, its RK4 stepper and the disturbances."""
 
 from hypothesis import given, settings, strategies as st
-from marine_dp import kinematics as kin
-from marine_dp.config import ConfigError, PAPER_D, PAPER_M
-from marine_dp.model import (make_disturbance, rk4_step, vessel_dynamics, VesselParameters,
-                             VesselSimulator)
+from marine_dp.core import kinematics as kin
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import PAPER_D, PAPER_M
+from marine_dp.core.model import (make_disturbance, rk4_step, vessel_dynamics,
+                                  VesselParameters, VesselSimulator)
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -94,7 +95,7 @@ def test_bad_disturbance_names_the_key(kwargs, key):
 
 
 def test_reference_buffer_uses_the_exact_stamp_else_extrapolates():
-    from marine_dp.reference import extrapolate, RampedSinusoid, ReferenceBuffer
+    from marine_dp.core.reference import extrapolate, RampedSinusoid, ReferenceBuffer
     ref = RampedSinusoid([10.0, 10.0, 5.0], 0.2, [0.0, 1.5707963267948966, 0.0], 0.3)
     buf = ReferenceBuffer(size=4)
     assert buf.at(0) == (None, None)

@@ -4,14 +4,15 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
-from marine_dp import kinematics as kin
-from marine_dp import ros_io
-from marine_dp.bringup import make_executor, parameter_overrides, spin_until
-from marine_dp.config import ConfigError, load_params_file
-from marine_dp.dp_controller_node import DpControllerNode
-from marine_dp.simulation import Scenario
-from marine_dp.trajectory_node import TrajectoryNode
-from marine_dp.vessel_sim_node import build_simulator, VesselSimNode
+from marine_dp.core import kinematics as kin
+from marine_dp.ros import io as ros_io
+from marine_dp.ros.bringup import make_executor, parameter_overrides, spin_until
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import load_params_file
+from marine_dp.ros.dp_controller_node import DpControllerNode
+from marine_dp.core.simulation import Scenario
+from marine_dp.ros.trajectory_node import TrajectoryNode
+from marine_dp.ros.vessel_sim_node import build_simulator, VesselSimNode
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -254,6 +255,7 @@ def test_controller_lockstep_answers_each_stamp_like_the_core(lockstep_controlle
 
 def test_controller_drops_and_counts_every_kind_of_bad_input(lockstep_controller, paper):
     ctl, h, odom, ref = lockstep_controller
+    h.listen(DiagnosticArray, '/diagnostics')
     eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
     good = ros_io.odometry_msg(eta, nu, 5_000_000, ENU)
     nan = ros_io.odometry_msg(eta, [float('nan'), 0.0, 0.0], 6_000_000, ENU)
@@ -278,10 +280,15 @@ def test_controller_drops_and_counts_every_kind_of_bad_input(lockstep_controller
     assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
     w = h.heard['wrench'][0].wrench
     assert all(math.isfinite(v) for v in (w.force.x, w.force.y, w.torque.z))
-    # The counts reach /diagnostics.
-    arr = ros_io.diagnostic_array(ctl, 0, 0, '', ctl.odom_monitor.key_values())
-    keys = {kv.key: kv.value for kv in arr.status[0].values}
+    # The counts reach /diagnostics (the first answer publishes them), with a WARN.
+    assert h.spin_until(lambda: any(st.name == 'marine_dp: dp_controller'
+                                    for a in h.heard['/diagnostics'] for st in a.status))
+    st = next(st for a in h.heard['/diagnostics'] for st in a.status
+              if st.name == 'marine_dp: dp_controller')
+    keys = {kv.key: kv.value for kv in st.values}
     assert keys['odom dropped (quaternion)'] == '1'
+    assert keys['reference dropped (non_finite)'] == '1'
+    assert st.level == DiagnosticStatus.WARN and 'dropped' in st.message
 
 
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose

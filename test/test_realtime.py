@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from marine_dp import realtime_run
+from marine_dp.cli import realtime_run
 
 from conftest import CONFIG
 

@@ -8,13 +8,13 @@ import sys
 import time
 
 from geometry_msgs.msg import WrenchStamped
-from marine_dp import ros_io
-from marine_dp.bag import BagError, BagWriter, message_definition, open_bag, qos_profile, repair
-from marine_dp.bringup import lockstep_overrides, make_executor, parameter_overrides, run_loop
-from marine_dp.player_node import PlayerNode, schedule
-from marine_dp.recorder_node import PACKAGE_TOPICS, RecorderNode
-from marine_dp.report import Run, write_report
-from marine_dp.simulation import metrics, SampledLoop
+from marine_dp.ros import io as ros_io
+from marine_dp.recording.bag import BagError, BagWriter, open_bag, qos_profile, repair
+from marine_dp.ros.bringup import lockstep_overrides, make_executor, parameter_overrides, run_loop
+from marine_dp.ros.player_node import PlayerNode, schedule
+from marine_dp.ros.recorder_node import PACKAGE_TOPICS, RecorderNode
+from marine_dp.recording.report import Run, write_report
+from marine_dp.core.simulation import metrics, SampledLoop
 import numpy as np
 import pytest
 import rclpy
@@ -51,7 +51,7 @@ def recorded_lockstep(paper_config, bag, duration, overrides=None, count=False):
         {'output': str(bag), 'use_sim_time': True, 'source_timestamps': False}))
     counts = {}
     try:
-        from marine_dp import bringup
+        from marine_dp.ros import bringup
         real_build = bringup.build_nodes
 
         def build_and_count(*args, **kwargs):
@@ -148,24 +148,35 @@ def test_independent_readers_decode_every_message(lockstep_bag):
     from rosbags.highlevel import AnyReader
     with AnyReader([Path(path)]) as reader:
         n = 0
+        rosbags_wrench = []
         for conn, _, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
             n += 1
+            if conn.topic == '/wrench':
+                rosbags_wrench.append((msg.header.stamp.sec, msg.header.stamp.nanosec,
+                                       msg.wrench.force.x, msg.wrench.torque.z))
         counts = {c.topic: c.msgcount for c in reader.connections}
-    assert n == sum(counts.values())
-    assert type(msg).__name__  # the last one decoded
+    assert n == sum(counts.values()) and len(rosbags_wrench) == 2000
     # mcap_ros2 decodes with the bag's own ros2msg schemas (not a built-in type store).
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     k = 0
     with open(Path(path, 'run_0.mcap'), 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        mcap_wrench = []
         for _, channel, _, decoded in reader.iter_decoded_messages():
             k += 1
             if channel.topic == '/odom':
                 odom = decoded
+            elif channel.topic == '/wrench':
+                mcap_wrench.append((decoded.header.stamp.sec, decoded.header.stamp.nanosec,
+                                    decoded.wrench.force.x, decoded.wrench.torque.z))
     assert k == n
     assert odom.child_frame_id == 'base_link'
+    # The two independent readers decode the same values (rosbags' type store, and mcap_ros2
+    # with the bag's own schemas), and they are the lockstep run's: stamps 0, 1, 2 ... ms.
+    assert rosbags_wrench == mcap_wrench
+    assert [sec * 10**9 + ns for sec, ns, _, _ in mcap_wrench] == [k * 10**6 for k in range(2000)]
 
 
 def test_nothing_is_lost_in_lockstep(lockstep_bag):
@@ -184,7 +195,7 @@ def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path):
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
         {'output': str(tmp_path / 'rt'), 'source_timestamps': False}))
     try:
-        from marine_dp.bringup import build_nodes
+        from marine_dp.ros.bringup import build_nodes
         overrides = {'vessel_sim': {'step_period': 0.001, 'duration': 30.0},
                      'trajectory': {'publish_period': 0.001},
                      'dp_controller': {'control_period': 0.001}}
@@ -232,7 +243,7 @@ def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path):
 def start_recorder(bag, chunk_size=1 << 20):
     env = dict(os.environ)
     return subprocess.Popen(
-        [sys.executable, '-m', 'marine_dp.recorder_node', '--ros-args', '-p',
+        [sys.executable, '-m', 'marine_dp.ros.recorder_node', '--ros-args', '-p',
          f'output:={bag}', '-p', f'chunk_size:={chunk_size}', '-p', 'topics:=[chatter]',
          '-p', 'discovery_period:=0.1'], env=env, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
@@ -329,7 +340,7 @@ def test_unwritable_path_fails_at_once_naming_it(tmp_path):
     (tmp_path / 'exists').mkdir()
     with pytest.raises(BagError, match='already exists'):
         BagWriter(str(tmp_path / 'exists'))
-    out = subprocess.run([sys.executable, '-m', 'marine_dp.recorder_node', '--ros-args', '-p',
+    out = subprocess.run([sys.executable, '-m', 'marine_dp.ros.recorder_node', '--ros-args', '-p',
                           'output:=/dev/null/bag'], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert 'refusing to start: /dev/null/bag: cannot be written (Not a directory)' in out.stdout
@@ -415,8 +426,8 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep
     rclpy.init(context=ctx)
     got = []
     try:
-        from marine_dp.dp_controller_node import DpControllerNode
-        from marine_dp.config import load_params_file
+        from marine_dp.ros.dp_controller_node import DpControllerNode
+        from marine_dp.core.params import load_params_file
         values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
         ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
         listener = rclpy.create_node('wrench_listener', context=ctx)
@@ -475,7 +486,7 @@ def test_report_of_several_bags_gives_table_1_by_harmonics(paper_config, tmp_pat
     bags = [recorded_lockstep(paper_config, tmp_path / f'h{h}', 1.0,
                               {'dp_controller': {'harmonics': h}})[0] for h in (0, 3)]
     runs, results = write_report(bags, str(tmp_path / 'report'), with_figures=False)
-    from marine_dp.report import paper_comparison
+    from marine_dp.recording.report import paper_comparison
     table1, _ = paper_comparison(runs)
     want = [(h, d) for h in (0, 3) for d in ('x', 'y', 'psi')]
     assert [(r['h'], r['dof']) for r in table1] == want
@@ -492,17 +503,36 @@ def test_report_needs_no_ros():
             "        if name.split('.')[0] in ('rclpy', 'nav_msgs', 'geometry_msgs'):\n"
             "            raise ImportError('blocked ' + name)\n"
             'sys.meta_path.insert(0, Block())\n'
-            'import marine_dp.report, marine_dp.bag\n'
+            'import marine_dp.recording.report, marine_dp.recording.bag\n'
             "print('ok')\n")
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr
 
 
-def test_message_definition_matches_the_recorded_schema_text(lockstep_bag):
+def test_recorded_schema_text_is_the_installed_msg_files(lockstep_bag):
+    # Against the .msg files the ROS packages install (read here directly), in rosbag2's
+    # layout: the type's own text, then each dependency as '=' * 80, 'MSG: pkg/Type', text.
+    from marine_dp.recording.bag import share_prefixes
     path, _ = lockstep_bag
     bag = open_bag(path)
     schema = next(s for s in bag.schemas.values() if s.name == 'geometry_msgs/msg/WrenchStamped')
-    assert schema.data.decode() == message_definition('geometry_msgs/msg/WrenchStamped')
+    parts = schema.data.decode().split('=' * 80 + '\n')
+
+    def msg_file(name):
+        pkg, _, typ = name.split('/')
+        files = [Path(p, 'share', pkg, 'msg', typ + '.msg') for p in share_prefixes()]
+        return next(f for f in files if f.exists()).read_text()
+    assert parts[0].strip() == msg_file('geometry_msgs/msg/WrenchStamped').strip()
+    deps = {}
+    for part in parts[1:]:
+        head, _, body = part.partition('\n')
+        assert head.startswith('MSG: ')
+        deps[head[5:]] = body
+    assert set(deps) >= {'std_msgs/Header', 'geometry_msgs/Wrench', 'geometry_msgs/Vector3',
+                         'builtin_interfaces/Time'}
+    for name, body in deps.items():
+        pkg, typ = name.split('/')
+        assert body.strip() == msg_file(f'{pkg}/msg/{typ}').strip(), name
     assert qos_profile()['liveliness'] == 'automatic'
     assert set(PACKAGE_TOPICS) >= {'odom', 'wrench', '/clock', '/diagnostics'}
 

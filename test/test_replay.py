@@ -4,7 +4,8 @@ import struct
 
 import pytest
 
-from marine_dp.replay import describe_wait, header_stamp_ns, lockstep_steps, starts_with_header
+from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep_steps,
+                                        starts_with_header)
 
 
 class Msg:
@@ -91,9 +92,9 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     import time
     import numpy as np
     from mcap_ros2.decoder import DecoderFactory
-    from marine_dp.bag import open_bag
-    from marine_dp.realtime_run import Process
-    from marine_dp.replay import header_stamp_ns
+    from marine_dp.recording.bag import open_bag
+    from marine_dp.cli.realtime_run import Process
+    from marine_dp.recording.replay import header_stamp_ns
     from conftest import CONFIG
     env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + (os.getpid() + 37) % 100),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
@@ -103,11 +104,11 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     def stop(procs):
         return {p.module: (p.stop(), p.lines) for p in procs}
 
-    rec = Process('marine_dp.recorder_node',
+    rec = Process('marine_dp.ros.recorder_node',
                   ['--ros-args', '-p', f'output:={orig}', '-p', 'use_sim_time:=true'], env)
-    others = [Process('marine_dp.trajectory_node', ros, env),
-              Process('marine_dp.dp_controller_node', ros, env)]
-    sim = Process('marine_dp.vessel_sim_node',
+    others = [Process('marine_dp.ros.trajectory_node', ros, env),
+              Process('marine_dp.ros.dp_controller_node', ros, env)]
+    sim = Process('marine_dp.ros.vessel_sim_node',
                   ros + ['-p', 'duration:=2.0', '-p', 'wait_for_subscribers:=2'], env)
     done = sim.done.wait(120.0)
     codes = stop([sim] + others + [rec])
@@ -116,7 +117,7 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
 
     # The same bag with every reference logged after the odometry of the next step: the
     # worst case of what a recorder on its own clock (this one, or `ros2 bag record`) logs.
-    from marine_dp.bag import BagWriter
+    from marine_dp.recording.bag import BagWriter
     src = open_bag(orig)
     odom_log = {header_stamp_ns(m.data): m.log_time for m in src.messages(topics=['/odom'])}
     late = str(tmp_path / 'late')
@@ -134,17 +135,17 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
 
     def replay(bag, out):
         # As a user would: the recorder first, then the controller, then the player.
-        rec2 = Process('marine_dp.recorder_node', ['--ros-args', '-p', f'output:={out}',
-                                                   '-p', 'topics:=[/wrench]'], env)
-        ctl = Process('marine_dp.dp_controller_node', ros, env)
+        rec2 = Process('marine_dp.ros.recorder_node',
+                       ['--ros-args', '-p', f'output:={out}', '-p', 'topics:=[/wrench]'], env)
+        ctl = Process('marine_dp.ros.dp_controller_node', ros, env)
         end = time.monotonic() + 30.0
         while not any('recording to' in line for line in rec2.lines) and (
                 time.monotonic() < end):
             time.sleep(0.05)
         time.sleep(2.0)  # discovery between the recorder and the controller
-        player = Process('marine_dp.player_node', [bag, '--topics', 'odom', 'reference',
-                                                   '--lockstep', 'odom:wrench',
-                                                   '--wait-for-subscribers', '10'], env)
+        player = Process('marine_dp.ros.player_node',
+                         [bag, '--topics', 'odom', 'reference', '--lockstep', 'odom:wrench',
+                          '--wait-for-subscribers', '10'], env)
         code = player.proc.wait(120.0)
         player.stop()
         codes = stop([ctl, rec2])

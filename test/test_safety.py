@@ -6,9 +6,10 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
-from marine_dp import robustness, safety
-from marine_dp.controller import LAW_PRESETS
-from marine_dp.simulation import Scenario
+from marine_dp.cli import robustness
+from marine_dp.core import safety
+from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.simulation import Scenario
 
 from conftest import CONFIG
 

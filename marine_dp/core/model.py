@@ -30,7 +30,8 @@ import math
 
 import numpy as np
 
-from marine_dp.config import ConfigError, require_finite
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import require_finite
 
 
 class VesselParameters:

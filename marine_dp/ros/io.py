@@ -16,7 +16,7 @@
 What the nodes share: messages to and from the core, input checks, parameters.
 
 Every conversion between the model's frames (NED world, FRD body) and the wire goes
-through :mod:`marine_dp.kinematics`; this module only packs and unpacks messages.
+through :mod:`marine_dp.core.kinematics`; this module only packs and unpacks messages.
 Times are integer nanoseconds, so that lockstep stamps are exact.
 """
 
@@ -32,8 +32,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from marine_dp import kinematics as kin
-from marine_dp.config import ConfigError, SCHEMAS, validate
+from marine_dp.core import kinematics as kin
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import SCHEMAS, validate
 
 #: Reliable, deep enough that a burst is never dropped by the history.
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,

@@ -28,8 +28,8 @@ import argparse
 import os
 import sys
 
-from marine_dp.bag import default_bag_name
-from marine_dp.controller import LAW_PRESETS as LAWS
+from marine_dp.recording.bag import default_bag_name
+from marine_dp.core.controller import LAW_PRESETS as LAWS
 
 
 def record_run(config, bag, harmonics, duration, executor='events', show_progress=True,
@@ -37,8 +37,8 @@ def record_run(config, bag, harmonics, duration, executor='events', show_progres
     """Run one lockstep Section 5 run at ``harmonics`` into bag directory ``bag``."""
     import rclpy
     from rclpy.context import Context
-    from marine_dp.bringup import lockstep_overrides, parameter_overrides, run_loop
-    from marine_dp.recorder_node import RecorderNode
+    from marine_dp.ros.bringup import lockstep_overrides, parameter_overrides, run_loop
+    from marine_dp.ros.recorder_node import RecorderNode
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     ctx = Context()
     rclpy.init(context=ctx)
@@ -74,8 +74,9 @@ def record_run(config, bag, harmonics, duration, executor='events', show_progres
 
 def main(argv=None):
     """Run the sweep, record, report."""
-    from marine_dp.report import paper_comparison, write_report
-    from marine_dp.reproduce import default_config, format_tables
+    from marine_dp.recording.report import paper_comparison, write_report
+    from marine_dp.core.paper import format_tables
+    from marine_dp.core.params import default_config
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', default=None)
     parser.add_argument('--output', default=None, help='run directory (default runs/paper_...)')

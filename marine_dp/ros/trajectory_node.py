@@ -33,8 +33,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from marine_dp import ros_io
-from marine_dp.reference import make_reference
+from marine_dp.ros import io as ros_io
+from marine_dp.core.reference import make_reference
 
 
 class TrajectoryNode(Node):

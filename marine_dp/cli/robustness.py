@@ -17,12 +17,12 @@ Robustness study of the sampled law: control rate x start x horizon, stable or n
 
 ``marine_dp_robustness [--laws paper default] [--rates 50 100 200 500 1000]
 [--starts ...] [--references ...] [--horizon 600] [--jobs 2] [--json out.json]``
-runs the offline :class:`~marine_dp.simulation.SampledLoop` (plant RK4 at 1 ms) for
+runs the offline :class:`~marine_dp.core.simulation.SampledLoop` (plant RK4 at 1 ms) for
 every combination and prints one Markdown table per law and reference: a row per
 start, a column per rate, each cell the largest |z1| (m or rad) of the last
 ``--final-window`` seconds, or where the run diverged (an error above 1e3 or a
 non-finite value) and when the health monitor had warned.  The law is measured on
-its own (the supervisor's safe states off); a :class:`~marine_dp.safety.HealthMonitor`
+its own (the supervisor's safe states off); a :class:`~marine_dp.core.safety.HealthMonitor`
 with the configured limits watches each run for its first warning after the start-up
 transient.  ``--supervised`` steps it through the safety supervisor instead, as
 ``dp_controller`` does, and counts the samples in each safe state.
@@ -37,11 +37,11 @@ import time
 
 import numpy as np
 
-from marine_dp.config import load_scenario, validate
-from marine_dp.controller import LAW_PRESETS
-from marine_dp.model import VesselParameters
-from marine_dp.safety import HealthMonitor, SafetyLimits
-from marine_dp.simulation import metrics, SampledLoop, Scenario
+from marine_dp.core.params import load_scenario, validate
+from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.model import VesselParameters
+from marine_dp.core.safety import HealthMonitor, SafetyLimits
+from marine_dp.core.simulation import metrics, SampledLoop, Scenario
 
 #: Controller variants, as ``dp_controller`` overrides.
 LAWS = {
@@ -210,10 +210,10 @@ def table1_cost(config, laws, rate, log=print):
     """
     Section 5 (50 s, h = 0, 1, 3, 5) with each law sampled at ``rate`` Hz: Table 1's cost.
 
-    Returns ``{law: table1 rows}`` as :func:`marine_dp.reproduce.compare` builds them (L2
+    Returns ``{law: table1 rows}`` as :func:`marine_dp.core.paper.compare` builds them (L2
     and max of z1 beside the paper's, and L2 of tau).
     """
-    from marine_dp.reproduce import compare, PAPER_TABLE1
+    from marine_dp.core.paper import compare, PAPER_TABLE1
     out = {}
     for law in laws:
         results = {}
@@ -232,7 +232,7 @@ def table1_cost(config, laws, rate, log=print):
 
 def main(argv=None):
     """Console entry point."""
-    from marine_dp.reproduce import default_config
+    from marine_dp.core.params import default_config
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', default=None, help='params file (config/paper.yaml)')
     parser.add_argument('--laws', nargs='+', default=['paper', 'default'], choices=list(LAWS))

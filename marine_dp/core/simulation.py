@@ -21,7 +21,7 @@ Two forms of the same loop:
   adaptive estimates form one ODE, integrated by fixed-step RK4 or by
   ``scipy.integrate.solve_ivp``.
 * :class:`SampledLoop`: the controller at a fixed control period with zero-order
-  hold, the plant integrated by :class:`~marine_dp.model.VesselSimulator` in
+  hold, the plant integrated by :class:`~marine_dp.core.model.VesselSimulator` in
   between.  The ROS nodes reproduce this loop message for message in lockstep.
 """
 
@@ -29,11 +29,11 @@ import math
 
 import numpy as np
 
-from marine_dp.config import load_scenario, validate
-from marine_dp.controller import control_from, evaluate_law, make_controller, P
-from marine_dp.model import rk4_step, vessel_from_params, VesselSimulator
-from marine_dp.reference import make_reference
-from marine_dp.safety import make_supervisor
+from marine_dp.core.params import load_scenario, validate
+from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
+from marine_dp.core.model import rk4_step, vessel_from_params, VesselSimulator
+from marine_dp.core.reference import make_reference
+from marine_dp.core.safety import make_supervisor
 
 DOF = ('x', 'y', 'psi')
 

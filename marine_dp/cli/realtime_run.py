@@ -22,7 +22,7 @@ The paper's scenario in real time, one process per node, recorded and checked.
 simulator publishing ``/clock`` and the others on ``use_sim_time:=true``.  When the
 simulator has run ``duration`` simulated seconds it stops them all with SIGINT and reads
 the bag: the largest |z1| per window, the metrics of the first 50 s against the offline
-:class:`~marine_dp.simulation.SampledLoop` at the same rate (the lockstep run), the
+:class:`~marine_dp.core.simulation.SampledLoop` at the same rate (the lockstep run), the
 levels on ``/diagnostics``, the simulator's real-time factor and late wrenches.  The
 soak is the same command with ``--duration 600`` or more.  Exit code 0 when the error
 stayed bounded, 1 when it did not.
@@ -39,9 +39,9 @@ import time
 
 import numpy as np
 
-from marine_dp.bag import default_bag_name, open_bag
-from marine_dp.controller import LAW_PRESETS as LAWS
-from marine_dp.simulation import DOF, metrics, SampledLoop, Scenario
+from marine_dp.recording.bag import default_bag_name, open_bag
+from marine_dp.core.controller import LAW_PRESETS as LAWS
+from marine_dp.core.simulation import DOF, metrics, SampledLoop, Scenario
 
 BOUND = 0.05      # m or rad: the largest |z1| allowed in the last window
 WINDOW = 10.0     # s: windows of the error trace
@@ -96,15 +96,15 @@ def run(config, rate, duration, law='default', output=None, env=None, log=print)
     period = 1.0 / rate
     bag = os.path.abspath(output or os.path.join('runs', default_bag_name('realtime')))
     law_values = LAWS[law]
-    procs = [Process('marine_dp.recorder_node',
+    procs = [Process('marine_dp.ros.recorder_node',
                      ['--ros-args', '-p', f'output:={bag}', '-p', 'use_sim_time:=true'], env),
-             Process('marine_dp.trajectory_node',
+             Process('marine_dp.ros.trajectory_node',
                      _ros_args(config, {'use_sim_time': True, 'publish_period': period}), env),
-             Process('marine_dp.dp_controller_node',
+             Process('marine_dp.ros.dp_controller_node',
                      _ros_args(config, {'use_sim_time': True, 'control_period': period,
                                         **law_values}), env)]
     time.sleep(1.0)  # let the others come up; the simulator waits for its subscribers anyway
-    sim = Process('marine_dp.vessel_sim_node',
+    sim = Process('marine_dp.ros.vessel_sim_node',
                   _ros_args(config, {'step_period': period, 'duration': float(duration),
                                      'wait_for_subscribers': 2}), env)
     procs.append(sim)
@@ -139,7 +139,7 @@ def diagnostics(bag):
 
 def analyse(bag, config, rate, law='default'):
     """Read the bag; return the summary dict (see the module docstring)."""
-    from marine_dp.report import Run
+    from marine_dp.recording.report import Run
     r = Run(bag)
     ok = r.answered
     t, z1 = r.t[ok], r.z1[ok]
@@ -209,7 +209,7 @@ def format_summary(s):
 
 def main(argv=None):
     """Console entry point."""
-    from marine_dp.reproduce import default_config
+    from marine_dp.core.params import default_config
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', default=None)
     parser.add_argument('--rate', type=float, default=100.0, help='Hz of every node')

@@ -28,36 +28,10 @@ import time
 
 import numpy as np
 
-from marine_dp.controller import LAW_PRESETS
-from marine_dp.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
-
-#: The numbers printed in the paper (not results of this package): Table 1, per h and
-#: DOF, (max of z1, L2 norm of z1).
-PAPER_TABLE1 = {
-    0: {'x': (1.0119, 0.6513), 'y': (0.5671, 0.6059), 'psi': (1.0, 0.3443)},
-    1: {'x': (1.0117, 0.5108), 'y': (0.4274, 0.5233), 'psi': (1.0, 0.3224)},
-    3: {'x': (1.0114, 0.4894), 'y': (0.3596, 0.4942), 'psi': (1.0, 0.3163)},
-    5: {'x': (1.0112, 0.4805), 'y': (0.3305, 0.4784), 'psi': (1.0, 0.3133)},
-}
-#: Table 2, proposed controller (h = 5): (L2 of z1, L2 of tau) per DOF.
-PAPER_TABLE2 = {'x': (0.4805, 29.1535), 'y': (0.4784, 113.0200), 'psi': (0.3133, 25.2283)}
-
-
-def default_config():
-    """Return the path of the installed (or source-tree) config/paper.yaml."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [os.path.join(here, '..', 'config', 'paper.yaml')]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(os.path.join(get_package_share_directory('marine_dp'), 'config',
-                                       'paper.yaml'))
-    except Exception:  # noqa: B902 - no ament index (plain pip install): use the source tree
-        pass
-    for path in candidates:
-        if os.path.exists(path):
-            return os.path.normpath(path)
-    share = os.path.join(sys.prefix, 'share', 'marine_dp', 'config', 'paper.yaml')
-    return share
+from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.paper import compare, format_tables
+from marine_dp.core.params import default_config
+from marine_dp.core.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
 
 
 def run_case(scenario, harmonics):
@@ -70,57 +44,6 @@ def run_case(scenario, harmonics):
     else:
         trace = run_continuous(sc)
     return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
-
-
-def rel(ours, paper):
-    """Relative difference (ours - paper) / |paper|."""
-    return (ours - paper) / abs(paper)
-
-
-def compare(results):
-    """Build the comparison rows of Tables 1 and 2 from ``{h: metrics}``."""
-    table1 = []
-    for h, m in sorted(results.items()):
-        for dof in DOF:
-            row = {'h': h, 'dof': dof, 'max_z1': m[dof]['max_z1'], 'l2_z1': m[dof]['l2_z1'],
-                   'l2_tau': m[dof]['l2_tau']}
-            if h in PAPER_TABLE1:
-                pmax, pl2 = PAPER_TABLE1[h][dof]
-                row.update(paper_max_z1=pmax, paper_l2_z1=pl2,
-                           rel_max_z1=rel(row['max_z1'], pmax), rel_l2_z1=rel(row['l2_z1'], pl2))
-            table1.append(row)
-    table2 = []
-    if 5 in results:
-        for dof in DOF:
-            pz, pt = PAPER_TABLE2[dof]
-            z, tau = results[5][dof]['l2_z1'], results[5][dof]['l2_tau']
-            table2.append({'dof': dof, 'l2_z1': z, 'paper_l2_z1': pz, 'rel_l2_z1': rel(z, pz),
-                           'l2_tau': tau, 'paper_l2_tau': pt, 'rel_l2_tau': rel(tau, pt)})
-    return table1, table2
-
-
-def format_tables(table1, table2):
-    """Return Tables 1 and 2 as Markdown text."""
-    lines = ['Table 1: max and L2 norm of z1 (ours | paper | relative difference)', '',
-             '| h | DOF | max z1 | paper | rel. | L2 z1 | paper | rel. |',
-             '|---|-----|--------|-------|------|-------|-------|------|']
-    for r in table1:
-        if 'paper_l2_z1' in r:
-            lines.append(f"| {r['h']} | {r['dof']} | {r['max_z1']:.4f} | {r['paper_max_z1']:.4f}"
-                         f" | {100 * r['rel_max_z1']:+.2f} % | {r['l2_z1']:.4f} | "
-                         f"{r['paper_l2_z1']:.4f} | {100 * r['rel_l2_z1']:+.2f} % |")
-        else:
-            lines.append(f"| {r['h']} | {r['dof']} | {r['max_z1']:.4f} | - | - | "
-                         f"{r['l2_z1']:.4f} | - | - |")
-    if table2:
-        lines += ['', 'Table 2, proposed controller (h = 5): L2 norms (ours | paper | rel.)', '',
-                  '| DOF | L2 z1 | paper | rel. | L2 tau | paper | rel. |',
-                  '|-----|-------|-------|------|--------|-------|------|']
-        for r in table2:
-            lines.append(f"| {r['dof']} | {r['l2_z1']:.4f} | {r['paper_l2_z1']:.4f} | "
-                         f"{100 * r['rel_l2_z1']:+.2f} % | {r['l2_tau']:.4f} | "
-                         f"{r['paper_l2_tau']:.4f} | {100 * r['rel_l2_tau']:+.2f} % |")
-    return '\n'.join(lines)
 
 
 def reproduce(config, overrides=None, harmonics=None, log=print):

@@ -15,7 +15,7 @@
 """
 The safety supervisor around the sampled controller, and its health monitor.
 
-ROS-free: ``dp_controller`` and the offline :class:`~marine_dp.simulation.SampledLoop`
+ROS-free: ``dp_controller`` and the offline :class:`~marine_dp.core.simulation.SampledLoop`
 step the same :class:`Supervisor`, so a lockstep run stays equal to the offline loop.
 
 Each sample, in this order (the safe states, from the ``safety.*`` parameters):
@@ -42,7 +42,8 @@ import math
 
 import numpy as np
 
-from marine_dp.controller import control_from, make_controller, NonFiniteInput, THETA_NAMES
+from marine_dp.core.controller import control_from, make_controller, THETA_NAMES
+from marine_dp.core.errors import NonFiniteInput
 
 OK, WARN, ERROR = 0, 1, 2
 LEVEL_NAMES = ('OK', 'WARN', 'ERROR')

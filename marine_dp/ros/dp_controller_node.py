@@ -37,7 +37,7 @@ with labelled dimensions); and ``/diagnostics``.
 
 A message with NaN or Inf, a quaternion that is not of unit length, a stamp that
 goes backwards or a wrong frame id is dropped and counted.  Every step goes through the
-safety :class:`~marine_dp.safety.Supervisor`: the wrench is never non-finite nor beyond
+safety :class:`~marine_dp.core.safety.Supervisor`: the wrench is never non-finite nor beyond
 ``safety.max_wrench``, implausible estimates are reset, a tracking error beyond its limit
 freezes the adaptation, and the health monitor's warnings reach ``/diagnostics``.
 """
@@ -50,11 +50,11 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from marine_dp import kinematics as kin
-from marine_dp import ros_io
-from marine_dp import safety
-from marine_dp.controller import THETA_NAMES
-from marine_dp.reference import ReferenceBuffer, Setpoint
+from marine_dp.core import kinematics as kin
+from marine_dp.ros import io as ros_io
+from marine_dp.core import safety
+from marine_dp.core.controller import THETA_NAMES
+from marine_dp.core.reference import ReferenceBuffer, Setpoint
 
 _LEVELS = {safety.OK: DiagnosticStatus.OK, safety.WARN: DiagnosticStatus.WARN,
            safety.ERROR: DiagnosticStatus.ERROR}

@@ -363,12 +363,11 @@ def default_bag_name(prefix='marine_dp'):
 class BagMessage:
     """One message of a bag: topic, type, log/publish time (ns), CDR data, schema."""
 
-    __slots__ = ('topic', 'type', 'log_time', 'publish_time', 'data', 'schema', 'channel')
+    __slots__ = ('topic', 'type', 'log_time', 'publish_time', 'data', 'schema')
 
-    def __init__(self, topic, type_name, log_time, publish_time, data, schema, channel):
+    def __init__(self, topic, type_name, log_time, publish_time, data, schema):
         self.topic, self.type, self.log_time = topic, type_name, log_time
-        self.publish_time, self.data, self.schema, self.channel = publish_time, data, schema, \
-            channel
+        self.publish_time, self.data, self.schema = publish_time, data, schema
 
 
 def _mcap_file(path):
@@ -464,7 +463,7 @@ class Bag:
             reader = make_reader(f)
             for schema, channel, msg in reader.iter_messages(topics=topics, log_time_order=True):
                 yield BagMessage(channel.topic, schema.name, msg.log_time, msg.publish_time,
-                                 msg.data, schema, channel)
+                                 msg.data, schema)
 
 
 # --- repair ------------------------------------------------------------------------------

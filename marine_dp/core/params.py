@@ -22,18 +22,13 @@ way.  Nothing here imports rclpy.
 """
 
 import math
+import os
+import sys
 
 import numpy as np
 import yaml
 
-
-class ConfigError(ValueError):
-    """A configuration value is wrong; the message names the parameter and the problem."""
-
-    def __init__(self, name, problem):
-        super().__init__(f'{name}: {problem}')
-        self.name = name
-        self.problem = problem
+from marine_dp.core.errors import ConfigError
 
 
 def is_finite(value):
@@ -472,3 +467,20 @@ def load_scenario(path):
         values = {k: v for k, v in sections.get(node, {}).items() if k != 'use_sim_time'}
         out[node] = validate(node, values)
     return out
+
+
+def default_config():
+    """Return the path of the installed (or source-tree) config/paper.yaml."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [os.path.join(here, '..', '..', 'config', 'paper.yaml')]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(os.path.join(get_package_share_directory('marine_dp'), 'config',
+                                       'paper.yaml'))
+    except Exception:  # noqa: B902 - no ament index (plain pip install): use the source tree
+        pass
+    for path in candidates:
+        if os.path.exists(path):
+            return os.path.normpath(path)
+    share = os.path.join(sys.prefix, 'share', 'marine_dp', 'config', 'paper.yaml')
+    return share

@@ -31,8 +31,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from marine_dp import ros_io
-from marine_dp.bag import BagError, BagWriter, default_bag_name, INFINITE, qos_profile
+from marine_dp.ros import io as ros_io
+from marine_dp.recording.bag import BagError, BagWriter, default_bag_name, INFINITE, qos_profile
 
 #: What the package publishes, with types: recorded by default.
 PACKAGE_TOPICS = {

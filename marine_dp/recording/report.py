@@ -35,10 +35,10 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from marine_dp import kinematics as kin
-from marine_dp.bag import BagError, open_bag
-from marine_dp.controller import THETA_NAMES
-from marine_dp.simulation import DOF, metrics
+from marine_dp.core import kinematics as kin
+from marine_dp.recording.bag import BagError, open_bag
+from marine_dp.core.controller import THETA_NAMES
+from marine_dp.core.simulation import DOF, metrics
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
 TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
@@ -260,7 +260,7 @@ def write_report(bags, directory, with_figures=True):
 
 def paper_comparison(runs):
     """Return Tables 1 and 2 (ours beside the paper) from runs labelled by harmonics."""
-    from marine_dp.reproduce import compare
+    from marine_dp.core.paper import compare
     by_h = {r.harmonics: r.metrics() for r in runs if r.harmonics is not None}
     return compare(by_h)
 
@@ -281,7 +281,7 @@ def main(argv=None):
         return 2
     print(metrics_markdown(runs))
     if args.paper:
-        from marine_dp.reproduce import format_tables
+        from marine_dp.core.paper import format_tables
         t1, t2 = paper_comparison(runs)
         print()
         print(format_tables(t1, t2))

@@ -30,10 +30,11 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from marine_dp.config import ConfigError, load_params_file
-from marine_dp.dp_controller_node import DpControllerNode
-from marine_dp.trajectory_node import TrajectoryNode
-from marine_dp.vessel_sim_node import VesselSimNode
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.params import load_params_file
+from marine_dp.ros.dp_controller_node import DpControllerNode
+from marine_dp.ros.trajectory_node import TrajectoryNode
+from marine_dp.ros.vessel_sim_node import VesselSimNode
 
 NODE_CLASSES = (VesselSimNode, TrajectoryNode, DpControllerNode)
 

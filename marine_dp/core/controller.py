@@ -48,11 +48,8 @@ import math
 
 import numpy as np
 
-from marine_dp.config import ConfigError, require_finite
-
-
-class NonFiniteInput(ValueError):
-    """The pose, velocity or reference given to the law holds NaN or Inf."""
+from marine_dp.core.errors import ConfigError, NonFiniteInput
+from marine_dp.core.params import require_finite
 
 
 #: Number of uncertain parameters: four distinct entries of M, five of D.

@@ -35,9 +35,9 @@ import time
 
 import numpy as np
 
-from marine_dp.controller import LAW_PRESETS
-from marine_dp.reproduce import default_config
-from marine_dp.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
+from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.params import default_config
+from marine_dp.core.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
 
 
 def controller_step_us(scenario, harmonics, steps=2000, repeats=5, supervised=False):
@@ -103,8 +103,8 @@ def ping_pong_rate(kind, n=3000):
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
-    from marine_dp import ros_io
-    from marine_dp.bringup import make_executor, spin_until
+    from marine_dp.ros import io as ros_io
+    from marine_dp.ros.bringup import make_executor, spin_until
     ctx = _fresh_context()
     ping = rclpy.create_node('bench_ping', context=ctx)
     pong = rclpy.create_node('bench_pong', context=ctx)
@@ -147,7 +147,7 @@ def ping_pong_rate(kind, n=3000):
 def lockstep_rate(config, kind, duration):
     """Return (steps per wall second, wall seconds) of the three-node lockstep loop."""
     import rclpy
-    from marine_dp.bringup import lockstep_overrides, run_loop
+    from marine_dp.ros.bringup import lockstep_overrides, run_loop
     ctx = _fresh_context()
     nodes, finished = run_loop(ctx, config, lockstep_overrides(duration), kind,
                                timeout_s=max(600.0, 10 * duration))
@@ -179,8 +179,8 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     import subprocess
     import rclpy
     from geometry_msgs.msg import WrenchStamped
-    from marine_dp import ros_io
-    from marine_dp.bringup import spin_until
+    from marine_dp.ros import io as ros_io
+    from marine_dp.ros.bringup import spin_until
     from rclpy.executors import SingleThreadedExecutor
     env = dict(os.environ)
     # The wall-clock simulator (publish_clock false): a wrench's stamp is then the wall time
@@ -226,7 +226,7 @@ _BLAST = """
 import os, sys, time
 import rclpy
 from rosgraph_msgs.msg import Clock
-from marine_dp import ros_io
+from marine_dp.ros import io as ros_io
 rclpy.init()
 node = rclpy.create_node('bench_blaster')
 pub = node.create_publisher(Clock, 'bench_stream', ros_io.STREAM_QOS)
@@ -263,9 +263,9 @@ def recorder_throughput(rate_hz, seconds=5.0):
     import subprocess
     import tempfile
     import rclpy
-    from marine_dp import ros_io
-    from marine_dp.bringup import make_executor, parameter_overrides, spin_until
-    from marine_dp.recorder_node import RecorderNode
+    from marine_dp.ros import io as ros_io
+    from marine_dp.ros.bringup import make_executor, parameter_overrides, spin_until
+    from marine_dp.ros.recorder_node import RecorderNode
     from rosgraph_msgs.msg import Clock
     ctx = _fresh_context()
     counted = [0]
@@ -305,8 +305,8 @@ def recording_figures(config):
         print(f'  offered {rate:6d}/s: sent {sent / 5:8.0f}/s, bare subscriber kept '
               f'{bare / 5:8.0f}/s, recorder kept {kept / 5:8.0f}/s, ratio {ratio:.2f} '
               f'(target >= 0.80: {verdict(ratio >= 0.8)})')
-    from marine_dp.paper_run import record_run
-    from marine_dp.report import write_report
+    from marine_dp.cli.paper_run import record_run
+    from marine_dp.recording.report import write_report
     tmp = tempfile.mkdtemp()
     try:
         t0 = time.perf_counter()
@@ -315,7 +315,7 @@ def recording_figures(config):
         t0 = time.perf_counter()
         write_report([bag], os.path.join(tmp, 'report'))
         t_rep = time.perf_counter() - t0
-        from marine_dp.bag import open_bag
+        from marine_dp.recording.bag import open_bag
         n = sum(open_bag(bag).message_counts().values())
         print(f'\nSection 5 (h = 5, 50 s, 1 kHz) recorded in lockstep: {t_rec:.1f} s wall, '
               f'{n} messages; report (metrics, 5 figures): {t_rep:.1f} s')

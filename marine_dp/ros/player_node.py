@@ -21,8 +21,9 @@ their log-time spacing divided by the rate; ``--clock`` publishes ``/clock`` fro
 bag's time so that nodes with ``use_sim_time`` follow it.
 
 ``--lockstep odom:wrench`` replays as fast as the system under test answers, step by
-step, a step defined by header stamps (:mod:`marine_dp.replay`: the ``odom`` of stamp t_k,
-after every played stamped message up to t_k, the ``reference`` of t_k among them), and
+step, a step defined by header stamps (:mod:`marine_dp.recording.replay`: the ``odom``
+of stamp t_k, after every played stamped message up to t_k, the ``reference`` of t_k
+among them), and
 waits after each for the ``wrench`` stamped t_k; so a fresh dp_controller in lockstep
 mode sees exactly the recorded inputs and answers with the recorded wrench sequence,
 whatever order the recorder logged them in.  A replay that cannot go on says which
@@ -37,10 +38,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from marine_dp import ros_io
-from marine_dp.bag import BagError, open_bag
-from marine_dp.recorder_node import message_class
-from marine_dp.replay import describe_wait, header_stamp_ns, lockstep_steps, starts_with_header
+from marine_dp.ros import io as ros_io
+from marine_dp.recording.bag import BagError, open_bag
+from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep_steps,
+                                        starts_with_header)
+from marine_dp.ros.recorder_node import message_class
 
 
 def _qos(offered):

@@ -43,9 +43,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from marine_dp import ros_io
-from marine_dp.config import ConfigError
-from marine_dp.model import vessel_from_params, VesselSimulator
+from marine_dp.ros import io as ros_io
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.model import vessel_from_params, VesselSimulator
 
 
 def build_simulator(p):
@@ -106,8 +106,6 @@ class VesselSimNode(Node):
             self.started = False
             self.create_timer(p['step_period'], self.realtime_tick,
                               clock=self._wall if self.sim_clock else None)
-        ros_io.ParameterGuard(self, 'vessel_sim', self.params, lambda merged: None,
-                              lambda merged, built: None)
 
     # --- state out ---------------------------------------------------------------------
 

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from marine_dp.config import ConfigError
+from marine_dp.core.errors import ConfigError
 
 
 class RampedSinusoid:

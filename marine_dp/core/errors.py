@@ -1,0 +1,28 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The package's errors: a leaf module that imports nothing of marine_dp."""
+
+
+class ConfigError(ValueError):
+    """A configuration value is wrong; the message names the parameter and the problem."""
+
+    def __init__(self, name, problem):
+        super().__init__(f'{name}: {problem}')
+        self.name = name
+        self.problem = problem
+
+
+class NonFiniteInput(ValueError):
+    """The pose, velocity or reference given to the law holds NaN or Inf."""

@@ -1,0 +1,47 @@
+"""The tree's layers: imports only point down (core <- recording <- ros <- cli)."""
+
+import ast
+import pathlib
+
+import pytest
+
+PKG = pathlib.Path(__file__).resolve().parent.parent / 'marine_dp'
+
+#: What each layer may not import (any import, at module level or inside a function).
+FORBIDDEN = {
+    'core': ('rclpy', 'marine_dp.recording', 'marine_dp.ros', 'marine_dp.cli'),
+    'recording': ('rclpy', 'marine_dp.ros', 'marine_dp.cli'),
+    'ros': ('marine_dp.cli',),
+}
+ROS_MESSAGES = ('_msgs', '_interfaces')  # message packages are ROS too
+
+
+def imported(path):
+    """Return every module name a file imports."""
+    names = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.append(node.module)
+    return names
+
+
+CASES = [(layer, f) for layer in FORBIDDEN for f in sorted((PKG / layer).glob('*.py'))]
+
+
+@pytest.mark.parametrize('layer, path', CASES, ids=[f'{layer}/{p.name}' for layer, p in CASES])
+def test_imports_point_down(layer, path):
+    for name in imported(path):
+        for bad in FORBIDDEN[layer]:
+            assert not (name == bad or name.startswith(bad + '.')), f'{path.name} imports {name}'
+        if layer in ('core', 'recording'):
+            top = name.split('.')[0]
+            assert not top.endswith(ROS_MESSAGES), f'{path.name} imports {name}'
+
+
+def test_every_module_is_in_a_layer():
+    loose = [p.name for p in PKG.glob('*.py') if p.name != '__init__.py']
+    assert loose == []
+    assert {p.name for p in PKG.iterdir() if p.is_dir() and not p.name.startswith('__')} == {
+        'core', 'recording', 'ros', 'cli'}
