@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from marine_dp.core import kinematics as kin
 from marine_dp.core.errors import ConfigError, NonFiniteInput
 from marine_dp.core.params import require_finite
 
@@ -102,11 +103,6 @@ def _floats(x):
     return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
 
 
-def _wrap(angle):
-    """Wrap a yaw error to [-pi, pi): headings that differ by full turns are the same."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     """
     Return the time derivative of alpha, eq. (15), shape (3,).
@@ -115,13 +111,10 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     + J^T K1 eta_d_dot`` with ``S = S(r)``, ``J = J(psi)``.  Used for diagnostics
     (chi of eq. 34) and tests; the control law does not need it.
     """
-    psi, r = eta[2], nu[2]
-    c, s = math.cos(psi), math.sin(psi)
-    J = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    S = np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    J, S = kin.rotation(float(eta[2])), kin.skew(float(nu[2]))
     K1 = np.diag(k1)
     z1 = np.asarray(eta, dtype=float) - eta_d
-    z1[2] = _wrap(z1[2])
+    z1[2] = kin.wrap_angle(float(z1[2]))
     eta_dot = J @ nu
     return (-S @ J.T @ eta_d_dot + S @ J.T @ K1 @ z1 + J.T @ eta_d_ddot
             - J.T @ K1 @ eta_dot + J.T @ K1 @ eta_d_dot)
@@ -294,7 +287,7 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
     c, s = math.cos(psi), math.sin(psi)
     z1x, z1y = e0 - d0, e1 - d1
-    z1r = _wrap(psi - d2)
+    z1r = kin.wrap_angle(psi - d2)
     k1 = gains.k1_rows
     # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
     px = v0 - k1[0] * z1x

@@ -45,6 +45,8 @@ def wrap_angle(angle):
         The same angle(s) in [-pi, pi).
 
     """
+    if isinstance(angle, float):  # the control law's scalar path: no numpy call overhead
+        return (angle + math.pi) % (2.0 * math.pi) - math.pi
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 

@@ -25,13 +25,11 @@ Two forms of the same loop:
   between.  The ROS nodes reproduce this loop message for message in lockstep.
 """
 
-import math
-
 import numpy as np
 
 from marine_dp.core.params import load_scenario, validate
 from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
-from marine_dp.core.model import rk4_step, vessel_from_params, VesselSimulator
+from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.core.reference import make_reference
 from marine_dp.core.safety import make_supervisor
 
@@ -127,13 +125,10 @@ def continuous_rhs(t, x, scenario_params, disturbance, reference, gains, h_rows)
     tau = control_from(law, theta_hat, W)
     d = disturbance(t, eta, nu)
     p = scenario_params
-    nu_dot = p.M_inv @ (tau - d) - p.M_inv_D @ nu
-    c, s = math.cos(eta[2]), math.sin(eta[2])
     out = np.empty_like(x)
-    out[0] = c * nu[0] - s * nu[1]
-    out[1] = s * nu[0] + c * nu[1]
-    out[2] = nu[2]
-    out[3:6] = nu_dot
+    # The plant's one formula (model._plant_rhs), as the sampled loop integrates it.
+    out[0:6] = _plant_rhs(x[0:6].tolist(), tau.tolist(), [float(v) for v in d],
+                          p.M_inv_rows, p.M_inv_D_rows)
     out[6:6 + P] = law.theta_rate
     out[6 + P:] = law.W_rate.ravel()
     return out

@@ -29,6 +29,15 @@ t_k.  The trigger's repeats of one stamp (a lockstep resend) are played once.
 import struct
 
 
+def stamp_to_ns(stamp):
+    """Return a builtin_interfaces/Time (anything with ``sec``, ``nanosec``) as integer ns."""
+    return _ns(stamp.sec, stamp.nanosec)
+
+
+def _ns(sec, nanosec):
+    return sec * 1_000_000_000 + nanosec
+
+
 def header_stamp_ns(data):
     """
     Return the header stamp (ns) of a serialised (CDR) message whose first field is a Header.
@@ -39,8 +48,7 @@ def header_stamp_ns(data):
     if len(data) < 12:
         raise ValueError(f'a CDR message of {len(data)} bytes has no header stamp')
     order = '<' if data[1] == 1 else '>'  # encapsulation 0x0001: little endian
-    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return _ns(*struct.unpack_from(order + 'iI', data, 4))
 
 
 def starts_with_header(schema_text):

@@ -36,9 +36,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from marine_dp.core import kinematics as kin
-from marine_dp.recording.bag import BagError, open_bag
 from marine_dp.core.controller import THETA_NAMES
 from marine_dp.core.simulation import DOF, metrics
+from marine_dp.recording.bag import BagError, open_bag
+from marine_dp.recording.replay import stamp_to_ns
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
 TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
@@ -78,20 +79,20 @@ class Run:
             p, t = msg.pose.pose, msg.twist.twist
             q = p.orientation
             yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
-            rows['odom'].append((_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
+            rows['odom'].append((stamp_to_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
                                  t.linear.x, t.linear.y, t.angular.z))
         elif is_('reference'):
             tf = msg.points[0].transforms[0]
             r = tf.rotation
-            rows['ref'].append((_ns(msg.header.stamp), tf.translation.x, tf.translation.y,
+            rows['ref'].append((stamp_to_ns(msg.header.stamp), tf.translation.x, tf.translation.y,
                                 kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
         elif is_('wrench') or is_('disturbance') or is_('dp_controller/disturbance_estimate'):
             key = 'wrench' if is_('wrench') else ('dist' if is_('disturbance') else 'dhat')
             w = msg.wrench
-            rows[key].append((_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
+            rows[key].append((stamp_to_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
         elif is_('dp_controller/z2'):
             v = msg.vector
-            rows['z2'].append((_ns(msg.header.stamp), v.x, v.y, v.z))
+            rows['z2'].append((stamp_to_ns(msg.header.stamp), v.x, v.y, v.z))
         elif is_('dp_controller/theta_hat'):
             rows['theta'].append((log_time, *msg.data))
         elif topic == '/diagnostics':
@@ -145,10 +146,6 @@ class Run:
         """Per-DOF metrics over the control steps that have a wrench (as the core's)."""
         ok = self.answered
         return metrics(SimpleNamespace(t=self.t[ok], z1=self.z1[ok], tau=self.tau[ok]))
-
-
-def _ns(stamp):
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _unique(a):

@@ -35,6 +35,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from marine_dp.core import kinematics as kin
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.params import SCHEMAS, validate
+from marine_dp.recording.replay import stamp_to_ns  # noqa: F401 - ros_io.stamp_to_ns
 
 #: Reliable, deep enough that a burst is never dropped by the history.
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -59,11 +60,6 @@ class InputError(ValueError):
 
 
 # --- time --------------------------------------------------------------------------------
-
-def stamp_to_ns(stamp):
-    """Return a builtin_interfaces/Time as integer nanoseconds."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
 
 def ns_to_stamp(ns):
     """Return integer nanoseconds as builtin_interfaces/Time."""
