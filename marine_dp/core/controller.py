@@ -49,8 +49,7 @@ import math
 import numpy as np
 
 from marine_dp.core import kinematics as kin
-from marine_dp.core.errors import ConfigError, NonFiniteInput
-from marine_dp.core.params import require_finite
+from marine_dp.core.errors import ConfigError, NonFiniteInput, require_finite
 
 
 #: Number of uncertain parameters: four distinct entries of M, five of D.

@@ -12,7 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The package's errors: a leaf module that imports nothing of marine_dp."""
+"""The package's errors, and the check that raises one: a leaf imports nothing of marine_dp."""
+
+import numpy as np
 
 
 class ConfigError(ValueError):
@@ -26,3 +28,10 @@ class ConfigError(ValueError):
 
 class NonFiniteInput(ValueError):
     """The pose, velocity or reference given to the law holds NaN or Inf."""
+
+
+def require_finite(name, value):
+    """Raise ConfigError naming ``name`` if ``value`` (a number or an array) holds NaN or Inf."""
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(name, f'must be finite, got {arr.tolist()}')

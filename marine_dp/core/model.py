@@ -30,8 +30,7 @@ import math
 
 import numpy as np
 
-from marine_dp.core.errors import ConfigError
-from marine_dp.core.params import require_finite
+from marine_dp.core.errors import ConfigError, require_finite
 
 
 class VesselParameters:

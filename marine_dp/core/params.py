@@ -28,19 +28,10 @@ import sys
 import numpy as np
 import yaml
 
+from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.errors import ConfigError
-
-
-def is_finite(value):
-    """Return True if every entry of ``value`` (a number or an array) is finite."""
-    return bool(np.all(np.isfinite(value)))
-
-
-def require_finite(name, value):
-    """Raise ConfigError if ``value`` holds NaN or Inf."""
-    arr = np.asarray(value, dtype=float)
-    if not is_finite(arr):
-        raise ConfigError(name, f'must be finite, got {arr.tolist()}')
+from marine_dp.core.model import DISTURBANCE_TYPES
+from marine_dp.core.reference import REFERENCE_TYPES
 
 
 class Param:
@@ -200,7 +191,7 @@ SCHEMAS = {
         Param('disturbance.type', 'paper',
               "Body-frame disturbance d(t): 'none', 'constant' (bias), 'sinusoids' "
               "(bias + components) or 'paper' ([sin t, sin t, sin t])",
-              choices=('none', 'constant', 'sinusoids', 'paper'), read_only=True),
+              choices=DISTURBANCE_TYPES, read_only=True),
         Param('disturbance.bias', [0.0, 0.0, 0.0], 'Constant disturbance [N, N, N m]',
               lengths=(3,), read_only=True),
         Param('disturbance.amplitude', [0.0, 0.0, 0.0],
@@ -240,7 +231,7 @@ SCHEMAS = {
         Param('reference.type', 'eq48',
               "'eq48': the paper's eq. (48) family (amplitude, frequency, phase, ramp); "
               "'setpoint': constant pose (station keeping)",
-              choices=('eq48', 'setpoint')),
+              choices=REFERENCE_TYPES),
         Param('reference.amplitude', [10.0, 10.0, 5.0],
               'eq48 amplitudes [m, m, yaw in reference.yaw_unit]', lengths=(3,)),
         Param('reference.frequency', 0.2, 'eq48 angular frequency (rad/s)', low=0.0),
@@ -282,10 +273,10 @@ SCHEMAS = {
         Param('discretisation.integration', 'forward_euler',
               "How eqs. (25)-(28) are integrated over a period: 'forward_euler' (rates at "
               "this sample, held) or 'trapezoidal' (mean of this and the last sample)",
-              choices=('forward_euler', 'trapezoidal'), read_only=True),
+              choices=AdaptiveController.INTEGRATIONS, read_only=True),
         Param('discretisation.tau_uses', 'after_update',
               "Whether tau uses the estimates 'before_update' or 'after_update' of this "
-              'sample', choices=('before_update', 'after_update'), read_only=True),
+              'sample', choices=AdaptiveController.TAU_USES, read_only=True),
         Param('adaptation.normalisation', 0.0,
               'Normalised-gradient constant kappa: rates divided by 1 + kappa |regressor|^2 '
               '(0: the paper law)', low=0.0),
