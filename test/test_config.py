@@ -1,5 +1,7 @@
 """Params files and their validation: every error names the key and the problem."""
 
+import glob
+import os
 import subprocess
 import sys
 import textwrap
@@ -106,3 +108,17 @@ def test_core_imports_without_rclpy():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'ok'
+
+
+@pytest.mark.parametrize('path', sorted(
+    glob.glob(os.path.join(os.path.dirname(__file__), '..', 'config', '*.yaml'))))
+def test_params_file_loader_agrees_with_rclpy(path):
+    # The offline loader (and dp_demo's bringup) against rclpy's own parser, per node, on
+    # every params file the package installs.
+    from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+    ours = load_params_file(path)
+    assert ours
+    for node, values in ours.items():
+        theirs = parameter_dict_from_yaml_file(path, target_nodes=[node])
+        theirs = {name: parameter_value_to_python(p.value) for name, p in theirs.items()}
+        assert values == theirs, node
