@@ -124,11 +124,10 @@ class DpControllerNode(Node):
     def on_odom(self, msg):
         """Take odometry; in lockstep, answer its stamp."""
         stamp = ros_io.stamp_to_ns(msg.header.stamp)
-        try:
-            eta, nu = ros_io.state_from_odometry(msg, self.frames)
-        except ros_io.InputError as exc:
-            self.odom_monitor.drop(exc.reason, str(exc))
+        state = self.odom_monitor.decode(ros_io.state_from_odometry, msg, self.frames)
+        if state is None:
             return
+        eta, nu = state
         if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
             self.wrench_pub.publish(self.last_answer[1])  # the simulator resent this step
             return
@@ -152,10 +151,8 @@ class DpControllerNode(Node):
     def on_reference(self, msg):
         """Take a reference."""
         stamp = ros_io.stamp_to_ns(msg.header.stamp)
-        try:
-            ref = ros_io.reference_from_msg(msg, self.frames)
-        except ros_io.InputError as exc:
-            self.ref_monitor.drop(exc.reason, str(exc))
+        ref = self.ref_monitor.decode(ros_io.reference_from_msg, msg, self.frames)
+        if ref is None:
             return
         if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
             return  # the repeat of a step already answered

@@ -269,6 +269,14 @@ class InputMonitor:
         self.node.get_logger().warning(f'{self.topic}: dropped a message ({reason}: {detail})',
                                        throttle_duration_sec=1.0)
 
+    def decode(self, convert, msg, frames):
+        """Return ``convert(msg, frames)``, or None once a bad message is dropped and counted."""
+        try:
+            return convert(msg, frames)
+        except InputError as exc:
+            self.drop(exc.reason, str(exc))
+            return None
+
     def accept_stamp(self, stamp_ns, allow_equal=False):
         """Return True if the stamp does not go backwards; else count a drop."""
         last = self.last_stamp_ns

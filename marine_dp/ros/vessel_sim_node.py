@@ -149,10 +149,8 @@ class VesselSimNode(Node):
     def on_wrench(self, msg):
         """Take a wrench command; in lockstep, the answer that advances the simulation."""
         stamp = ros_io.stamp_to_ns(msg.header.stamp)
-        try:
-            tau = ros_io.tau_from_wrench(msg, self.frames)
-        except ros_io.InputError as exc:
-            self.wrench_monitor.drop(exc.reason, str(exc))
+        tau = self.wrench_monitor.decode(ros_io.tau_from_wrench, msg, self.frames)
+        if tau is None:
             return
         if self.lockstep:
             if not self.started or self.done or stamp != self.stamp_ns():
