@@ -46,7 +46,6 @@ from marine_dp.core.controller import control_from, make_controller, THETA_NAMES
 from marine_dp.core.errors import NonFiniteInput
 
 OK, WARN, ERROR = 0, 1, 2
-LEVEL_NAMES = ('OK', 'WARN', 'ERROR')
 DOF_NAMES = ('x', 'y', 'psi')
 
 
