@@ -35,12 +35,43 @@ def paper_law():
     return Scenario.from_file(CONFIG, {'dp_controller': {'adaptation.e_modification': 0.0}})
 
 
+class Contexts:
+    """Make fresh, initialised rclpy Contexts; ``close`` shuts every one down."""
+
+    def __init__(self):
+        self.made = []
+
+    def __call__(self):
+        import rclpy
+        from rclpy.context import Context
+        ctx = Context()
+        rclpy.init(context=ctx)
+        self.made.append(ctx)
+        return ctx
+
+    def close(self):
+        import rclpy
+        for ctx in self.made:
+            rclpy.try_shutdown(context=ctx)
+
+
 @pytest.fixture
-def ros_context():
-    """Yield a fresh, initialised rclpy Context; shut it down afterwards."""
-    import rclpy
-    from rclpy.context import Context
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+def ros_contexts():
+    """Yield a maker of fresh rclpy Contexts (a test that needs several); all shut down after."""
+    contexts = Contexts()
+    yield contexts
+    contexts.close()
+
+
+@pytest.fixture(scope='module')
+def module_ros_contexts():
+    """Yield the same maker for module-scoped fixtures (a bag shared by a module's tests)."""
+    contexts = Contexts()
+    yield contexts
+    contexts.close()
+
+
+@pytest.fixture
+def ros_context(ros_contexts):
+    """Return a fresh, initialised rclpy Context, shut down after the test."""
+    return ros_contexts()

@@ -7,15 +7,12 @@ from marine_dp.core.simulation import metrics, SampledLoop, Scenario
 from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
-from rclpy.context import Context
 
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
 
-def lockstep_run(paper_config, duration, executor='events', overrides=None):
-    """Run the loop in a fresh context; return the wrench sequence (stamp_ns, tau FRD)."""
-    ctx = Context()
-    rclpy.init(context=ctx)
+def lockstep_run(ctx, paper_config, duration, executor='events', overrides=None):
+    """Run the loop in context ``ctx``; return the wrench sequence (stamp_ns, tau FRD)."""
     got = []
     listener = rclpy.create_node('listener', context=ctx)
     listener.create_subscription(
@@ -30,14 +27,14 @@ def lockstep_run(paper_config, duration, executor='events', overrides=None):
             n.destroy_node()
     finally:
         listener.destroy_node()
-        rclpy.try_shutdown(context=ctx)
     return got
 
 
-def test_lockstep_is_deterministic_and_equals_the_offline_loop(paper_config, paper):
+def test_lockstep_is_deterministic_and_equals_the_offline_loop(
+        paper_config, paper, ros_contexts):
     duration = 3.0
-    first = lockstep_run(paper_config, duration)
-    second = lockstep_run(paper_config, duration, executor='single')
+    first = lockstep_run(ros_contexts(), paper_config, duration)
+    second = lockstep_run(ros_contexts(), paper_config, duration, executor='single')
     assert len(first) == 3000
     stamps = [s for s, _ in first]
     assert stamps == [k * 1_000_000 for k in range(3000)]
@@ -54,17 +51,17 @@ def test_lockstep_is_deterministic_and_equals_the_offline_loop(paper_config, pap
     assert m['x']['max_z1'] > 1.0  # the overshoot of Table 1 is there
 
 
-def test_lockstep_with_h0_matches_offline_too(paper_config, paper):
-    got = lockstep_run(paper_config, 0.5, overrides={'dp_controller': {'harmonics': 0}})
+def test_lockstep_with_h0_matches_offline_too(paper_config, paper, ros_context):
+    got = lockstep_run(ros_context, paper_config, 0.5,
+                       overrides={'dp_controller': {'harmonics': 0}})
     sc = Scenario({**paper.sections,
                    'dp_controller': {**paper.controller_params, 'harmonics': 0}})
     trace = SampledLoop(sc).run(0.5)
     np.testing.assert_allclose(np.array([t for _, t in got]), trace.tau, rtol=0, atol=1e-9)
 
 
-def test_realtime_loop_tracks_for_a_few_seconds(paper_config):
-    ctx = Context()
-    rclpy.init(context=ctx)
+def test_realtime_loop_tracks_for_a_few_seconds(paper_config, ros_context):
+    ctx = ros_context
     odom = []
     listener = rclpy.create_node('listener', context=ctx)
     listener.create_subscription(Odometry, 'odom', odom.append, ros_io.STREAM_QOS)
@@ -77,7 +74,7 @@ def test_realtime_loop_tracks_for_a_few_seconds(paper_config):
                                    timeout_s=30)
         sim, traj, ctl = nodes
         assert finished and len(odom) > 200
-        assert ctl.steps > 200
+        assert ctl.runtime.steps > 200
         assert ctl.odom_monitor.total_dropped() == 0
         z1 = ctl.controller.last.z1
         # From |z1(0)| = sqrt(3) to well below it after 4 s of real time.
@@ -86,17 +83,16 @@ def test_realtime_loop_tracks_for_a_few_seconds(paper_config):
             n.destroy_node()
     finally:
         listener.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
-def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded(paper_config):
+def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded(
+        paper_config, ros_context):
     # The paper's unmodified law at 100 Hz from a 5 m / 2 rad offset diverges on its own
     # (README, Robustness: at 31 s).  Through the nodes, the supervisor is in the loop: on
     # /diagnostics a WARN (weights drifting) comes before the ERROR of the reset, every
     # wrench is finite and within paper.yaml's limits, and the run ends tracking.
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    ctx = Context()
-    rclpy.init(context=ctx)
+    ctx = ros_context
     wrenches, statuses = [], []
     listener = rclpy.create_node('listener', context=ctx)
     listener.create_subscription(WrenchStamped, 'wrench', wrenches.append, ros_io.STREAM_QOS)
@@ -117,7 +113,6 @@ def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded
             n.destroy_node()
     finally:
         listener.destroy_node()
-        rclpy.try_shutdown(context=ctx)
     warn = [t for t, lvl, msg in statuses if lvl == DiagnosticStatus.WARN and 'drifting' in msg]
     reset = [t for t, lvl, msg in statuses
              if lvl == DiagnosticStatus.ERROR and 'Fourier weight' in msg and 'reset' in msg]

@@ -9,9 +9,10 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
-EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'recorder', 'player',
-               'report', 'marine_dp_bag', 'run_paper', 'reproduce_paper', 'benchmark',
-               'marine_dp_robustness', 'marine_dp_realtime')
+EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'marine_dp_recorder',
+               'marine_dp_player', 'marine_dp_report', 'marine_dp_bag', 'run_paper',
+               'reproduce_paper', 'marine_dp_benchmark', 'marine_dp_robustness',
+               'marine_dp_realtime')
 
 
 def colcon():
@@ -95,13 +96,66 @@ def test_installed_nodes_run_with_the_installed_params_file(workspace, exe):
 
 
 def test_installed_node_refuses_a_bad_params_file_with_the_reason(workspace, tmp_path):
+    import yaml
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    doc = yaml.safe_load(config.read_text())
+    doc['dp_controller']['ros__parameters']['k2'] = [1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0,
+                                                     1.0]
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('dp_controller:\n  ros__parameters:\n    k2: [1.0, 2.0, 0.0, 2.0, 1.0, '
-                   '0.0, 0.0, 0.0, 1.0]\n')
+    bad.write_text(yaml.safe_dump(doc))
     rc, out = run_installed(workspace, 'dp_controller', '--ros-args', '--params-file',
                             str(bad), timeout=60)
     assert rc == 2, out
     assert 'k2: must be positive definite' in out, out
+    del doc['dp_controller']['ros__parameters']['k2']
+    bad.write_text(yaml.safe_dump(doc))
+    rc, out = run_installed(workspace, 'dp_controller', '--ros-args', '--params-file',
+                            str(bad), timeout=60)
+    assert rc == 2, out
+    assert 'dp_controller.k2: required: no value given' in out, out
+
+
+def test_installed_node_refuses_a_typo_naming_the_parameter_meant(workspace):
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    rc, out = run_installed(workspace, 'dp_controller', '--ros-args', '--params-file',
+                            str(config), '-p', 'harmonic:=3', timeout=60)
+    assert rc == 2, out
+    assert "harmonic: not a parameter of dp_controller" in out, out
+    assert "did you mean 'harmonics'?" in out, out
+
+
+def test_installed_node_with_no_parameters_runs_the_installed_paper_file(workspace):
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    rc, out = run_installed(workspace, 'dp_controller', seconds=3.0)
+    assert rc == 0, out
+    first = out.strip().splitlines()[0]
+    assert f'no parameters given: using {config}' in first, out
+
+
+def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
+    # Three processes as a user starts them from a shell: each exits 0 by itself.
+    import signal
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    lib = workspace / 'install' / 'marine_dp' / 'lib' / 'marine_dp'
+    common = ['--ros-args', '--params-file', str(config), '-p', 'time_mode:=lockstep']
+    procs = {exe: subprocess.Popen([str(lib / exe), *common, *extra],
+                                   env=installed_env(workspace), stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+             for exe, extra in (('trajectory', []), ('dp_controller', []),
+                                ('vessel_sim', ['-p', 'duration:=0.5']))}
+    outs = {}
+    for exe, proc in procs.items():
+        try:
+            outs[exe] = proc.communicate(timeout=90)[0]
+        except subprocess.TimeoutExpired:
+            for p in procs.values():
+                p.send_signal(signal.SIGINT)
+            raise AssertionError(f'{exe} did not end by itself')
+        assert proc.returncode == 0, (exe, outs[exe])
+        assert 'Traceback' not in outs[exe], outs[exe]
+    assert 'simulated 0.5 s: done' in outs['vessel_sim']
+    for exe in ('trajectory', 'dp_controller'):
+        assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]
 
 
 def test_installed_demo_runs_the_lockstep_loop_to_its_end(workspace, tmp_path):

@@ -10,6 +10,7 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core.params import load_params_file, load_scenario, SCHEMAS, validate
 from marine_dp.core.simulation import Scenario
 import pytest
+import yaml
 
 
 def write(tmp_path, text):
@@ -49,7 +50,8 @@ def test_nested_keys_become_dotted_and_wildcard_applies(tmp_path):
     ('dp_controller', {'gamma': [1.0] * 8 + [float('nan')]}, 'gamma', 'finite'),
     ('dp_controller', {'discretisation.tau_uses': 'sometimes'}, 'discretisation.tau_uses',
      'not one of'),
-    ('dp_controller', {'kp': 1.0}, 'dp_controller.kp', 'unknown parameter'),
+    ('dp_controller', {'kp': 1.0}, 'dp_controller.kp', 'no such parameter'),
+    ('dp_controller', {'harmonic': 3}, 'dp_controller.harmonic', "did you mean 'harmonics'"),
     ('vessel_sim', {'initial_eta': [1.0, 2.0]}, 'initial_eta', '3 entries'),
     ('vessel_sim', {'integration_step': 0.0}, 'integration_step', 'positive'),
     ('trajectory', {'reference.type': 'lissajous'}, 'reference.type', 'not one of'),
@@ -69,16 +71,42 @@ def test_bad_values_name_the_key(node, values, key, words):
     ('vessel_sim', 'mass_matrix: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0]', 'mass_matrix',
      'not positive definite'),
 ])
-def test_bad_scenario_files_name_the_key(tmp_path, section, body, key, words):
-    path = write(tmp_path, f'''
-        {section}:
-          ros__parameters:
-            {body}
-        ''')
+def test_bad_scenario_files_name_the_key(tmp_path, paper_config, section, body, key, words):
+    # paper.yaml with one key made bad: the deeper checks (built objects) name it too.
+    doc = yaml.safe_load(open(paper_config))
+    doc[section]['ros__parameters'].update(yaml.safe_load(body))
+    path = write(tmp_path, yaml.safe_dump(doc))
     with pytest.raises(ConfigError, match=words) as info:
         s = Scenario.from_file(path)
         s.controller()
     assert info.value.name == key
+
+
+def test_required_keys_are_refused_by_name_when_missing(tmp_path, paper_config):
+    # A vessel file must give its model and gains: nothing silently comes from the paper.
+    doc = yaml.safe_load(open(paper_config))
+    for section, key in (('vessel_sim', 'damping_matrix'), ('dp_controller', 'psi')):
+        bad = yaml.safe_load(yaml.safe_dump(doc))
+        del bad[section]['ros__parameters'][key]
+        with pytest.raises(ConfigError, match='required') as info:
+            Scenario.from_file(write(tmp_path, yaml.safe_dump(bad)))
+        assert info.value.name == f'{section}.{key}'
+
+
+def test_schema_defaults_are_not_the_papers(paper_config):
+    # The paper's numbers live in paper.yaml only: no schema default equals its value
+    # there, except values that are neutral anyway (zeros, the unit choices, time steps).
+    paper = load_params_file(paper_config)
+    neutral = {'initial_nu', 'theta0', 'initial_yaw_unit', 'reference.yaw_unit',
+               'integration_step', 'step_period', 'control_period', 'control',
+               'l2_norm', 'disturbance.bias', 'disturbance.amplitude', 'disturbance.frequency',
+               'disturbance.phase', 'discretisation.integration', 'discretisation.tau_uses'}
+    for node, values in paper.items():
+        schema = {p.name: p for p in SCHEMAS[node]}
+        for name, value in values.items():
+            if name in neutral:
+                continue
+            assert schema[name].default != value, f'{node}.{name} defaults to the paper value'
 
 
 def test_not_a_params_file(tmp_path):

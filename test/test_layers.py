@@ -1,4 +1,4 @@
-"""The tree's layers: imports only point down (core <- recording <- ros <- cli)."""
+"""The tree's layers: imports only point down (core <- runtime, recording <- ros <- cli)."""
 
 import ast
 import pathlib
@@ -10,7 +10,8 @@ PKG = pathlib.Path(__file__).resolve().parent.parent / 'marine_dp'
 #: What each layer may not import (any import, at module level or inside a function).
 FORBIDDEN = {
     'core': ('rclpy', 'marine_dp.recording', 'marine_dp.ros', 'marine_dp.cli'),
-    'recording': ('rclpy', 'marine_dp.ros', 'marine_dp.cli'),
+    'runtime': ('rclpy', 'marine_dp.recording', 'marine_dp.ros', 'marine_dp.cli'),
+    'recording': ('rclpy', 'marine_dp.runtime', 'marine_dp.ros', 'marine_dp.cli'),
     'ros': ('marine_dp.cli',),
 }
 ROS_MESSAGES = ('_msgs', '_interfaces')  # message packages are ROS too
@@ -35,7 +36,7 @@ def test_imports_point_down(layer, path):
     for name in imported(path):
         for bad in FORBIDDEN[layer]:
             assert not (name == bad or name.startswith(bad + '.')), f'{path.name} imports {name}'
-        if layer in ('core', 'recording'):
+        if layer in ('core', 'runtime', 'recording'):
             top = name.split('.')[0]
             assert not top.endswith(ROS_MESSAGES), f'{path.name} imports {name}'
 
@@ -44,4 +45,4 @@ def test_every_module_is_in_a_layer():
     loose = [p.name for p in PKG.glob('*.py') if p.name != '__init__.py']
     assert loose == []
     assert {p.name for p in PKG.iterdir() if p.is_dir() and not p.name.startswith('__')} == {
-        'core', 'recording', 'ros', 'cli'}
+        'core', 'runtime', 'recording', 'ros', 'cli'}

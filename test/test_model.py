@@ -1,15 +1,20 @@
 """The vessel model, its RK4 stepper and the disturbances."""
 
+import os
+
 from hypothesis import given, settings, strategies as st
 from marine_dp.core import kinematics as kin
 from marine_dp.core.errors import ConfigError
-from marine_dp.core.params import PAPER_D, PAPER_M
+from marine_dp.core.params import load_params_file
 from marine_dp.core.model import (make_disturbance, rk4_step, vessel_dynamics,
                                   VesselParameters, VesselSimulator)
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+_PAPER = load_params_file(os.path.join(os.path.dirname(__file__), '..', 'config',
+                                       'paper.yaml'))['vessel_sim']
+PAPER_M, PAPER_D = _PAPER['mass_matrix'], _PAPER['damping_matrix']  # eq. (47)
 PARAMS = VesselParameters(PAPER_M, PAPER_D)
 PAPER_D_T = make_disturbance('paper')
 finite = st.floats(-10.0, 10.0, allow_nan=False)

@@ -5,6 +5,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from marine_dp.core import kinematics as kin
+from marine_dp.core import safety
 from marine_dp.ros import io as ros_io
 from marine_dp.ros.bringup import make_executor, parameter_overrides, spin_until
 from marine_dp.core.errors import ConfigError
@@ -12,7 +13,8 @@ from marine_dp.core.params import load_params_file
 from marine_dp.ros.dp_controller_node import DpControllerNode
 from marine_dp.core.simulation import Scenario
 from marine_dp.ros.trajectory_node import TrajectoryNode
-from marine_dp.ros.vessel_sim_node import build_simulator, VesselSimNode
+from marine_dp.ros.vessel_sim_node import VesselSimNode
+from marine_dp.runtime.simulator import build_simulator
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -245,11 +247,11 @@ def test_controller_lockstep_answers_each_stamp_like_the_core(lockstep_controlle
         np.testing.assert_allclose(ros_io.tau_from_wrench(msg, ENU), want, atol=1e-9)
         eta = eta + 0.001 * np.array([0.1, 0.2, -0.3])
     # A resent odometry of the last step gets the same wrench, not a second step.
-    steps = ctl.steps
+    steps = ctl.runtime.steps
     odom.publish(ros_io.odometry_msg(eta - 0.001 * np.array([0.1, 0.2, -0.3]), nu, 2_000_000,
                                      ENU))
     assert h.spin_until(lambda: len(h.heard['wrench']) == 4)
-    assert ctl.steps == steps
+    assert ctl.runtime.steps == steps
     assert h.heard['wrench'][3].wrench == h.heard['wrench'][2].wrench
 
 
@@ -300,7 +302,7 @@ def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, pap
     assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
     w = h.heard['wrench'][0].wrench
     assert (w.force.x, w.force.y, w.torque.z) == (0.0, 0.0, 0.0)
-    assert ctl.supervisor.counts['non_finite'] == 1 and ctl.status[0] == DiagnosticStatus.ERROR
+    assert ctl.supervisor.counts['non_finite'] == 1 and ctl.runtime.status[0] == safety.ERROR
     np.testing.assert_array_equal(ctl.controller.theta_hat, ctl.controller.theta0)
 
 
@@ -335,7 +337,7 @@ def test_controller_realtime_timeouts_zero_wrench_and_recovery(
     for _ in range(10):
         send_odom(eta + [0.5, 0.0, 0.0])  # pushed 0.5 m north of the held pose
         h.spin_until(lambda: False, timeout=0.02)
-    assert ctl.status[0] == DiagnosticStatus.WARN and 'holding' in ctl.status[1]
+    assert ctl.runtime.status[0] == safety.WARN and 'holding' in ctl.runtime.status[1]
     assert h.heard['wrench'][-1].wrench.force.x < 0.0  # pushes back south
     assert len(h.heard['wrench']) > n
     # A reference arrives: tracking, OK.
@@ -343,16 +345,16 @@ def test_controller_realtime_timeouts_zero_wrench_and_recovery(
         send_odom(eta)
         ref.publish(ros_io.reference_msg(paper.reference(0.0), clock.now().nanoseconds, ENU))
         h.spin_until(lambda: False, timeout=0.02)
-    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    assert ctl.runtime.status == (safety.OK, 'tracking')
     # Inputs stop: after the timeout, zero wrench and ERROR; then recovery.
     h.spin_until(lambda: False, timeout=0.4)
-    assert ctl.status[0] == DiagnosticStatus.ERROR and 'odometry' in ctl.status[1]
+    assert ctl.runtime.status[0] == safety.ERROR and 'odometry' in ctl.runtime.status[1]
     assert h.heard['wrench'][-1].wrench.force.x == 0.0
     for _ in range(10):
         send_odom(eta)
         ref.publish(ros_io.reference_msg(paper.reference(0.0), clock.now().nanoseconds, ENU))
         h.spin_until(lambda: False, timeout=0.02)
-    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    assert ctl.runtime.status == (safety.OK, 'tracking')
 
 
 def test_controller_takes_time_from_its_clock_under_use_sim_time(
@@ -371,19 +373,19 @@ def test_controller_takes_time_from_its_clock_under_use_sim_time(
     clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(t1)))
     assert h.spin_until(lambda: ctl.get_clock().now().nanoseconds == t1)
     ref.publish(ros_io.reference_msg(paper.reference(1.0), t1, ENU))
-    h.spin_until(lambda: ctl.latest_ref_ns is not None)
+    h.spin_until(lambda: ctl.runtime.latest_ref_ns is not None)
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), t1, ENU))
     # (Before the odometry, the watchdog may already have published a zero wrench at t1.)
     assert h.spin_until(lambda: any(ros_io.stamp_to_ns(m.header.stamp) == t1
                                     and m.wrench.force.x != 0.0 for m in h.heard['wrench']))
-    assert ctl.steps == 1 and ctl.status == (DiagnosticStatus.OK, 'tracking')
+    assert ctl.runtime.steps == 1 and ctl.runtime.status == (safety.OK, 'tracking')
     # Half a second of wall time with the simulated clock stopped: no timeout.
     h.spin_until(lambda: False, timeout=0.5)
-    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    assert ctl.runtime.status == (safety.OK, 'tracking')
     # The simulated clock moves past the timeout: inputs are lost, zero wrench.
     clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(t1 + 300_000_000)))
-    assert h.spin_until(lambda: ctl.status[0] == DiagnosticStatus.ERROR)
-    assert 'odometry' in ctl.status[1]
+    assert h.spin_until(lambda: ctl.runtime.status[0] == safety.ERROR)
+    assert 'odometry' in ctl.runtime.status[1]
     assert h.spin_until(lambda: h.heard['wrench'][-1].wrench.force.x == 0.0)
 
 
@@ -393,9 +395,9 @@ def test_controller_waits_for_the_first_reference_then_answers_the_waiting_odome
                                          control_period=0.01, input_timeout=5.0)
     stamp = ctl.get_clock().now().nanoseconds
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), stamp, ENU))
-    assert h.spin_until(lambda: ctl.pending_odom == stamp)
+    assert h.spin_until(lambda: ctl.runtime.pending_odom == stamp)
     h.spin_until(lambda: False, timeout=0.2)
-    assert ctl.steps == 0 and h.heard['wrench'] == []  # no command without a reference yet
+    assert ctl.runtime.steps == 0 and h.heard['wrench'] == []  # no command without a reference yet
     ref.publish(ros_io.reference_msg(paper.reference(0.0), stamp, ENU))
     assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
     w = h.heard['wrench'][0]
@@ -403,7 +405,7 @@ def test_controller_waits_for_the_first_reference_then_answers_the_waiting_odome
     core = paper.supervisor()
     tau = core.step(0.01, np.array([1.0, -1.0, 1.0]), np.zeros(3), paper.reference(0.0))
     assert w.wrench.force.x == pytest.approx(kin.body_to_wire(tau, 'enu')[0], abs=1e-9)
-    assert ctl.status == (DiagnosticStatus.OK, 'tracking')
+    assert ctl.runtime.status == (safety.OK, 'tracking')
 
 
 def test_controller_names_use_sim_time_when_odometry_is_on_another_clock(
@@ -415,8 +417,8 @@ def test_controller_names_use_sim_time_when_odometry_is_on_another_clock(
     h.wait_matched(odom)
     # Stamped 5 s: the simulator's clock, while this node runs on the wall clock.
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), 5_000_000_000, ENU))
-    assert h.spin_until(lambda: 'use_sim_time' in ctl.status[1])
-    assert ctl.status[0] == DiagnosticStatus.ERROR
+    assert h.spin_until(lambda: 'use_sim_time' in ctl.runtime.status[1])
+    assert ctl.runtime.status[0] == safety.ERROR
     assert all(m.wrench.force.x == 0.0 for m in h.heard['wrench'])
 
 
@@ -529,6 +531,29 @@ def test_frames_ned_convention_round_trips_on_the_wire(paper):
     assert info.value.reason == 'frame'
 
 
-def test_scenario_file_sections_match_the_node_schemas(paper_config):
-    # The params file is the one the nodes read: every section validates as its node.
-    Scenario.from_file(paper_config)
+def test_every_params_file_key_reaches_its_node_with_its_value(ros_context, paper_config):
+    # The file the offline run reads is the one the nodes read: each key of a node's
+    # section is a declared parameter of that node, holding the file's value.
+    sections = load_params_file(paper_config)
+    for cls in (VesselSimNode, TrajectoryNode, DpControllerNode):
+        node = cls(context=ros_context, parameter_overrides=node_overrides(paper_config,
+                                                                           cls.NAME))
+        try:
+            for name, value in sections[cls.NAME].items():
+                got = node.get_parameter(name).value
+                if isinstance(value, str):
+                    assert got == value, (cls.NAME, name)
+                else:
+                    assert list(np.atleast_1d(got)) == pytest.approx(list(np.atleast_1d(value)),
+                                                                     abs=0), (cls.NAME, name)
+        finally:
+            node.destroy_node()
+    assert Scenario.from_file(paper_config).controller_params['harmonics'] == sections[
+        'dp_controller']['harmonics']
+
+
+def test_fourier_weights_label_names_only_the_rows_there_are():
+    from marine_dp.ros.dp_controller_node import weights_row_label
+    assert weights_row_label(0) == 'row: E(3)'  # no empty range D_1..D_0
+    assert weights_row_label(1) == 'row: E(3) D_1(3) F_1(3)'
+    assert weights_row_label(5) == 'row: E(3) D_1..D_5(3 each) F_1..F_5(3 each)'

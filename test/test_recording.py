@@ -18,7 +18,6 @@ from marine_dp.core.simulation import metrics, SampledLoop
 import numpy as np
 import pytest
 import rclpy
-from rclpy.context import Context
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 import yaml
 
@@ -43,10 +42,8 @@ def count_publishes(nodes, counts=None):
     return counts
 
 
-def recorded_lockstep(paper_config, bag, duration, overrides=None, count=False):
-    """Record a lockstep run in-process; return (bag path, publisher-side counts)."""
-    ctx = Context()
-    rclpy.init(context=ctx)
+def recorded_lockstep(ctx, paper_config, bag, duration, overrides=None, count=False):
+    """Record a lockstep run in-process in ``ctx``; return (bag path, publisher-side counts)."""
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
         {'output': str(bag), 'use_sim_time': True, 'source_timestamps': False}))
     counts = {}
@@ -71,15 +68,15 @@ def recorded_lockstep(paper_config, bag, duration, overrides=None, count=False):
     finally:
         rec.close()
         rec.destroy_node()
-        rclpy.try_shutdown(context=ctx)
     return rec.bag_path, counts
 
 
 @pytest.fixture(scope='module')
-def lockstep_bag(tmp_path_factory):
+def lockstep_bag(tmp_path_factory, module_ros_contexts):
     """One recorded 2 s lockstep run of the paper's scenario, with publish counts."""
     config = os.path.join(ROOT, 'config', 'paper.yaml')
-    return recorded_lockstep(config, tmp_path_factory.mktemp('bags') / 'run', 2.0, count=True)
+    return recorded_lockstep(module_ros_contexts(), config,
+                             tmp_path_factory.mktemp('bags') / 'run', 2.0, count=True)
 
 
 # --- the format --------------------------------------------------------------------------
@@ -125,22 +122,19 @@ def test_bag_is_rosbag2_jazzy_mcap(lockstep_bag):
     assert yaml.safe_load(rosbag2[0].metadata['serialized_metadata']) == meta
 
 
-def test_type_hash_is_what_rclpy_reports(lockstep_bag):
+def test_type_hash_is_what_rclpy_reports(lockstep_bag, ros_context):
     from nav_msgs.msg import Odometry
     path, _ = lockstep_bag
     meta = yaml.safe_load(Path(path, 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     hashes = {t['topic_metadata']['name']: t['topic_metadata']['type_description_hash']
               for t in meta['topics_with_message_count']}
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node('hash_probe', context=ctx)
+    node = rclpy.create_node('hash_probe', context=ros_context)
     try:
         node.create_publisher(Odometry, 'probe_odom', 10)
         info = node.get_publishers_info_by_topic('/probe_odom')[0]
         assert str(info.topic_type_hash) == hashes['/odom']
     finally:
         node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_independent_readers_decode_every_message(lockstep_bag):
@@ -179,6 +173,48 @@ def test_independent_readers_decode_every_message(lockstep_bag):
     assert [sec * 10**9 + ns for sec, ns, _, _ in mcap_wrench] == [k * 10**6 for k in range(2000)]
 
 
+FOXGLOVE = Path(__file__).resolve().parent / 'foxglove'
+
+
+@pytest.fixture(scope='module')
+def foxglove_reader():
+    """Install Foxglove's MCAP and ROS 2 libraries from npm (package-lock.json pins them)."""
+    import shutil
+    node, npm = shutil.which('node'), shutil.which('npm')
+    if node is None or npm is None:
+        pytest.skip('node and npm are not installed: the Foxglove readers cannot run')
+    if not (FOXGLOVE / 'node_modules' / '@mcap' / 'core').exists():
+        out = subprocess.run([npm, 'ci', '--no-audit', '--no-fund'], cwd=FOXGLOVE,
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stdout + out.stderr
+    return [node, str(FOXGLOVE / 'read_bag.mjs')]
+
+
+def test_foxglove_libraries_read_and_decode_every_message(lockstep_bag, foxglove_reader):
+    # An indexed read of every message with Foxglove's TypeScript MCAP reader, each
+    # decoded with the bag's own schema; counts against metadata.yaml, values against
+    # rosbags (itself checked against mcap_ros2 above).
+    import json
+    from rosbags.highlevel import AnyReader
+    path, _ = lockstep_bag
+    out = subprocess.run([*foxglove_reader, str(Path(path, 'run_0.mcap'))],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    meta = yaml.safe_load(Path(path, 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    want = {t['topic_metadata']['name']: t['message_count']
+            for t in meta['topics_with_message_count']}
+    assert got['counts'] == want and got['decoded'] == meta['message_count']
+    with AnyReader([Path(path)]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/wrench']
+        rosbags_wrench = []
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            rosbags_wrench.append([msg.header.stamp.sec, msg.header.stamp.nanosec,
+                                   msg.wrench.force.x, msg.wrench.torque.z])
+    assert got['wrench'] == rosbags_wrench
+
+
 def test_nothing_is_lost_in_lockstep(lockstep_bag):
     path, published = lockstep_bag
     bag = open_bag(path)
@@ -189,9 +225,8 @@ def test_nothing_is_lost_in_lockstep(lockstep_bag):
         assert recorded[topic] == published[topic], topic
 
 
-def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path):
-    ctx = Context()
-    rclpy.init(context=ctx)
+def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):
+    ctx = ros_context
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
         {'output': str(tmp_path / 'rt'), 'source_timestamps': False}))
     try:
@@ -230,7 +265,6 @@ def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path):
     finally:
         rec.close()
         rec.destroy_node()
-        rclpy.try_shutdown(context=ctx)
     recorded = open_bag(rec.bag_path).message_counts()
     assert published['/odom'] >= 29000  # 30 s at 1 kHz
     for topic, n in published.items():
@@ -416,37 +450,33 @@ def test_schedule_keeps_recorded_spacing_over_the_rate():
     assert schedule(1_500_000_000, 1_000_000_000, 0.5) == pytest.approx(1.0)
 
 
-def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(lockstep_bag,
-                                                                        paper_config):
+def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(
+        lockstep_bag, paper_config, ros_context):
     from rclpy.serialization import deserialize_message
     path, _ = lockstep_bag
     recorded = [deserialize_message(m.data, WrenchStamped)
                 for m in open_bag(path).messages(topics=['/wrench'])]
-    ctx = Context()
-    rclpy.init(context=ctx)
+    ctx = ros_context
     got = []
-    try:
-        from marine_dp.ros.dp_controller_node import DpControllerNode
-        from marine_dp.core.params import load_params_file
-        values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
-        ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
-        listener = rclpy.create_node('wrench_listener', context=ctx)
-        listener.create_subscription(WrenchStamped, 'wrench', got.append, ros_io.STREAM_QOS)
-        player = PlayerNode(path, topics=['odom', 'reference'], lockstep=('odom', 'wrench'),
-                            context=ctx)
-        ex = make_executor('events', ctx)
-        for n in (ctl, listener, player):
-            ex.add_node(n)
-        assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
-        player.play(lambda t: ex.spin_once(timeout_sec=t))
-        end = time.monotonic() + 5
-        while len(got) < len(recorded) and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.01)
-        ex.shutdown()
-        for n in (ctl, listener, player):
-            n.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    from marine_dp.ros.dp_controller_node import DpControllerNode
+    from marine_dp.core.params import load_params_file
+    values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
+    ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
+    listener = rclpy.create_node('wrench_listener', context=ctx)
+    listener.create_subscription(WrenchStamped, 'wrench', got.append, ros_io.STREAM_QOS)
+    player = PlayerNode(path, topics=['odom', 'reference'], lockstep=('odom', 'wrench'),
+                        context=ctx)
+    ex = make_executor('events', ctx)
+    for n in (ctl, listener, player):
+        ex.add_node(n)
+    assert player.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t))
+    player.play(lambda t: ex.spin_once(timeout_sec=t))
+    end = time.monotonic() + 5
+    while len(got) < len(recorded) and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+    ex.shutdown()
+    for n in (ctl, listener, player):
+        n.destroy_node()
     assert len(recorded) == 2000
     # The same stamps and frame ids and bit-identical doubles.  (Not the raw CDR bytes: the
     # alignment padding after the frame id string is not initialised by the serialiser.)
@@ -457,7 +487,8 @@ def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros
     from rosgraph_msgs.msg import Clock
     n, heard, clocks = play_and_listen(
         lockstep_bag[0], ros_context, 'cmd', extra=(Clock, '/clock'), rate=50.0,
-        start_offset=1.0, topics=['wrench'], remap={'/wrench': 'cmd'}, clock_hz=100.0)
+        start_offset=1.0, topics=['wrench'], clock_hz=100.0,
+        cli_args=['--ros-args', '-r', '/wrench:=cmd'])  # remapped as ros2 run -r does
     # Only the wrench topic, remapped, from 1 s into the bag on.
     assert 950 <= n <= 1000 and len(heard) == n
     first = ros_io.stamp_to_ns(heard[0].header.stamp)
@@ -482,8 +513,8 @@ def test_report_of_a_bag_equals_the_core_metrics(lockstep_bag, paper, tmp_path):
     assert '| run | 5 | y (m) |' in (tmp_path / 'report' / 'metrics.md').read_text()
 
 
-def test_report_of_several_bags_gives_table_1_by_harmonics(paper_config, tmp_path):
-    bags = [recorded_lockstep(paper_config, tmp_path / f'h{h}', 1.0,
+def test_report_of_several_bags_gives_table_1_by_harmonics(paper_config, tmp_path, ros_contexts):
+    bags = [recorded_lockstep(ros_contexts(), paper_config, tmp_path / f'h{h}', 1.0,
                               {'dp_controller': {'harmonics': h}})[0] for h in (0, 3)]
     runs, results = write_report(bags, str(tmp_path / 'report'), with_figures=False)
     from marine_dp.recording.report import paper_comparison
@@ -535,6 +566,62 @@ def test_recorded_schema_text_is_the_installed_msg_files(lockstep_bag):
         assert body.strip() == msg_file(f'{pkg}/msg/{typ}').strip(), name
     assert qos_profile()['liveliness'] == 'automatic'
     assert set(PACKAGE_TOPICS) >= {'odom', 'wrench', '/clock', '/diagnostics'}
+
+
+@pytest.mark.parametrize('type_name', sorted(set(PACKAGE_TOPICS.values())))
+def test_schema_dependencies_are_the_message_classes_nested_types(type_name):
+    # The schema's MSG: sections (rosidl_adapter's parse of the .msg files) against the
+    # nested types that rosidl_generator_py compiled into the Python classes.
+    from marine_dp.recording.bag import message_definition
+    from marine_dp.ros.recorder_node import message_class
+
+    def nested(name, seen):
+        for field_type in message_class(name).get_fields_and_field_types().values():
+            base = field_type.split('<')[-1].rstrip('>').split('[')[0]
+            if '/' in base and base not in seen:
+                seen.add(base)
+                pkg, typ = base.split('/')
+                nested(f'{pkg}/msg/{typ}', seen)
+        return seen
+    text = message_definition(type_name)
+    sections = {line[5:] for line in text.splitlines() if line.startswith('MSG: ')}
+    assert sections == nested(type_name, set())
+
+
+def test_bag_info_shows_what_ros2_bag_info_shows(lockstep_bag):
+    # Every line ros2 bag info prints, each value against the independent rosbags reader.
+    from rosbags.rosbag2 import Reader
+    path, _ = lockstep_bag
+    out = subprocess.run([sys.executable, '-m', 'marine_dp.recording.bag', 'info', str(path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    with Reader(Path(path)) as reader:
+        # rosbags' end is exclusive: one ns after the last message (its duration too).
+        start, end, total = reader.start_time, reader.end_time - 1, reader.message_count
+        topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+    lines = {line.split(':', 1)[0]: line.split(':', 1)[1].strip()
+             for line in text.splitlines() if line and not line.startswith(' ')}
+    assert lines['Files'] == 'run_0.mcap' and lines['Storage id'] == 'mcap'
+    size = os.path.getsize(Path(path, 'run_0.mcap'))
+    assert lines['Bag size'] == f'{size / 1024 ** 2:.1f} MiB' or lines['Bag size'] == (
+        f'{size / 1024:.1f} KiB')
+    assert lines['ROS Distro'] == 'jazzy'
+    assert lines['Messages'] == str(total)
+    duration = end - start
+    assert lines['Duration'] == f'{duration // 10 ** 9}.{duration % 10 ** 9:09d}s'
+    assert lines['Start'].endswith(f'({start // 10 ** 9}.{start % 10 ** 9:09d})')
+    assert lines['End'].endswith(f'({end // 10 ** 9}.{end % 10 ** 9:09d})')
+    for topic, (msgtype, count) in topics.items():
+        assert (f'Topic: {topic} | Type: {msgtype} | Count: {count} | '
+                'Serialization Format: cdr') in text
+    meta = yaml.safe_load(Path(path, 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    for t in meta['topics_with_message_count']:  # each topic's offered QoS, from the metadata
+        q = t['topic_metadata']['offered_qos_profiles'][0]
+        assert (f"{t['topic_metadata']['name']}: {q['reliability']}, {q['durability']}, "
+                f"{q['history']} {q['depth']}") in text
+    assert '/odom: reliable, volatile' in text
+    assert '/simulation_done: reliable, transient_local' in text
 
 
 def test_run_reads_its_signals_in_model_frames(lockstep_bag):

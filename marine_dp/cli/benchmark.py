@@ -222,36 +222,6 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     return delays, share
 
 
-_BLAST = """
-import os, sys, time
-import rclpy
-from rosgraph_msgs.msg import Clock
-from marine_dp.ros import io as ros_io
-rclpy.init()
-node = rclpy.create_node('bench_blaster')
-pub = node.create_publisher(Clock, 'bench_stream', ros_io.STREAM_QOS)
-end = time.monotonic() + 20
-while pub.get_subscription_count() < 2 and time.monotonic() < end:
-    time.sleep(0.01)
-time.sleep(0.5)
-rate, seconds = float(sys.argv[1]), float(sys.argv[2])
-n, t0 = 0, time.monotonic()
-msg = Clock()
-while True:
-    now = time.monotonic() - t0
-    if now >= seconds:
-        break
-    due = int(now * rate)
-    while n < due:
-        msg.clock.nanosec = n % 1000000000
-        pub.publish(msg)
-        n += 1
-    time.sleep(0.0005)
-print(n, flush=True)
-time.sleep(1.0)
-"""
-
-
 def recorder_throughput(rate_hz, seconds=5.0):
     """
     Kept messages of the recorder and of a bare counting subscriber on one stream.
@@ -279,7 +249,8 @@ def recorder_throughput(rate_hz, seconds=5.0):
         ex = make_executor('events', ctx)
         ex.add_node(bare)
         ex.add_node(rec)
-        proc = subprocess.Popen([sys.executable, '-c', _BLAST, str(rate_hz), str(seconds)],
+        proc = subprocess.Popen([sys.executable, '-m', 'marine_dp.cli.blaster', str(rate_hz),
+                                 str(seconds)],
                                 stdout=subprocess.PIPE, text=True, env=dict(os.environ))
         while proc.poll() is None:
             ex.spin_once(timeout_sec=0.01)

@@ -50,7 +50,8 @@ def reproduce(config, overrides=None, harmonics=None, log=print):
     """Run the sweep; return ``(table1, table2, setup)``."""
     scenario = Scenario.from_file(config, overrides)
     sweep = harmonics if harmonics is not None else [
-        int(h) for h in scenario.offline['harmonics_sweep']]
+        int(h) for h in scenario.offline['harmonics_sweep']] or [
+        scenario.controller_params['harmonics']]
     results = {}
     for h in sweep:
         results[h], seconds = run_case(scenario, h)

@@ -21,6 +21,7 @@ validates a params file against the same schema, so both read the same file the 
 way.  Nothing here imports rclpy.
 """
 
+import difflib
 import math
 import os
 import sys
@@ -57,13 +58,18 @@ class Param:
         Allowed values of a string parameter.
     read_only : bool
         Fixed after start-up (structure, not tuning).
+    required : bool
+        No default: every params file must give it (a vessel's model, a controller's
+        gains).  ``default`` then only fixes the type (and serves as an example).
 
     """
 
     def __init__(self, name, default, description, lengths=None, low=None, high=None,
-                 positive=False, choices=None, read_only=False):
+                 positive=False, choices=None, read_only=False, required=False):
         self.name = name
-        self.default = default
+        self.example = default
+        self.default = None if required else default
+        self.required = required
         self.description = description
         self.lengths = lengths
         self.low = low
@@ -75,7 +81,7 @@ class Param:
     @property
     def kind(self):
         """One of 'double', 'integer', 'string', 'bool', 'double_array', 'string_array'."""
-        d = self.default
+        d = self.example
         if isinstance(d, bool):
             return 'bool'
         if isinstance(d, int):
@@ -146,9 +152,10 @@ class Param:
             raise ConfigError(self.name, f'must be <= {self.high}, got {v}')
 
 
-# Section 5 of the paper: eq. (47) and the listed gains.
-PAPER_M = [1.0852, 0.0, 0.0, 0.0, 2.0575, -0.4087, 0.0, -0.4087, 0.2153]
-PAPER_D = [0.08656, 0.0, 0.0, 0.0, 0.0762, 0.1510, 0.0, 0.0151, 0.0031]
+# No default here is the paper's: its numbers live in config/paper.yaml only.  A vessel's
+# model and a controller's gains are required; everything else defaults to neutral
+# (at rest at the origin, no disturbance, station keeping at the origin, no leakage).
+_IDENTITY = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
 
 _TIME_MODES = ('realtime', 'lockstep')
 _FRAMES = ('enu', 'ned')
@@ -175,12 +182,12 @@ _COMMON = [
 
 SCHEMAS = {
     'vessel_sim': _COMMON + [
-        Param('mass_matrix', PAPER_M,
+        Param('mass_matrix', _IDENTITY,
               'M of eq. (2), 3x3 row-major, symmetric positive definite (kg, kg m, kg m^2)',
-              lengths=(9,), read_only=True),
-        Param('damping_matrix', PAPER_D, 'D of eq. (2), 3x3 row-major (kg/s, kg m/s, ...)',
-              lengths=(9,), read_only=True),
-        Param('initial_eta', [1.0, -1.0, 1.0],
+              lengths=(9,), read_only=True, required=True),
+        Param('damping_matrix', _IDENTITY, 'D of eq. (2), 3x3 row-major (kg/s, kg m/s, ...)',
+              lengths=(9,), read_only=True, required=True),
+        Param('initial_eta', [0.0, 0.0, 0.0],
               'Initial pose [north m, east m, yaw] in the model frame (NED)', lengths=(3,),
               read_only=True),
         Param('initial_yaw_unit', 'rad', 'Unit of initial_eta[2]', choices=('rad', 'deg'),
@@ -188,7 +195,7 @@ SCHEMAS = {
         Param('initial_nu', [0.0, 0.0, 0.0],
               'Initial body velocity [u m/s, v m/s, r rad/s] (FRD)', lengths=(3,),
               read_only=True),
-        Param('disturbance.type', 'paper',
+        Param('disturbance.type', 'none',
               "Body-frame disturbance d(t): 'none', 'constant' (bias), 'sinusoids' "
               "(bias + components) or 'paper' ([sin t, sin t, sin t])",
               choices=DISTURBANCE_TYPES, read_only=True),
@@ -222,22 +229,25 @@ SCHEMAS = {
               'if a trajectory publishes it) has this many subscribers and wrench a '
               'publisher, for 0.25 s (2 with a recorder in another process)',
               low=1, high=1000, read_only=True),
+        Param('exit_when_done', True,
+              'When the run reaches duration, say so on simulation_done and end the process '
+              '(exit code 0)', read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
               read_only=True),
     ],
     'trajectory': _COMMON + [
-        Param('reference.type', 'eq48',
+        Param('reference.type', 'setpoint',
               "'eq48': the paper's eq. (48) family (amplitude, frequency, phase, ramp); "
               "'setpoint': constant pose (station keeping)",
               choices=REFERENCE_TYPES),
-        Param('reference.amplitude', [10.0, 10.0, 5.0],
+        Param('reference.amplitude', [0.0, 0.0, 0.0],
               'eq48 amplitudes [m, m, yaw in reference.yaw_unit]', lengths=(3,)),
-        Param('reference.frequency', 0.2, 'eq48 angular frequency (rad/s)', low=0.0),
-        Param('reference.phase', [0.0, 0.5 * math.pi, 0.0],
+        Param('reference.frequency', 0.0, 'eq48 angular frequency (rad/s)', low=0.0),
+        Param('reference.phase', [0.0, 0.0, 0.0],
               'eq48 phases (rad); pi/2 turns sin into the cos of the y row', lengths=(3,)),
-        Param('reference.ramp_rate', 0.3, 'c of the start-up ramp 1 - exp(-c t^3) (1/s^3)',
+        Param('reference.ramp_rate', 1.0, 'c of the start-up ramp 1 - exp(-c t^3) (1/s^3)',
               positive=True),
         Param('reference.yaw_unit', 'rad',
               "Unit of the yaw amplitude. eq. (48) writes [deg], but only 'rad' reproduces "
@@ -245,25 +255,29 @@ SCHEMAS = {
               choices=('rad', 'deg')),
         Param('reference.setpoint', [0.0, 0.0, 0.0],
               'Setpoint pose [north m, east m, yaw rad] (NED)', lengths=(3,)),
+        Param('exit_on_simulation_done', True,
+              'End the process (exit code 0) when vessel_sim says on simulation_done that '
+              'its run is over', read_only=True),
         Param('publish_period', 0.001,
               'Wall-clock publish period in realtime mode (s)', positive=True, high=10.0,
               read_only=True),
     ],
     'dp_controller': _COMMON + [
-        Param('k1', [7.25, 7.25, 8.0], 'K1 of eq. (8), diagonal, positive (1/s)',
-              lengths=(3,), positive=True),
-        Param('k2', [6.0, 4.0, 4.5],
+        Param('k1', [1.0, 1.0, 1.0], 'K1 of eq. (8), diagonal, positive (1/s)',
+              lengths=(3,), positive=True, required=True),
+        Param('k2', [1.0, 1.0, 1.0],
               'K2 of eq. (24): 3 entries (diagonal) or 9 (row-major, symmetric positive '
-              'definite)', lengths=(3, 9)),
-        Param('gamma', [4.0, 5.0, 6.0, 4.0, 5.0, 7.0, 8.0, 5.0, 6.0],
-              'Gamma of eq. (25), diagonal, positive', lengths=(9,), positive=True),
-        Param('psi', [2.0, 4.0, 6.0], 'psi of eq. (26), diagonal, positive', lengths=(3,),
-              positive=True),
-        Param('psi_l', [2.0, 4.0, 6.0],
+              'definite)', lengths=(3, 9), required=True),
+        Param('gamma', [1.0] * 9,
+              'Gamma of eq. (25), diagonal, positive', lengths=(9,), positive=True,
+              required=True),
+        Param('psi', [1.0, 1.0, 1.0], 'psi of eq. (26), diagonal, positive', lengths=(3,),
+              positive=True, required=True),
+        Param('psi_l', [1.0, 1.0, 1.0],
               'psi_l of eqs. (27)-(28), diagonal, positive: 3 entries for every harmonic, '
-              'or 3*harmonics entries', positive=True),
-        Param('harmonics', 5, 'Harmonic limit h of eq. (19) (h >= 0)', low=0, high=200,
-              read_only=True),
+              'or 3*harmonics entries', positive=True, required=True),
+        Param('harmonics', 1, 'Harmonic limit h of eq. (19) (h >= 0)', low=0, high=200,
+              read_only=True, required=True),
         Param('theta0', [0.0] * 9,
               'Initial estimate of theta = [m11 m22 m23 m33 d11 d22 d23 d32 d33]',
               lengths=(9,), read_only=True),
@@ -312,6 +326,9 @@ SCHEMAS = {
               "Realtime: run the law on each fresh 'odometry' message (the wrench stamped "
               "with it; a watchdog at control_period enforces the timeouts) or on a 'timer' "
               'at control_period', choices=('odometry', 'timer'), read_only=True),
+        Param('exit_on_simulation_done', True,
+              'End the process (exit code 0) when vessel_sim says on simulation_done that '
+              'its run is over', read_only=True),
         Param('require_reference', True,
               'Lockstep: wait for the reference of each step; false holds the first pose '
               'when no trajectory runs', read_only=True),
@@ -342,7 +359,7 @@ SCHEMAS['recorder'] = [
 
 #: Offline-run settings (not a node; a section of the same params file).
 SCHEMAS['offline_run'] = [
-    Param('duration', 50.0, 'Simulated horizon (s)', positive=True),
+    Param('duration', 60.0, 'Simulated horizon (s)', positive=True),
     Param('control', 'continuous',
           "'continuous': the paper's continuous-time law, integrated with the plant; "
           "'sampled': controller at dp_controller.control_period with zero-order hold",
@@ -352,7 +369,8 @@ SCHEMAS['offline_run'] = [
     Param('l2_norm', 'integral',
           "How the tables' L2 norm is computed: 'integral' sqrt(int z^2 dt) or 'rms' "
           'sqrt(mean z^2)', choices=('integral', 'rms')),
-    Param('harmonics_sweep', [0.0, 1.0, 3.0, 5.0], 'Harmonic limits of Table 1'),
+    Param('harmonics_sweep', [],
+          "Harmonic limits of Table 1; [] runs dp_controller's harmonics alone"),
 ]
 
 
@@ -370,7 +388,8 @@ def validate(node, values):
     node : str
         A key of :data:`SCHEMAS`.
     values : dict
-        ``{dotted_name: value}``; missing names take their defaults.
+        ``{dotted_name: value}``; missing names take their defaults (a required one
+        must be there).
 
     Returns
     -------
@@ -380,18 +399,37 @@ def validate(node, values):
     Raises
     ------
     ConfigError
-        On an unknown key or a bad value, naming it.
+        On an unknown key (naming the closest known one), a missing required key or a
+        bad value, naming it.
 
     """
     schema = {p.name: p for p in SCHEMAS[node]}
     unknown = sorted(set(values) - set(schema))
     if unknown:
-        raise ConfigError(f'{node}.{unknown[0]}',
-                          f'unknown parameter (known: {", ".join(sorted(schema))})')
-    out = {}
+        raise ConfigError(f'{node}.{unknown[0]}', unknown_message(unknown[0], schema))
+    out = {name: p.check(values[name]) for name, p in schema.items()
+           if values.get(name) is not None}
     for name, p in schema.items():
-        out[name] = p.check(values[name]) if name in values else p.default
-    return out
+        if name in out:
+            continue
+        if p.required:
+            raise ConfigError(f'{node}.{name}', 'required: no value given (the params file '
+                                                'must set it; config/paper.yaml has an '
+                                                'example)')
+        out[name] = p.default
+    return {name: out[name] for name in schema}
+
+
+def unknown_message(name, known):
+    """Return why ``name`` is refused: no such parameter, and the closest of ``known``."""
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else ''
+    return f'no such parameter{hint} (known: {", ".join(sorted(known))})'
+
+
+def paper_section(node):
+    """Return ``{name: value}`` of ``node``'s section of the installed config/paper.yaml."""
+    return load_params_file(default_config()).get(node, {})
 
 
 def _flatten(prefix, tree, out):

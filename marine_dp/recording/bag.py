@@ -37,6 +37,7 @@ import json
 import os
 import re
 import sys
+import time
 
 import yaml
 
@@ -44,9 +45,6 @@ ROSBAG2_VERSION = 9
 ROS_DISTRO = 'jazzy'
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 _SEPARATOR = '=' * 80 + '\n'
-_PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-               'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
-_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 _TYPE_NAME = re.compile(r'^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$')
 
 
@@ -82,14 +80,18 @@ def _split(type_name):
     return m.group(1), m.group(2) or 'msg', m.group(3)
 
 
-def _dependencies(text, package):
-    deps = set()
-    for m in _FIELD_TYPE.finditer(text):
-        t = m.group(1)
-        if t in _PRIMITIVES:
-            continue
-        deps.add(t if '/' in t else f'{package}/{t}')
-    return sorted(deps)
+def _dependencies(text, package, name):
+    """
+    Return the sorted ``pkg/Type`` names of the non-primitive fields of a ``.msg`` text.
+
+    rosidl_adapter's own ``.msg`` parser reads it (the one rosidl and rosbag2 build on; it
+    comes with every ROS 2 install and with the ``ros`` extra); only writing a bag's schema
+    needs it, reading a bag does not.
+    """
+    from rosidl_adapter.parser import parse_message_string
+    msg = parse_message_string(package, name, text)
+    return sorted({f'{f.type.pkg_name}/{f.type.type}' for f in msg.fields
+                   if not f.type.is_primitive_type()})
 
 
 def message_definition(type_name, prefixes=None):
@@ -114,12 +116,12 @@ def message_definition(type_name, prefixes=None):
         if path is None:
             raise BagError(name, f'no {sub}/{msg}.msg under share/{package} of {prefixes}')
         with open(path, encoding='utf-8') as f:
-            return f.read(), package
+            return f.read(), package, msg
 
     def full(name):
-        text, package = load(name)
+        text, package, msg = load(name)
         out = text
-        for dep in _dependencies(text, package):
+        for dep in _dependencies(text, package, msg):
             if dep not in seen:
                 seen.add(dep)
                 out += '\n' + _SEPARATOR + f'MSG: {dep}\n' + full(dep)
@@ -442,7 +444,7 @@ class Bag:
         self.topics = {}
         for ch in self.channels.values():
             schema = self.schemas.get(ch.schema_id)
-            if schema is None or schema.encoding != 'ros2msg' or not schema.data:
+            if schema is None or schema.encoding != 'ros2msg':  # (std_msgs/Empty: no text)
                 enc = None if schema is None else schema.encoding
                 raise BagError(mcap_path, f'topic {ch.topic}: unknown schema (encoding {enc!r},'
                                           ' expected a ros2msg definition)')
@@ -530,12 +532,88 @@ def repair(path, output=None):
             'path': writer.directory}
 
 
+def _size_text(n):
+    for unit in ('B', 'KiB', 'MiB', 'GiB'):
+        if n < 1024 or unit == 'GiB':
+            return f'{n} {unit}' if unit == 'B' else f'{n:.1f} {unit}'
+        n /= 1024
+
+
+def _time_text(ns):
+    sec, nsec = divmod(int(ns), 1_000_000_000)
+    local = time.strftime('%b %e %Y %H:%M:%S', time.localtime(sec))
+    return f'{local}.{nsec:09d} ({sec}.{nsec:09d})'
+
+
+def _profiles(value):
+    """Offered QoS profiles from metadata: a YAML text (channel metadata) or a list."""
+    if isinstance(value, str):
+        value = yaml.safe_load(value) if value else []
+    return value or []
+
+
+def _qos_text(profiles):
+    if not profiles:
+        return 'unknown'
+    return '; '.join(f"{p.get('reliability')}, {p.get('durability')}, {p.get('history')} "
+                     f"{p.get('depth')}" for p in profiles)
+
+
+def info_text(bag):
+    """
+    Describe a bag as ``ros2 bag info`` does, line for line, plus each topic's offered QoS.
+
+    From metadata.yaml where there is one (as rosbag2 reads it), else from the MCAP
+    summary: files, bag size, storage id, ROS distro, duration, start and end, message
+    count, and per topic its type, count and serialization format.
+    """
+    directory = os.path.dirname(bag.path)
+    info = bag.info or {}
+    files = info.get('relative_file_paths') or [os.path.basename(bag.path)]
+    size = sum(os.path.getsize(os.path.join(directory, f)) for f in files
+               if os.path.exists(os.path.join(directory, f)))
+    stats = bag.statistics
+    if info:
+        start = info['starting_time']['nanoseconds_since_epoch']
+        duration = info['duration']['nanoseconds']
+        total = info['message_count']
+        topics = [(t['topic_metadata']['name'], t['topic_metadata']['type'], t['message_count'],
+                   t['topic_metadata'].get('serialization_format', 'cdr'),
+                   _profiles(t['topic_metadata'].get('offered_qos_profiles')))
+                  for t in info.get('topics_with_message_count', [])]
+    else:
+        start = stats.message_start_time if stats else 0
+        duration = (stats.message_end_time - start) if stats else 0
+        total = stats.message_count if stats else 0
+        counts = bag.message_counts()
+        topics = []
+        for ch in bag.channels.values():
+            topics.append((ch.topic, bag.topics[ch.topic], counts.get(ch.topic, 0),
+                           ch.message_encoding,
+                           _profiles(ch.metadata.get('offered_qos_profiles'))))
+    width = 19
+    lines = [f'{"Files:":{width}}' + f'\n{"":{width}}'.join(files),
+             f'{"Bag size:":{width}}{_size_text(size)}',
+             f'{"Storage id:":{width}}{info.get("storage_identifier", "mcap")}',
+             f'{"ROS Distro:":{width}}{info.get("ros_distro", "unknown")}',
+             f'{"Duration:":{width}}{duration // 1_000_000_000}.{duration % 1_000_000_000:09d}s',
+             f'{"Start:":{width}}{_time_text(start)}',
+             f'{"End:":{width}}{_time_text(start + duration)}',
+             f'{"Messages:":{width}}{total}']
+    rows = [f'Topic: {name} | Type: {type_name} | Count: {count} | Serialization Format: '
+            f'{fmt}' for name, type_name, count, fmt, _ in sorted(topics)]
+    lines.append(f'{"Topic information:":{width}}' + f'\n{"":{width}}'.join(rows))
+    lines.append(f'{"QoS offered:":{width}}' + f'\n{"":{width}}'.join(
+        f'{name}: {_qos_text(qos)}' for name, _, _, _, qos in sorted(topics)))
+    return '\n'.join(lines)
+
+
 def main(argv=None):
     """``marine_dp_bag info|repair BAG``: describe a bag, or repair a killed one."""
     import argparse
     parser = argparse.ArgumentParser(description='rosbag2 MCAP bags of marine_dp')
     sub = parser.add_subparsers(dest='command', required=True)
-    sub.add_parser('info', help='topics, types and counts').add_argument('bag')
+    sub.add_parser('info', help='what ros2 bag info shows').add_argument('bag')
     rp = sub.add_parser('repair', help='rebuild a bag whose recorder was killed')
     rp.add_argument('bag')
     rp.add_argument('--output', help='write the repaired bag here instead of in place')
@@ -546,11 +624,7 @@ def main(argv=None):
             print(f'repaired {result["path"]}: {result["messages"]} messages on '
                   f'{result["topics"]} topics')
             return 0
-        bag = open_bag(args.bag)
-        counts = bag.message_counts()
-        print(f'{bag.path}')
-        for topic, type_name in sorted(bag.topics.items()):
-            print(f'  {topic:45s} {type_name:45s} {counts.get(topic, 0):8d}')
+        print(info_text(open_bag(args.bag)))
         return 0
     except BagError as exc:
         print(f'marine_dp_bag: {exc}', file=sys.stderr)

@@ -26,12 +26,13 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.params import load_params_file
+from marine_dp.ros import io as ros_io
 from marine_dp.ros.dp_controller_node import DpControllerNode
 from marine_dp.ros.trajectory_node import TrajectoryNode
 from marine_dp.ros.vessel_sim_node import VesselSimNode
@@ -149,35 +150,19 @@ def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
 
 
 def main(args=None):
-    """Run the three nodes in one process."""
+    """Run the three nodes in one process until the simulator's run is done."""
     argv = sys.argv if args is None else args
     parser = argparse.ArgumentParser(description='vessel_sim, trajectory and dp_controller '
                                                  'in one process')
     parser.add_argument('--executor', choices=('events', 'single', 'multi'), default='events')
     cli = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    nodes, executor = [], None
-    try:
-        try:
-            nodes = build_nodes()
-        except ConfigError as exc:
-            print(f'[dp_demo] refusing to start: {exc}', flush=True)
-            return 2
-        executor = make_executor(cli.executor)
-        for n in nodes:
-            executor.add_node(n)
+
+    def spin(executor, nodes):
         sim = nodes[0]
         while rclpy.ok() and not sim.done:
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for n in nodes:
-            n.destroy_node()
-        if executor is not None:
-            executor.shutdown()
-        rclpy.try_shutdown()
-    return 0
+    return ros_io.run_nodes('dp_demo', build_nodes, argv, spin=spin,
+                            make_executor=lambda: make_executor(cli.executor))
 
 
 if __name__ == '__main__':

@@ -21,6 +21,7 @@ Times are integer nanoseconds, so that lockstep stamps are exact.
 """
 
 import math
+import signal
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -29,34 +30,34 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Empty
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core.errors import ConfigError
-from marine_dp.core.params import SCHEMAS, validate
+from marine_dp.core import safety
+from marine_dp.core.params import (default_config, paper_section, SCHEMAS, unknown_message,
+                                   validate)
 from marine_dp.recording.replay import stamp_to_ns  # noqa: F401 - ros_io.stamp_to_ns
+from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
+    DISTURBANCE_TOPIC, InputError, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns,
+    WRENCH_TOPIC)
 
 #: Reliable, deep enough that a burst is never dropped by the history.
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
+#: The simulator's end-of-run message: kept for late joiners, reliable.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+
+#: std_msgs/Empty from vessel_sim when its run reached ``duration``.
+SIMULATION_DONE_TOPIC = 'simulation_done'
+
 #: How far a quaternion's norm may be from 1 before the message is refused.
 QUATERNION_TOLERANCE = 1e-3
-
-# Topic names, relative so that a namespace or a remap moves them.
-ODOM_TOPIC = 'odom'
-REFERENCE_TOPIC = 'reference'
-WRENCH_TOPIC = 'wrench'
-DISTURBANCE_TOPIC = 'disturbance'
-
-
-class InputError(ValueError):
-    """A message that must be dropped; ``reason`` is a short key for the counters."""
-
-    def __init__(self, reason, detail):
-        super().__init__(f'{reason}: {detail}')
-        self.reason = reason
 
 
 # --- time --------------------------------------------------------------------------------
@@ -70,11 +71,6 @@ def ns_to_stamp(ns):
 def set_stamp(stamp, ns):
     """Write integer nanoseconds into an existing builtin_interfaces/Time."""
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
-
-
-def seconds_to_ns(seconds):
-    """Round seconds to integer nanoseconds."""
-    return int(round(seconds * 1e9))
 
 
 # --- frames ------------------------------------------------------------------------------
@@ -253,57 +249,36 @@ def tau_from_wrench(msg, frames):
 
 # --- input bookkeeping -------------------------------------------------------------------
 
-class InputMonitor:
-    """Checks the stamps of one input topic and counts what was dropped, by reason."""
+def drop_warner(node):
+    """Return ``warn(text)`` for a runtime's InputCounters: the node's logger, throttled."""
+    return lambda text: node.get_logger().warning(text, throttle_duration_sec=1.0)
 
-    def __init__(self, node, topic):
-        self.node = node
-        self.topic = topic
-        self.dropped = {}
-        self.received = 0
-        self.last_stamp_ns = None
 
-    def drop(self, reason, detail):
-        """Count a dropped message and log it, throttled."""
-        self.dropped[reason] = self.dropped.get(reason, 0) + 1
-        self.node.get_logger().warning(f'{self.topic}: dropped a message ({reason}: {detail})',
-                                       throttle_duration_sec=1.0)
+_LEVELS = {safety.OK: DiagnosticStatus.OK, safety.WARN: DiagnosticStatus.WARN,
+           safety.ERROR: DiagnosticStatus.ERROR}
 
-    def decode(self, convert, msg, frames):
-        """Return ``convert(msg, frames)``, or None once a bad message is dropped and counted."""
-        try:
-            return convert(msg, frames)
-        except InputError as exc:
-            self.drop(exc.reason, str(exc))
-            return None
 
-    def accept_stamp(self, stamp_ns, allow_equal=False):
-        """Return True if the stamp does not go backwards; else count a drop."""
-        last = self.last_stamp_ns
-        if last is not None and (stamp_ns < last or (stamp_ns == last and not allow_equal)):
-            self.drop('stamp_backwards', f'stamp {stamp_ns} ns after {last} ns')
-            return False
-        self.last_stamp_ns = stamp_ns
-        self.received += 1
-        return True
-
-    def total_dropped(self):
-        """Return the number of dropped messages."""
-        return sum(self.dropped.values())
-
-    def key_values(self):
-        """Return diagnostics entries of this input."""
-        out = [KeyValue(key=f'{self.topic} received', value=str(self.received))]
-        for reason, n in sorted(self.dropped.items()):
-            out.append(KeyValue(key=f'{self.topic} dropped ({reason})', value=str(n)))
-        return out
+def log_event(node, level, message, throttle=1.0):
+    """Log a runtime's ``('log', level, message)`` event at its severity, throttled."""
+    logger = node.get_logger()
+    if level == safety.ERROR:  # (one call site per severity, as rclpy wants)
+        logger.error(message, throttle_duration_sec=throttle)
+    elif level == safety.WARN:
+        logger.warning(message, throttle_duration_sec=throttle)
+    else:
+        logger.info(message)
 
 
 def diagnostic_array(node, stamp_ns, level, message, values):
-    """Build a DiagnosticArray with one status named after the node."""
-    status = DiagnosticStatus(level=level, name=f'marine_dp: {node.get_name()}',
+    """
+    Build a DiagnosticArray with one status named after the node.
+
+    ``level`` is one of :mod:`marine_dp.core.safety`'s; ``values`` are ``(key, value)``
+    string pairs.
+    """
+    status = DiagnosticStatus(level=_LEVELS[level], name=f'marine_dp: {node.get_name()}',
                               message=message, hardware_id=node.get_fully_qualified_name())
-    status.values = list(values)
+    status.values = [KeyValue(key=k, value=v) for k, v in values]
     arr = DiagnosticArray()
     arr.header.stamp = ns_to_stamp(stamp_ns)
     arr.status = [status]
@@ -316,7 +291,7 @@ def descriptor(p):
     """Return the ParameterDescriptor of a schema Param."""
     d = ParameterDescriptor(description=p.description, read_only=p.read_only,
                             dynamic_typing=True)
-    notes = []
+    notes = ['required'] if p.required else []
     if p.lengths:
         notes.append('entries: ' + ' or '.join(str(n) for n in p.lengths))
     if p.positive:
@@ -338,21 +313,48 @@ def descriptor(p):
     return d
 
 
+#: Parameters that rclpy itself gives every node (not the schema's).
+RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
 def declare_schema(node, schema):
     """
     Declare every parameter of ``SCHEMAS[schema]`` on ``node``; return them validated.
 
+    With no parameter of the schema given at all (``ros2 run marine_dp dp_controller``
+    alone), the values are the installed config/paper.yaml's section for ``schema``, and
+    the node's first log line says so.  Otherwise a required parameter that is not
+    given, or an override that names no parameter of the node (a typo such as
+    ``-p harmonic:=3``), stops the node naming it.
+
     Raises
     ------
     ConfigError
-        If a value given at start (a params file, ``-p``, parameter_overrides) is bad.
+        If a value given at start (a params file, ``-p``, parameter_overrides) is bad,
+        names no parameter, or a required one is missing.
 
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    entries = SCHEMAS[schema]
+    names = {p.name for p in entries}
+    given = set(getattr(node, '_parameter_overrides', {}))
+    unknown = sorted(n for n in given - names - set(RCLPY_PARAMETERS)
+                     if not n.startswith('qos_overrides.'))
+    if unknown:
+        raise ConfigError(unknown[0], f'not a parameter of {node.get_name()}: '
+                                      + unknown_message(unknown[0], names))
+    fallback = {}
+    if not given & names and any(p.required for p in entries):
+        fallback = paper_section(schema)
+        node.get_logger().info(f'no parameters given: using {default_config()} (the '
+                               "paper's Section 5); pass --params-file for your vessel")
     values = {}
-    for p in SCHEMAS[schema]:
+    for p in entries:
+        default = fallback.get(p.name, p.default)
+        if isinstance(default, list) and p.kind == 'double_array':
+            default = [float(v) for v in default]
         try:
-            values[p.name] = node.declare_parameter(p.name, p.default, descriptor(p)).value
+            values[p.name] = node.declare_parameter(p.name, default, descriptor(p)).value
         except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
             raise ConfigError(p.name, f'refused by rclpy ({exc})') from None
     return validate(schema, values)
@@ -400,39 +402,112 @@ class ParameterGuard:
         self._apply(merged, built)
 
 
-def run_node(node_class, args=None, start_errors=(), stop_errors=(), close=None):
-    """
-    Run one node the Jazzy way; return the process exit code.
+class Finished:
+    """A node's "my work is done": ``run_node`` then ends the process with code 0."""
 
-    A bad parameter at start (ConfigError, or one of ``start_errors``) stops the node
-    with the reason and exit code 2; one of ``stop_errors`` raised while spinning stops
-    it with the reason and exit code 1.  ``close(node)`` runs before the node is
-    destroyed, whatever ended it (the recorder closes its bag there).
+    def __init__(self):
+        self._set = False
+
+    def set(self):
+        """Mark the node's work as done (``run_node`` checks after every callback)."""
+        self._set = True
+
+    def is_set(self):
+        """Return True once set."""
+        return self._set
+
+
+def exit_on_simulation_done(node):
+    """Subscribe ``node`` to ``simulation_done`` if its ``exit_on_simulation_done`` is on."""
+    if not node.params['exit_on_simulation_done']:
+        return
+
+    def on_done(_msg):
+        node.get_logger().info('the simulator says its run is done: exiting')
+        node.finished.set()
+    node.create_subscription(Empty, SIMULATION_DONE_TOPIC, on_done, LATCHED_QOS)
+
+
+#: True while run_node has rclpy initialised (its signal handlers then end the spin).
+RCLPY_RUNNING = False
+
+
+def _ignore_signals():
+    """Ignore SIGINT and SIGTERM from here on: a second signal must not cut the cleanup."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):  # not the main thread
+            pass
+
+
+def run_nodes(name, build, args=None, spin=None, make_executor=None, start_errors=(),
+              stop_errors=(), close=None):
     """
+    Run nodes the Jazzy way; return the process exit code.
+
+    ``build()`` makes the nodes (after ``rclpy.init(args=args)``); ``spin(executor,
+    nodes)`` runs them (default: until every node's ``finished`` is set, if any has one,
+    or the context goes down); ``make_executor()`` gives the executor (default: a
+    SingleThreadedExecutor).  A bad parameter at start (ConfigError, or one of
+    ``start_errors``) stops with the reason and exit code 2; one of ``stop_errors``
+    raised while spinning stops with the reason and exit code 1.  ``close(node)`` runs
+    for each node before it is destroyed, whatever ended the run (the recorder closes its
+    bag there).  SIGINT and SIGTERM at any moment end with code 0: rclpy's handlers shut
+    the context down, and whatever that interrupts (a wait, a publish inside a callback)
+    ends the spin quietly; once the context is down, no error of rclpy's is the nodes'.
+    """
+    global RCLPY_RUNNING
     import rclpy
-    rclpy.init(args=args)
-    node = None
+    from rclpy.executors import SingleThreadedExecutor
+    context = None
+    nodes = []
     code = 0
     try:
+        rclpy.init(args=args)
+        RCLPY_RUNNING = True
+        context = rclpy.get_default_context()
         try:
-            node = node_class()
+            nodes = list(build())
         except (ConfigError, *start_errors) as exc:
-            print(f'[{node_class.NAME}] refusing to start: {exc}', flush=True)
+            print(f'[{name}] refusing to start: {exc}', flush=True)
             return 2
-        rclpy.spin(node)
+        executor = make_executor() if make_executor else SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        if spin is not None:
+            spin(executor, nodes)
+        else:
+            flags = [f for f in (getattr(n, 'finished', None) for n in nodes) if f is not None]
+            while context.ok() and not (flags and all(f.is_set() for f in flags)):
+                executor.spin_once()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except stop_errors as exc:
-        print(f'[{node_class.NAME}] stopped: {exc}', flush=True)
+        print(f'[{name}] stopped: {exc}', flush=True)
         code = 1
+    except Exception:  # noqa: B902 - only while shutting down, see the docstring
+        if context is None or context.ok():
+            raise
     finally:
-        if node is not None:
+        _ignore_signals()
+        RCLPY_RUNNING = False
+        for node in nodes:
             if close is not None:
                 try:
                     close(node)
                 except stop_errors as exc:
-                    print(f'[{node_class.NAME}] could not close: {exc}', flush=True)
+                    print(f'[{name}] could not close: {exc}', flush=True)
                     code = 1
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: B902 - a node half torn down by the shutdown
+                if context is not None and context.ok():
+                    raise
         rclpy.try_shutdown()
     return code
+
+
+def run_node(node_class, args=None, **kwargs):
+    """Run one node of ``node_class`` with :func:`run_nodes`; return the exit code."""
+    return run_nodes(node_class.NAME, lambda: [node_class()], args, **kwargs)

@@ -13,12 +13,14 @@
 # limitations under the License.
 
 """
-The ``player`` executable: publish a bag's messages with their recorded timing.
+The ``marine_dp_player`` executable: publish a bag's messages with their recorded timing.
 
-``player BAG [--rate R] [--start-offset S] [--loop] [--topics T ...] [--remap A:=B ...]
-[--clock [HZ]] [--lockstep TRIGGER:ANSWER]`` -- as ``ros2 bag play``: messages keep
-their log-time spacing divided by the rate; ``--clock`` publishes ``/clock`` from the
-bag's time so that nodes with ``use_sim_time`` follow it.
+``marine_dp_player BAG [--rate R] [--start-offset S] [--loop] [--topics T ...]
+[--clock [HZ]] [--lockstep TRIGGER:ANSWER] [--ros-args -r FROM:=TO ...]`` -- as
+``ros2 bag play``: messages keep their log-time spacing divided by the rate; ``--clock``
+publishes ``/clock`` from the bag's time so that nodes with ``use_sim_time`` follow it.
+Topics go out under their recorded names; ROS remapping (``--ros-args -r /odom:=/odom2``)
+moves them, as for any node.
 
 ``--lockstep odom:wrench`` replays as fast as the system under test answers, step by
 step, a step defined by header stamps (:mod:`marine_dp.recording.replay`: the ``odom``
@@ -71,16 +73,16 @@ class PlayerNode(Node):
     NAME = 'player'
 
     def __init__(self, bag_path, rate=1.0, start_offset=0.0, loop=False, topics=None,
-                 remap=None, clock_hz=0.0, lockstep=None, **kwargs):
+                 clock_hz=0.0, lockstep=None, **kwargs):
         super().__init__(self.NAME, **kwargs)
         if not rate > 0:
             raise BagError(bag_path, f'--rate must be positive, got {rate}')
         self.bag = open_bag(bag_path)
         self.rate, self.start_offset, self.loop = rate, start_offset, loop
         self.clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
-        remap = dict(remap or {})
+        # Bag names: expanded (namespace), not remapped (remapping moves the publishers).
         selected = list(self.bag.topics) if not topics else [
-            self.resolve_topic_name(t) for t in topics]
+            self.resolve_topic_name(t, only_expand=True) for t in topics]
         missing = [t for t in selected if t not in self.bag.topics]
         if missing:
             raise BagError(bag_path, f'has no topic {missing[0]} (it has '
@@ -91,16 +93,16 @@ class PlayerNode(Node):
                   for t in info.get('topics_with_message_count', [])}
         self.publishers_by_topic = {}
         for topic in selected:
-            out = remap.get(topic, topic)
+            # Under the bag's name: ROS remapping (--ros-args -r FROM:=TO) moves it.
             self.publishers_by_topic[topic] = self.create_publisher(
-                message_class(self.bag.topics[topic]), out, _qos(offers.get(topic)))
+                message_class(self.bag.topics[topic]), topic, _qos(offers.get(topic)))
         self.clock_pub = (self.create_publisher(ClockMsg, '/clock', 10)
                           if self.clock_period_ns else None)
         self.lockstep = None
         self.answered = set()  # header stamps of the answers heard
         if lockstep:
             trigger, answer = lockstep
-            trigger = self.resolve_topic_name(trigger)
+            trigger = self.resolve_topic_name(trigger, only_expand=True)
             if trigger not in selected:
                 raise BagError(bag_path, f'lockstep trigger {trigger} is not played')
             schemas = {ch.topic: self.bag.schemas[ch.schema_id].data.decode()
@@ -220,57 +222,36 @@ def parse_args(argv):
     parser.add_argument('--start-offset', type=float, default=0.0, help='seconds to skip')
     parser.add_argument('--loop', action='store_true')
     parser.add_argument('--topics', nargs='*', default=None)
-    parser.add_argument('--remap', nargs='*', default=[], help='FROM:=TO pairs')
     parser.add_argument('--clock', type=float, nargs='?', const=100.0, default=0.0,
                         help='publish /clock from bag time at this rate (Hz; default 100)')
     parser.add_argument('--lockstep', default=None, help='TRIGGER:ANSWER, e.g. odom:wrench')
     parser.add_argument('--wait-for-subscribers', type=float, default=2.0,
                         help='seconds to wait for subscribers before playing')
     args = parser.parse_args(argv)
-    remap = {}
-    for pair in args.remap:
-        if ':=' not in pair:
-            parser.error(f'--remap {pair!r}: expected FROM:=TO')
-        a, b = pair.split(':=', 1)
-        remap[a if a.startswith('/') else '/' + a] = b
     lockstep = None
     if args.lockstep:
         if ':' not in args.lockstep:
             parser.error('--lockstep: expected TRIGGER:ANSWER')
         lockstep = tuple(args.lockstep.split(':', 1))
-    return args, remap, lockstep
+    return args, lockstep
 
 
 def main(args=None):
     """Play a bag; exit 2 with the reason if it is not a playable bag."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     argv = sys.argv if args is None else args
-    cli, remap, lockstep = parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = None
-    try:
-        try:
-            node = PlayerNode(cli.bag, cli.rate, cli.start_offset, cli.loop, cli.topics, remap,
-                              cli.clock, lockstep)
-        except BagError as exc:
-            print(f'[player] {exc}', flush=True)
-            return 2
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        node.wait_for_subscribers(lambda t: ex.spin_once(timeout_sec=t), cli.wait_for_subscribers)
-        n = node.play(lambda t: ex.spin_once(timeout_sec=t))
+    cli, lockstep = parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+
+    def spin(executor, nodes):
+        player = nodes[0]
+        player.wait_for_subscribers(lambda t: executor.spin_once(timeout_sec=t),
+                                    cli.wait_for_subscribers)
+        n = player.play(lambda t: executor.spin_once(timeout_sec=t))
         print(f'[player] published {n} messages', flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BagError as exc:
-        print(f'[player] {exc}', flush=True)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return ros_io.run_nodes(
+        'player', lambda: [PlayerNode(cli.bag, cli.rate, cli.start_offset, cli.loop,
+                                      cli.topics, cli.clock, lockstep)],
+        argv, spin=spin, start_errors=(BagError,), stop_errors=(BagError,))
 
 
 if __name__ == '__main__':

@@ -47,6 +47,7 @@ PACKAGE_TOPICS = {
     'dp_controller/fourier_weights': 'std_msgs/msg/Float64MultiArray',
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    ros_io.SIMULATION_DONE_TOPIC: 'std_msgs/msg/Empty',
 }
 
 
@@ -154,8 +155,11 @@ class RecorderNode(Node):
         """Close the bag (metadata record, summary, metadata.yaml)."""
         if not self.writer.closed:
             self.writer.close()
-            self.get_logger().info(f'closed {self.bag_path}: {self.writer.message_count()} '
-                                   'messages')
+            text = f'closed {self.bag_path}: {self.writer.message_count()} messages'
+            if self.context.ok():
+                self.get_logger().info(text)
+            else:  # after a signal: rosout is gone with the context
+                print(f'[{self.get_name()}] {text}', flush=True)
 
 
 def main(args=None):

@@ -16,176 +16,84 @@
 The ``vessel_sim`` node: the 3-DOF model integrated with RK4, the wrench held.
 
 Publishes ``odom`` (nav_msgs/Odometry), ``disturbance`` (the true d(t) it applies,
-geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps) and, in lockstep,
-``/clock``; subscribes to ``wrench``.
+geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps), ``/clock`` (with
+``publish_clock``, the default: the lockstep trajectory answers it) and ``/diagnostics``;
+subscribes to ``wrench``.  The protocol (lockstep answers and resends, the realtime tick on
+the steady wall clock, the start gate, the real-time factor and late wrenches) is
+:class:`~marine_dp.runtime.simulator.SimulatorRuntime`, ROS-free; this node only wires it.
 
-* realtime: a timer advances the plant by ``step_period`` and publishes; the last wrench
-  is held (zero-order hold) until a new one arrives.  With ``publish_clock`` (the
-  default) the simulator is the clock, as in lockstep: the timer runs on the steady wall
-  clock, the state of step k is stamped ``k * step_period`` and ``/clock`` carries that
-  time, so every node run with ``use_sim_time:=true`` shares one time base whatever
-  its start (a process started 58 ms later no longer sees a reference 58 ms off).
-  The first state waits (up to 5 s) for its wrench, so the run starts as in lockstep;
-  later steps whose wrench does not answer the previous state (it came late) are counted
-  in ``/diagnostics``, with the achieved real-time factor.  Without ``publish_clock`` the
-  timer and the stamps are the node clock's.
-* lockstep: the node is the clock.  It publishes the state of step k stamped
-  ``t_k = k * step_period`` and advances to step k+1 only when the wrench stamped
-  ``t_k`` has arrived.  If none comes within ``lockstep_resend_timeout`` wall seconds
-  it sends the same state again (liveness only: a repeat is identical).
+When the run reaches ``duration`` the node says so on ``simulation_done``
+(std_msgs/Empty, reliable, transient local) and, with ``exit_when_done`` (the default),
+exits with code 0, as ``ros2 bag play`` does at the end of a bag.
 """
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-import numpy as np
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Empty
 
-from marine_dp.ros import io as ros_io
+from marine_dp.core import safety
 from marine_dp.core.errors import ConfigError
-from marine_dp.core.model import vessel_from_params, VesselSimulator
-
-
-def build_simulator(p):
-    """Build the VesselSimulator of validated ``vessel_sim`` parameters."""
-    params, eta0, nu0, disturbance = vessel_from_params(p)
-    return VesselSimulator(params, eta0, nu0, disturbance, p['integration_step'])
+from marine_dp.ros import io as ros_io
+from marine_dp.runtime.simulator import SimulatorRuntime
 
 
 class VesselSimNode(Node):
     """Simulate the vessel and publish its state; see the module docstring."""
 
     NAME = 'vessel_sim'
-    FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
-    START_SETTLE = 0.25         # wall s the loop stays connected before the first state
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
         self.params = ros_io.declare_schema(self, 'vessel_sim')
         p = self.params
+        if p['publish_clock'] and self.get_parameter('use_sim_time').value:
+            raise ConfigError('use_sim_time', 'must be false: vessel_sim publishes /clock '
+                                              '(publish_clock) and is the clock')
+        self.runtime = SimulatorRuntime(p, ros_io.drop_warner(self))
         self.frames = ros_io.Frames(p)
-        self.sim = build_simulator(p)
-        self.period_ns = ros_io.seconds_to_ns(p['step_period'])
-        if self.period_ns <= 0:
-            raise ConfigError('step_period', 'rounds to zero nanoseconds')
-        self.lockstep = p['time_mode'] == 'lockstep'
-        self.end_ns = ros_io.seconds_to_ns(p['duration']) if p['duration'] > 0 else None
-        self.tau = np.zeros(3)
-        self.k = 0
-        self.done = False
-        self.wall_started_ns = self.wall_done_ns = None  # for rate figures
         self.start_allowed = True  # an in-process bringup may hold the start (recorder)
-        self.wrench_monitor = ros_io.InputMonitor(self, ros_io.WRENCH_TOPIC)
-        self.last_wrench_ns = None
+        self.finished = ros_io.Finished()
         self.odom_pub = self.create_publisher(Odometry, ros_io.ODOM_TOPIC, ros_io.STREAM_QOS)
         self.dist_pub = self.create_publisher(WrenchStamped, ros_io.DISTURBANCE_TOPIC,
                                               ros_io.STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.sim_clock = self.lockstep or p['publish_clock']
-        if p['publish_clock'] and self.get_parameter('use_sim_time').value:
-            raise ConfigError('use_sim_time', 'must be false: vessel_sim publishes /clock '
-                                              '(publish_clock) and is the clock')
+        self.done_pub = self.create_publisher(Empty, ros_io.SIMULATION_DONE_TOPIC,
+                                              ros_io.LATCHED_QOS)
         self.clock_pub = None
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
-        self.late_wrenches = 0      # realtime: steps integrated without the answer to the last
-        self._connected_since = None  # wall ns since when the start gate has held
         # Outgoing messages are filled again each step (publish copies them).
         self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
                                  ros_io.STREAM_QOS)
-        self.diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        if self.lockstep:
-            self.started = False
-            self.sent_wall_ns = None
-            self.create_timer(0.01, self.lockstep_watchdog, clock=self._wall)
+        if self.runtime.lockstep:
+            self.create_timer(0.01, self.on_tick, clock=self._wall)
         else:
-            self.started = False
-            self.create_timer(p['step_period'], self.realtime_tick,
-                              clock=self._wall if self.sim_clock else None)
+            self.create_timer(p['step_period'], self.on_tick,
+                              clock=self._wall if self.runtime.sim_clock else None)
 
-    # --- state out ---------------------------------------------------------------------
+    # The runtime's parts that tests and tools read.
+    sim = property(lambda self: self.runtime.sim)
+    k = property(lambda self: self.runtime.k)
+    done = property(lambda self: self.runtime.done)
+    late_wrenches = property(lambda self: self.runtime.late_wrenches)
+    wrench_monitor = property(lambda self: self.runtime.wrench)
 
-    def stamp_ns(self):
-        """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
-        if self.sim_clock:
-            return self.k * self.period_ns
-        return self.get_clock().now().nanoseconds
+    def wall_ns(self):
+        """Return the steady wall clock in integer nanoseconds."""
+        return self._wall.now().nanoseconds
 
-    def publish_state(self, stamp_ns):
-        """Publish /clock (lockstep), the disturbance and the odometry of the current step."""
-        if self.clock_pub is not None:
-            ros_io.set_stamp(self._clock_out.clock, stamp_ns)
-            self.clock_pub.publish(self._clock_out)
-        if self.k % self.params['disturbance_decimation'] == 0:
-            d = self.sim.disturbance(self.sim.t)
-            self.dist_pub.publish(ros_io.wrench_msg(d, stamp_ns, self.frames.body,
-                                                    self.frames.convention, self._dist_out))
-        self.odom_pub.publish(ros_io.odometry_msg(self.sim.eta, self.sim.nu, stamp_ns,
-                                                  self.frames, self._odom_out))
-        if self.k % self.diag_every == 0:
-            self.publish_diagnostics(stamp_ns)
-
-    def publish_diagnostics(self, stamp_ns):
-        """Publish the node's status on /diagnostics."""
-        level, message = DiagnosticStatus.OK, 'simulating'
-        if self.wrench_monitor.total_dropped():
-            level, message = DiagnosticStatus.WARN, 'dropped wrench messages'
-        values = self.wrench_monitor.key_values() + [
-            ros_io.KeyValue(key='sim time (s)', value=f'{self.sim.t:.6f}'),
-            ros_io.KeyValue(key='steps', value=str(self.k))]
-        if not self.lockstep and self.wall_started_ns is not None:
-            wall = (self._wall.now().nanoseconds - self.wall_started_ns) * 1e-9
-            rtf = self.sim.t / wall if wall > 0 else 1.0
-            values += [ros_io.KeyValue(key='real-time factor', value=f'{rtf:.3f}'),
-                       ros_io.KeyValue(key='late wrenches', value=str(self.late_wrenches))]
-        self.diag_pub.publish(ros_io.diagnostic_array(self, stamp_ns, level, message, values))
-
-    # --- wrench in ---------------------------------------------------------------------
-
-    def on_wrench(self, msg):
-        """Take a wrench command; in lockstep, the answer that advances the simulation."""
-        stamp = ros_io.stamp_to_ns(msg.header.stamp)
-        tau = self.wrench_monitor.decode(ros_io.tau_from_wrench, msg, self.frames)
-        if tau is None:
-            return
-        if self.lockstep:
-            if not self.started or self.done or stamp != self.stamp_ns():
-                return  # an answer to a step already taken (after a resend): ignore
-            self.wrench_monitor.accept_stamp(stamp)
-            self.tau = tau
-            self.advance()
-            return
-        if self.wrench_monitor.accept_stamp(stamp, allow_equal=True):
-            self.tau = tau
-            self.last_wrench_ns = stamp
-
-    def advance(self):
-        """Integrate one step with the held wrench and publish the new state."""
-        self.sim.t = self.k * self.sim_period()
-        self.sim.advance(self.tau, self.sim_period())
-        self.k += 1
-        stamp = self.stamp_ns()
-        if self.end_ns is not None and stamp >= self.end_ns:
-            self.done = True
-            self.wall_done_ns = self._wall.now().nanoseconds
-            self.get_logger().info(f'simulated {self.params["duration"]} s: done')
-            return
-        self.publish_state(stamp)
-        self.sent_wall_ns = self._wall.now().nanoseconds
-
-    def sim_period(self):
-        """Return the simulated seconds per step."""
-        return self.params['step_period']
-
-    # --- drivers -----------------------------------------------------------------------
+    # --- wiring ------------------------------------------------------------------------
 
     def loop_connected(self):
         """
-        Return True once the loop is connected and has stayed so for START_SETTLE s.
+        Return True if the ROS graph has the loop connected (the runtime adds the settle).
 
         Connected: ``odom`` has ``wait_for_subscribers`` subscribers, ``wrench`` a
         publisher, and, while a trajectory publishes ``reference``, that topic has as many
@@ -194,75 +102,62 @@ class VesselSimNode(Node):
         longer than it can see: a recorder then has the first reference too.
         """
         n = self.params['wait_for_subscribers']
-        now = self._wall.now().nanoseconds
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
-        if not (self.start_allowed and self.odom_pub.get_subscription_count() >= n
+        return (self.start_allowed and self.odom_pub.get_subscription_count() >= n
                 and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
-                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0):
-            self._connected_since = None
-            return False
-        if self._connected_since is None:
-            self._connected_since = now
-        return now - self._connected_since >= self.START_SETTLE * 1e9
+                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0)
 
-    def lockstep_watchdog(self):
-        """Start when the loop is connected; resend the current state if no answer came."""
-        if self.done:
+    def on_tick(self):
+        """Run the runtime's lockstep watchdog or realtime step (the timer)."""
+        rt = self.runtime
+        if rt.done:
             return
-        now = self._wall.now().nanoseconds
-        if not self.started:
-            if not self.loop_connected():
-                return
-            self.started = True
-            self.wall_started_ns = now
-            self.publish_state(self.stamp_ns())
-            self.sent_wall_ns = now
-            return
-        timeout = ros_io.seconds_to_ns(self.params['lockstep_resend_timeout'])
-        if now - self.sent_wall_ns > timeout:
-            self.get_logger().warning(f'no wrench for step {self.k} within the resend '
-                                      'timeout: sending the state again',
-                                      throttle_duration_sec=5.0)
-            self.publish_state(self.stamp_ns())
-            self.sent_wall_ns = now
+        connected = rt.started or self.loop_connected()
+        clock_now = None if rt.sim_clock else self.get_clock().now().nanoseconds
+        self.emit(rt.tick(self.wall_ns(), connected, clock_now))
 
-    def realtime_tick(self):
-        """Advance one step_period of simulated time and publish (realtime mode)."""
-        if self.done:
-            return
-        if self.sim_clock and not self.started:
-            if not self.loop_connected():
-                return
-            self.started = True  # the initial state, stamped 0
-            self.wall_started_ns = self._clock_sent_ns = self._wall.now().nanoseconds
-            self.publish_state(self.stamp_ns())
-            return
-        if self.sim_clock and self.k == 0 and self.last_wrench_ns != 0:
-            now = self._wall.now().nanoseconds
-            waited = (now - self.wall_started_ns) * 1e-9
-            if waited < self.FIRST_ANSWER_TIMEOUT:
-                # The first step waits for its answer, as every step in lockstep.  /clock(0)
-                # goes out again every 0.1 s for a node matched after the first one (the
-                # trajectory answers it); odometry is not repeated (a repeat is refused).
-                if self.clock_pub is not None and now - self._clock_sent_ns > 100_000_000:
-                    self.clock_pub.publish(self._clock_out)
-                    self._clock_sent_ns = now
-                return
-            self.get_logger().warning(f'no wrench for the first state within {waited:.1f} s: '
-                                      'starting with zero wrench')
-        if self.sim_clock and self.k == 0:
-            self.wall_started_ns = self._wall.now().nanoseconds
-        if self.sim_clock:
-            if self.last_wrench_ns != self.stamp_ns():
-                self.late_wrenches += 1
-            self.sim.t = self.k * self.sim_period()
-        self.sim.advance(self.tau, self.sim_period())
-        self.k += 1
-        if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
-            self.done = True
-            self.get_logger().info(f'simulated {self.params["duration"]} s: done')
-            return
-        self.publish_state(self.stamp_ns())
+    def on_wrench(self, msg):
+        """Decode a wrench command and hand it to the runtime."""
+        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
+        if tau is not None:
+            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
+                                             self.wall_ns()))
+
+    def emit(self, events):
+        """Publish the runtime's events."""
+        for event in events:
+            kind = event[0]
+            if kind == 'odom':
+                self.odom_pub.publish(ros_io.odometry_msg(event[2], event[3], event[1],
+                                                          self.frames, self._odom_out))
+            elif kind == 'clock':
+                ros_io.set_stamp(self._clock_out.clock, event[1])
+                self.clock_pub.publish(self._clock_out)
+            elif kind == 'disturbance':
+                self.dist_pub.publish(ros_io.wrench_msg(event[2], event[1], self.frames.body,
+                                                        self.frames.convention, self._dist_out))
+            elif kind == 'diagnostics':
+                self.publish_diagnostics(event[1])
+            elif kind == 'done':
+                self.on_done(event[1])
+            else:
+                ros_io.log_event(self, event[1], event[2], throttle=5.0)
+
+    def on_done(self, message):
+        """Say the run is over; end the process if ``exit_when_done``."""
+        self.get_logger().info(message)
+        self.done_pub.publish(Empty())
+        if self.params['exit_when_done']:
+            # Reliable: the subscribers (the other nodes, a recorder) have it before we go.
+            self.done_pub.wait_for_all_acked(Duration(seconds=2.0))
+            self.finished.set()
+
+    def publish_diagnostics(self, stamp_ns):
+        """Publish the runtime's status on /diagnostics (and a WARN to the log)."""
+        level, message, values = self.runtime.diagnostics(self.wall_ns())
+        if level == safety.WARN:
+            ros_io.log_event(self, level, message, throttle=5.0)
+        self.diag_pub.publish(ros_io.diagnostic_array(self, stamp_ns, level, message, values))
 
 
 def main(args=None):

@@ -1,0 +1,85 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The nodes' console entry points: SIGINT and SIGTERM end a node with code 0 from the start.
+
+A node's module imports rclpy, numpy and scipy, which takes a few tenths of a second, and
+until ``rclpy.init`` installs its handlers Python's defaults would end the process with a
+KeyboardInterrupt traceback (SIGINT) or the signal's exit status (SIGTERM).  This module
+has no heavy imports; its handlers are in place before the node's module is imported, turn
+a signal before ``rclpy.init`` into a quiet exit 0, and leave the rest to rclpy (which shuts
+the context down; :func:`marine_dp.ros.io.run_node` then ends quietly).  Only the first
+milliseconds of the interpreter's own start, before any of the package runs, are not
+covered.
+
+``python -m marine_dp.ros.entry NODE [--ros-args ...]`` runs NODE the same way.
+"""
+
+import importlib
+import signal
+import sys
+
+NODES = {
+    'vessel_sim': 'marine_dp.ros.vessel_sim_node',
+    'trajectory': 'marine_dp.ros.trajectory_node',
+    'dp_controller': 'marine_dp.ros.dp_controller_node',
+    'marine_dp_recorder': 'marine_dp.ros.recorder_node',
+}
+
+
+def _on_signal(signum, frame):
+    io = sys.modules.get('marine_dp.ros.io')
+    if io is None or not io.RCLPY_RUNNING:
+        raise KeyboardInterrupt  # before rclpy.init: end quietly (see run)
+
+
+def _install():
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_signal)
+
+
+def run(name, args=None):
+    """Import and run the node ``name``; return its exit code (0 on an early signal)."""
+    _install()
+    try:
+        return importlib.import_module(NODES[name]).main(args)
+    except KeyboardInterrupt:
+        return 0
+
+
+def vessel_sim():
+    """Run ``vessel_sim``."""
+    return run('vessel_sim')
+
+
+def trajectory():
+    """Run ``trajectory``."""
+    return run('trajectory')
+
+
+def dp_controller():
+    """Run ``dp_controller``."""
+    return run('dp_controller')
+
+
+def recorder():
+    """Run the recorder."""
+    return run('marine_dp_recorder')
+
+
+_install()  # at import: before anything heavy
+
+if __name__ == '__main__':
+    sys.exit(run(sys.argv.pop(1)) if len(sys.argv) > 1 and sys.argv[1] in NODES else 2)

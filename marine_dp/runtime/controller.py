@@ -1,0 +1,247 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``dp_controller`` protocol: which odometry to answer, with which reference, when.
+
+* lockstep: each odometry stamp is answered with one wrench of the same stamp, once
+  the reference of that stamp has arrived (or at once with ``require_reference`` off:
+  the first pose held).  A repeated odometry stamp (the simulator's resend) gets the
+  same wrench again, not a second controller step.
+* realtime, ``realtime_trigger: odometry``: the law runs on each fresh odometry, with the
+  reference of its stamp (or the latest before it, extrapolated to it), and the wrench
+  carries the odometry's stamp.  It waits up to ``input_timeout`` for the first reference
+  (then answers the odometry that waited); with none by then it holds the first pose
+  (station keeping) with a WARN status.  ``realtime_trigger: timer`` runs it on the
+  node's timer at ``control_period`` instead.
+* realtime watchdog: odometry or a reference older than ``input_timeout`` on the node
+  clock is lost: a zero wrench and an ERROR status until it returns.
+
+Every step goes through the safety :class:`~marine_dp.core.safety.Supervisor`.
+"""
+
+import numpy as np
+
+from marine_dp.core import safety
+from marine_dp.core.reference import ReferenceBuffer, Setpoint
+from marine_dp.runtime.inputs import InputCounter, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns
+
+_HOUR_NS = 3600 * 10 ** 9
+
+
+class ControllerRuntime:
+    """
+    The controller's protocol around a :class:`~marine_dp.core.safety.Supervisor`.
+
+    Parameters
+    ----------
+    params : dict
+        Validated ``dp_controller`` parameters.
+    warn : callable, optional
+        ``warn(text)`` for every dropped input (see :class:`InputCounter`).
+
+    Every ``on_*`` method returns a list of events: ``('wrench', stamp_ns, tau)`` (tau:
+    body-frame FRD wrench, shape (3,)), ``('tuning', stamp_ns)`` (publish the last
+    step's z1, z2, d_hat, theta_hat and Fourier weights), ``('diagnostics', stamp_ns)``
+    and ``('log', level, message)``.
+
+    """
+
+    def __init__(self, params, warn=None):
+        self.params = params
+        self.supervisor = safety.make_supervisor(params)
+        self.lockstep = params['time_mode'] == 'lockstep'
+        self.odom = InputCounter(ODOM_TOPIC, warn)
+        self.ref = InputCounter(REFERENCE_TOPIC, warn)
+        self.steps = 0
+        self.first_pose = None
+        self.ever_referenced = False
+        self.latest_odom = None     # (stamp_ns, eta, nu)
+        self.first_odom_ns = None   # realtime: when the first odometry came (node clock)
+        self.pending_odom = None    # realtime: an odometry stamp waiting for the first reference
+        self.latest_ref_ns = None   # the newest reference's stamp (for the timeout)
+        self.realtime_refs = ReferenceBuffer()  # realtime: by stamp, the exact one if it came
+        self.pending_refs = {}      # lockstep: stamp_ns -> reference
+        self.last_answer = None     # lockstep: (stamp_ns, tau)
+        self.last_step_ns = None    # realtime: the stamp of the last step (for dt)
+        self.status = (safety.OK, 'starting')
+        self._worst = None          # the worst status since the last diagnostics report
+        self._reported_drops = 0
+        self._timeout_ns = seconds_to_ns(params['input_timeout'])
+        self._diag_ns = seconds_to_ns(params['diagnostics_period'])
+        self._next_diag_ns = 0
+
+    @property
+    def controller(self):
+        """Return the supervised AdaptiveController."""
+        return self.supervisor.controller
+
+    def use(self, built):
+        """Take the gains and limits of a Supervisor built from new parameters."""
+        c, new = self.controller, built.controller
+        c.gains = new.gains
+        c.normalisation, c.leakage = new.normalisation, new.leakage
+        c.e_modification = new.e_modification
+        self.supervisor.limits = self.supervisor.health.limits = built.limits
+        self._timeout_ns = seconds_to_ns(self.params['input_timeout'])
+
+    # --- inputs ------------------------------------------------------------------------
+
+    def on_odom(self, stamp, eta, nu, now):
+        """Take a decoded odometry (NED pose, FRD velocity) stamped ``stamp`` at ``now``."""
+        if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
+            return [('wrench', stamp, self.last_answer[1])]  # the simulator resent this step
+        if not self.odom.accept_stamp(stamp):
+            return []
+        if self.first_pose is None:
+            self.first_pose = eta.copy()
+        self.latest_odom = (stamp, eta, nu)
+        if self.lockstep:
+            return self._answer_lockstep()
+        if self.params['realtime_trigger'] != 'odometry':
+            return []
+        if self.first_odom_ns is None:
+            self.first_odom_ns = now
+        if self.ever_referenced or now - self.first_odom_ns > self._timeout_ns:
+            return self._realtime_step(now, stamp)
+        self.pending_odom = stamp  # answered when the first reference comes
+        return []
+
+    def on_reference(self, stamp, ref, now):
+        """Take a decoded reference ``(eta_d, eta_d_dot, eta_d_ddot)`` stamped ``stamp``."""
+        if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
+            return []  # the repeat of a step already answered
+        if not self.ref.accept_stamp(stamp):
+            return []
+        self.ever_referenced = True
+        self.latest_ref_ns = stamp
+        if self.lockstep:
+            self.pending_refs[stamp] = ref
+            return self._answer_lockstep()
+        self.realtime_refs.add(stamp, ref)
+        if self.pending_odom is None:
+            return []
+        pending, self.pending_odom = self.pending_odom, None
+        return self._realtime_step(now, pending)
+
+    def on_timer(self, now):
+        """Realtime timer: run a step (timer trigger), or only watch the inputs' age."""
+        if self.params['realtime_trigger'] == 'timer':
+            return self._realtime_step(now, now)
+        return self._lost(now) or []
+
+    def hold_reference(self):
+        """Return a reference that holds the first pose received."""
+        return Setpoint(self.first_pose)(0.0)
+
+    # --- lockstep ----------------------------------------------------------------------
+
+    def _answer_lockstep(self):
+        if self.latest_odom is None:
+            return []
+        stamp, eta, nu = self.latest_odom
+        if self.last_answer is not None and stamp <= self.last_answer[0]:
+            return []
+        if self.params['require_reference']:
+            ref = self.pending_refs.pop(stamp, None)
+            if ref is None:
+                return []
+            for old in [s for s in self.pending_refs if s < stamp]:
+                del self.pending_refs[old]
+        else:
+            ref = self.hold_reference()
+        self.status = (safety.OK, 'tracking')
+        events = self._control(stamp, eta, nu, ref, self.params['control_period'])
+        self.last_answer = (stamp, events[0][2])
+        if stamp >= self._next_diag_ns:
+            events.append(('diagnostics', stamp))
+            self._next_diag_ns = stamp + self._diag_ns
+        return events
+
+    # --- realtime ----------------------------------------------------------------------
+
+    def _lost(self, now):
+        """If an input is older than the timeout, return the zero-wrench events."""
+        timeout = self._timeout_ns
+        lost = []
+        if self.latest_odom is None or now - self.latest_odom[0] > timeout:
+            lost.append('odometry')
+        if self.ever_referenced and now - self.latest_ref_ns > timeout:
+            lost.append('reference')
+        if not lost:
+            return None
+        hint = ''
+        if self.latest_odom is not None and abs(now - self.latest_odom[0]) > _HOUR_NS:
+            hint = (f' (odometry stamped {abs(now - self.latest_odom[0]) * 1e-9:.3g} s away '
+                    "from this node's clock: with vessel_sim publishing /clock, run every "
+                    'node with use_sim_time:=true)')
+        self.status = (safety.ERROR, f'no {" or ".join(lost)} within '
+                                     f'{self.params["input_timeout"]} s: zero wrench' + hint)
+        self.last_step_ns = None
+        return [('wrench', now, np.zeros(3))]
+
+    def _realtime_step(self, now, stamp):
+        lost = self._lost(now)
+        if lost is not None:
+            return lost
+        _, eta, nu = self.latest_odom
+        if self.ever_referenced:
+            ref, _ = self.realtime_refs.at(stamp)
+            self.status = (safety.OK, 'tracking')
+        else:
+            ref = self.hold_reference()
+            self.status = (safety.WARN, 'no reference yet: holding the first pose')
+        period = self.params['control_period']
+        last = self.last_step_ns
+        dt = period if last is None else (stamp - last) * 1e-9
+        self.last_step_ns = stamp
+        return self._control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
+
+    # --- the step ----------------------------------------------------------------------
+
+    def _control(self, stamp, eta, nu, ref, dt):
+        sup = self.supervisor
+        tau = sup.step(dt, eta, nu, ref)
+        events = [('wrench', stamp, tau)]
+        if sup.level != safety.OK:
+            self.status = (sup.level, sup.message)
+            if self._worst is None or self.status[0] > self._worst[0]:
+                self._worst = self.status  # a one-sample ERROR still reaches /diagnostics
+            events.append(('log', sup.level, sup.message))
+        if self.steps % self.params['tuning_decimation'] == 0 and self.controller.last:
+            events.append(('tuning', stamp))
+        self.steps += 1
+        return events
+
+    def diagnostics(self):
+        """
+        Return ``(level, message, [(key, value)])``: the worst status since the last call.
+
+        A drop of a bad input since the last call makes an OK status a WARN.
+        """
+        level, message = self.status
+        if self._worst is not None and self._worst[0] > level:
+            level, message = self._worst[0], f'{self._worst[1]} (since the last report)'
+        self._worst = None
+        drops = self.odom.total_dropped() + self.ref.total_dropped()
+        if level == safety.OK and drops > self._reported_drops:
+            level, message = safety.WARN, 'dropped bad input messages'
+        self._reported_drops = drops
+        values = self.odom.status_values() + self.ref.status_values() + [
+            ('controller steps', str(self.steps)), *self.supervisor.status_values(),
+            ('harmonics', str(self.controller.gains.h)),
+            ('time mode', self.params['time_mode'])]
+        if self.controller.last is not None:
+            values.append(('|z1|', f'{np.linalg.norm(self.controller.last.z1):.6g}'))
+        return level, message, values

@@ -1,0 +1,92 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Input bookkeeping shared by the runtimes: stamp order and drop counts, by reason."""
+
+# Topic names, relative so that a namespace or a remap moves them.  The runtimes label
+# their counters with them; the ROS layer subscribes and publishes with them.
+ODOM_TOPIC = 'odom'
+REFERENCE_TOPIC = 'reference'
+WRENCH_TOPIC = 'wrench'
+DISTURBANCE_TOPIC = 'disturbance'
+
+
+class InputError(ValueError):
+    """A message that must be dropped; ``reason`` is a short key for the counters."""
+
+    def __init__(self, reason, detail):
+        super().__init__(f'{reason}: {detail}')
+        self.reason, self.detail = reason, detail
+
+
+class InputCounter:
+    """
+    Check the stamps of one input and count what was dropped, by reason.
+
+    Parameters
+    ----------
+    name : str
+        The input's name in counters and warnings (its topic).
+    warn : callable, optional
+        ``warn(text)`` is called with a one-line reason for every drop (a node passes
+        its throttled logger).
+
+    """
+
+    def __init__(self, name, warn=None):
+        self.name = name
+        self.dropped = {}
+        self.received = 0
+        self.last_stamp_ns = None
+        self._warn = warn
+
+    def drop(self, reason, detail):
+        """Count a dropped message under ``reason``."""
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        if self._warn is not None:
+            self._warn(f'{self.name}: dropped a message ({reason}: {detail})')
+
+    def decode(self, convert, *args):
+        """Return ``convert(*args)``, or None once an InputError is dropped and counted."""
+        try:
+            return convert(*args)
+        except InputError as exc:
+            self.drop(exc.reason, exc.detail)
+            return None
+
+    def accept_stamp(self, stamp_ns, allow_equal=False):
+        """Return True if the stamp does not go backwards; else count a drop."""
+        last = self.last_stamp_ns
+        if last is not None and (stamp_ns < last or (stamp_ns == last and not allow_equal)):
+            self.drop('stamp_backwards', f'stamp {stamp_ns} ns after {last} ns')
+            return False
+        self.last_stamp_ns = stamp_ns
+        self.received += 1
+        return True
+
+    def total_dropped(self):
+        """Return the number of dropped messages."""
+        return sum(self.dropped.values())
+
+    def status_values(self):
+        """Return ``[(key, value)]`` diagnostics entries of this input."""
+        out = [(f'{self.name} received', str(self.received))]
+        out += [(f'{self.name} dropped ({reason})', str(n))
+                for reason, n in sorted(self.dropped.items())]
+        return out
+
+
+def seconds_to_ns(seconds):
+    """Round seconds to integer nanoseconds."""
+    return int(round(seconds * 1e9))

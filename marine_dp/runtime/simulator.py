@@ -1,0 +1,249 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``vessel_sim`` protocol: when to integrate, what to publish, when the run starts and ends.
+
+* lockstep: the simulator is the clock.  It publishes the state of step k stamped
+  ``t_k = k * step_period`` and advances to step k+1 only when the wrench stamped ``t_k``
+  has arrived.  If none comes within ``lockstep_resend_timeout`` wall seconds it sends
+  the same state again (liveness only: a repeat is identical).
+* realtime with ``publish_clock``: a steady wall-clock tick advances the plant by
+  ``step_period``; the state of step k is stamped ``k * step_period`` and ``/clock``
+  carries it.  The first state waits (up to FIRST_ANSWER_TIMEOUT) for its wrench, so the
+  run starts as in lockstep; a later step whose wrench does not answer the previous state
+  is counted as late, with the achieved real-time factor.
+* realtime without ``publish_clock``: the same tick, stamped with the node clock.
+
+Both start only once the loop is connected (the node says so from the ROS graph) and
+has stayed so for START_SETTLE wall seconds.
+"""
+
+import numpy as np
+
+from marine_dp.core import safety
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.model import vessel_from_params, VesselSimulator
+from marine_dp.runtime.inputs import InputCounter, seconds_to_ns, WRENCH_TOPIC
+
+#: The documented real-time factor below which the realtime simulator reports WARN.
+MIN_REAL_TIME_FACTOR = 0.95
+
+
+def build_simulator(p):
+    """Build the VesselSimulator of validated ``vessel_sim`` parameters."""
+    params, eta0, nu0, disturbance = vessel_from_params(p)
+    return VesselSimulator(params, eta0, nu0, disturbance, p['integration_step'])
+
+
+class SimulatorRuntime:
+    """
+    The simulator's protocol around a :class:`~marine_dp.core.model.VesselSimulator`.
+
+    Parameters
+    ----------
+    params : dict
+        Validated ``vessel_sim`` parameters.
+    warn : callable, optional
+        ``warn(text)`` for every dropped wrench.
+
+    ``tick`` and ``on_wrench`` return lists of events, to be published in order:
+    ``('clock', stamp_ns)``, ``('disturbance', stamp_ns, d)`` (the true d(t), body FRD),
+    ``('odom', stamp_ns, eta, nu)``, ``('diagnostics', stamp_ns)``, ``('log', level,
+    message)`` and ``('done', message)`` (the run reached ``duration``).
+    Wall times are steady-clock ns; ``clock_now`` is the node clock (stamps without
+    ``publish_clock`` in realtime).
+
+    """
+
+    FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
+    START_SETTLE = 0.25         # wall s the loop stays connected before the first state
+    CLOCK_REPEAT = 0.1          # wall s between repeats of /clock(0) while waiting
+
+    def __init__(self, params, warn=None):
+        p = self.params = params
+        self.sim = build_simulator(p)
+        self.period_ns = seconds_to_ns(p['step_period'])
+        if self.period_ns <= 0:
+            raise ConfigError('step_period', 'rounds to zero nanoseconds')
+        self.lockstep = p['time_mode'] == 'lockstep'
+        self.sim_clock = self.lockstep or p['publish_clock']
+        self.end_ns = seconds_to_ns(p['duration']) if p['duration'] > 0 else None
+        self.wrench = InputCounter(WRENCH_TOPIC, warn)
+        self.tau = np.zeros(3)
+        self.k = 0
+        self.started = False
+        self.done = False
+        self.late_wrenches = 0        # realtime: steps integrated without the answer to the last
+        self.overruns = 0             # realtime: ticks that came over 1.5 periods after the last
+        self._last_tick_ns = None
+        self.last_wrench_ns = None
+        self.wall_started_ns = self.wall_done_ns = None
+        self.sent_wall_ns = None      # lockstep: when the current state went out
+        self._clock_sent_ns = None    # realtime: when /clock(0) last went out
+        self._connected_since = None  # wall ns since when the start gate has held
+        self._diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
+        self._resend_ns = seconds_to_ns(p['lockstep_resend_timeout'])
+
+    def stamp_ns(self, clock_now=None):
+        """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
+        return self.k * self.period_ns if self.sim_clock else clock_now
+
+    # --- events ------------------------------------------------------------------------
+
+    def _state(self, stamp):
+        """Return the events that publish the current step's state."""
+        events = [('clock', stamp)] if self.params['publish_clock'] else []
+        if self.k % self.params['disturbance_decimation'] == 0:
+            events.append(('disturbance', stamp, self.sim.disturbance(self.sim.t)))
+        events.append(('odom', stamp, self.sim.eta, self.sim.nu))
+        if self.k % self._diag_every == 0:
+            events.append(('diagnostics', stamp))
+        return events
+
+    def _finish(self, wall_now):
+        self.done = True
+        self.wall_done_ns = wall_now
+        message = f'simulated {self.params["duration"]} s: done'
+        rtf = self.real_time_factor(wall_now)
+        if rtf is not None:
+            message += (f' (real-time factor {rtf:.3f}, {self.late_wrenches} late wrenches, '
+                        f'{self.overruns} step overruns)')
+        return [('done', message)]
+
+    def _settled(self, connected, wall_now):
+        """Return True once ``connected`` has held for START_SETTLE s."""
+        if not connected:
+            self._connected_since = None
+            return False
+        if self._connected_since is None:
+            self._connected_since = wall_now
+        return wall_now - self._connected_since >= self.START_SETTLE * 1e9
+
+    def _start(self, wall_now, clock_now):
+        self.started = True
+        self.wall_started_ns = self.sent_wall_ns = self._clock_sent_ns = wall_now
+        return self._state(self.stamp_ns(clock_now))
+
+    # --- inputs ------------------------------------------------------------------------
+
+    def on_wrench(self, stamp, tau, wall_now):
+        """Take a decoded wrench (body FRD); in lockstep, the answer that advances a step."""
+        if self.lockstep:
+            if not self.started or self.done or stamp != self.stamp_ns():
+                return []  # an answer to a step already taken (after a resend): ignore
+            self.wrench.accept_stamp(stamp)
+            self.tau = tau
+            return self._advance(wall_now)
+        if self.wrench.accept_stamp(stamp, allow_equal=True):
+            self.tau = tau
+            self.last_wrench_ns = stamp
+        return []
+
+    def _advance(self, wall_now):
+        self.sim.t = self.k * self.params['step_period']
+        self.sim.advance(self.tau, self.params['step_period'])
+        self.k += 1
+        stamp = self.stamp_ns()
+        if self.end_ns is not None and stamp >= self.end_ns:
+            return self._finish(wall_now)
+        self.sent_wall_ns = wall_now
+        return self._state(stamp)
+
+    def tick(self, wall_now, connected, clock_now=None):
+        """
+        Run the node's timer: the lockstep watchdog (start, resend) or one realtime step.
+
+        ``connected``: the ROS graph's part of the start gate (subscribers and
+        publishers matched), as the node sees it now.
+        """
+        if self.done:
+            return []
+        if self.lockstep:
+            return self._lockstep_tick(wall_now, connected)
+        return self._realtime_tick(wall_now, connected, clock_now)
+
+    def _lockstep_tick(self, wall_now, connected):
+        if not self.started:
+            return self._start(wall_now, None) if self._settled(connected, wall_now) else []
+        if wall_now - self.sent_wall_ns <= self._resend_ns:
+            return []
+        self.sent_wall_ns = wall_now
+        return [('log', safety.WARN, f'no wrench for step {self.k} within the resend '
+                                     'timeout: sending the state again'),
+                *self._state(self.stamp_ns())]
+
+    def _realtime_tick(self, wall_now, connected, clock_now):
+        events = []
+        if self.started and self.k > 0 and wall_now - self._last_tick_ns > 1.5 * self.period_ns:
+            self.overruns += 1
+        self._last_tick_ns = wall_now
+        if self.sim_clock:
+            if not self.started:
+                if not self._settled(connected, wall_now):
+                    return []
+                return self._start(wall_now, clock_now)  # the initial state, stamped 0
+            if self.k == 0 and self.last_wrench_ns != 0:
+                waited = (wall_now - self.wall_started_ns) * 1e-9
+                if waited < self.FIRST_ANSWER_TIMEOUT:
+                    # The first step waits for its answer, as every step in lockstep.
+                    # /clock(0) goes out again for a node matched after the first one (the
+                    # trajectory answers it); odometry is not repeated (a repeat is refused).
+                    if (self.params['publish_clock']
+                            and wall_now - self._clock_sent_ns > self.CLOCK_REPEAT * 1e9):
+                        self._clock_sent_ns = wall_now
+                        return [('clock', 0)]
+                    return []
+                events.append(('log', safety.WARN, f'no wrench for the first state within '
+                                                   f'{waited:.1f} s: starting with zero wrench'))
+            if self.k == 0:
+                self.wall_started_ns = wall_now
+            if self.last_wrench_ns != self.stamp_ns():
+                self.late_wrenches += 1
+            self.sim.t = self.k * self.params['step_period']
+        elif self.wall_started_ns is None:
+            self.started = True
+            self.wall_started_ns = wall_now
+        self.sim.advance(self.tau, self.params['step_period'])
+        self.k += 1
+        if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
+            return events + self._finish(wall_now)
+        return events + self._state(self.stamp_ns(clock_now))
+
+    # --- status ------------------------------------------------------------------------
+
+    def real_time_factor(self, wall_now):
+        """Return simulated over wall seconds since the start (realtime), or None."""
+        if self.lockstep or self.wall_started_ns is None:
+            return None
+        wall = ((self.wall_done_ns or wall_now) - self.wall_started_ns) * 1e-9
+        return self.sim.t / wall if wall > 0 else None
+
+    def diagnostics(self, wall_now):
+        """Return ``(level, message, [(key, value)])`` of the simulator now."""
+        level, message = safety.OK, 'simulating'
+        values = self.wrench.status_values() + [('sim time (s)', f'{self.sim.t:.6f}'),
+                                                ('steps', str(self.k))]
+        rtf = self.real_time_factor(wall_now)
+        if rtf is not None:
+            values += [('real-time factor', f'{rtf:.3f}'),
+                       ('late wrenches', str(self.late_wrenches)),
+                       ('step overruns', str(self.overruns))]
+            if rtf < MIN_REAL_TIME_FACTOR and self.sim.t >= 1.0:
+                level, message = safety.WARN, (
+                    f'falling behind real time: real-time factor {rtf:.3f} '
+                    f'(below {MIN_REAL_TIME_FACTOR})')
+        if self.wrench.total_dropped():
+            level, message = safety.WARN, 'dropped wrench messages'
+        return level, message, values

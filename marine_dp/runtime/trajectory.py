@@ -1,0 +1,71 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
+
+* lockstep: every ``/clock`` message is answered with eta_d at its stamp, so the
+  controller gets the reference of exactly the step it is answering.
+* realtime on the simulator's clock (``use_sim_time``): at clock t, the references of
+  the ``publish_period`` grid up to one period ahead that were not sent yet (at t = 0:
+  those of 0 and of one period), so each one is there before the state of that stamp.
+* realtime on the wall clock: eta_d at the timer's now, t counted from the start.
+"""
+
+from marine_dp.runtime.inputs import seconds_to_ns
+
+
+class TrajectoryRuntime:
+    """
+    Decide the stamps to publish; every method returns ``[(stamp_ns, t)]``.
+
+    ``t`` (s) is the time at which to evaluate eta_d for the message stamped
+    ``stamp_ns``.
+
+    Parameters
+    ----------
+    params : dict
+        Validated ``trajectory`` parameters.
+    sim_time : bool
+        The node runs on the simulator's ``/clock`` (realtime).
+    start_ns : int, optional
+        The node clock at start (realtime on the wall clock: t = 0 there).
+
+    """
+
+    def __init__(self, params, sim_time, start_ns=0):
+        self.lockstep = params['time_mode'] == 'lockstep'
+        self.sim_time = sim_time
+        self.period_ns = seconds_to_ns(params['publish_period'])
+        self.start_ns = start_ns
+        self._next_ns = 0
+
+    @property
+    def on_clock_messages(self):
+        """Return True if the node subscribes to ``/clock`` (else it runs a timer)."""
+        return self.lockstep or self.sim_time
+
+    def on_clock(self, stamp):
+        """Answer a ``/clock`` message stamped ``stamp``."""
+        if self.lockstep:
+            return [(stamp, stamp * 1e-9)]
+        period = self.period_ns
+        first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
+        last = (stamp // period + 1) * period
+        self._next_ns = max(self._next_ns, last + period)
+        return [(grid, grid * 1e-9) for grid in range(first, last + 1, period)]
+
+    def on_timer(self, now):
+        """Answer the realtime timer at node-clock ``now``."""
+        return [(now, (now - self.start_ns) * 1e-9)]

@@ -1,0 +1,318 @@
+"""
+The nodes' protocols without DDS: the runtimes fed decoded inputs, their events checked.
+
+Stamps are integer nanoseconds; ``now`` is passed in, so every timeout is exact.
+"""
+
+from marine_dp.core import safety
+from marine_dp.runtime.controller import ControllerRuntime
+from marine_dp.runtime.inputs import InputCounter, InputError
+from marine_dp.runtime.simulator import SimulatorRuntime
+from marine_dp.runtime.trajectory import TrajectoryRuntime
+import numpy as np
+import pytest
+
+MS = 1_000_000
+S = 1_000_000_000
+ETA, NU = np.array([1.0, -1.0, 1.0]), np.zeros(3)
+
+
+def kinds(events):
+    return [e[0] for e in events]
+
+
+def wrenches(events):
+    return [e for e in events if e[0] == 'wrench']
+
+
+def controller(paper, **changes):
+    return ControllerRuntime({**paper.controller_params, **changes})
+
+
+# --- the controller ------------------------------------------------------------------------
+
+def test_lockstep_waits_for_the_reference_of_the_stamp_and_steps_like_the_core(paper):
+    rt, core = controller(paper, time_mode='lockstep'), paper.controller()
+    for k in range(3):
+        stamp = k * MS
+        assert rt.on_odom(stamp, ETA, NU, 0) == []  # no reference of this stamp yet
+        events = rt.on_reference(stamp, paper.reference(stamp * 1e-9), 0)
+        (_, got_stamp, tau), = wrenches(events)
+        assert got_stamp == stamp
+        np.testing.assert_array_equal(tau, core.step(0.001, ETA, NU,
+                                                     paper.reference(stamp * 1e-9)))
+    assert rt.steps == 3
+
+
+def test_lockstep_reference_ahead_is_kept_until_its_odometry(paper):
+    rt = controller(paper, time_mode='lockstep')
+    for k in range(3):  # the trajectory may publish ahead of the state
+        assert rt.on_reference(k * MS, paper.reference(k * 1e-3), 0) == []
+    for k in range(3):
+        assert [e[1] for e in wrenches(rt.on_odom(k * MS, ETA, NU, 0))] == [k * MS]
+    assert rt.pending_refs == {}
+
+
+def test_lockstep_resend_gets_the_same_wrench_not_a_second_step(paper):
+    rt = controller(paper, time_mode='lockstep')
+    rt.on_reference(0, paper.reference(0.0), 0)
+    (_, _, tau), = wrenches(rt.on_odom(0, ETA, NU, 0))
+    tau = tau.copy()
+    again = rt.on_odom(0, ETA + 5.0, NU, 0)  # a resend: the same stamp
+    assert kinds(again) == ['wrench'] and again[0][1] == 0
+    np.testing.assert_array_equal(again[0][2], tau)
+    assert rt.steps == 1 and rt.odom.total_dropped() == 0
+    assert rt.on_reference(0, paper.reference(0.0), 0) == []  # its reference again: ignored
+    assert rt.ref.total_dropped() == 0
+
+
+def test_stamps_going_backwards_are_dropped_and_counted(paper):
+    rt = controller(paper, time_mode='lockstep')
+    for k in (0, 2):
+        rt.on_reference(k * MS, paper.reference(k * 1e-3), 0)
+        rt.on_odom(k * MS, ETA, NU, 0)
+    assert rt.on_odom(1 * MS, ETA, NU, 0) == []
+    assert rt.on_reference(1 * MS, paper.reference(1e-3), 0) == []
+    assert rt.odom.dropped == {'stamp_backwards': 1}
+    assert rt.ref.dropped == {'stamp_backwards': 1}
+    assert rt.steps == 2
+    level, message, values = rt.diagnostics()
+    assert (level, message) == (safety.WARN, 'dropped bad input messages')
+    assert ('odom dropped (stamp_backwards)', '1') in values
+
+
+def test_lockstep_without_require_reference_holds_the_first_pose(paper):
+    rt = controller(paper, time_mode='lockstep', require_reference=False)
+    (_, _, tau0), = wrenches(rt.on_odom(0, ETA, NU, 0))
+    np.testing.assert_array_equal(rt.hold_reference()[0], ETA)
+    assert rt.steps == 1 and np.all(np.isfinite(tau0))
+
+
+def test_realtime_waits_for_the_first_reference_then_answers_the_odometry_that_waited(paper):
+    rt = controller(paper)
+    assert rt.on_odom(0, ETA, NU, now=0) == []
+    assert rt.pending_odom == 0
+    events = rt.on_reference(0, paper.reference(0.0), now=2 * MS)
+    assert [e[1] for e in wrenches(events)] == [0] and rt.pending_odom is None
+    assert rt.status == (safety.OK, 'tracking')
+
+
+def test_realtime_with_no_reference_holds_the_first_pose_after_the_timeout(paper):
+    rt = controller(paper, input_timeout=0.5)
+    assert rt.on_odom(0, ETA, NU, now=0) == []
+    assert rt.on_odom(400 * MS, ETA, NU, now=400 * MS) == []  # still within the timeout
+    events = rt.on_odom(600 * MS, ETA + 0.1, NU, now=600 * MS)
+    assert [e[1] for e in wrenches(events)] == [600 * MS]
+    assert rt.status[0] == safety.WARN and 'holding the first pose' in rt.status[1]
+    np.testing.assert_array_equal(rt.hold_reference()[0], ETA)
+
+
+def test_realtime_watchdog_zero_wrench_while_odometry_is_lost_then_recovers(paper):
+    rt = controller(paper, input_timeout=0.5)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    assert rt.on_timer(now=400 * MS) == []  # within the timeout: only watching
+    events = rt.on_timer(now=501 * MS)
+    (_, stamp, tau), = wrenches(events)
+    assert stamp == 501 * MS and not tau.any()
+    assert rt.status[0] == safety.ERROR and 'odometry' in rt.status[1]
+    rt.on_reference(600 * MS, paper.reference(0.6), 600 * MS)
+    events = rt.on_odom(600 * MS, ETA, NU, 600 * MS)
+    assert len(wrenches(events)) == 1 and rt.status == (safety.OK, 'tracking')
+    assert rt.last_step_ns == 600 * MS  # the dt after a loss restarts at one period
+
+
+def test_realtime_reference_lost_is_named(paper):
+    rt = controller(paper, input_timeout=0.5)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    rt.on_odom(600 * MS, ETA, NU, 600 * MS)
+    assert rt.status[0] == safety.ERROR and rt.status[1].startswith('no reference within')
+
+
+def test_realtime_clock_mismatch_hints_at_use_sim_time(paper):
+    rt = controller(paper)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, now=1_700_000_000 * S)  # stamps of sim time, a wall-clock node
+    assert 'use_sim_time:=true' in rt.status[1]
+
+
+def test_timer_trigger_steps_on_the_timer_with_the_timer_stamp(paper):
+    rt = controller(paper, realtime_trigger='timer')
+    rt.on_reference(0, paper.reference(0.0), 0)
+    assert rt.on_odom(0, ETA, NU, 0) == []  # odometry only updates the state
+    assert [e[1] for e in wrenches(rt.on_timer(now=MS))] == [MS]
+
+
+def test_tuning_every_decimation_steps_and_diagnostics_at_their_period(paper):
+    rt = controller(paper, time_mode='lockstep', tuning_decimation=3, diagnostics_period=0.002)
+    seen = []
+    for k in range(6):
+        rt.on_reference(k * MS, paper.reference(k * 1e-3), 0)
+        seen.append(kinds(rt.on_odom(k * MS, ETA, NU, 0)))
+    assert [k for k, e in enumerate(seen) if 'tuning' in e] == [0, 3]
+    assert [k for k, e in enumerate(seen) if 'diagnostics' in e] == [0, 2, 4]
+
+
+def test_diagnostics_report_the_worst_status_since_the_last_report(paper):
+    rt = controller(paper, time_mode='lockstep')
+    rt.on_reference(0, paper.reference(0.0), 0)
+    bad = np.array([1.0, np.nan, 0.0])
+    events = rt.on_odom(0, ETA, bad, 0)  # the supervisor refuses it: ERROR for this sample
+    assert ('log', safety.ERROR) == events[1][:2]
+    rt.on_reference(MS, paper.reference(1e-3), 0)
+    rt.on_odom(MS, ETA, NU, 0)  # fine again
+    level, message, _ = rt.diagnostics()
+    assert level == safety.ERROR and message.endswith('(since the last report)')
+    assert rt.diagnostics()[0] == safety.OK
+
+
+# --- the simulator -------------------------------------------------------------------------
+
+def sim_runtime(paper, **changes):
+    return SimulatorRuntime({**paper.sim_params, **changes})
+
+
+def test_lockstep_start_gate_holds_until_connected_for_the_settle_time(paper):
+    rt = sim_runtime(paper, time_mode='lockstep')
+    settle = int(rt.START_SETTLE * S)
+    assert rt.tick(0, connected=False) == []
+    assert rt.tick(10 * MS, connected=True) == []
+    assert rt.tick(10 * MS + settle - 1, connected=True) == []
+    assert rt.tick(20 * MS, connected=False) == []  # a lost match restarts the settle time
+    assert rt.tick(30 * MS + settle, connected=True) == []
+    events = rt.tick(30 * MS + 2 * settle, connected=True)
+    assert kinds(events) == ['clock', 'disturbance', 'odom', 'diagnostics']
+    assert all(e[1] == 0 for e in events)
+
+
+def test_lockstep_advances_only_on_the_wrench_of_the_current_stamp(paper):
+    rt = sim_runtime(paper, time_mode='lockstep')
+    assert rt.on_wrench(0, np.ones(3), 0) == []  # before the start: ignored
+    rt.tick(0, True), rt.tick(S, True)
+    assert rt.started and rt.k == 0
+    assert rt.on_wrench(5 * MS, np.ones(3), S) == []  # not this step's stamp
+    events = rt.on_wrench(0, np.ones(3), S)
+    assert rt.k == 1 and [e[1] for e in events if e[0] == 'odom'] == [MS]
+    assert rt.on_wrench(0, np.ones(3), S) == []  # the answer to a step already taken
+
+
+def test_lockstep_resend_after_the_timeout_is_the_same_state(paper):
+    rt = sim_runtime(paper, time_mode='lockstep', lockstep_resend_timeout=1.0)
+    rt.tick(0, True), rt.tick(S, True)
+    first = rt.on_wrench(0, np.ones(3), S)
+    odom = [e for e in first if e[0] == 'odom'][0]
+    eta, nu = odom[2].copy(), odom[3].copy()
+    assert rt.tick(S + S, True) == []  # exactly the timeout: not yet
+    again = rt.tick(2 * S + 1, True)
+    assert again[0][:2] == ('log', safety.WARN)
+    (_, stamp, eta2, nu2), = [e for e in again if e[0] == 'odom']
+    assert stamp == MS and rt.k == 1
+    np.testing.assert_array_equal(eta2, eta)
+    np.testing.assert_array_equal(nu2, nu)
+
+
+def test_lockstep_ends_at_the_duration(paper):
+    rt = sim_runtime(paper, time_mode='lockstep', duration=0.003)
+    rt.tick(0, True), rt.tick(S, True)
+    for k in range(2):
+        assert 'odom' in kinds(rt.on_wrench(k * MS, np.zeros(3), S))
+    assert kinds(rt.on_wrench(2 * MS, np.zeros(3), S)) == ['done']
+    assert rt.done and rt.tick(10 * S, True) == [] and rt.on_wrench(3 * MS, NU, S) == []
+
+
+def test_realtime_first_state_waits_for_its_answer_and_repeats_the_clock(paper):
+    rt = sim_runtime(paper)  # realtime, publish_clock
+    rt.tick(0, True)
+    start = rt.tick(S, True)
+    assert kinds(start)[:3] == ['clock', 'disturbance', 'odom']
+    assert rt.tick(S + MS, True) == []  # waiting for the answer to state 0
+    assert rt.tick(S + 101 * MS, True) == [('clock', 0)]  # /clock(0) again for late joiners
+    rt.on_wrench(0, np.ones(3), S + 102 * MS)
+    events = rt.tick(S + 103 * MS, True)
+    assert rt.k == 1 and [e[1] for e in events if e[0] == 'odom'] == [MS]
+    assert rt.late_wrenches == 0
+
+
+def test_realtime_first_answer_timeout_starts_with_zero_wrench(paper):
+    rt = sim_runtime(paper)
+    rt.tick(0, True), rt.tick(S, True)
+    timeout = int(rt.FIRST_ANSWER_TIMEOUT * S)
+    events = rt.tick(S + timeout, True)
+    assert events[0][:2] == ('log', safety.WARN) and rt.k == 1 and rt.late_wrenches == 1
+
+
+def test_realtime_counts_late_wrenches_and_overruns(paper):
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
+    rt.tick(0, True), rt.tick(S, True)
+    rt.on_wrench(0, np.zeros(3), S)
+    wall = S + 10 * MS
+    rt.tick(wall, True)  # step 0 -> 1, answered
+    for k in range(1, 4):  # steps 1..3 never answered
+        wall += 10 * MS if k != 2 else 30 * MS  # one tick comes three periods late
+        rt.tick(wall, True)
+    assert rt.k == 4 and rt.late_wrenches == 3 and rt.overruns == 1
+    values = dict(rt.diagnostics(wall)[2])
+    assert values['late wrenches'] == '3' and values['step overruns'] == '1'
+
+
+def test_realtime_below_the_real_time_factor_threshold_is_a_warning(paper):
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
+    rt.tick(0, True), rt.tick(S, True)
+    rt.on_wrench(0, np.zeros(3), S)
+    wall = S
+    for _ in range(150):  # 1.5 s of simulated time in 3 s of wall time
+        wall += 20 * MS
+        rt.tick(wall, True)
+    level, message, values = rt.diagnostics(wall)
+    assert level == safety.WARN and 'real-time factor 0.5' in message
+    assert float(dict(values)['real-time factor']) == pytest.approx(0.5, abs=0.01)
+
+
+def test_realtime_without_publish_clock_stamps_with_the_node_clock(paper):
+    rt = sim_runtime(paper, publish_clock=False)
+    events = rt.tick(0, False, clock_now=123 * MS)  # no start gate without the sim clock
+    assert 'clock' not in kinds(events)
+    assert [e[1] for e in events if e[0] == 'odom'] == [123 * MS]
+
+
+# --- the trajectory ------------------------------------------------------------------------
+
+def test_trajectory_lockstep_answers_every_clock_with_its_stamp(paper):
+    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep'}, False)
+    assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]
+    assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]  # a resend is answered again
+
+
+def test_trajectory_on_sim_time_publishes_one_period_ahead_without_repeats(paper):
+    params = {**paper.trajectory_params, 'publish_period': 0.01}
+    rt = TrajectoryRuntime(params, sim_time=True)
+    assert [s for s, _ in rt.on_clock(0)] == [0, 10 * MS]
+    assert rt.on_clock(5 * MS) == []
+    assert [s for s, _ in rt.on_clock(10 * MS)] == [20 * MS]
+    assert [s for s, _ in rt.on_clock(95 * MS)] == [90 * MS, 100 * MS]  # no backlog
+    assert all(t == s * 1e-9 for s, t in rt.on_clock(200 * MS))
+
+
+def test_trajectory_on_the_wall_clock_counts_from_its_start(paper):
+    rt = TrajectoryRuntime(paper.trajectory_params, sim_time=False, start_ns=5 * S)
+    assert not rt.on_clock_messages
+    assert rt.on_timer(7 * S) == [(7 * S, 2.0)]
+
+
+# --- inputs --------------------------------------------------------------------------------
+
+def test_input_counter_decode_drops_and_names_the_reason():
+    warned = []
+    counter = InputCounter('odom', warned.append)
+
+    def convert(x):
+        if x < 0:
+            raise InputError('non_finite', f'holds {x}')
+        return 2 * x
+    assert counter.decode(convert, 3) == 6
+    assert counter.decode(convert, -1) is None
+    assert counter.dropped == {'non_finite': 1}
+    assert warned == ['odom: dropped a message (non_finite: holds -1)']
+    assert counter.accept_stamp(5) and not counter.accept_stamp(5)
+    assert counter.accept_stamp(5, allow_equal=True) and counter.received == 2

@@ -1,0 +1,67 @@
+"""
+SIGINT and SIGTERM at random moments: every node exits with code 0 and no traceback.
+
+The loop runs as a user runs it, one process per node, in realtime at the paper's 1 kHz
+with the recorder; in each round one process gets a signal at a random moment (from its
+start, imports included, to well into its run) and is started again.
+"""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')
+ROUNDS_PER_CASE = 5
+
+
+def start(name, tmp_path, round_):
+    args = ['--ros-args']
+    if name == 'marine_dp_recorder':
+        args += ['-p', f'output:={tmp_path / f"bag{round_}"}', '-p', 'use_sim_time:=true']
+    else:
+        args += ['--params-file', CONFIG]
+        if name != 'vessel_sim':
+            args += ['-p', 'use_sim_time:=true']
+    env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
+    return subprocess.Popen([sys.executable, '-m', 'marine_dp.ros.entry', name, *args],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+@pytest.mark.slow
+def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
+    names = ('vessel_sim', 'trajectory', 'dp_controller', 'marine_dp_recorder')
+    cases = [(n, s) for n in names for s in (signal.SIGINT, signal.SIGTERM)] * ROUNDS_PER_CASE
+    rng = random.Random(20261215)
+    rng.shuffle(cases)
+    procs = {n: start(n, tmp_path, -1) for n in names}
+    started = {n: time.monotonic() for n in names}
+    failures = []
+    try:
+        time.sleep(2.0)
+        for round_, (name, sig) in enumerate(cases):
+            # From 0 (still importing) to 1.5 s after this process's start.
+            time.sleep(max(0.0, started[name] + rng.uniform(0.0, 1.5) - time.monotonic()))
+            proc = procs[name]
+            proc.send_signal(sig)
+            out, _ = proc.communicate(timeout=30)
+            age = time.monotonic() - started[name]
+            if proc.returncode != 0 or 'Traceback' in out:
+                failures.append(f'{name} {sig.name} at {age:.2f} s: exit {proc.returncode}\n'
+                                f'{out[-2000:]}')
+            procs[name] = start(name, tmp_path, round_)
+            started[name] = time.monotonic()
+    finally:
+        for proc in procs.values():
+            proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    assert not failures, '\n'.join(failures)
