@@ -153,34 +153,23 @@ def body_flu_to_frd(vec):
 FRAME_CONVENTIONS = ('enu', 'ned')
 
 
-def pose_to_wire(eta_ned, convention):
-    """Convert a model pose (NED) to the wire convention ('enu' or 'ned')."""
-    return eta_ned_to_enu(eta_ned) if convention == 'enu' else np.array(eta_ned, float)
+def _wire_converter(to_enu, doc):
+    """Return ``convert(value, convention)``: ``to_enu(value)`` on 'enu', a copy on 'ned'."""
+    def convert(value, convention):
+        return to_enu(value) if convention == 'enu' else np.array(value, float)
+    convert.__doc__ = doc
+    return convert
 
 
-def pose_from_wire(eta_wire, convention):
-    """Convert a wire pose in ``convention`` to the model's NED pose."""
-    return eta_enu_to_ned(eta_wire) if convention == 'enu' else np.array(eta_wire, float)
-
-
-def rate_to_wire(rate_ned, convention):
-    """Convert a world-frame rate (NED) to the wire convention."""
-    return rate_ned_to_enu(rate_ned) if convention == 'enu' else np.array(rate_ned, float)
-
-
-def rate_from_wire(rate_wire, convention):
-    """Convert a world-frame rate in ``convention`` to NED."""
-    return rate_enu_to_ned(rate_wire) if convention == 'enu' else np.array(rate_wire, float)
-
-
-def body_to_wire(vec_frd, convention):
-    """Convert a body vector (FRD) to the wire convention (FLU with 'enu', FRD with 'ned')."""
-    return body_frd_to_flu(vec_frd) if convention == 'enu' else np.array(vec_frd, float)
-
-
-def body_from_wire(vec_wire, convention):
-    """Convert a body vector in the wire convention to FRD."""
-    return body_flu_to_frd(vec_wire) if convention == 'enu' else np.array(vec_wire, float)
+# Model (NED world, FRD body) to and from the wire convention ('enu': ENU world and FLU
+# body, REP-103; 'ned': as the model), each through its *_ned_to_enu or *_enu_to_ned above.
+pose_to_wire = _wire_converter(eta_ned_to_enu, 'Convert a model pose (NED) to the wire.')
+pose_from_wire = _wire_converter(eta_enu_to_ned, "Convert a wire pose to the model's NED.")
+rate_to_wire = _wire_converter(rate_ned_to_enu, 'Convert a world-frame rate (NED) to the wire.')
+rate_from_wire = _wire_converter(rate_enu_to_ned, 'Convert a world-frame wire rate to NED.')
+body_to_wire = _wire_converter(body_frd_to_flu,
+                               "Convert a body vector (FRD) to the wire (FLU on 'enu').")
+body_from_wire = _wire_converter(body_flu_to_frd, 'Convert a body vector on the wire to FRD.')
 
 
 def frame_ids(convention):

@@ -51,20 +51,13 @@ class SimulatorRuntime:
     """
     The simulator's protocol around a :class:`~marine_dp.core.model.VesselSimulator`.
 
-    Parameters
-    ----------
-    params : dict
-        Validated ``vessel_sim`` parameters.
-    warn : callable, optional
-        ``warn(text)`` for every dropped wrench.
-
-    ``tick`` and ``on_wrench`` return lists of events, to be published in order:
-    ``('clock', stamp_ns)``, ``('disturbance', stamp_ns, d)`` (the true d(t), body FRD),
-    ``('odom', stamp_ns, eta, nu)``, ``('diagnostics', stamp_ns)``, ``('log', level,
-    message)`` and ``('done', message)`` (the run reached ``duration``).
-    Wall times are steady-clock ns; ``clock_now`` is the node clock (stamps without
-    ``publish_clock`` in realtime).
-
+    Built from validated ``vessel_sim`` parameters ``params``; ``warn(text)``, if
+    given, is told of every dropped wrench.  ``tick`` and ``on_wrench`` return lists of
+    events, to be published in order: ``('clock', stamp_ns)``, ``('disturbance',
+    stamp_ns, d)`` (the true d(t), body FRD), ``('odom', stamp_ns, eta, nu)``,
+    ``('diagnostics', stamp_ns)``, ``('log', level, message)`` and ``('done', message)``
+    (the run reached ``duration``).  Wall times are steady-clock ns; ``clock_now`` is the
+    node clock (the stamps in realtime without ``publish_clock``).
     """
 
     FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
