@@ -41,6 +41,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/vessels', glob('config/vessels/*.yaml')),
+        ('share/' + package_name + '/config/environment', glob('config/environment/*.yaml')),
     ],
     python_requires='>=3.10',
     # Only what a sourced ROS 2 install does not bring.

@@ -122,3 +122,25 @@ def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded
     assert len(tau) == 1500 and np.all(np.isfinite(tau))
     assert np.all(np.abs(tau) <= [1000.0, 2000.0, 1000.0])
     assert final < 0.05
+
+
+def test_lockstep_in_a_sea_equals_the_offline_loop_bit_for_bit_on_repeat(
+        paper_config, ros_contexts):
+    # CyberShip II in the moderate sea (Froude-scaled): Coriolis, quadratic damping, a
+    # varying current, gusty wind and JONSWAP drift, all seeded.
+    import os
+    from marine_dp.core.params import load_params_file
+    cs2 = os.path.join(os.path.dirname(paper_config), 'vessels', 'cybership2.yaml')
+    sea = {**load_params_file(cs2)['vessel_sim'], 'environment.sea_state': 'moderate',
+           'current.speed_sigma': 0.01, 'initial_eta': [0.1, -0.1, 0.2]}
+    overrides = {'vessel_sim': sea, 'dp_controller': {'control_period': 0.01},
+                 'trajectory': {'reference.type': 'setpoint'}}
+    first = lockstep_run(ros_contexts(), paper_config, 2.0, overrides=overrides)
+    second = lockstep_run(ros_contexts(), paper_config, 2.0, overrides=overrides)
+    assert len(first) == 200
+    assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(first, second))
+    sc = Scenario.from_file([paper_config, cs2], {
+        'vessel_sim': sea, 'dp_controller': {'control_period': 0.01},
+        'trajectory': {'reference.type': 'setpoint'}})
+    trace = SampledLoop(sc).run(2.0)
+    np.testing.assert_allclose(np.array([t for _, t in first]), trace.tau, rtol=0, atol=1e-9)

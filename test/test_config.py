@@ -139,7 +139,8 @@ def test_core_imports_without_rclpy():
 
 
 @pytest.mark.parametrize('path', sorted(
-    glob.glob(os.path.join(os.path.dirname(__file__), '..', 'config', '*.yaml'))))
+    glob.glob(os.path.join(os.path.dirname(__file__), '..', 'config', '*.yaml'))
+    + glob.glob(os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels', '*.yaml'))))
 def test_params_file_loader_agrees_with_rclpy(path):
     # The offline loader (and dp_demo's bringup) against rclpy's own parser, per node, on
     # every params file the package installs.

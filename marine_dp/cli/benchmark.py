@@ -365,9 +365,40 @@ def main(argv=None):
               f'({100 * r:+.3f} %)')
     print(f'  target >= 25x real time: {verdict(rtf >= 25.0)}; '
           f'L2 within 1 % of solve_ivp: {verdict(worst <= 0.01)}')
+    sea_figures(args.config or default_config(), duration)
     if not args.no_ros:
         ros_figures(args.config or default_config(), duration)
     return 0
+
+
+def sea_figures(config, duration):
+    """Print the cost of the environment: the offline step with and without the sea."""
+    import os
+    vessel = os.path.join(os.path.dirname(config), 'vessels', 'cybership2.yaml')
+    common = {'integration_step': 0.001, 'step_period': 0.001}
+
+    def wall(sim):
+        sc = Scenario.from_file([config, vessel], {
+            'vessel_sim': {**common, **sim}, 'trajectory': {'reference.type': 'setpoint'},
+            'dp_controller': {'control_period': 0.001}})
+        loop = SampledLoop(sc)
+        t0 = time.perf_counter()
+        loop.run(duration / 5.0, record=False)
+        return time.perf_counter() - t0
+    runs = {'paper': [], 'hull': [], 'sea': []}
+    for _ in range(3):  # interleaved, median of three: the same machine load for all
+        runs['paper'].append(wall({'coriolis': False, 'quadratic_damping': [0.0, 0.0, 0.0]}))
+        runs['hull'].append(wall({}))
+        runs['sea'].append(wall({'environment.sea_state': 'moderate',
+                                 'current.speed_sigma': 0.01}))
+    med = {k: statistics.median(v) for k, v in runs.items()}
+    print(f'\nThe sea (CyberShip II, 1 kHz plant and control, {duration / 5.0:g} s, median of 3)')
+    print(f"  the paper's plant (M, D only):        {med['paper']:6.2f} s wall")
+    print(f"  + Coriolis, quadratic damping (hull): {med['hull']:6.2f} s wall "
+          f"(ratio {med['hull'] / med['paper']:.2f})")
+    print(f"  + current, wind, waves (moderate sea): {med['sea']:6.2f} s wall "
+          f"(ratio to the hull alone {med['sea'] / med['hull']:.2f})")
+    print(f"  target the sea <= 1.5 x without it: {verdict(med['sea'] <= 1.5 * med['hull'])}")
 
 
 if __name__ == '__main__':

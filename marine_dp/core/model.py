@@ -132,18 +132,132 @@ def _plant_rhs(x, tau, d, minv, minvd):
             a[6] * f0 + a[7] * f1 + a[8] * f2 - (b[6] * u + b[7] * v + b[8] * r)]
 
 
-def _plant_rk4(x, t, h, tau, params, disturbance):
-    """One RK4 step of the plant on plain floats, tau held, d(t) at the stage times."""
+def _plant_rk4(x, t, h, tau, params, disturbance, extra=None):
+    """
+    One RK4 step of the plant on plain floats, tau held, d(t) at the stage times.
+
+    ``extra(x)``, if given, is the wrench of what the paper's model leaves out (Coriolis,
+    quadratic damping, current, the environment held over the step; see ``Sea``), added
+    to d at every stage: ``M nu_dot + D nu + d + extra = tau``.
+    """
     minv, minvd = params.M_inv_rows, params.M_inv_D_rows
     dist = disturbance.values if disturbance is not None else (lambda _t: (0.0, 0.0, 0.0))
     half = 0.5 * h
     d0, dm, d1 = dist(t), dist(t + half), dist(t + h)
-    k1 = _plant_rhs(x, tau, d0, minv, minvd)
-    k2 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k1)], tau, dm, minv, minvd)
-    k3 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k2)], tau, dm, minv, minvd)
-    k4 = _plant_rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, d1, minv, minvd)
+    if extra is None:
+        k1 = _plant_rhs(x, tau, d0, minv, minvd)
+        k2 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k1)], tau, dm, minv, minvd)
+        k3 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k2)], tau, dm, minv, minvd)
+        k4 = _plant_rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, d1, minv, minvd)
+    else:
+        def rhs(xs, d):
+            e = extra(xs)
+            return _plant_rhs(xs, tau, (d[0] + e[0], d[1] + e[1], d[2] + e[2]), minv, minvd)
+        k1 = rhs(x, d0)
+        k2 = rhs([xi + half * ki for xi, ki in zip(x, k1)], dm)
+        k3 = rhs([xi + half * ki for xi, ki in zip(x, k2)], dm)
+        k4 = rhs([xi + h * ki for xi, ki in zip(x, k3)], d1)
     w = h / 6.0
     return [xi + w * (a + 2.0 * (b + c) + e) for xi, a, b, c, e in zip(x, k1, k2, k3, k4)]
+
+
+class HullTerms:
+    """
+    Fossen's 3-DOF terms that the paper's ``M nu_dot + D nu`` leaves out, and the current.
+
+    With ``nu_r = nu - nu_c`` (body FRD; the current is irrotational, held over a step),
+    the plant is Fossen (2021) eq. (6.103) in 3 DOF::
+
+        M_RB nu_dot + M_A nu_r_dot + C_RB(nu) nu + C_A(nu_r) nu_r + D nu_r
+            + D_q(nu_r) nu_r = tau + tau_env
+
+    which is the paper's ``M nu_dot + D nu + d' = tau`` with ``M = M_RB + M_A`` and
+    ``d' = C_RB(nu) nu + C_A(nu_r) nu_r + D_q(nu_r) nu_r - D nu_c - M_A nu_c_dot - tau_env``
+    (:meth:`wrench`), ``nu_c_dot = r [v_c, -u_c, 0]`` for a current fixed in the world.
+
+    Parameters
+    ----------
+    params : VesselParameters
+        M (with added mass) and D.
+    rigid_body : (float, float, float) or None
+        ``(m, x_g, I_z)`` (kg, m, kg m^2): then ``M_RB`` (Fossen eq. 6.7 in 3 DOF) and
+        ``M_A = M - M_RB`` give ``C_RB(nu)`` and ``C_A(nu_r)`` (eqs. 6.43, 6.50); None:
+        no Coriolis terms (a DP model that gives only the total M).
+    quadratic : (float, float, float)
+        ``[X_|u|u, Y_|v|v, N_|r|r]`` as positive magnitudes: ``D_q(nu_r) nu_r =
+        [X |u_r| u_r, Y |v_r| v_r, N |r| r]`` (N, N, N m).
+
+    Raises
+    ------
+    ConfigError
+        ``rigid_body`` with a non-positive mass or inertia, or an ``M_A = M - M_RB`` that
+        is not positive semidefinite (a rigid body heavier than M).
+
+    """
+
+    def __init__(self, params, rigid_body=None, quadratic=(0.0, 0.0, 0.0)):
+        self.coriolis = rigid_body is not None
+        self.m = self.xg = self.iz = 0.0
+        self.a11 = self.a22 = self.a23 = 0.0
+        if self.coriolis:
+            m, xg, iz = (float(v) for v in rigid_body)
+            if not (m > 0.0 and iz > 0.0 and math.isfinite(xg)):
+                raise ConfigError('rigid_body', f'must be [m > 0, x_g, I_z > 0], got '
+                                                f'{list(rigid_body)}')
+            M_RB = np.array([[m, 0.0, 0.0], [0.0, m, m * xg], [0.0, m * xg, iz]])
+            M_A = params.M - M_RB
+            smallest = float(np.linalg.eigvalsh(M_A).min())
+            if smallest < -1e-9 * max(1.0, abs(params.M).max()):
+                raise ConfigError('rigid_body', 'leaves mass_matrix - M_RB (the added mass) '
+                                                'with a negative eigenvalue '
+                                                f'({smallest:.6g}): M and the rigid body '
+                                                'disagree')
+            self.m, self.xg, self.iz = m, xg, iz
+            self.a11, self.a22, self.a23 = M_A[0, 0], M_A[1, 1], M_A[1, 2]
+            self.M_A = M_A
+        else:
+            self.M_A = np.zeros((3, 3))
+        q = np.asarray(quadratic, float)
+        if q.shape != (3,) or not np.all(q >= 0.0):
+            raise ConfigError('quadratic_damping', f'must be 3 magnitudes >= 0, got {list(q)}')
+        self.qu, self.qv, self.qr = (float(v) for v in q)
+        self.D = tuple(float(v) for v in params.D.ravel())
+        self._ma = tuple(float(v) for v in self.M_A.ravel())
+
+    def wrench(self, x, current_ne):
+        """
+        Return ``d'`` of the class docstring without tau_env, body FRD (N, N, N m).
+
+        ``x`` the state (6 floats), ``current_ne`` the current's world velocity
+        ``(north, east)`` (m/s).
+        """
+        c, s = math.cos(x[2]), math.sin(x[2])
+        u, v, r = x[3], x[4], x[5]
+        uc = c * current_ne[0] + s * current_ne[1]
+        vc = -s * current_ne[0] + c * current_ne[1]
+        ur, vr = u - uc, v - vc
+        D = self.D
+        out0 = -(D[0] * uc + D[1] * vc) + self.qu * abs(ur) * ur
+        out1 = -(D[3] * uc + D[4] * vc) + self.qv * abs(vr) * vr
+        out2 = -(D[6] * uc + D[7] * vc) + self.qr * abs(r) * r
+        if self.coriolis:
+            m, xg = self.m, self.xg
+            # C_RB(nu) nu
+            out0 += -m * (xg * r + v) * r
+            out1 += m * u * r
+            out2 += m * (xg * r + v) * u - m * u * v
+            # C_A(nu_r) nu_r
+            a11, a22, a23 = self.a11, self.a22, self.a23
+            out0 += -(a22 * vr + a23 * r) * r
+            out1 += a11 * ur * r
+            out2 += (a22 * vr + a23 * r) * ur - a11 * ur * vr
+            # -M_A nu_c_dot, nu_c_dot = r [v_c, -u_c, 0]
+            ma = self._ma
+            dc0, dc1 = r * vc, -r * uc
+            out0 -= ma[0] * dc0 + ma[1] * dc1
+            out1 -= ma[3] * dc0 + ma[4] * dc1
+            out2 -= ma[6] * dc0 + ma[7] * dc1
+        return out0, out1, out2
 
 
 def rk4_step(f, t, x, dt, *args):
@@ -198,12 +312,13 @@ class VesselSimulator:
 
     """
 
-    def __init__(self, params, eta0, nu0, disturbance, dt, t0=0.0):
+    def __init__(self, params, eta0, nu0, disturbance, dt, t0=0.0, sea=None):
         if not dt > 0.0 or not math.isfinite(dt):
             raise ConfigError('integration_step',
                               f'must be a positive number of seconds, got {dt}')
         self.params = params
         self.disturbance = disturbance
+        self.sea = sea
         self.dt = float(dt)
         self.t = float(t0)
         self.x = np.concatenate([np.asarray(eta0, float), np.asarray(nu0, float)])
@@ -230,11 +345,28 @@ class VesselSimulator:
         h = duration / n
         tau = [float(v) for v in tau]
         x, t0 = self.x.tolist(), self.t
+        sea = self.sea
         for i in range(n):
-            x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance)
+            extra = None if sea is None else sea.begin_step(t0 + i * h, x, h)
+            x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance, extra)
         self.x = np.array(x)
         self.t = t0 + duration
         return self.x
+
+    def lumped_disturbance(self, t=None):
+        """
+        Return the disturbance as the paper's model sees it, body FRD (N, N, N m).
+
+        ``d(t)`` plus, with a sea, everything ``M nu_dot + D nu`` leaves out at the current
+        state (Coriolis, quadratic damping, current, wind, wave drift): what an adaptive
+        law that assumes the paper's model has to estimate.
+        """
+        t = self.t if t is None else t
+        d = self.disturbance.values(t) if self.disturbance is not None else [0.0, 0.0, 0.0]
+        if self.sea is None:
+            return np.array(d)
+        e = self.sea.extra_now(self.x.tolist())
+        return np.array([d[0] + e[0], d[1] + e[1], d[2] + e[2]])
 
 
 def vessel_from_params(p):

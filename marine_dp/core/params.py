@@ -208,6 +208,77 @@ SCHEMAS = {
               'Sinusoid angular frequencies, 3 per component (rad/s)', read_only=True),
         Param('disturbance.phase', [0.0, 0.0, 0.0],
               'Sinusoid phases, 3 per component (rad)', read_only=True),
+        Param('coriolis', False,
+              'Add C_RB(nu) nu and C_A(nu_r) nu_r (Fossen 2021, eqs. 6.43, 6.50) from '
+              'rigid_body and the added mass mass_matrix - M_RB', read_only=True),
+        Param('rigid_body', [0.0, 0.0, 0.0],
+              'Rigid body [m kg, x_g m, I_z kg m^2] (used with coriolis)', lengths=(3,),
+              read_only=True),
+        Param('quadratic_damping', [0.0, 0.0, 0.0],
+              'Quadratic damping magnitudes [X_|u|u, Y_|v|v, N_|r|r] on the relative '
+              'velocity (N s^2/m^2, N s^2/m^2, N m s^2)', lengths=(3,), low=0.0,
+              read_only=True),
+        Param('length_overall', 0.0, 'Length of the vessel (m): wind moment arm, wave '
+              'RAO and drift scale', low=0.0, read_only=True),
+        Param('current.speed', 0.0, 'Mean ocean current speed (m/s)', low=0.0,
+              read_only=True),
+        Param('current.direction', 0.0,
+              'Direction the current flows towards (rad from north, clockwise)',
+              read_only=True),
+        Param('current.speed_sigma', 0.0,
+              'Gauss-Markov standard deviation of the current speed (m/s; 0: constant)',
+              low=0.0, read_only=True),
+        Param('current.direction_sigma', 0.0,
+              'Gauss-Markov standard deviation of the current direction (rad)', low=0.0,
+              read_only=True),
+        Param('current.time_constant', 600.0, 'Gauss-Markov time constant of the current (s)',
+              positive=True, read_only=True),
+        Param('wind.speed', 0.0, 'Mean wind speed at 10 m (m/s)', low=0.0, read_only=True),
+        Param('wind.direction', 0.0,
+              'Direction the wind comes from (rad from north, clockwise)', read_only=True),
+        Param('wind.gust_sigma', 0.0,
+              'Gauss-Markov standard deviation of the gusts (m/s; 0: steady wind)',
+              low=0.0, read_only=True),
+        Param('wind.gust_time_constant', 30.0, 'Gauss-Markov time constant of the gusts (s)',
+              positive=True, read_only=True),
+        Param('wind.coefficients', [0.0, 0.0, 0.0],
+              'Wind coefficients [c_x, c_y, c_n] of C_X = -c_x cos(g), C_Y = c_y sin(g), '
+              'C_N = c_n sin(2 g) (Fossen 2021, Sec. 10.1)', lengths=(3,), low=0.0,
+              read_only=True),
+        Param('wind.frontal_area', 0.0, 'Frontal projected area above water A_FW (m^2)',
+              low=0.0, read_only=True),
+        Param('wind.lateral_area', 0.0, 'Lateral projected area above water A_LW (m^2)',
+              low=0.0, read_only=True),
+        Param('waves.hs', 0.0, 'Significant wave height Hs (m; 0: no waves)', low=0.0,
+              read_only=True),
+        Param('waves.tp', 8.0, 'Peak period Tp (s)', positive=True, read_only=True),
+        Param('waves.gamma', 3.3, 'JONSWAP peak enhancement gamma (1: Pierson-Moskowitz)',
+              low=1.0, high=10.0, read_only=True),
+        Param('waves.direction', 0.0,
+              'Mean direction the waves come from (rad from north, clockwise)',
+              read_only=True),
+        Param('waves.spreading', 0.0,
+              'Directional spreading exponent s of cos^2s (0: long-crested)', low=0.0,
+              read_only=True),
+        Param('waves.components', 100, 'Harmonic components of the wave realisation',
+              low=1, high=10000, read_only=True),
+        Param('waves.drift_coefficients', [0.0, 0.0, 0.0],
+              "Newman drift coefficients [c_dx, c_dy, c_dn] (see core/environment.py)",
+              lengths=(3,), low=0.0, read_only=True),
+        Param('environment.sea_state', '',
+              "A named sea state of config/environment/sea_states.yaml ('calm', 'moderate', "
+              "'rough'): sets wind.speed, wind.gust_sigma, waves.hs, waves.tp, waves.gamma "
+              "and current.speed ('': give them one by one)",
+              choices=('', 'calm', 'moderate', 'rough'), read_only=True),
+        Param('environment.froude_scale', 1.0,
+              'Froude scale lambda of a model-scale vessel: the named sea state is scaled '
+              'by it (lengths 1/lambda, speeds and periods 1/sqrt(lambda))', low=1.0,
+              read_only=True),
+        Param('environment.seed', 0, 'Seed of every random process of the environment',
+              low=0, high=2 ** 31 - 1, read_only=True),
+        Param('environment.update_period', 0.05,
+              'Simulated s between updates of the slowly varying environment (held between)',
+              positive=True, high=1.0, read_only=True),
         Param('integration_step', 0.001, 'RK4 step of the plant (s)', positive=True,
               high=1.0, read_only=True),
         Param('step_period', 0.001,
@@ -477,7 +548,11 @@ def load_params_file(path):
 
 def load_scenario(path):
     """
-    Load and validate a params file for the offline run.
+    Load and validate a params file (or a list of them) for the offline run.
+
+    Several files merge as ``--params-file`` given several times does: a later file's
+    value of a node's parameter replaces an earlier one's (a vessel file, then a
+    controller file, then a sea).
 
     Returns
     -------
@@ -486,7 +561,11 @@ def load_scenario(path):
         from the file take defaults.
 
     """
-    sections = load_params_file(path)
+    paths = [path] if isinstance(path, (str, os.PathLike)) else list(path)
+    sections = {}
+    for one in paths:
+        for node, values in load_params_file(one).items():
+            sections[node] = {**sections.get(node, {}), **values}
     unknown = sorted(set(sections) - set(SCHEMAS))
     if unknown:
         raise ConfigError(unknown[0], f'unknown section in {path} (known: {sorted(SCHEMAS)})')

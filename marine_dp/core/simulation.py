@@ -29,6 +29,8 @@ import numpy as np
 
 from marine_dp.core.params import load_scenario, validate
 from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
+from marine_dp.core.environment import make_sea
+from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.core.reference import make_reference
 from marine_dp.core.safety import make_supervisor
@@ -62,6 +64,11 @@ class Scenario:
         self.offline = sections['offline_run']
         self.params, self.eta0, self.nu0, self.disturbance = vessel_from_params(sim)
         self.reference = make_reference(self.trajectory_params)
+        make_sea(sim, self.params)  # refuses a bad environment now, not in the first step
+
+    def sea(self):
+        """Return a fresh Sea of this scenario (None: the paper's plant)."""
+        return make_sea(self.sim_params, self.params)
 
     @classmethod
     def from_file(cls, path, overrides=None):
@@ -162,6 +169,9 @@ def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, at
         Initial estimate; default the scenario's ``theta0``.
 
     """
+    if scenario.sea() is not None:
+        raise ConfigError('offline_run.control', "'continuous' integrates the paper's plant "
+                                                 "only; a vessel with a sea needs 'sampled'")
     duration = scenario.offline['duration'] if duration is None else duration
     dt = scenario.offline['integration_step'] if dt is None else dt
     controller = scenario.controller()
@@ -230,7 +240,7 @@ class SampledLoop:
         step = (scenario.sim_params['integration_step']
                 if integration_step is None else integration_step)
         self.plant = VesselSimulator(scenario.params, scenario.eta0, scenario.nu0,
-                                     scenario.disturbance, step)
+                                     scenario.disturbance, step, sea=scenario.sea())
         self.supervisor = scenario.supervisor()
         self.controller = self.supervisor.controller
         self._step = self.supervisor.step if supervised else self.controller.step
@@ -269,7 +279,7 @@ class SampledLoop:
             rec['t'][k] = t
             rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = eta, nu, ref[0]
             rec['z1'][k], rec['z2'][k], rec['tau'][k] = law.z1, law.z2, tau
-            rec['d'][k] = dist.values(t)
+            rec['d'][k] = self.plant.lumped_disturbance(t) if self.plant.sea else dist.values(t)
             rec['d_hat'][k] = c.disturbance_estimate()
             rec['theta_hat'][k] = c.theta_hat
         return Trace(**rec)

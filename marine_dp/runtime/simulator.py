@@ -33,6 +33,7 @@ has stayed so for START_SETTLE wall seconds.
 import numpy as np
 
 from marine_dp.core import safety
+from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import vessel_from_params, VesselSimulator
 from marine_dp.runtime.inputs import InputCounter, seconds_to_ns, WRENCH_TOPIC
@@ -42,9 +43,10 @@ MIN_REAL_TIME_FACTOR = 0.95
 
 
 def build_simulator(p):
-    """Build the VesselSimulator of validated ``vessel_sim`` parameters."""
+    """Build the VesselSimulator (with its sea, if any) of validated ``vessel_sim`` params."""
     params, eta0, nu0, disturbance = vessel_from_params(p)
-    return VesselSimulator(params, eta0, nu0, disturbance, p['integration_step'])
+    return VesselSimulator(params, eta0, nu0, disturbance, p['integration_step'],
+                           sea=make_sea(p, params))
 
 
 class SimulatorRuntime:
@@ -99,7 +101,7 @@ class SimulatorRuntime:
         """Return the events that publish the current step's state."""
         events = [('clock', stamp)] if self.params['publish_clock'] else []
         if self.k % self.params['disturbance_decimation'] == 0:
-            events.append(('disturbance', stamp, self.sim.disturbance(self.sim.t)))
+            events.append(('disturbance', stamp, self.sim.lumped_disturbance()))
         events.append(('odom', stamp, self.sim.eta, self.sim.nu))
         if self.k % self._diag_every == 0:
             events.append(('diagnostics', stamp))

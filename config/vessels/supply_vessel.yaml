@@ -1,0 +1,37 @@
+# An offshore supply vessel, L = 76.2 m, m = 6000 t: the DP model of Fossen's MSS toolbox
+# and PythonVehicleSimulator (supply.m / supply.py), vessel_sim only.  Combine with a
+# controller's and a trajectory's sections.
+#
+# Source of the model: T. I. Fossen, S. I. Sagatun and A. J. Sorensen (1996),
+# "Identification of dynamically positioned ships", Control Engineering Practice 4(3):
+# 369-376, in the bis system (Fossen 2021, App. D):
+#   Mbis = [[1.1274, 0, 0], [0, 1.8902, -0.0744], [0, -0.0744, 0.1278]]
+#   Dbis = [[0.0358, 0, 0], [0, 0.1183, -0.0124], [0, -0.0041, 0.0308]]
+# Derived here: M = m T^-1 Mbis T^-1, D = m sqrt(g / L) T^-1 Dbis T^-1 with
+# T^-1 = diag(1, 1, L), m = 6.0e6 kg, L = 76.2 m, g = 9.81 m/s^2 (as supply.py does),
+# rounded to 6 significant digits.  M includes the added mass and the source does not
+# separate it from the rigid body, so there are no Coriolis terms (coriolis: false); the
+# damping is linear (the model is identified at DP speeds).
+#
+# Estimates (no data in the source; say so when you use them): projected areas above
+# water A_FW = 250 m^2 (beam about 18.8 m times 13 m of superstructure) and A_LW = 900 m^2;
+# wind coefficients c_x, c_y, c_n = 0.7, 0.8, 0.1, within the ranges Fossen (2021,
+# Sec. 10.1) gives for ships from Isherwood's data; drift coefficients
+# c_dx, c_dy, c_dn = 0.05, 0.2, 0.02, which give a mean beam-sea drift of about 90 kN at
+# Hs = 3 m, the order of magnitude of published PSV drift forces.
+vessel_sim:
+  ros__parameters:
+    mass_matrix: [6764400.0, 0.0, 0.0, 0.0, 11341200.0, -34015700.0, 0.0, -34015700.0,
+                  4452380000.0]
+    damping_matrix: [77071.1, 0.0, 0.0, 0.0, 254679.0, -2034160.0, 0.0, -672585.0,
+                     385007000.0]
+    coriolis: false
+    length_overall: 76.2
+    wind:
+      coefficients: [0.7, 0.8, 0.1]
+      frontal_area: 250.0
+      lateral_area: 900.0
+    waves:
+      drift_coefficients: [0.05, 0.2, 0.02]
+    integration_step: 0.05
+    step_period: 0.1

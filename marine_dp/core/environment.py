@@ -1,0 +1,426 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The sea around the vessel: ocean current, wind and waves, seeded and ROS-free.
+
+Every process here is driven by its own ``numpy.random.Generator`` seeded from
+``environment.seed``, and advanced only at the simulator's integration steps (held over
+an RK4 step), so a run is reproducible bit for bit and the offline loop and the
+``vessel_sim`` node produce the same sea.
+
+Conventions (NED world, FRD body, as the model):
+
+* current: speed ``V_c`` (m/s) and the direction it flows **towards** ``beta_c`` (rad,
+  from north, clockwise: the oceanographers' convention), both optionally a first-order
+  Gauss-Markov process about their mean (Fossen 2021, Sec. 8.3); in the body frame
+  ``nu_c = [V_c cos(beta_c - psi), V_c sin(beta_c - psi), 0]``.
+* wind: mean speed ``V_w`` (m/s at 10 m) and the direction it comes **from** ``beta_w``
+  (rad, the meteorologists' convention), gusts a first-order Gauss-Markov process on the
+  speed.  Forces from Fossen's wind-coefficient form for ships (Fossen 2021, Sec. 10.1,
+  eqs. 10.5-10.10; coefficient ranges from Isherwood's data as Fossen tabulates them):
+  ``X = q C_X A_FW``, ``Y = q C_Y A_LW``, ``N = q C_N A_LW L_oa`` with
+  ``q = rho_a V_rw^2 / 2``, ``C_X = -c_x cos(gamma)``, ``C_Y = c_y sin(gamma)``,
+  ``C_N = c_n sin(2 gamma)``, ``gamma = -atan2(v_rw, u_rw)`` the angle of attack of the
+  relative wind.
+* waves: a JONSWAP spectrum (DNV-RP-C205 form, Sec. 3.5.5) of significant height ``Hs``
+  (m), peak period ``Tp`` (s) and peak enhancement ``gamma``, from mean direction
+  ``beta_wave`` (rad, comes from), optionally spread (cos^2s); realised as ``N`` harmonic
+  components with seeded random phases and a random frequency in each band (no
+  repetition period).  See :class:`Waves` for the motion and the drift.
+
+The environmental wrench ``tau_env`` (body FRD) is returned per part; the plant takes
+``d = -tau_env`` (the paper writes ``M nu_dot + D nu + d = tau``).
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.core.errors import ConfigError
+
+G = 9.81          # m/s^2
+RHO_AIR = 1.225   # kg/m^3
+RHO_WATER = 1025.0  # kg/m^3
+
+
+class GaussMarkov:
+    """
+    A first-order Gauss-Markov (Ornstein-Uhlenbeck) process, discretised exactly.
+
+    ``x_dot = -(x - mean) / T + w``, stationary standard deviation ``sigma``; advanced by
+    ``step(h)`` as ``x <- mean + (x - mean) e^{-h/T} + sigma sqrt(1 - e^{-2h/T}) n`` with
+    ``n`` standard normal.  ``sigma = 0`` gives the constant ``mean``.
+    """
+
+    def __init__(self, mean, sigma, time_constant, rng, name):
+        if not math.isfinite(mean):
+            raise ConfigError(name, f'must be finite, got {mean}')
+        if not sigma >= 0.0:
+            raise ConfigError(f'{name}_sigma', f'must be >= 0, got {sigma}')
+        if sigma > 0.0 and not time_constant > 0.0:
+            raise ConfigError(f'{name}_time_constant', f'must be > 0, got {time_constant}')
+        self.mean, self.sigma, self.T = float(mean), float(sigma), float(time_constant)
+        self.value = self.mean
+        self._rng = rng
+
+    def step(self, h):
+        """Advance by ``h`` seconds; return the new value."""
+        if self.sigma > 0.0:
+            a = math.exp(-h / self.T)
+            self.value = (self.mean + (self.value - self.mean) * a
+                          + self.sigma * math.sqrt(1.0 - a * a) * self._rng.standard_normal())
+        return self.value
+
+
+class Current:
+    """Ocean current: speed and direction (towards) about their means; see the module."""
+
+    def __init__(self, speed, direction, speed_sigma, direction_sigma, time_constant, rng):
+        if not speed >= 0.0:
+            raise ConfigError('current.speed', f'must be >= 0 and finite, got {speed}')
+        self.speed = GaussMarkov(speed, speed_sigma, time_constant, rng, 'current.speed')
+        self.direction = GaussMarkov(direction, direction_sigma, time_constant, rng,
+                                     'current.direction')
+
+    def step(self, h):
+        """Advance the slowly varying current by ``h`` s."""
+        self.speed.step(h)
+        self.direction.step(h)
+
+    def world(self):
+        """Return the current velocity ``[north, east]`` (m/s)."""
+        v, b = max(self.speed.value, 0.0), self.direction.value
+        return v * math.cos(b), v * math.sin(b)
+
+
+class Wind:
+    """Wind with Gauss-Markov gusts and Fossen's coefficient form; see the module."""
+
+    def __init__(self, speed, direction_from, gust_sigma, gust_time_constant, coefficients,
+                 frontal_area, lateral_area, length, rng):
+        if not speed >= 0.0:
+            raise ConfigError('wind.speed', f'must be >= 0 and finite, got {speed}')
+        for key, value in (('wind.frontal_area', frontal_area),
+                           ('wind.lateral_area', lateral_area), ('wind.length', length)):
+            if not value >= 0.0:
+                raise ConfigError(key, f'must be >= 0, got {value}')
+        self.speed = GaussMarkov(speed, gust_sigma, gust_time_constant, rng, 'wind.gust')
+        self.direction_from = float(direction_from)
+        self.cx, self.cy, self.cn = (float(c) for c in coefficients)
+        self.A_F, self.A_L, self.L = float(frontal_area), float(lateral_area), float(length)
+
+    def step(self, h):
+        """Advance the gusts by ``h`` s."""
+        self.speed.step(h)
+
+    def force(self, psi, u, v):
+        """Return the wind wrench ``[X, Y, N]`` (N, N, N m), body FRD, at heading ``psi``."""
+        V = max(self.speed.value, 0.0)
+        towards = self.direction_from + math.pi
+        u_rw = u - V * math.cos(towards - psi)
+        v_rw = v - V * math.sin(towards - psi)
+        q = 0.5 * RHO_AIR * (u_rw * u_rw + v_rw * v_rw)
+        gamma = -math.atan2(v_rw, u_rw)
+        return (-q * self.cx * math.cos(gamma) * self.A_F,
+                q * self.cy * math.sin(gamma) * self.A_L,
+                q * self.cn * math.sin(2.0 * gamma) * self.A_L * self.L)
+
+
+def jonswap(omega, hs, tp, gamma):
+    """
+    Return the JONSWAP wave spectrum S(omega) (m^2 s/rad), DNV-RP-C205 eq. (3.5.5).
+
+    ``S = A_gamma S_PM(omega) gamma^exp(-(omega - omega_p)^2 / (2 sigma^2 omega_p^2))``
+    with ``S_PM = 5/16 Hs^2 omega_p^4 omega^-5 exp(-5/4 (omega/omega_p)^-4)``,
+    ``omega_p = 2 pi / Tp``, ``A_gamma = 1 - 0.287 ln(gamma)`` and ``sigma`` 0.07 below
+    the peak, 0.09 above it.
+    """
+    omega = np.asarray(omega, float)
+    wp = 2.0 * math.pi / tp
+    with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+        pm = 5.0 / 16.0 * hs ** 2 * wp ** 4 * omega ** -5.0 * np.exp(-1.25 * (omega / wp) ** -4)
+        sigma = np.where(omega <= wp, 0.07, 0.09)
+        peak = gamma ** np.exp(-0.5 * ((omega - wp) / (sigma * wp)) ** 2)
+        s = (1.0 - 0.287 * math.log(gamma)) * pm * peak
+    return np.where(omega > 0.0, s, 0.0)
+
+
+class Waves:
+    """
+    Long-crested or spread JONSWAP waves: elevation, first-order motion, drift force.
+
+    Components ``i = 1..N`` have amplitude ``a_i = sqrt(2 S(omega_i) d_omega)``, a random
+    frequency in the i-th of N equal bands over ``[0.5, 3] omega_p`` (or ``[0.4, 4]``),
+    a direction drawn from the cos^2s spreading about the mean (or the mean itself), and a
+    random phase.  At the vessel (the origin of the wave field; the vessel does not move
+    far in DP):
+
+    * elevation ``zeta(t) = sum_i a_i cos(omega_i t + phi_i)``;
+    * first-order wave-frequency motion ``eta_WF`` (NED), superposed on the low-frequency
+      pose (Fossen 2021, Sec. 10.2.3, the superposition principle): horizontal particle
+      motion of deep-water waves, ``a_i`` along the wave direction, scaled by the
+      long-wave RAO ``exp(-k_i L / 4)`` (k = omega^2 / g: the hull averages shorter waves
+      out), and yaw ``a_i k_i sin(2 beta_rel) exp(-k_i L / 4) / 2``.  A simplification,
+      not a hydrodynamic RAO: a DP controller must not chase this motion, which is all
+      the tests use it for;
+    * second-order drift force (Newman's approximation, Faltinsen 1990, Sec. 5.4):
+      ``F_j(t) = rho g L [sum_i a_i sqrt(C_j(beta_i)) cos(omega_i t + phi_i)]^2`` with the
+      drift coefficients ``C_x = c_dx cos(beta_rel)|cos(beta_rel)|``, ``C_y = c_dy sin``,
+      ``C_n = c_dn sin(2 beta_rel)`` (signs applied outside the square): its mean is the
+      mean drift ``rho g L sum_i a_i^2 C_j / 2`` and it varies slowly.
+    """
+
+    def __init__(self, hs, tp, gamma, direction_from, spreading, components, length,
+                 drift_coefficients, rng):
+        if not hs >= 0.0:
+            raise ConfigError('waves.hs', f'must be >= 0, got {hs}')
+        if not tp > 0.0:
+            raise ConfigError('waves.tp', f'must be > 0, got {tp}')
+        if not gamma >= 1.0:
+            raise ConfigError('waves.gamma', f'must be >= 1 (1 is Pierson-Moskowitz), '
+                                             f'got {gamma}')
+        if not spreading >= 0.0:
+            raise ConfigError('waves.spreading', f'must be >= 0 (0: long-crested), '
+                                                 f'got {spreading}')
+        if not components >= 1:
+            raise ConfigError('waves.components', f'must be >= 1, got {components}')
+        self.hs, self.tp, self.gamma = float(hs), float(tp), float(gamma)
+        self.L = float(length)
+        n = int(components)
+        wp = 2.0 * math.pi / tp
+        edges = np.linspace(0.4 * wp, 4.0 * wp, n + 1)
+        self.d_omega = edges[1] - edges[0]
+        self.omega = edges[:-1] + self.d_omega * rng.random(n)
+        self.amplitude = np.sqrt(2.0 * jonswap(self.omega, hs, tp, gamma) * self.d_omega)
+        self.phase = 2.0 * math.pi * rng.random(n)
+        self.direction_from = float(direction_from)
+        if spreading > 0.0:
+            self.direction = direction_from + _spread(rng, spreading, n)
+        else:
+            self.direction = np.full(n, float(direction_from))
+        self.k = self.omega ** 2 / G
+        self.rao = np.exp(-self.k * self.L / 4.0)
+        self.cdx, self.cdy, self.cdn = (float(c) for c in drift_coefficients)
+        # Going-to unit vectors of each component (NED).
+        towards = self.direction + math.pi
+        self._cos, self._sin = np.cos(towards), np.sin(towards)
+
+    def elevation(self, t):
+        """Return the wave elevation zeta(t) (m) at the origin."""
+        return float(np.dot(self.amplitude, np.cos(self.omega * t + self.phase)))
+
+    def motion(self, t, psi):
+        """Return the first-order wave-frequency motion ``[x, y, psi]`` (m, m, rad), NED."""
+        c = self.amplitude * self.rao * np.cos(self.omega * t + self.phase)
+        beta_rel = self.direction + math.pi - psi
+        s = self.amplitude * self.rao * np.sin(self.omega * t + self.phase)
+        yaw = 0.5 * self.k * np.sin(2.0 * beta_rel)
+        return (float(np.dot(c, self._cos)), float(np.dot(c, self._sin)), float(np.dot(s, yaw)))
+
+    def drift(self, t, psi):
+        """Return the second-order drift wrench ``[X, Y, N]`` (N, N, N m), body FRD."""
+        beta_rel = self.direction + math.pi - psi  # the waves' going-to angle off the bow
+        cb, sb = np.cos(beta_rel), np.sin(beta_rel)
+        carrier = self.amplitude * np.cos(self.omega * t + self.phase)
+        scale = RHO_WATER * G * self.L
+        out = []
+        for coeff, shape in ((self.cdx, cb * np.abs(cb)), (self.cdy, sb * np.abs(sb)),
+                             (self.cdn * self.L, np.sin(2.0 * beta_rel))):
+            out.append(scale * coeff * _signed_square(carrier * np.sqrt(np.abs(shape)), shape))
+        return tuple(out)
+
+    def mean_drift(self, psi):
+        """Return the mean drift wrench (N, N, N m), body FRD: the average of ``drift``."""
+        beta_rel = self.direction + math.pi - psi
+        cb, sb = np.cos(beta_rel), np.sin(beta_rel)
+        a2 = 0.5 * self.amplitude ** 2
+        scale = RHO_WATER * G * self.L
+        return (scale * self.cdx * float(np.dot(a2, cb * np.abs(cb))),
+                scale * self.cdy * float(np.dot(a2, sb * np.abs(sb))),
+                scale * self.cdn * self.L * float(np.dot(a2, np.sin(2.0 * beta_rel))))
+
+    def significant_height(self):
+        """Return 4 sqrt(m0) of the realised components (m)."""
+        return 4.0 * math.sqrt(float(np.sum(0.5 * self.amplitude ** 2)))
+
+
+def _signed_square(root, shape):
+    """Newman's square, each sign of the drift coefficient on its own (spread seas)."""
+    pos, neg = shape > 0, shape < 0
+    return float(np.sum(root[pos]) ** 2 - np.sum(root[neg]) ** 2)
+
+
+def _spread(rng, s, n):
+    """Draw n direction offsets (rad) from the cos^2s spreading on [-pi/2, pi/2]."""
+    out = np.empty(n)
+    i = 0
+    while i < n:  # rejection sampling: the density is at most 1 at 0
+        x = rng.uniform(-0.5 * math.pi, 0.5 * math.pi, 2 * (n - i))
+        keep = x[rng.random(x.size) < np.cos(x) ** (2.0 * s)]
+        take = keep[:n - i]
+        out[i:i + take.size] = take
+        i += take.size
+    return out
+
+
+class Sea:
+    """
+    The vessel's world beyond the paper's: hull terms, current, wind and waves together.
+
+    The slowly varying parts (current and wind gusts, the wind force, the wave drift)
+    are advanced and evaluated every ``update_period`` simulated seconds (on the integration
+    step that reaches it) and held in between: they vary over tens of seconds, and the
+    1 kHz plant then costs little more than without them.  The hull terms and the current's
+    effect through the relative velocity are evaluated at every RK4 stage.
+
+    Parameters
+    ----------
+    hull : marine_dp.core.model.HullTerms
+    current : Current or None
+    wind : Wind or None
+    waves : Waves or None
+    update_period : float
+        s, > 0.
+
+    """
+
+    def __init__(self, hull, current=None, wind=None, waves=None, update_period=0.05):
+        if not update_period > 0.0:
+            raise ConfigError('environment.update_period', f'must be > 0, got {update_period}')
+        self.hull, self.current, self.wind, self.waves = hull, current, wind, waves
+        self.update_period = float(update_period)
+        self._next = 0.0
+        self._current_ne = (0.0, 0.0)
+        self.tau_wind = (0.0, 0.0, 0.0)
+        self.tau_waves = (0.0, 0.0, 0.0)
+        self._tau_env = (0.0, 0.0, 0.0)
+
+    def _update(self, t, x):
+        h = self.update_period
+        if self.current is not None:
+            if t > 0.0:
+                self.current.step(h)
+            self._current_ne = self.current.world()
+        if self.wind is not None:
+            if t > 0.0:
+                self.wind.step(h)
+            self.tau_wind = self.wind.force(x[2], x[3], x[4])
+        if self.waves is not None:
+            self.tau_waves = self.waves.drift(t, x[2])
+        w, v = self.tau_wind, self.tau_waves
+        self._tau_env = (w[0] + v[0], w[1] + v[1], w[2] + v[2])
+
+    def begin_step(self, t, x, h):
+        """Update what is due at ``t`` (state ``x``); return ``extra(x)`` for the RK4 stages."""
+        if t >= self._next - 1e-12:
+            self._update(t, x)
+            self._next = (math.floor(t / self.update_period + 1e-9) + 1) * self.update_period
+        return self.extra_now
+
+    def extra_now(self, x):
+        """Return the hull, current and environment wrench ``d'`` at state ``x`` (held env)."""
+        e = self.hull.wrench(x, self._current_ne)
+        te = self._tau_env
+        return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
+
+    def current_world(self):
+        """Return the current velocity ``[north, east]`` (m/s) in force now."""
+        return self._current_ne
+
+    def wave_motion(self, t, psi):
+        """Return the first-order wave motion ``[x, y, psi]`` (NED) at ``t``, or zeros."""
+        return (0.0, 0.0, 0.0) if self.waves is None else self.waves.motion(t, psi)
+
+
+#: The keys a named sea state sets, and how Froude scaling scales each (power of lambda).
+SEA_STATE_KEYS = {'wind.speed': -0.5, 'wind.gust_sigma': -0.5, 'waves.hs': -1.0,
+                  'waves.tp': -0.5, 'waves.gamma': 0.0, 'current.speed': -0.5}
+
+
+def sea_states_file():
+    """Return the path of the installed (or source-tree) config/environment/sea_states.yaml."""
+    import os
+    from marine_dp.core.params import default_config
+    return os.path.join(os.path.dirname(default_config()), 'environment', 'sea_states.yaml')
+
+
+def named_sea_state(name, froude_scale=1.0):
+    """
+    Return the values of a named sea state, Froude-scaled by ``froude_scale``.
+
+    Raises
+    ------
+    ConfigError
+        ``environment.sea_state`` if the name is not in the table.
+
+    """
+    import yaml
+    with open(sea_states_file(), encoding='utf-8') as f:
+        table = yaml.safe_load(f)
+    if name not in table:
+        raise ConfigError('environment.sea_state', f'{name!r} is not one of {sorted(table)}')
+    return {key: float(value) * froude_scale ** SEA_STATE_KEYS[key]
+            for key, value in table[name].items()}
+
+
+def sea_values(p):
+    """
+    Return the vessel_sim parameters with a named sea state applied (a new dict).
+
+    A sea state and an explicit value of one of the keys it sets conflict: refused.
+    """
+    name = p['environment.sea_state']
+    if not name:
+        return p
+    from marine_dp.core.params import SCHEMAS
+    defaults = {q.name: q.default for q in SCHEMAS['vessel_sim']}
+    for key in SEA_STATE_KEYS:
+        if p[key] != defaults[key]:
+            raise ConfigError(key, f'is set by environment.sea_state {name!r}: give one or '
+                                   'the other')
+    return {**p, **named_sea_state(name, p['environment.froude_scale'])}
+
+
+def make_sea(p, params):
+    """
+    Build a fresh :class:`Sea` of validated ``vessel_sim`` parameters, or None.
+
+    None when the vessel is the paper's (no Coriolis, no quadratic damping, no current,
+    wind or waves): the plant then runs the paper's model exactly as before.  Each call
+    gives a new Sea seeded with ``environment.seed``: two simulators of one configuration
+    see the same sea.
+    """
+    from marine_dp.core.model import HullTerms
+    p = sea_values(p)
+    current = wind = waves = None
+    if p['current.speed'] > 0.0 or p['current.speed_sigma'] > 0.0:
+        current = Current(p['current.speed'], p['current.direction'], p['current.speed_sigma'],
+                          p['current.direction_sigma'], p['current.time_constant'],
+                          np.random.default_rng([p['environment.seed'], 1]))
+    if p['wind.speed'] > 0.0 or p['wind.gust_sigma'] > 0.0:
+        wind = Wind(p['wind.speed'], p['wind.direction'], p['wind.gust_sigma'],
+                    p['wind.gust_time_constant'], p['wind.coefficients'],
+                    p['wind.frontal_area'], p['wind.lateral_area'], p['length_overall'],
+                    np.random.default_rng([p['environment.seed'], 2]))
+    if p['waves.hs'] > 0.0:
+        waves = Waves(p['waves.hs'], p['waves.tp'], p['waves.gamma'], p['waves.direction'],
+                      p['waves.spreading'], p['waves.components'], p['length_overall'],
+                      p['waves.drift_coefficients'],
+                      np.random.default_rng([p['environment.seed'], 3]))
+    quadratic = p['quadratic_damping']
+    if not (p['coriolis'] or any(quadratic) or current or wind or waves):
+        return None
+    hull = HullTerms(params, p['rigid_body'] if p['coriolis'] else None, quadratic)
+    return Sea(hull, current, wind, waves, p['environment.update_period'])

@@ -1,0 +1,249 @@
+"""The sea beyond the paper's model: hull terms, current, wind and waves (ROS-free)."""
+
+import math
+import os
+
+from hypothesis import given, settings, strategies as st
+from marine_dp.core.environment import (Current, GaussMarkov, jonswap, named_sea_state,
+                                        Waves, Wind)
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.model import HullTerms, VesselParameters
+from marine_dp.core.params import load_params_file, SCHEMAS, validate
+from marine_dp.core.simulation import SampledLoop, Scenario
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config')
+CS2 = os.path.join(CONFIG, 'vessels', 'cybership2.yaml')
+SUPPLY = os.path.join(CONFIG, 'vessels', 'supply_vessel.yaml')
+PAPER = os.path.join(CONFIG, 'paper.yaml')
+
+
+def cs2_hull(quadratic=(0.0, 0.0, 0.0)):
+    p = validate('vessel_sim', load_params_file(CS2)['vessel_sim'])
+    params = VesselParameters(p['mass_matrix'], p['damping_matrix'])
+    return HullTerms(params, p['rigid_body'], quadratic), params
+
+
+speed = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(u=speed, v=speed, r=speed, psi=st.floats(-4.0, 4.0))
+def test_coriolis_terms_do_no_work(u, v, r, psi):
+    # nu' C_RB(nu) nu = 0 and nu_r' C_A(nu_r) nu_r = 0: both matrices are skew-symmetric.
+    hull, _ = cs2_hull()
+    w = hull.wrench([0.0, 0.0, psi, u, v, r], (0.0, 0.0))
+    assert abs(u * w[0] + v * w[1] + r * w[2]) <= 1e-9 * (1.0 + abs(u) + abs(v) + abs(r)) ** 3
+
+
+def test_coriolis_terms_are_fossens_matrices():
+    hull, params = cs2_hull()
+    m, xg, iz = 23.8, 0.046, 1.76
+    u, v, r = 0.3, -0.2, 0.1
+    C_RB = np.array([[0, 0, -m * (xg * r + v)], [0, 0, m * u], [m * (xg * r + v), -m * u, 0]])
+    M_A = params.M - np.array([[m, 0, 0], [0, m, m * xg], [0, m * xg, iz]])
+    np.testing.assert_allclose(M_A, np.diag([2.0, 10.0, 1.0]), atol=1e-12)  # the source's
+    a11, a22, a23 = M_A[0, 0], M_A[1, 1], M_A[1, 2]
+    C_A = np.array([[0, 0, -(a22 * v + a23 * r)], [0, 0, a11 * u],
+                    [a22 * v + a23 * r, -a11 * u, 0]])
+    nu = np.array([u, v, r])
+    np.testing.assert_allclose(hull.wrench([0, 0, 0, u, v, r], (0.0, 0.0)),
+                               C_RB @ nu + C_A @ nu, rtol=1e-12)
+
+
+def test_a_rigid_body_heavier_than_m_is_refused():
+    params = VesselParameters(np.diag([25.8, 33.8, 2.76]), np.eye(3))
+    with pytest.raises(ConfigError, match='negative eigenvalue') as info:
+        HullTerms(params, (30.0, 0.0, 1.76))
+    assert info.value.name == 'rigid_body'
+
+
+def test_free_vessel_drifts_with_the_current():
+    # No thrust, a constant current: the relative velocity decays, the vessel moves over
+    # ground with the current.  The supply vessel (stable linear damping; its slowest
+    # time constant is about 90 s, so 1500 s are 16 of them).  CyberShip II's published
+    # damping turns it in a current instead (N_v: it weathervanes without heading control).
+    sc = Scenario.from_file([PAPER, SUPPLY], {'vessel_sim': {
+        'initial_eta': [0.0, 0.0, 0.3], 'current.speed': 0.5, 'current.direction': 1.0}})
+    plant = SampledLoop(sc).plant
+    for _ in range(1500):
+        plant.advance([0.0, 0.0, 0.0], 1.0)
+    psi = plant.eta[2]
+    u, v = plant.nu[0], plant.nu[1]
+    ground = (math.cos(psi) * u - math.sin(psi) * v, math.sin(psi) * u + math.cos(psi) * v)
+    np.testing.assert_allclose(ground, (0.5 * math.cos(1.0), 0.5 * math.sin(1.0)), atol=1e-3)
+
+
+def test_gauss_markov_has_its_stationary_statistics_and_its_seed():
+    def series(seed):
+        gm = GaussMarkov(2.0, 0.5, 10.0, np.random.default_rng(seed), 'x')
+        return np.array([gm.step(0.5) for _ in range(200_000)])
+    a = series(7)
+    assert np.array_equal(a, series(7)) and not np.array_equal(a, series(8))
+    assert a.mean() == pytest.approx(2.0, abs=0.02)
+    assert a.std() == pytest.approx(0.5, rel=0.03)
+    lag = int(10.0 / 0.5)  # the autocorrelation at one time constant is 1/e
+    x = a - a.mean()
+    assert np.dot(x[:-lag], x[lag:]) / np.dot(x, x) == pytest.approx(math.exp(-1.0), abs=0.03)
+
+
+def test_current_is_its_mean_without_variation():
+    c = Current(0.5, math.radians(30.0), 0.0, 0.0, 600.0, np.random.default_rng(0))
+    c.step(10.0)
+    np.testing.assert_allclose(c.world(), (0.5 * math.cos(math.radians(30.0)),
+                                           0.5 * math.sin(math.radians(30.0))))
+
+
+def wind(speed=10.0, direction=0.0):
+    return Wind(speed, direction, 0.0, 30.0, (0.7, 0.8, 0.1), 250.0, 900.0, 76.2,
+                np.random.default_rng(0))
+
+
+def test_wind_pushes_the_way_it_blows():
+    q = 0.5 * 1.225 * 10.0 ** 2
+    head = wind(direction=0.0).force(0.0, 0.0, 0.0)  # from the north onto the bow
+    np.testing.assert_allclose(head, (-q * 0.7 * 250.0, 0.0, 0.0), atol=1e-9)
+    beam = wind(direction=0.5 * math.pi).force(0.0, 0.0, 0.0)  # from the east: to port
+    np.testing.assert_allclose(beam, (0.0, -q * 0.8 * 900.0, 0.0), atol=1e-6)
+    quarter = wind(direction=0.25 * math.pi).force(0.0, 0.0, 0.0)  # 45 deg off the bow
+    assert quarter[0] < 0 and quarter[1] < 0 and quarter[2] == pytest.approx(
+        -q * 0.1 * 900.0 * 76.2, rel=1e-9)  # sin(2 gamma) = -1: the bow turns away
+    # The relative wind: a vessel moving ahead at the wind's speed in a tail wind feels none.
+    assert wind(direction=math.pi).force(0.0, 10.0, 0.0) == pytest.approx((0.0, 0.0, 0.0))
+
+
+def test_jonswap_holds_its_significant_height():
+    for hs, tp, gamma in ((1.0, 6.5, 3.3), (3.0, 9.0, 3.3), (5.0, 11.0, 1.0), (2.0, 8.0, 7.0)):
+        w = np.linspace(1e-3, 20.0, 400_000)
+        m0 = np.trapezoid(jonswap(w, hs, tp, gamma), w)
+        # DNV's A_gamma = 1 - 0.287 ln(gamma) keeps m0 = Hs^2 / 16 to about 1 %.
+        assert 4.0 * math.sqrt(m0) == pytest.approx(hs, rel=0.015), (hs, tp, gamma)
+
+
+def test_generated_elevation_has_the_jonswap_spectrum():
+    # Three hours at 2 Hz of the realised sea: Welch's estimate against the spectrum.
+    hs, tp, gamma = 3.0, 9.0, 3.3
+    waves = Waves(hs, tp, gamma, 0.0, 0.0, 400, 76.2, (0.0, 0.0, 0.0),
+                  np.random.default_rng(11))
+    fs = 2.0
+    t = np.arange(0.0, 3 * 3600.0, 1.0 / fs)
+    zeta = np.zeros_like(t)
+    for a, w, p in zip(waves.amplitude, waves.omega, waves.phase):
+        zeta += a * np.cos(w * t + p)
+    for k in (0, 1234, 20000):  # the vectorised sum is the object's elevation
+        assert zeta[k] == pytest.approx(waves.elevation(t[k]), abs=1e-9)
+    assert 4.0 * zeta.std() == pytest.approx(hs, rel=0.05)
+    f, s_f = welch(zeta, fs=fs, nperseg=4096)
+    omega, s_w = 2 * np.pi * f, s_f / (2 * np.pi)
+    wp = 2 * np.pi / tp
+    band = (omega > 0.8 * wp) & (omega < 1.2 * wp)
+    fine = np.linspace(0.8 * wp, 1.2 * wp, 2001)
+    want = np.trapezoid(jonswap(fine, hs, tp, gamma), fine)
+    got = np.trapezoid(s_w[band], omega[band])
+    assert got == pytest.approx(want, rel=0.10)
+
+
+def test_mean_drift_is_the_average_of_the_slowly_varying_drift_and_pushes_downwave():
+    waves = Waves(3.0, 9.0, 3.3, 0.5 * math.pi, 0.0, 200, 76.2, (0.05, 0.2, 0.02),
+                  np.random.default_rng(3))  # from the east, beam on at psi = 0
+    t = np.arange(0.0, 3 * 3600.0, 0.5)
+    y = np.array([waves.drift(ti, 0.0)[1] for ti in t[::4]])
+    mean = waves.mean_drift(0.0)
+    assert mean[1] < 0.0 and abs(mean[0]) < 1e-6 * abs(mean[1])  # pushed to port (west)
+    assert y.mean() == pytest.approx(mean[1], rel=0.05)
+    assert mean[1] == pytest.approx(-1025 * 9.81 * 76.2 * 0.2 * waves.significant_height() ** 2
+                                    / 16.0, rel=1e-9)
+
+
+def test_first_order_wave_motion_follows_the_wave_direction():
+    waves = Waves(3.0, 9.0, 3.3, 0.0, 0.0, 200, 76.2, (0.0, 0.0, 0.0),
+                  np.random.default_rng(5))  # from the north: motion along north-south
+    xs = np.array([waves.motion(t, 0.0) for t in np.arange(0.0, 600.0, 0.5)])
+    assert xs[:, 0].std() > 0.2 and xs[:, 1].std() < 1e-9 * xs[:, 0].std()
+
+
+def test_named_sea_states_and_their_froude_scaling():
+    full = named_sea_state('moderate')
+    model = named_sea_state('moderate', 70.0)
+    assert model['waves.hs'] == pytest.approx(full['waves.hs'] / 70.0)
+    assert model['waves.tp'] == pytest.approx(full['waves.tp'] / math.sqrt(70.0))
+    assert model['wind.speed'] == pytest.approx(full['wind.speed'] / math.sqrt(70.0))
+    assert model['waves.gamma'] == full['waves.gamma']
+
+
+@pytest.mark.parametrize('key, value, words', [
+    ('waves.hs', -1.0, '>= 0.0'),
+    ('waves.tp', 0.0, 'positive'),
+    ('waves.gamma', 0.5, '>= 1.0'),
+    ('current.speed_sigma', -0.1, '>= 0.0'),
+    ('wind.gust_sigma', -1.0, '>= 0.0'),
+    ('current.speed', float('nan'), 'finite'),
+    ('environment.sea_state', 'stormy', 'not one of'),
+    ('environment.update_period', 0.0, 'positive'),
+    ('waves.components', 0, '>= 1'),
+])
+def test_bad_environment_is_refused_naming_the_key(key, value, words):
+    values = {**load_params_file(PAPER)['vessel_sim'], key: value}
+    with pytest.raises(ConfigError, match=words) as info:
+        validate('vessel_sim', values)
+    assert info.value.name == key
+
+
+def test_a_sea_state_and_one_of_its_keys_together_are_refused():
+    with pytest.raises(ConfigError, match='set by environment.sea_state') as info:
+        Scenario.from_file([PAPER, CS2], {'vessel_sim': {'environment.sea_state': 'calm',
+                                                         'waves.hs': 2.0}})
+    assert info.value.name == 'waves.hs'
+
+
+def test_every_environment_key_is_in_the_schema():
+    names = {p.name for p in SCHEMAS['vessel_sim']}
+    for key in named_sea_state('calm'):
+        assert key in names
+
+
+def sea_run(seed, duration=20.0):
+    sc = Scenario.from_file([PAPER, CS2], {
+        'vessel_sim': {'environment.sea_state': 'moderate', 'environment.seed': seed,
+                       'initial_eta': [0.0, 0.0, 0.0], 'waves.direction': 0.7,
+                       'wind.direction': 0.9, 'current.direction': 2.0,
+                       'current.speed_sigma': 0.01},
+        'trajectory': {'reference.type': 'setpoint'},
+        'dp_controller': {'control_period': 0.01}})
+    return SampledLoop(sc).run(duration)
+
+
+def test_a_sea_is_reproducible_bit_for_bit_and_its_seed_matters():
+    a, b, c = sea_run(1), sea_run(1), sea_run(2)
+    assert np.array_equal(a.eta, b.eta) and np.array_equal(a.tau, b.tau)
+    assert not np.array_equal(a.eta, c.eta)
+    # The lumped disturbance the trace records is the sea's (wind, drift, current, hull).
+    assert np.abs(a.d).max() > 0.1
+
+
+def test_the_papers_vessel_has_no_sea():
+    sc = Scenario.from_file(PAPER)
+    assert sc.sea() is None  # so the paper's plant runs exactly as before
+
+
+def test_continuous_run_refuses_a_sea():
+    from marine_dp.core.simulation import run_continuous
+    sc = Scenario.from_file([PAPER, CS2])
+    with pytest.raises(ConfigError) as info:
+        run_continuous(sc, duration=0.1)
+    assert info.value.name == 'offline_run.control'
+
+
+def test_supply_vessel_file_is_the_sources_model():
+    # M = m T^-1 Mbis T^-1 and D = m sqrt(g/L) T^-1 Dbis T^-1 (Fossen 2021, App. D).
+    p = load_params_file(SUPPLY)['vessel_sim']
+    m, L, g = 6.0e6, 76.2, 9.81
+    T = np.diag([1.0, 1.0, L])
+    Mbis = np.array([[1.1274, 0, 0], [0, 1.8902, -0.0744], [0, -0.0744, 0.1278]])
+    Dbis = np.array([[0.0358, 0, 0], [0, 0.1183, -0.0124], [0, -0.0041, 0.0308]])
+    np.testing.assert_allclose(np.reshape(p['mass_matrix'], (3, 3)), m * T @ Mbis @ T,
+                               rtol=1e-5)
+    np.testing.assert_allclose(np.reshape(p['damping_matrix'], (3, 3)),
+                               m * math.sqrt(g / L) * T @ Dbis @ T, rtol=1e-5)
