@@ -13,6 +13,7 @@ JAZZY_WHEELS = [
     'ros-jazzy-builtin-interfaces',
     'ros-jazzy-geometry-msgs',
     'ros-jazzy-nav-msgs',
+    'ros-jazzy-sensor-msgs',
     'ros-jazzy-std-msgs',
     'ros-jazzy-trajectory-msgs',
     'ros-jazzy-diagnostic-msgs',

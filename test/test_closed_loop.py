@@ -127,12 +127,15 @@ def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded
 def test_lockstep_in_a_sea_equals_the_offline_loop_bit_for_bit_on_repeat(
         paper_config, ros_contexts):
     # CyberShip II in the moderate sea (Froude-scaled): Coriolis, quadratic damping, a
-    # varying current, gusty wind and JONSWAP drift, all seeded.
+    # varying current, gusty wind and JONSWAP drift, and every sensor on, all seeded.
     import os
     from marine_dp.core.params import load_params_file
     cs2 = os.path.join(os.path.dirname(paper_config), 'vessels', 'cybership2.yaml')
     sea = {**load_params_file(cs2)['vessel_sim'], 'environment.sea_state': 'moderate',
-           'current.speed_sigma': 0.01, 'initial_eta': [0.1, -0.1, 0.2]}
+           'current.speed_sigma': 0.01, 'initial_eta': [0.1, -0.1, 0.2],
+           'sensors.enabled': True, 'sensors.gnss.sigma': 0.01, 'sensors.gnss.bias_sigma': 0.01,
+           'sensors.compass.sigma': 0.001, 'sensors.gyro.enabled': True,
+           'sensors.velocity.enabled': True, 'sensors.velocity.sigma': 0.01}
     overrides = {'vessel_sim': sea, 'dp_controller': {'control_period': 0.01},
                  'trajectory': {'reference.type': 'setpoint'}}
     first = lockstep_run(ros_contexts(), paper_config, 2.0, overrides=overrides)

@@ -51,6 +51,9 @@ def test_layout_is_what_ros2_run_expects(workspace):
         path = prefix / 'lib' / 'marine_dp' / exe
         assert path.exists() and os.access(path, os.X_OK), path
     assert (prefix / 'share' / 'marine_dp' / 'config' / 'paper.yaml').exists()
+    for sub in ('vessels/cybership2.yaml', 'vessels/supply_vessel.yaml',
+                'environment/sea_states.yaml'):
+        assert (prefix / 'share' / 'marine_dp' / 'config' / sub).exists(), sub
     assert (prefix / 'share' / 'marine_dp' / 'package.xml').exists()
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'marine_dp').exists()

@@ -247,3 +247,22 @@ def test_supply_vessel_file_is_the_sources_model():
                                rtol=1e-5)
     np.testing.assert_allclose(np.reshape(p['damping_matrix'], (3, 3)),
                                m * math.sqrt(g / L) * T @ Dbis @ T, rtol=1e-5)
+
+
+def test_the_parts_add_up_to_the_lumped_disturbance():
+    # d_lumped - d(t) = hull terms at rest water - wind - drift - current force (all body).
+    sc = Scenario.from_file([PAPER, CS2], {'vessel_sim': {
+        'environment.sea_state': 'moderate', 'initial_nu': [0.05, -0.02, 0.01],
+        'disturbance.type': 'paper'}})
+    loop = SampledLoop(sc)
+    plant = loop.plant
+    for _ in range(50):
+        plant.advance([0.1, 0.0, 0.0], 0.01)
+    sea, x = plant.sea, plant.x.tolist()
+    lumped = plant.lumped_disturbance()
+    hull = sea.hull.wrench(x, (0.0, 0.0))
+    parts = [sea.tau_wind, sea.tau_waves, sea.current_force(x)]
+    d = sc.disturbance.values(plant.t)
+    want = [d[i] + hull[i] - sum(p[i] for p in parts) for i in range(3)]
+    np.testing.assert_allclose(lumped, want, rtol=1e-12, atol=1e-12)
+    assert all(any(abs(v) > 0 for v in p) for p in parts)

@@ -557,3 +557,67 @@ def test_fourier_weights_label_names_only_the_rows_there_are():
     assert weights_row_label(0) == 'row: E(3)'  # no empty range D_1..D_0
     assert weights_row_label(1) == 'row: E(3) D_1(3) F_1(3)'
     assert weights_row_label(5) == 'row: E(3) D_1..D_5(3 each) F_1..F_5(3 each)'
+
+
+def test_vessel_sim_publishes_sensors_truth_and_environment_on_standard_messages(
+        ros_context, paper_config, harness_factory):
+    # CyberShip II in the calm sea with noisy sensors, in lockstep: what each topic carries.
+    import os
+    from geometry_msgs.msg import PointStamped, PoseWithCovarianceStamped, Vector3Stamped
+    from sensor_msgs.msg import Imu
+    cs2 = load_params_file(os.path.join(os.path.dirname(paper_config), 'vessels',
+                                        'cybership2.yaml'))['vessel_sim']
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', **cs2, time_mode='lockstep',
+        **{'environment.sea_state': 'calm', 'sensors.enabled': True,
+           'sensors.gnss.rate': 10.0, 'sensors.gnss.sigma': 0.02,
+           'sensors.compass.rate': 100.0, 'sensors.compass.sigma': 0.001,
+           'sensors.gyro.enabled': True, 'sensors.gyro.sigma': 0.0005,
+           'disturbance_decimation': 1}))
+    h = harness_factory(sim)
+    for msg_type, topic in ((Odometry, 'odom'), (Odometry, 'ground_truth/odom'),
+                            (PoseWithCovarianceStamped, 'sensors/gnss'), (Imu, 'sensors/imu'),
+                            (WrenchStamped, 'environment/wind'),
+                            (WrenchStamped, 'environment/wave_drift'),
+                            (WrenchStamped, 'environment/current_force'),
+                            (Vector3Stamped, 'environment/current'),
+                            (PointStamped, 'environment/wave_elevation')):
+        h.listen(msg_type, topic)
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    for k in range(11):  # answer eleven steps of 10 ms
+        assert h.spin_until(lambda: len(h.heard['odom']) == k + 1)
+        wrench.publish(ros_io.wrench_msg(np.zeros(3), k * 10_000_000, 'base_link', 'enu'))
+    assert h.spin_until(lambda: len(h.heard['sensors/gnss']) == 2)  # at 0 and 100 ms
+    gnss = h.heard['sensors/gnss']
+    assert [ros_io.stamp_to_ns(m.header.stamp) for m in gnss] == [0, 100_000_000]
+    assert gnss[0].header.frame_id == 'odom'
+    assert gnss[0].pose.covariance[0] == pytest.approx(0.02 ** 2)
+    assert gnss[0].pose.covariance[35] == ros_io.UNMEASURED_VARIANCE
+    truth = h.heard['ground_truth/odom'][0]
+    assert abs(gnss[0].pose.pose.position.x - truth.pose.pose.position.x) < 0.2
+    imu = h.heard['sensors/imu']
+    assert len(imu) >= 10 and imu[0].orientation_covariance[8] == pytest.approx(0.001 ** 2)
+    assert imu[0].angular_velocity_covariance[8] == pytest.approx(0.0005 ** 2)
+    assert imu[0].linear_acceleration_covariance[0] == -1.0  # not measured
+    wind = h.heard['environment/wind'][0].wrench.force
+    assert math.isfinite(wind.x) and (wind.x, wind.y) != (0.0, 0.0)
+    assert math.isfinite(h.heard['environment/wave_elevation'][0].point.z)
+    assert h.heard['environment/current'][0].header.frame_id == 'odom'
+    force = h.heard['environment/current_force'][-1].wrench.force
+    assert math.isfinite(force.x) and (force.x, force.y) != (0.0, 0.0)
+
+
+def test_sensor_messages_carry_the_axes_variances_in_the_wire_frame():
+    from marine_dp.core.sensors import Measurement
+    m = Measurement('gnss', 0.0, (10.0, 20.0), (1.0, 4.0))  # NED: north 10 m (var 1)
+    enu = ros_io.gnss_msg(m, 0, ENU)
+    assert (enu.pose.pose.position.x, enu.pose.pose.position.y) == (20.0, 10.0)
+    assert (enu.pose.covariance[0], enu.pose.covariance[7]) == (4.0, 1.0)
+    ned = ros_io.gnss_msg(m, 0, NED)
+    assert (ned.pose.covariance[0], ned.pose.covariance[7]) == (1.0, 4.0)
+    imu = ros_io.imu_msg(Measurement('compass', 0.0, (0.3,), (0.01,), 0.1, 0.0004), 0, ENU)
+    yaw = kin.yaw_from_quaternion(imu.orientation.x, imu.orientation.y, imu.orientation.z,
+                                  imu.orientation.w)
+    assert yaw == pytest.approx(math.pi / 2 - 0.3)  # NED heading 0.3 as ENU yaw
+    assert imu.angular_velocity.z == pytest.approx(-0.1)  # FRD r to FLU
+    assert imu.orientation_covariance[8] == 0.01 and imu.angular_velocity_covariance[8] == 0.0004

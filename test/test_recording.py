@@ -14,6 +14,7 @@ from marine_dp.ros.bringup import lockstep_overrides, make_executor, parameter_o
 from marine_dp.ros.player_node import PlayerNode, schedule
 from marine_dp.ros.recorder_node import PACKAGE_TOPICS, RecorderNode
 from marine_dp.recording.report import Run, write_report
+from marine_dp.core.params import load_params_file
 from marine_dp.core.simulation import metrics, SampledLoop
 import numpy as np
 import pytest
@@ -459,7 +460,6 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(
     ctx = ros_context
     got = []
     from marine_dp.ros.dp_controller_node import DpControllerNode
-    from marine_dp.core.params import load_params_file
     values = {**load_params_file(paper_config)['dp_controller'], 'time_mode': 'lockstep'}
     ctl = DpControllerNode(context=ctx, parameter_overrides=parameter_overrides(values))
     listener = rclpy.create_node('wrench_listener', context=ctx)
@@ -628,3 +628,29 @@ def test_run_reads_its_signals_in_model_frames(lockstep_bag):
     run = Run(lockstep_bag[0])
     np.testing.assert_allclose(run.eta[0], [1.0, -1.0, 1.0], atol=1e-12)
     assert run.convention == 'enu' and run.answered.all()
+
+
+def test_report_of_a_run_in_a_sea_shows_the_environment(paper_config, tmp_path,
+                                                        ros_contexts):
+    # CyberShip II in the moderate sea with GNSS: the environment's figures are written,
+    # and the spectrum the report draws is the recorded elevation's.
+    cs2 = load_params_file(os.path.join(ROOT, 'config', 'vessels',
+                                        'cybership2.yaml'))['vessel_sim']
+    overrides = {'vessel_sim': {**cs2, 'environment.sea_state': 'moderate',
+                                'sensors.enabled': True, 'sensors.gnss.sigma': 0.01,
+                                'disturbance_decimation': 1},
+                 'dp_controller': {'control_period': 0.01},
+                 'trajectory': {'reference.type': 'setpoint'}}
+    bag, _ = recorded_lockstep(ros_contexts(), paper_config, tmp_path / 'sea', 60.0, overrides)
+    runs, _ = write_report([bag], str(tmp_path / 'report'))
+    run = runs[0]
+    assert run.wind.shape == (6000, 3) and run.gnss.shape[0] == 60
+    assert set(run.sea) == {'waves.hs', 'waves.tp', 'waves.gamma'}
+    assert run.sea['waves.hs'] == pytest.approx(3.0 / 70.0)
+    for name in ('fig6_environment', 'fig7_wave_spectrum', 'fig8_measured_position'):
+        png = tmp_path / 'report' / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
+    # The measured position is the true one plus the wave motion and the noise: close.
+    idx = np.searchsorted(run.truth_t, run.gnss_t)
+    err = run.gnss[:, :2] - run.truth[idx, :2]
+    assert np.abs(err).max() < 0.1 and np.abs(err).max() > 0.0

@@ -378,25 +378,36 @@ def sea_figures(config, duration):
     common = {'integration_step': 0.001, 'step_period': 0.001}
 
     def wall(sim):
+        from marine_dp.core.sensors import make_sensors
         sc = Scenario.from_file([config, vessel], {
             'vessel_sim': {**common, **sim}, 'trajectory': {'reference.type': 'setpoint'},
             'dp_controller': {'control_period': 0.001}})
         loop = SampledLoop(sc)
+        sensors = make_sensors(sc.sim_params)  # sampled every step, as vessel_sim does
+        plant = loop.plant
         t0 = time.perf_counter()
-        loop.run(duration / 5.0, record=False)
+        for _ in range(int(round(duration / 5.0 / 0.001))):
+            loop.step()
+            if sensors is not None:
+                sensors.sample(plant.t, plant.eta, plant.nu,
+                               lambda: plant.sea.wave_motion(plant.t, plant.x[2]))
         return time.perf_counter() - t0
     runs = {'paper': [], 'hull': [], 'sea': []}
     for _ in range(3):  # interleaved, median of three: the same machine load for all
         runs['paper'].append(wall({'coriolis': False, 'quadratic_damping': [0.0, 0.0, 0.0]}))
         runs['hull'].append(wall({}))
         runs['sea'].append(wall({'environment.sea_state': 'moderate',
-                                 'current.speed_sigma': 0.01}))
+                                 'current.speed_sigma': 0.01, 'sensors.enabled': True,
+                                 'sensors.gnss.rate': 5.0, 'sensors.gnss.sigma': 0.01,
+                                 'sensors.gnss.bias_sigma': 0.01, 'sensors.compass.rate': 50.0,
+                                 'sensors.compass.sigma': 0.001, 'sensors.gyro.enabled': True,
+                                 'sensors.velocity.enabled': True}))
     med = {k: statistics.median(v) for k, v in runs.items()}
     print(f'\nThe sea (CyberShip II, 1 kHz plant and control, {duration / 5.0:g} s, median of 3)')
     print(f"  the paper's plant (M, D only):        {med['paper']:6.2f} s wall")
     print(f"  + Coriolis, quadratic damping (hull): {med['hull']:6.2f} s wall "
           f"(ratio {med['hull'] / med['paper']:.2f})")
-    print(f"  + current, wind, waves (moderate sea): {med['sea']:6.2f} s wall "
+    print(f"  + current, wind, waves, sensors:       {med['sea']:6.2f} s wall "
           f"(ratio to the hull alone {med['sea'] / med['hull']:.2f})")
     print(f"  target the sea <= 1.5 x without it: {verdict(med['sea'] <= 1.5 * med['hull'])}")
 

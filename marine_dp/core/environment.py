@@ -335,6 +335,18 @@ class Sea:
         te = self._tau_env
         return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
 
+    def current_force(self, x):
+        """
+        Return the current's part of the environmental force on the vessel (body FRD).
+
+        What the hull feels because the water moves: ``-(d'(x, nu_c) - d'(x, 0))`` of the
+        hull terms, so that wind, drift and current parts add up to the environment's share
+        of the lumped disturbance (with the sign of a force on the vessel, as tau_env).
+        """
+        a = self.hull.wrench(x, self._current_ne)
+        b = self.hull.wrench(x, (0.0, 0.0))
+        return (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+
     def current_world(self):
         """Return the current velocity ``[north, east]`` (m/s) in force now."""
         return self._current_ne

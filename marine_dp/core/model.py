@@ -324,6 +324,8 @@ class VesselSimulator:
         self.x = np.concatenate([np.asarray(eta0, float), np.asarray(nu0, float)])
         require_finite('initial_eta', self.x[:3])
         require_finite('initial_nu', self.x[3:])
+        if sea is not None:
+            sea.begin_step(self.t, self.x.tolist(), self.dt)  # the sea at the start
 
     @property
     def eta(self):

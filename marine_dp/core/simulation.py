@@ -34,6 +34,7 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.core.reference import make_reference
 from marine_dp.core.safety import make_supervisor
+from marine_dp.core.sensors import make_sensors
 
 DOF = ('x', 'y', 'psi')
 
@@ -65,6 +66,7 @@ class Scenario:
         self.params, self.eta0, self.nu0, self.disturbance = vessel_from_params(sim)
         self.reference = make_reference(self.trajectory_params)
         make_sea(sim, self.params)  # refuses a bad environment now, not in the first step
+        make_sensors(sim)
 
     def sea(self):
         """Return a fresh Sea of this scenario (None: the paper's plant)."""

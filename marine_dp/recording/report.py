@@ -55,8 +55,10 @@ class Run:
         bag = open_bag(path)
         factory = DecoderFactory()
         decoders = {}
-        rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist')}
+        rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist',
+                                'truth', 'gnss', 'wind', 'drift', 'elevation')}
         self.harmonics = None
+        self.sea = {}  # the simulator's wave parameters, from /diagnostics
         self.convention = None
         for m in bag.messages():
             key = m.schema.id
@@ -73,6 +75,12 @@ class Run:
         """Keep what the report needs of one message (topics matched by their last part)."""
         def is_(suffix):
             return topic == suffix or topic.endswith('/' + suffix.lstrip('/'))
+        for suffix, key in (('ground_truth/odom', 'truth'), ('sensors/gnss', 'gnss'),
+                            ('environment/wind', 'wind'), ('environment/wave_drift', 'drift'),
+                            ('environment/wave_elevation', 'elevation')):
+            if is_(suffix):
+                self._take_sea(key, msg, rows)
+                return
         if is_('odom'):
             if self.convention is None:
                 self.convention = 'ned' if 'ned' in msg.header.frame_id else 'enu'
@@ -101,6 +109,26 @@ class Run:
                     for kv in status.values:
                         if kv.key == 'harmonics':
                             self.harmonics = int(kv.value)
+                elif status.name.endswith('vessel_sim'):
+                    for kv in status.values:
+                        if kv.key.startswith('waves.'):
+                            self.sea[kv.key] = float(kv.value)
+
+    def _take_sea(self, key, msg, rows):
+        stamp = stamp_to_ns(msg.header.stamp)
+        if key == 'truth':
+            p = msg.pose.pose
+            q = p.orientation
+            rows[key].append((stamp, p.position.x, p.position.y,
+                              kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        elif key == 'gnss':  # a position fix: no heading
+            p = msg.pose.pose
+            rows[key].append((stamp, p.position.x, p.position.y, float('nan')))
+        elif key == 'elevation':
+            rows[key].append((stamp, msg.point.z, 0.0, 0.0))
+        else:
+            w = msg.wrench
+            rows[key].append((stamp, w.force.x, w.force.y, w.torque.z))
 
     def _arrays(self, rows):
         conv = self.convention
@@ -136,6 +164,12 @@ class Run:
         self.z2_t, self.z2 = series('z2', lambda r: kin.body_from_wire(r, conv))
         self.dhat_t, self.dhat = series('dhat', lambda r: kin.body_from_wire(r, conv))
         self.dist_t, self.dist = series('dist', lambda r: kin.body_from_wire(r, conv))
+        self.truth_t, self.truth = series('truth', lambda r: kin.pose_from_wire(r, conv))
+        self.gnss_t, self.gnss = series('gnss', lambda r: kin.pose_from_wire(r, conv))
+        self.wind_t, self.wind = series('wind', lambda r: kin.body_from_wire(r, conv))
+        self.drift_t, self.drift = series('drift', lambda r: kin.body_from_wire(r, conv))
+        self.elevation_t, elevation = series('elevation', lambda r: r)
+        self.elevation = elevation[:, 0]
         if rows['theta']:
             a = np.array(rows['theta'])
             self.theta_t, self.theta = (a[:, 0] - self.t0) * 1e-9, a[:, 1:]
@@ -227,7 +261,44 @@ def figures(run, directory):
         extra = (run.dhat_t, run.dhat, 'd_hat (estimate)') if run.dhat.size else None
         three('d: true disturbance against its estimate d_hat', run.dist_t, run.dist, TAU_UNITS,
               'fig5_disturbance.png', extra)
+    if run.wind.size:
+        extra = (run.drift_t, run.drift, 'wave drift') if run.drift.size else None
+        three('wind: environmental forces over time (body frame)', run.wind_t, run.wind,
+              TAU_UNITS, 'fig6_environment.png', extra)
+    if run.elevation.size > 64 and {'waves.hs', 'waves.tp', 'waves.gamma'} <= set(run.sea):
+        out.append(wave_spectrum_figure(run, directory, plt))
+    if run.gnss.size:
+        extra = (run.truth_t, run.truth, 'true position') if run.truth.size else None
+        three('GNSS: measured against true position', run.gnss_t, run.gnss, UNITS,
+              'fig8_measured_position.png', extra)
     return out
+
+
+def wave_spectrum_figure(run, directory, plt):
+    """Plot the recorded elevation's Welch spectrum against JONSWAP; return the path."""
+    from scipy.signal import welch
+    from marine_dp.core.environment import jonswap
+    dt = float(np.median(np.diff(run.elevation_t)))
+    f, s_f = welch(run.elevation, fs=1.0 / dt, nperseg=min(1024, run.elevation.size))
+    omega = 2 * np.pi * f
+    hs, tp, gamma = run.sea['waves.hs'], run.sea['waves.tp'], run.sea['waves.gamma']
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    ax.plot(omega, s_f / (2 * np.pi), lw=1.0, label='recorded elevation (Welch)')
+    w = np.linspace(max(omega[1], 1e-3), omega[-1], 2000)
+    ax.plot(w, jonswap(w, hs, tp, gamma), lw=1.5, ls='--',
+            label=f'JONSWAP Hs {hs:g} m, Tp {tp:g} s, gamma {gamma:g}')
+    ax.set_xlim(0, min(omega[-1], 4 * 2 * np.pi / tp))
+    ax.set_xlabel('omega [rad/s]')
+    ax.set_ylabel('S(omega) [m^2 s/rad]')
+    ax.set_title(f'Wave spectrum ({run.name}; Hs of the record '
+                 f'{4 * np.std(run.elevation):.3g} m)')
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path = os.path.join(directory, 'fig7_wave_spectrum.png')
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def write_report(bags, directory, with_figures=True):

@@ -247,6 +247,83 @@ def tau_from_wrench(msg, frames):
     return kin.body_from_wire((f.x, f.y, t.z), frames.convention)
 
 
+# --- sensors and environment --------------------------------------------------------------
+
+#: Variance put on what a sensor message does not measure (REP-145 style: "unknown").
+UNMEASURED_VARIANCE = 1e9
+
+
+def _planar_covariance(var_x, var_y):
+    """Return a 6x6 row-major covariance: the two planar variances, the rest unmeasured."""
+    cov = [0.0] * 36
+    cov[0], cov[7] = float(var_x), float(var_y)
+    for i in (14, 21, 28, 35):
+        cov[i] = UNMEASURED_VARIANCE
+    return cov
+
+
+def _yaw_covariance(var):
+    """Return a 3x3 row-major covariance with only the z axis measured."""
+    return [UNMEASURED_VARIANCE, 0.0, 0.0, 0.0, UNMEASURED_VARIANCE, 0.0, 0.0, 0.0, float(var)]
+
+
+def gnss_msg(m, stamp_ns, frames):
+    """Pack a GNSS Measurement as geometry_msgs/PoseWithCovarianceStamped (world frame)."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    msg = PoseWithCovarianceStamped()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frames.world
+    pose = kin.pose_to_wire((m.value[0], m.value[1], 0.0), frames.convention)
+    msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
+    msg.pose.pose.orientation.w = 1.0
+    var_n, var_e = m.variance
+    # ENU's x is east, NED's x is north: the variances swap with the axes.
+    msg.pose.covariance = (_planar_covariance(var_e, var_n) if frames.convention == 'enu'
+                           else _planar_covariance(var_n, var_e))
+    return msg
+
+
+def imu_msg(m, stamp_ns, frames):
+    """Pack a compass (and gyro) Measurement as sensor_msgs/Imu (heading in the world frame)."""
+    from sensor_msgs.msg import Imu
+    msg = Imu()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frames.body
+    yaw = kin.pose_to_wire((0.0, 0.0, m.value[0]), frames.convention)[2]
+    _set_quaternion(msg.orientation, float(yaw))
+    msg.orientation_covariance = _yaw_covariance(m.variance[0])
+    if m.rate is None:
+        msg.angular_velocity_covariance = [-1.0] + [0.0] * 8  # not provided (sensor_msgs)
+    else:
+        msg.angular_velocity.z = float(kin.body_to_wire((0.0, 0.0, m.rate),
+                                                        frames.convention)[2])
+        msg.angular_velocity_covariance = _yaw_covariance(m.rate_variance)
+    msg.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+    return msg
+
+
+def velocity_msg(m, stamp_ns, frames):
+    """Pack a body-velocity Measurement as geometry_msgs/TwistWithCovarianceStamped."""
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+    msg = TwistWithCovarianceStamped()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frames.body
+    w = kin.body_to_wire((m.value[0], m.value[1], 0.0), frames.convention)
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(w[0]), float(w[1])
+    msg.twist.covariance = _planar_covariance(*m.variance)  # FLU and FRD share x and y axes
+    return msg
+
+
+def vector_msg(values, stamp_ns, frame_id, out_type):
+    """Pack three floats as geometry_msgs/Vector3Stamped or PointStamped."""
+    msg = out_type()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frame_id
+    target = msg.vector if hasattr(msg, 'vector') else msg.point
+    target.x, target.y, target.z = (float(v) for v in values)
+    return msg
+
+
 # --- input bookkeeping -------------------------------------------------------------------
 
 def drop_warner(node):

@@ -48,6 +48,15 @@ PACKAGE_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     ros_io.SIMULATION_DONE_TOPIC: 'std_msgs/msg/Empty',
+    'ground_truth/odom': 'nav_msgs/msg/Odometry',
+    'sensors/gnss': 'geometry_msgs/msg/PoseWithCovarianceStamped',
+    'sensors/imu': 'sensor_msgs/msg/Imu',
+    'sensors/velocity': 'geometry_msgs/msg/TwistWithCovarianceStamped',
+    'environment/wind': 'geometry_msgs/msg/WrenchStamped',
+    'environment/wave_drift': 'geometry_msgs/msg/WrenchStamped',
+    'environment/current_force': 'geometry_msgs/msg/WrenchStamped',
+    'environment/current': 'geometry_msgs/msg/Vector3Stamped',
+    'environment/wave_elevation': 'geometry_msgs/msg/PointStamped',
 }
 
 

@@ -36,6 +36,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Empty
 
+from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
 from marine_dp.core.errors import ConfigError
 from marine_dp.ros import io as ros_io
@@ -64,6 +65,28 @@ class VesselSimNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.done_pub = self.create_publisher(Empty, ros_io.SIMULATION_DONE_TOPIC,
                                               ros_io.LATCHED_QOS)
+        self.truth_pub = self.gnss_pub = self.imu_pub = self.velocity_pub = None
+        if self.runtime.sensors is not None:
+            from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
+            from sensor_msgs.msg import Imu
+            qos = ros_io.STREAM_QOS
+            self.truth_pub = self.create_publisher(Odometry, 'ground_truth/odom', qos)
+            self.gnss_pub = self.create_publisher(PoseWithCovarianceStamped, 'sensors/gnss', qos)
+            self.imu_pub = self.create_publisher(Imu, 'sensors/imu', qos)
+            if p['sensors.velocity.enabled']:
+                self.velocity_pub = self.create_publisher(TwistWithCovarianceStamped,
+                                                          'sensors/velocity', qos)
+        self.env_pubs = None
+        if self.runtime.sim.sea is not None:
+            from geometry_msgs.msg import PointStamped, Vector3Stamped
+            qos = ros_io.STREAM_QOS
+            self.env_pubs = (
+                self.create_publisher(WrenchStamped, 'environment/wind', qos),
+                self.create_publisher(WrenchStamped, 'environment/wave_drift', qos),
+                self.create_publisher(WrenchStamped, 'environment/current_force', qos),
+                self.create_publisher(Vector3Stamped, 'environment/current', qos),
+                self.create_publisher(PointStamped, 'environment/wave_elevation', qos))
+            self._env_types = (Vector3Stamped, PointStamped)
         self.clock_pub = None
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
@@ -140,8 +163,35 @@ class VesselSimNode(Node):
                 self.publish_diagnostics(event[1])
             elif kind == 'done':
                 self.on_done(event[1])
+            elif kind == 'measurement':
+                self.publish_measurement(event[1], event[2])
+            elif kind == 'ground_truth':
+                self.truth_pub.publish(ros_io.odometry_msg(event[2], event[3], event[1],
+                                                           self.frames))
+            elif kind == 'environment':
+                self.publish_environment(*event[1:])
             else:
                 ros_io.log_event(self, event[1], event[2], throttle=5.0)
+
+    def publish_measurement(self, stamp, m):
+        """Publish one sensor Measurement on its topic."""
+        if m.kind == 'gnss':
+            self.gnss_pub.publish(ros_io.gnss_msg(m, stamp, self.frames))
+        elif m.kind == 'compass':
+            self.imu_pub.publish(ros_io.imu_msg(m, stamp, self.frames))
+        else:
+            self.velocity_pub.publish(ros_io.velocity_msg(m, stamp, self.frames))
+
+    def publish_environment(self, stamp, wind, drift, current_force, current_ne, elevation):
+        """Publish the parts of the environment (wind, drift, current, elevation)."""
+        f = self.frames
+        wind_pub, drift_pub, force_pub, current_pub, elevation_pub = self.env_pubs
+        for pub, w in ((wind_pub, wind), (drift_pub, drift), (force_pub, current_force)):
+            pub.publish(ros_io.wrench_msg(w, stamp, f.body, f.convention))
+        current = kin.rate_to_wire((current_ne[0], current_ne[1], 0.0), f.convention)
+        current_pub.publish(ros_io.vector_msg(current, stamp, f.world, self._env_types[0]))
+        elevation_pub.publish(ros_io.vector_msg((0.0, 0.0, elevation), stamp, f.world,
+                                                self._env_types[1]))
 
     def on_done(self, message):
         """Say the run is over; end the process if ``exit_when_done``."""

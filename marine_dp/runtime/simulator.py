@@ -36,6 +36,7 @@ from marine_dp.core import safety
 from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import vessel_from_params, VesselSimulator
+from marine_dp.core.sensors import make_sensors
 from marine_dp.runtime.inputs import InputCounter, seconds_to_ns, WRENCH_TOPIC
 
 #: The documented real-time factor below which the realtime simulator reports WARN.
@@ -56,10 +57,14 @@ class SimulatorRuntime:
     Built from validated ``vessel_sim`` parameters ``params``; ``warn(text)``, if
     given, is told of every dropped wrench.  ``tick`` and ``on_wrench`` return lists of
     events, to be published in order: ``('clock', stamp_ns)``, ``('disturbance',
-    stamp_ns, d)`` (the true d(t), body FRD), ``('odom', stamp_ns, eta, nu)``,
+    stamp_ns, d)`` (the lumped disturbance, body FRD), ``('odom', stamp_ns, eta, nu)``,
     ``('diagnostics', stamp_ns)``, ``('log', level, message)`` and ``('done', message)``
-    (the run reached ``duration``).  Wall times are steady-clock ns; ``clock_now`` is the
-    node clock (the stamps in realtime without ``publish_clock``).
+    (the run reached ``duration``); with a sea ``('environment', stamp_ns, wind, drift,
+    current_force, current_ne, elevation)`` every ``disturbance_decimation`` steps, with sensors
+    ``('ground_truth', stamp_ns, eta, nu)`` every step and ``('measurement', stamp_ns,
+    Measurement)`` as they are delivered (stamped with the time they were taken).  Wall
+    times are steady-clock ns; ``clock_now`` is the node clock (the stamps in realtime
+    without ``publish_clock``).
     """
 
     FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
@@ -69,6 +74,7 @@ class SimulatorRuntime:
     def __init__(self, params, warn=None):
         p = self.params = params
         self.sim = build_simulator(p)
+        self.sensors = make_sensors(p)
         self.period_ns = seconds_to_ns(p['step_period'])
         if self.period_ns <= 0:
             raise ConfigError('step_period', 'rounds to zero nanoseconds')
@@ -97,12 +103,32 @@ class SimulatorRuntime:
 
     # --- events ------------------------------------------------------------------------
 
-    def _state(self, stamp):
-        """Return the events that publish the current step's state."""
+    def _state(self, stamp, fresh=True):
+        """
+        Return the events that publish the current step's state.
+
+        ``fresh``: a new step (not a lockstep resend): the sensors sample it and the
+        environment is reported; a resend repeats the clock and the odometry only.
+        """
         events = [('clock', stamp)] if self.params['publish_clock'] else []
-        if self.k % self.params['disturbance_decimation'] == 0:
-            events.append(('disturbance', stamp, self.sim.lumped_disturbance()))
-        events.append(('odom', stamp, self.sim.eta, self.sim.nu))
+        sim = self.sim
+        if fresh and self.k % self.params['disturbance_decimation'] == 0:
+            events.append(('disturbance', stamp, sim.lumped_disturbance()))
+            if sim.sea is not None:
+                sea = sim.sea
+                elevation = sea.waves.elevation(sim.t) if sea.waves is not None else 0.0
+                events.append(('environment', stamp, sea.tau_wind, sea.tau_waves,
+                               sea.current_force(sim.x.tolist()), sea.current_world(),
+                               elevation))
+        if fresh and self.sensors is not None:
+            eta, nu = sim.eta, sim.nu
+            sea, t = sim.sea, sim.t
+            wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(t, eta[2]))
+            events.append(('ground_truth', stamp, eta, nu))
+            for m in self.sensors.sample(sim.t, eta, nu, wave):
+                events.append(('measurement', stamp - seconds_to_ns(sim.t - m.t), m))
+        if self.params['publish_odom']:
+            events.append(('odom', stamp, sim.eta, sim.nu))
         if self.k % self._diag_every == 0:
             events.append(('diagnostics', stamp))
         return events
@@ -177,7 +203,7 @@ class SimulatorRuntime:
         self.sent_wall_ns = wall_now
         return [('log', safety.WARN, f'no wrench for step {self.k} within the resend '
                                      'timeout: sending the state again'),
-                *self._state(self.stamp_ns())]
+                *self._state(self.stamp_ns(), fresh=False)]
 
     def _realtime_tick(self, wall_now, connected, clock_now):
         events = []
@@ -230,6 +256,10 @@ class SimulatorRuntime:
         level, message = safety.OK, 'simulating'
         values = self.wrench.status_values() + [('sim time (s)', f'{self.sim.t:.6f}'),
                                                 ('steps', str(self.k))]
+        waves = self.sim.sea.waves if self.sim.sea is not None else None
+        if waves is not None:  # what the report needs to draw JONSWAP beside the record
+            values += [('waves.hs', repr(waves.hs)), ('waves.tp', repr(waves.tp)),
+                       ('waves.gamma', repr(waves.gamma))]
         rtf = self.real_time_factor(wall_now)
         if rtf is not None:
             values += [('real-time factor', f'{rtf:.3f}'),

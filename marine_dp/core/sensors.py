@@ -1,0 +1,174 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The vessel's sensors: GNSS position, gyrocompass heading, yaw-rate gyro, body velocity.
+
+ROS-free and seeded (streams of ``environment.seed``), sampled on the simulator's time
+grid, so lockstep runs stay deterministic.  Each sensor samples at its own rate (a sample
+is due on the first simulation step at or after its time) and is delivered ``latency``
+seconds later, stamped with the time it was taken.  What they see is the vessel's pose
+with the first-order wave motion on it (the measured pose contains the wave-frequency
+motion that a DP controller must not fight):
+
+* GNSS: ``[x, y] + eta_WF[0:2] + b + w``, with ``b`` a slowly varying first-order
+  Gauss-Markov bias per axis (``bias_sigma``, ``bias_time_constant``) and ``w`` white noise
+  (``sigma``); no sample inside a dropout interval ``[start, start + duration)``.  The
+  variance it reports is ``sigma^2 + bias_sigma^2`` per axis (the receiver cannot tell
+  the bias from the position).
+* gyrocompass: ``psi + eta_WF[2] + w`` wrapped to (-pi, pi], variance ``sigma^2``.
+* yaw-rate gyro (optional, with the compass): ``r + w``.
+* body velocity (optional, a DVL or a GNSS velocity in the body frame): ``[u, v] + w``.
+"""
+
+from collections import deque
+import math
+
+import numpy as np
+
+from marine_dp.core.environment import GaussMarkov
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.kinematics import wrap_angle
+
+
+class Measurement:
+    """
+    One sensor sample.
+
+    ``kind`` ('gnss', 'compass', 'velocity'), the time it was taken ``t`` (s), ``value`` (a
+    tuple, NED / FRD like the model) and ``variance`` (a tuple, one per value); the
+    compass sample carries the gyro's ``rate`` and ``rate_variance`` (None without a gyro).
+    """
+
+    __slots__ = ('kind', 't', 'value', 'variance', 'rate', 'rate_variance')
+
+    def __init__(self, kind, t, value, variance, rate=None, rate_variance=None):
+        self.kind, self.t, self.value, self.variance = kind, t, value, variance
+        self.rate, self.rate_variance = rate, rate_variance
+
+
+class _Schedule:
+    """Sample times ``n / rate`` on the step grid, and the latency queue."""
+
+    def __init__(self, rate, latency, name, step_period):
+        if not rate > 0.0:
+            raise ConfigError(f'{name}.rate', f'must be > 0 Hz, got {rate}')
+        if rate * step_period > 1.0 + 1e-9:
+            raise ConfigError(f'{name}.rate', f'{rate} Hz is faster than the simulator '
+                                              f'(step_period {step_period} s)')
+        if not latency >= 0.0:
+            raise ConfigError(f'{name}.latency', f'must be >= 0 s, got {latency}')
+        self.period, self.latency = 1.0 / rate, float(latency)
+        self.n = 0
+        self.queue = deque()
+
+    def due(self, t):
+        """Return True (once) when the next sample time is at or before ``t``."""
+        if t + 1e-9 >= self.n * self.period:
+            self.n = math.floor((t + 1e-9) / self.period) + 1
+            return True
+        return False
+
+    def deliver(self, t):
+        """Pop the queued samples whose delivery time has come."""
+        out = []
+        while self.queue and self.queue[0].t + self.latency <= t + 1e-9:
+            out.append(self.queue.popleft())
+        return out
+
+
+class Sensors:
+    """
+    The sensor suite of validated ``vessel_sim`` parameters (``sensors.*``); see the module.
+
+    ``sample(t, eta, nu, wave_motion)`` is called at every simulation step with the true
+    state; it returns the measurements delivered at ``t``.
+    """
+
+    def __init__(self, p, seed):
+        step = p['step_period']
+        self.gnss = _Schedule(p['sensors.gnss.rate'], p['sensors.gnss.latency'],
+                              'sensors.gnss', step)
+        self.compass = _Schedule(p['sensors.compass.rate'], p['sensors.compass.latency'],
+                                 'sensors.compass', step)
+        self.velocity = (_Schedule(p['sensors.velocity.rate'], 0.0, 'sensors.velocity', step)
+                         if p['sensors.velocity.enabled'] else None)
+        self.gyro = p['sensors.gyro.enabled']
+        for key in ('sensors.gnss.sigma', 'sensors.gnss.bias_sigma', 'sensors.compass.sigma',
+                    'sensors.gyro.sigma', 'sensors.velocity.sigma'):
+            if not p[key] >= 0.0:
+                raise ConfigError(key, f'must be >= 0, got {p[key]}')
+        self.s_gnss, self.s_bias = p['sensors.gnss.sigma'], p['sensors.gnss.bias_sigma']
+        self.s_psi, self.s_r = p['sensors.compass.sigma'], p['sensors.gyro.sigma']
+        self.s_vel = p['sensors.velocity.sigma']
+        drops = list(p['sensors.gnss.dropouts'])
+        if len(drops) % 2 or any(d < 0.0 for d in drops[1::2]):
+            raise ConfigError('sensors.gnss.dropouts', 'must be pairs [start, duration >= 0] '
+                                                       f'(s), got {drops}')
+        self.dropouts = [(drops[i], drops[i] + drops[i + 1]) for i in range(0, len(drops), 2)]
+        self._noise = np.random.default_rng([seed, 4])
+        bias_rng = np.random.default_rng([seed, 5])
+        tc = p['sensors.gnss.bias_time_constant']
+        self.bias = [GaussMarkov(0.0, self.s_bias, tc, bias_rng, 'sensors.gnss.bias')
+                     for _ in range(2)]
+        self._last_t = None
+
+    def in_dropout(self, t):
+        """Return True if GNSS is out at ``t``."""
+        return any(a <= t < b for a, b in self.dropouts)
+
+    def _w(self, sigma):
+        return sigma * self._noise.standard_normal() if sigma > 0.0 else 0.0
+
+    def sample(self, t, eta, nu, wave):
+        """
+        Take the samples due at ``t``; return the measurements delivered at ``t``.
+
+        ``wave``: the first-order wave motion ``(x, y, psi)`` at ``t``, or a callable that
+        returns it (called only when a position or heading sample is due).
+        """
+        if self._last_t is not None:
+            for b in self.bias:
+                b.step(t - self._last_t)
+        self._last_t = t
+        gnss_due, compass_due = self.gnss.due(t), self.compass.due(t)
+        if gnss_due or compass_due:
+            w = wave() if callable(wave) else wave
+            x, y, psi = eta[0] + w[0], eta[1] + w[1], eta[2] + w[2]
+        if gnss_due and not self.in_dropout(t):
+            var = self.s_gnss ** 2 + self.s_bias ** 2
+            self.gnss.queue.append(Measurement(
+                'gnss', t, (x + self.bias[0].value + self._w(self.s_gnss),
+                            y + self.bias[1].value + self._w(self.s_gnss)), (var, var)))
+        if compass_due:
+            rate = rate_var = None
+            heading = wrap_angle(psi + self._w(self.s_psi))
+            if self.gyro:
+                rate, rate_var = nu[2] + self._w(self.s_r), self.s_r ** 2
+            self.compass.queue.append(Measurement('compass', t, (heading,),
+                                                  (self.s_psi ** 2,), rate, rate_var))
+        if self.velocity is not None and self.velocity.due(t):
+            var = self.s_vel ** 2
+            self.velocity.queue.append(Measurement(
+                'velocity', t, (nu[0] + self._w(self.s_vel), nu[1] + self._w(self.s_vel)),
+                (var, var)))
+        out = self.gnss.deliver(t) + self.compass.deliver(t)
+        if self.velocity is not None:
+            out += self.velocity.deliver(t)
+        return out
+
+
+def make_sensors(p):
+    """Build the Sensors of validated ``vessel_sim`` params, or None if they are off."""
+    return Sensors(p, p['environment.seed']) if p['sensors.enabled'] else None
