@@ -28,6 +28,7 @@ Targets are reported, never asserted: the exit code is 0 whatever the figures.
 """
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -366,6 +367,7 @@ def main(argv=None):
     print(f'  target >= 25x real time: {verdict(rtf >= 25.0)}; '
           f'L2 within 1 % of solve_ivp: {verdict(worst <= 0.01)}')
     sea_figures(args.config or default_config(), duration)
+    allocation_figures()
     if not args.no_ros:
         ros_figures(args.config or default_config(), duration)
     return 0
@@ -414,3 +416,26 @@ def sea_figures(config, duration):
 
 if __name__ == '__main__':
     raise SystemExit(main())
+
+
+def allocation_figures(n=500):
+    """Print the time of one thrust allocation, DAQP against scipy's SLSQP."""
+    from marine_dp.core.allocation import Allocator, Thruster
+    rad = math.radians(30.0)
+    layout = [Thruster('bow1', 'tunnel', (30.0, 0.0), 0.5 * math.pi, 150e3, -150e3, 1e5, 0.0),
+              Thruster('bow2', 'tunnel', (22.0, 0.0), 0.5 * math.pi, 150e3, -150e3, 1e5, 0.0),
+              Thruster('aft_port', 'azimuth', (-33.0, -6.0), 0.0, 450e3, 0.0, 3e5, rad),
+              Thruster('aft_stbd', 'azimuth', (-33.0, 6.0), 0.0, 450e3, 0.0, 3e5, rad)]
+    rng = np.random.default_rng(0)
+    taus = rng.normal(size=(n, 3)) * np.array([3e5, 2e5, 1e7])  # some beyond reach
+    print('\nThrust allocation (2 tunnels + 2 azimuths, 10 Hz rate limits, '
+          f'{n} random wrenches, some beyond reach)')
+    us = {}
+    for solver in ('daqp', 'slsqp'):
+        alloc = Allocator(layout, 0.1, solver=solver)
+        t0 = time.perf_counter()
+        failed = sum(not alloc.allocate(tau).ok for tau in taus)
+        us[solver] = (time.perf_counter() - t0) / n * 1e6
+        print(f'  {solver:5s}: {us[solver]:8.1f} us per allocation, {failed} not solved')
+    print(f"  ratio slsqp / daqp: {us['slsqp'] / us['daqp']:.1f}; target daqp <= 300 us: "
+          f"{verdict(us['daqp'] <= 300.0)}")

@@ -1,0 +1,334 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Thrust allocation: the commanded wrench tau onto a vessel's thrusters, within their limits.
+
+The extended-thrust formulation (Fossen 2021, Sec. 11.2.2): a fixed thruster (tunnel, main
+propeller) has one variable, its thrust ``f`` along its direction ``alpha``; an azimuth
+thruster two, its thrust components ``(f_x, f_y)`` in the body frame (FRD).  With the
+thruster at ``(l_x, l_y)``, a force ``(f_x, f_y)`` gives ``tau = [f_x, f_y,
+l_x f_y - l_y f_x]``, so ``tau = B u`` is linear.  Each allocation solves the quadratic
+programme
+
+    minimise   sum_j (u_j / f_max_j)^2 + sum_i q_i (s_i / tau_scale_i)^2
+    subject to B u + s = tau,
+               f_min_j <= f_j <= f_max_j and |f_j - f_j,prev| <= rate_j dt   (fixed),
+               the inscribed regular 16-gon of radius f_max_j                (azimuth),
+               |f_xy - f_xy,prev| <= rate_j dt per component                 (azimuth),
+               the direction within the cone alpha_prev +- azimuth_rate_j dt (azimuth),
+               u_j = 0                                                       (failed),
+
+with slacks ``s`` weighted ``q = [1, 1, 1000] * slack_weight``: a reachable tau is met
+(``s = 0`` to the solver's tolerance), an unreachable one gives the least-squares best with
+heading first (yaw's residual weighted 1000 times surge's and sway's; common DP practice).
+The 16-gon keeps every command inside the true circular limit (its apothem is
+``f_max cos(pi / 16)``: 98.1 % of the limit in the worst direction).  The azimuth's angle
+rate is exact (a cone is linear); its reverse thrust is reached by turning round, not by
+changing sign.
+
+Solved by OSQP (Apache-2.0), warm-started from the last solution; SLSQP from scipy solves
+the same problem for comparison (``marine_dp_benchmark``).
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.core.errors import ConfigError
+
+KINDS = ('tunnel', 'main', 'azimuth')
+POLYGON_SIDES = 16
+HEADING_PRIORITY = 1000.0
+SOLVERS = ('daqp', 'slsqp')
+
+
+class Thruster:
+    """
+    One thruster: ``name``, ``kind`` (tunnel, main, azimuth), position ``(l_x, l_y)`` (m,
+    body FRD from the origin of the model), fixed direction ``alpha`` (rad, from the bow
+    towards starboard; tunnel and main), thrust limits ``f_min`` <= 0 <= ``f_max`` (N; an
+    azimuth's f_min is ignored), thrust rate (N/s) and azimuth rate (rad/s).
+    """
+
+    def __init__(self, name, kind, position, alpha, f_max, f_min, rate, azimuth_rate):
+        if kind not in KINDS:
+            raise ConfigError(f'thrusters.{name}.kind', f'{kind!r} is not one of {KINDS}')
+        if not (f_max > 0.0 and math.isfinite(f_max)):
+            raise ConfigError(f'thrusters.{name}.f_max', f'must be > 0, got {f_max}')
+        if not (f_min <= 0.0 and math.isfinite(f_min)):
+            raise ConfigError(f'thrusters.{name}.f_min', f'must be <= 0, got {f_min}')
+        if not rate > 0.0:
+            raise ConfigError(f'thrusters.{name}.rate', f'must be > 0 N/s, got {rate}')
+        if kind == 'azimuth' and not azimuth_rate > 0.0:
+            raise ConfigError(f'thrusters.{name}.azimuth_rate',
+                              f'must be > 0 rad/s, got {azimuth_rate}')
+        self.name, self.kind = name, kind
+        self.lx, self.ly = (float(v) for v in position)
+        self.alpha = float(alpha)
+        self.f_max, self.f_min = float(f_max), float(f_min)
+        self.rate, self.azimuth_rate = float(rate), float(azimuth_rate)
+
+    @property
+    def width(self):
+        """Number of allocation variables: 2 for an azimuth, 1 otherwise."""
+        return 2 if self.kind == 'azimuth' else 1
+
+
+def configuration_matrix(thrusters):
+    """Return B (3 x n_u) of the extended formulation: ``tau = B u``."""
+    cols = []
+    for t in thrusters:
+        if t.kind == 'azimuth':
+            cols += [(1.0, 0.0, -t.ly), (0.0, 1.0, t.lx)]
+        else:
+            c, s = math.cos(t.alpha), math.sin(t.alpha)
+            cols.append((c, s, t.lx * s - t.ly * c))
+    return np.array(cols, float).T
+
+
+class Allocation:
+    """The result: ``u`` (extended), per thruster ``thrust`` (N) and ``angle`` (rad)."""
+
+    def __init__(self, thrusters, u, angles, tau, achieved, ok):
+        self.u, self.tau, self.achieved, self.ok = u, tau, achieved, ok
+        self.thrust, self.angle = [], []
+        i = 0
+        for t, a in zip(thrusters, angles):
+            if t.kind == 'azimuth':
+                self.thrust.append(math.hypot(u[i], u[i + 1]))
+            else:
+                self.thrust.append(float(u[i]))
+            self.angle.append(a)
+            i += t.width
+
+    @property
+    def residual(self):
+        """Return ``tau - achieved`` (N, N, N m)."""
+        return self.tau - self.achieved
+
+
+class Allocator:
+    """
+    Allocate tau to ``thrusters`` every ``dt`` seconds; see the module docstring.
+
+    ``allocate(tau)`` returns an :class:`Allocation` and remembers it for the rate limits;
+    ``fail(name)`` takes a thruster out (commanded zero from then on).  A solver failure
+    returns the previous command with ``ok = False`` (the caller reports an ERROR).
+    """
+
+    def __init__(self, thrusters, dt, slack_weight=1e4, solver='daqp'):
+        if not thrusters:
+            raise ConfigError('thrusters.names', 'must name at least one thruster')
+        if not dt > 0.0:
+            raise ConfigError('allocation.period', f'must be > 0, got {dt}')
+        if solver not in SOLVERS:
+            raise ConfigError('allocation.solver', f'{solver!r} is not one of {SOLVERS}')
+        self.thrusters, self.dt, self.solver = list(thrusters), float(dt), solver
+        self.B = configuration_matrix(self.thrusters)
+        self.n = self.B.shape[1]
+        self.u = np.zeros(self.n)
+        self.angles = [t.alpha for t in self.thrusters]
+        self.failed = set()
+        scale = np.abs(self.B) @ self._f_max_vector()
+        self.tau_scale = np.where(scale > 0.0, scale, 1.0)
+        self.weights = slack_weight * np.array([1.0, 1.0, HEADING_PRIORITY])
+
+    def _f_max_vector(self):
+        out = []
+        for t in self.thrusters:
+            out += [t.f_max] * t.width
+        return np.array(out)
+
+    def fail(self, name):
+        """Take the thruster ``name`` out: it is commanded zero from now on."""
+        if name not in {t.name for t in self.thrusters}:
+            raise ConfigError('thrusters.failure', f'no thruster named {name!r}')
+        self.failed.add(name)
+
+    # --- the programme ---------------------------------------------------------------
+
+    def _rows(self):
+        """
+        Return the inequality rows on the scaled thrust v as COO ``(rows, cols, data)``
+        and their bounds ``(lo, hi)``; the pattern is the same at every step (the cone's
+        coefficients move with the azimuth's angle; a failed thruster is bounds at zero).
+        """
+        r, c, d, lo, hi = [], [], [], [], []
+        dt, i, k = self.dt, 0, 0
+        apothem = math.cos(math.pi / POLYGON_SIDES)
+
+        def add(entries, low, high):
+            nonlocal k
+            for col, val in entries:
+                r.append(k)
+                c.append(col)
+                d.append(val)
+            lo.append(low)
+            hi.append(high)
+            k += 1
+        for t, prev_angle in zip(self.thrusters, self.angles):
+            fm, step = t.f_max, t.rate * dt / t.f_max
+            dead = t.name in self.failed
+            if t.kind == 'azimuth':
+                for j in range(2):  # component rate windows (v in units of f_max)
+                    p = self.u[i + j] / fm
+                    add([(i + j, 1.0)], 0.0 if dead else p - step, 0.0 if dead else p + step)
+                for j in range(POLYGON_SIDES):
+                    th = 2.0 * math.pi * j / POLYGON_SIDES
+                    add([(i, math.cos(th)), (i + 1, math.sin(th))], -np.inf, apothem)
+                turn = t.azimuth_rate * dt
+                on = turn < 0.5 * math.pi  # else the thruster can point anywhere in a step
+                a1, a2 = prev_angle - turn, prev_angle + turn
+                add([(i, -math.sin(a1)), (i + 1, math.cos(a1))], 0.0 if on else -np.inf,
+                    np.inf)
+                add([(i, -math.sin(a2)), (i + 1, math.cos(a2))], -np.inf,
+                    0.0 if on else np.inf)
+            else:
+                p = self.u[i] / fm
+                low, high = max(t.f_min / fm, p - step), min(1.0, p + step)
+                add([(i, 1.0)], 0.0 if dead else low, 0.0 if dead else max(low, high))
+            i += t.width
+        return (np.array(r), np.array(c), np.array(d, float), np.array(lo, float),
+                np.array(hi, float))
+
+    def allocate(self, tau):
+        """Allocate ``tau`` (body FRD, N, N, N m); return the Allocation."""
+        tau = np.asarray(tau, float)
+        if tau.shape != (3,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f'tau must be 3 finite numbers, got {tau}')
+        try:
+            v = (self._solve_daqp if self.solver == 'daqp' else self._solve_slsqp)(
+                tau / self.tau_scale)
+            ok = v is not None and bool(np.all(np.isfinite(v)))
+        except (ValueError, ArithmeticError):
+            ok = False
+        if not ok:
+            return Allocation(self.thrusters, self.u.copy(), list(self.angles), tau,
+                              self.B @ self.u, False)
+        u = self._project(v)  # the solver's tolerance back inside the limits
+        self.u = u
+        self.angles = self._angles(u)
+        return Allocation(self.thrusters, u.copy(), list(self.angles), tau, self.B @ u, True)
+
+    def _scaled_B(self):
+        return self.B * self._f_max_vector() / self.tau_scale[:, None]
+
+    def _project(self, v):
+        """
+        Return the command ``u`` (N) of the scaled solution ``v``, exactly within limits.
+
+        The solver meets the constraints to its tolerance; here each fixed thruster is
+        clipped to its bound and rate window, each azimuth to its component rate window and
+        then scaled into the 16-gon, each failed thruster set to zero.
+        """
+        v = np.array(v, float)
+        apothem = math.cos(math.pi / POLYGON_SIDES)
+        i = 0
+        for k, t in enumerate(self.thrusters):
+            fm, w = t.f_max, t.width
+            prev = self.u[i:i + w] / fm
+            step = t.rate * self.dt / fm
+            if t.name in self.failed:
+                v[i:i + w] = 0.0
+            elif t.kind == 'azimuth':
+                v[i:i + 2] = self._into_cone(t, k, v[i:i + 2])
+                v[i:i + 2] = np.clip(v[i:i + 2], prev - step, prev + step)
+                worst = max(math.cos(2 * math.pi * j / POLYGON_SIDES) * v[i]
+                            + math.sin(2 * math.pi * j / POLYGON_SIDES) * v[i + 1]
+                            for j in range(POLYGON_SIDES))
+                if worst > apothem:
+                    v[i:i + 2] *= apothem / worst
+            else:
+                low = max(t.f_min / fm, prev[0] - step)
+                high = min(1.0, prev[0] + step)
+                v[i] = min(max(v[i], low), max(low, high))
+            i += w
+        return v * self._f_max_vector()
+
+    def _into_cone(self, t, k, f):
+        """Project an azimuth's thrust onto its cone ``alpha_prev +- azimuth_rate dt``."""
+        turn = t.azimuth_rate * self.dt
+        if turn >= 0.5 * math.pi or math.hypot(f[0], f[1]) == 0.0:
+            return f
+        a0 = self.angles[k]
+        off = (math.atan2(f[1], f[0]) - a0 + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(off) <= turn:
+            return f
+        edge = a0 + math.copysign(turn, off)  # the nearer edge: the projection on its ray
+        along = f[0] * math.cos(edge) + f[1] * math.sin(edge)
+        along = max(along, 0.0)
+        return np.array([along * math.cos(edge), along * math.sin(edge)])
+
+    def _angles(self, u):
+        out, i = [], 0
+        for t, prev in zip(self.thrusters, self.angles):
+            if t.kind == 'azimuth' and math.hypot(u[i], u[i + 1]) > 1e-9 * t.f_max:
+                out.append(math.atan2(u[i + 1], u[i]))
+            else:
+                out.append(prev)
+            i += t.width
+        return out
+
+    def _solve_daqp(self, tau_s):
+        """
+        Solve with DAQP (a dual active-set solver for small dense QPs): first tau exactly
+        (``B v = tau``); if that is infeasible, the slack programme (the weighted residual,
+        heading first), which always has a solution.
+        """
+        import daqp
+        rows, cols, data, lo, hi = self._rows()
+        n, E = self.n, self._scaled_B()
+        A_in = np.zeros((len(lo), n))
+        A_in[rows, cols] = data
+        big = 1e30  # DAQP's bounds are finite numbers
+        lo, hi = np.maximum(lo, -big), np.minimum(hi, big)
+        # Equality rows: tau, and the bounds that pin a value (a failed thruster at zero).
+        sense = np.concatenate([np.full(3, 5), np.where(lo == hi, 5, 0)]).astype(np.intc)
+        A = np.ascontiguousarray(np.vstack([E, A_in]))
+        upper, lower = np.concatenate([tau_s, hi]), np.concatenate([tau_s, lo])
+        x, _, flag, _ = daqp.solve(np.diag(np.full(n, 2.0)), np.zeros(n), A, upper, lower,
+                                   sense, primal_tol=1e-8)
+        if flag >= 1:
+            return np.asarray(x)
+        H = np.diag(np.concatenate([np.full(n, 2.0), 2.0 * self.weights]))
+        A = np.ascontiguousarray(np.vstack([np.hstack([E, np.eye(3)]),
+                                            np.hstack([A_in, np.zeros((len(lo), 3))])]))
+        x, _, flag, _ = daqp.solve(H, np.zeros(n + 3), A, upper, lower, sense,
+                                   primal_tol=1e-8)
+        return np.asarray(x)[:n] if flag >= 1 else None
+
+    def _solve_slsqp(self, tau_s):
+        """Solve the slack programme with scipy's SLSQP (for comparison; slower)."""
+        from scipy.optimize import minimize
+        rows, cols, data, lo, hi = self._rows()
+        A_in = np.zeros((len(lo), self.n))
+        A_in[rows, cols] = data
+        w, E = self.weights, self._scaled_B()
+
+        def cost(v):
+            s = tau_s - E @ v
+            return float(v @ v + s @ (w * s))
+
+        def grad(v):
+            return 2.0 * v - 2.0 * E.T @ (w * (tau_s - E @ v))
+        cons = []
+        fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
+        cons.append({'type': 'ineq', 'fun': lambda v: A_in[fin_lo] @ v - lo[fin_lo],
+                     'jac': lambda v: A_in[fin_lo]})
+        cons.append({'type': 'ineq', 'fun': lambda v: hi[fin_hi] - A_in[fin_hi] @ v,
+                     'jac': lambda v: -A_in[fin_hi]})
+        res = minimize(cost, self.u / self._f_max_vector(), jac=grad, constraints=cons,
+                       method='SLSQP', options={'maxiter': 500, 'ftol': 1e-12})
+        return res.x if res.success else None

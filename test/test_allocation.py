@@ -1,0 +1,140 @@
+"""Thrust allocation: exact where reachable, the documented best where not, limits kept."""
+
+import math
+
+from hypothesis import given, settings, strategies as st
+from marine_dp.core.allocation import (Allocator, configuration_matrix, POLYGON_SIDES,
+                                       Thruster)
+from marine_dp.core.errors import ConfigError
+import numpy as np
+import pytest
+
+RAD30 = math.radians(30.0)
+
+
+def supply_thrusters(rate=100e3, azimuth_rate=RAD30):
+    """Two bow tunnels and two stern azimuths of a 76 m supply vessel (test layout)."""
+    return [Thruster('bow1', 'tunnel', (30.0, 0.0), 0.5 * math.pi, 150e3, -150e3, rate, 0.0),
+            Thruster('bow2', 'tunnel', (22.0, 0.0), 0.5 * math.pi, 150e3, -150e3, rate, 0.0),
+            Thruster('aft_port', 'azimuth', (-33.0, -6.0), 0.0, 450e3, 0.0, 3 * rate,
+                     azimuth_rate),
+            Thruster('aft_stbd', 'azimuth', (-33.0, 6.0), 0.0, 450e3, 0.0, 3 * rate,
+                     azimuth_rate)]
+
+
+def free_allocator():
+    """No rate limits that bind within a step: any tau within the limits is reachable."""
+    return Allocator(supply_thrusters(rate=1e9, azimuth_rate=100.0), 0.1)
+
+
+unit = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(a=unit, b=unit, c=st.floats(0.0, 1.0), d=st.floats(-math.pi, math.pi),
+       e=st.floats(0.0, 1.0), f=st.floats(-math.pi, math.pi))
+def test_a_reachable_tau_is_met_to_1e_6(a, b, c, d, e, f):
+    # tau made by commands inside the limits (the azimuths inside the 16-gon).
+    alloc = free_allocator()
+    inner = 0.95 * math.cos(math.pi / POLYGON_SIDES)
+    u = np.array([150e3 * a, 150e3 * b,
+                  450e3 * inner * c * math.cos(d), 450e3 * inner * c * math.sin(d),
+                  450e3 * inner * e * math.cos(f), 450e3 * inner * e * math.sin(f)])
+    tau = alloc.B @ u
+    r = alloc.allocate(tau)
+    assert r.ok
+    assert np.linalg.norm(r.residual) <= 1e-6 * max(np.linalg.norm(tau), 1.0)
+
+
+def within_limits(alloc, prev_u, prev_angles, r, tol=1e-9):
+    i = 0
+    for t, a0, a1 in zip(alloc.thrusters, prev_angles, r.angle):
+        w = t.width
+        du = np.abs(r.u[i:i + w] - prev_u[i:i + w])
+        assert np.all(du <= t.rate * alloc.dt * (1 + tol) + tol), t.name  # rate
+        if t.name in alloc.failed:
+            assert np.all(r.u[i:i + w] == 0.0), t.name
+        elif t.kind == 'azimuth':
+            assert math.hypot(*r.u[i:i + 2]) <= t.f_max * (1 + tol), t.name
+            if math.hypot(*prev_u[i:i + 2]) > 1e-6 * t.f_max and math.hypot(
+                    *r.u[i:i + 2]) > 1e-6 * t.f_max:
+                turn = abs((a1 - a0 + math.pi) % (2 * math.pi) - math.pi)
+                assert turn <= t.azimuth_rate * alloc.dt * (1 + 1e-6) + 1e-9, t.name
+        else:
+            assert t.f_min * (1 + tol) <= r.u[i] <= t.f_max * (1 + tol), t.name
+        i += w
+
+
+taus = st.lists(st.tuples(st.floats(-1.5e6, 1.5e6), st.floats(-1.5e6, 1.5e6),
+                          st.floats(-5e7, 5e7)), min_size=1, max_size=25)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seq=taus, failed=st.sampled_from([None, 'bow1', 'aft_port']))
+def test_limits_are_never_violated_and_a_failed_thruster_is_never_commanded(seq, failed):
+    alloc = Allocator(supply_thrusters(), 0.1)
+    if failed:
+        alloc.allocate([2e5, 1e5, 1e6])  # running before the failure
+        alloc.fail(failed)
+    for tau in seq:
+        prev_u, prev_angles = alloc.u.copy(), list(alloc.angles)
+        r = alloc.allocate(np.array(tau))
+        assert r.ok and np.all(np.isfinite(r.u))
+        # A failed thruster stops at once: its rate limit does not apply to the failure.
+        within_limits(alloc, _zero_failed(alloc, prev_u), prev_angles, r)
+
+
+def _zero_failed(alloc, u):
+    u = u.copy()
+    i = 0
+    for t in alloc.thrusters:
+        if t.name in alloc.failed:
+            u[i:i + t.width] = 0.0
+        i += t.width
+    return u
+
+
+@settings(max_examples=40, deadline=None)
+@given(scale=st.floats(2.0, 20.0), d=st.floats(-math.pi, math.pi), yaw=st.floats(-0.3, 0.3))
+def test_an_unreachable_tau_gets_the_documented_best(scale, d, yaw):
+    # Beyond the force limits, a yaw moment within them: no point within the limits has a
+    # lower cost than ours, checked against scipy's SLSQP on the same programme (an
+    # independent solver), and heading first: the yaw residual is a small share.
+    # Every thruster at full thrust gives at most 1.2 MN in any direction: 2.4 MN or more
+    # is beyond reach.
+    tau = np.array([scale * 1.2e6 * math.cos(d), scale * 1.2e6 * math.sin(d), yaw * 2e7])
+    ours, ref = free_allocator(), Allocator(supply_thrusters(rate=1e9, azimuth_rate=100.0),
+                                            0.1, solver='slsqp')
+    r, s = ours.allocate(tau), ref.allocate(tau)
+    assert r.ok and np.linalg.norm(r.residual[:2]) > 1e5
+
+    def cost(alloc, res):
+        v = res.u / alloc._f_max_vector()
+        e = res.residual / alloc.tau_scale
+        return float(v @ v + e @ (alloc.weights * e))
+    if s.ok:
+        assert cost(ours, r) <= cost(ref, s) * (1 + 1e-6)
+    # Heading first (yaw weighted 1000 times): its share of the residual is small.
+    rel = np.abs(r.residual) / ours.tau_scale
+    assert rel[2] <= rel[:2].max() / 100.0
+
+
+def test_a_non_finite_tau_is_refused_and_a_bad_thruster_names_its_key():
+    alloc = free_allocator()
+    with pytest.raises(ValueError):
+        alloc.allocate([float('nan'), 0.0, 0.0])
+    with pytest.raises(ConfigError) as info:
+        Thruster('bow', 'tunnel', (1.0, 0.0), 0.0, -1.0, 0.0, 1.0, 0.0)
+    assert info.value.name == 'thrusters.bow.f_max'
+    with pytest.raises(ConfigError) as info:
+        alloc.fail('stern')
+    assert info.value.name == 'thrusters.failure'
+
+
+def test_configuration_matrix_is_the_lever_arms():
+    B = configuration_matrix(supply_thrusters())
+    # A tunnel at x = 30 m pushing to starboard: Y = 1, N = 30.
+    np.testing.assert_allclose(B[:, 0], [0.0, 1.0, 30.0], atol=1e-12)
+    # The port azimuth at (-33, -6): f_x gives N = 6 f_x, f_y gives N = -33 f_y.
+    np.testing.assert_allclose(B[:, 2], [1.0, 0.0, 6.0])
+    np.testing.assert_allclose(B[:, 3], [0.0, 1.0, -33.0])
