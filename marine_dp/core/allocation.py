@@ -38,8 +38,11 @@ The 16-gon keeps every command inside the true circular limit (its apothem is
 rate is exact (a cone is linear); its reverse thrust is reached by turning round, not by
 changing sign.
 
-Solved by OSQP (Apache-2.0), warm-started from the last solution; SLSQP from scipy solves
-the same problem for comparison (``marine_dp_benchmark``).
+Solved by DAQP (MIT; a dual active-set solver for small dense QPs), chosen by
+measurement: about 140 us an allocation against 2 ms for scipy's SLSQP on the same
+programme, and OSQP (Apache-2.0, ADMM) needed hundreds of iterations on the slack
+programme and did not converge on 17 % of random wrenches within 4000 (``marine_dp_benchmark``
+prints DAQP against SLSQP).
 """
 
 import math
@@ -56,9 +59,11 @@ SOLVERS = ('daqp', 'slsqp')
 
 class Thruster:
     """
-    One thruster: ``name``, ``kind`` (tunnel, main, azimuth), position ``(l_x, l_y)`` (m,
-    body FRD from the origin of the model), fixed direction ``alpha`` (rad, from the bow
-    towards starboard; tunnel and main), thrust limits ``f_min`` <= 0 <= ``f_max`` (N; an
+    One thruster of a vessel.
+
+    ``name``, ``kind`` (tunnel, main, azimuth), position ``(l_x, l_y)`` (m, body FRD from
+    the origin of the model), fixed direction ``alpha`` (rad, from the bow towards
+    starboard; tunnel and main), thrust limits ``f_min`` <= 0 <= ``f_max`` (N; an
     azimuth's f_min is ignored), thrust rate (N/s) and azimuth rate (rad/s).
     """
 
@@ -82,7 +87,7 @@ class Thruster:
 
     @property
     def width(self):
-        """Number of allocation variables: 2 for an azimuth, 1 otherwise."""
+        """Return the number of allocation variables: 2 for an azimuth, 1 otherwise."""
         return 2 if self.kind == 'azimuth' else 1
 
 
@@ -161,9 +166,11 @@ class Allocator:
 
     def _rows(self):
         """
-        Return the inequality rows on the scaled thrust v as COO ``(rows, cols, data)``
-        and their bounds ``(lo, hi)``; the pattern is the same at every step (the cone's
-        coefficients move with the azimuth's angle; a failed thruster is bounds at zero).
+        Return the inequality rows on the scaled thrust v.
+
+        As COO ``(rows, cols, data)`` with their bounds ``(lo, hi)``; the pattern is the
+        same at every step (the cone's coefficients move with the azimuth's angle; a failed
+        thruster is bounds at zero).
         """
         r, c, d, lo, hi = [], [], [], [], []
         dt, i, k = self.dt, 0, 0
@@ -283,9 +290,10 @@ class Allocator:
 
     def _solve_daqp(self, tau_s):
         """
-        Solve with DAQP (a dual active-set solver for small dense QPs): first tau exactly
-        (``B v = tau``); if that is infeasible, the slack programme (the weighted residual,
-        heading first), which always has a solution.
+        Solve with DAQP, a dual active-set solver for small dense QPs.
+
+        First tau exactly (``B v = tau``); if that is infeasible, the slack programme (the
+        weighted residual, heading first), which always has a solution.
         """
         import daqp
         rows, cols, data, lo, hi = self._rows()
