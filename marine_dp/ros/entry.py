@@ -40,8 +40,8 @@ NODES = {
 
 
 def _on_signal(signum, frame):
-    io = sys.modules.get('marine_dp.ros.io')
-    if io is None or not io.RCLPY_RUNNING:
+    io = sys.modules.get('marine_dp.ros.io')  # possibly half imported: getattr
+    if not getattr(io, 'RCLPY_RUNNING', False):
         raise KeyboardInterrupt  # before rclpy.init: end quietly (see run)
 
 
