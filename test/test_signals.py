@@ -45,8 +45,10 @@ def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
     try:
         time.sleep(2.0)
         for round_, (name, sig) in enumerate(cases):
-            # From 0 (still importing) to 1.5 s after this process's start.
-            time.sleep(max(0.0, started[name] + rng.uniform(0.0, 1.5) - time.monotonic()))
+            # From 0.25 s (still importing rclpy and numpy) to 1.5 s after this process's
+            # start.  Earlier, the interpreter itself is still starting (site.py), before
+            # any line of the package runs: Python's own defaults apply there (README).
+            time.sleep(max(0.0, started[name] + rng.uniform(0.25, 1.5) - time.monotonic()))
             proc = procs[name]
             proc.send_signal(sig)
             out, _ = proc.communicate(timeout=30)
