@@ -63,6 +63,7 @@ setup(
             'vessel_sim = marine_dp.ros.entry:vessel_sim',
             'trajectory = marine_dp.ros.entry:trajectory',
             'dp_controller = marine_dp.ros.entry:dp_controller',
+            'thrust_allocator = marine_dp.ros.entry:thrust_allocator',
             'dp_demo = marine_dp.ros.bringup:main',
             'marine_dp_recorder = marine_dp.ros.entry:recorder',
             'marine_dp_player = marine_dp.ros.player_node:main',

@@ -138,3 +138,79 @@ def test_configuration_matrix_is_the_lever_arms():
     # The port azimuth at (-33, -6): f_x gives N = 6 f_x, f_y gives N = -33 f_y.
     np.testing.assert_allclose(B[:, 2], [1.0, 0.0, 6.0])
     np.testing.assert_allclose(B[:, 3], [0.0, 1.0, -33.0])
+
+
+# --- the layout in config and the allocator's protocol ------------------------------------
+
+def supply_params(**changes):
+    import os
+    from marine_dp.core.params import load_params_file, validate
+    path = os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels',
+                        'supply_vessel.yaml')
+    return validate('thrust_allocator', {**load_params_file(path)['thrust_allocator'],
+                                         **changes})
+
+
+def test_the_supply_vessels_layout_is_supply_py_s():
+    # Fossen's supply.py: T = [[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -L/2, L/2]].
+    from marine_dp.core.allocation import layout_from_params
+    B = configuration_matrix(layout_from_params(supply_params()))
+    np.testing.assert_allclose(B, [[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -38.1, 38.1]],
+                               atol=1e-12)
+
+
+def test_a_layout_list_of_the_wrong_length_is_refused_naming_it():
+    from marine_dp.core.allocation import layout_from_params
+    with pytest.raises(ConfigError) as info:
+        layout_from_params(supply_params(**{'thrusters.x': [1.0, 2.0]}))
+    assert info.value.name == 'thrusters.x'
+
+
+def test_the_allocator_runtime_answers_each_stamp_and_holds_the_last_safe_command():
+    from marine_dp.core import safety
+    from marine_dp.runtime.allocator import AllocatorRuntime
+    rt = AllocatorRuntime(supply_params())
+    tau = np.array([1e5, 5e4, 1e6])
+    for k in range(20):  # the rate limits need a few 0.1 s steps from zero
+        events = rt.on_wrench(k, tau)
+        assert [e[0] for e in events] == ['command', 'achieved'] and events[0][1] == k
+    np.testing.assert_allclose(events[1][2], tau, rtol=1e-6)
+    assert rt.on_wrench(4, np.zeros(3)) == [] and rt.wrench.dropped == {'stamp_backwards': 1}
+    held = events[0][2].u.copy()
+    rt.allocator._solve_daqp = lambda tau_s: None  # a solver that fails
+    events = rt.on_wrench(26, np.array([2e5, 0.0, 0.0]))
+    assert events[0][2].ok is False
+    np.testing.assert_array_equal(events[0][2].u, held)
+    assert rt.status[0] == safety.ERROR and events[-1][:2] == ('log', safety.ERROR)
+    level, _, values = rt.diagnostics()
+    assert level == safety.ERROR and ('failed allocations', '1') in values
+
+
+def test_thruster_dynamics_lag_rate_saturation_and_failure():
+    from marine_dp.core.allocation import ThrusterDynamics
+    tunnel = Thruster('bow', 'tunnel', (30.0, 0.0), 0.5 * math.pi, 100.0, -50.0, 1e9, 0.0)
+    az = Thruster('az', 'azimuth', (-30.0, 0.0), 0.0, 100.0, 0.0, 20.0, math.radians(10.0))
+    dyn = ThrusterDynamics([tunnel, az], [2.0, 1.0], failure='bow', failure_time=10.0)
+    dyn.set_command([80.0, 500.0], [0.0, 0.5 * math.pi])
+    h = 0.01
+    for k in range(100):  # 1 s
+        dyn.step(k * h, h)
+    # The tunnel: a first-order lag of 2 s, exact; the azimuth: rate-limited to 20 N/s and
+    # turning at 10 deg/s towards 90 deg.
+    assert dyn.thrust[0] == pytest.approx(80.0 * (1.0 - math.exp(-0.5)), rel=1e-9)
+    assert dyn.thrust[1] == pytest.approx(20.0, rel=1e-9)
+    assert dyn.angle[1] == pytest.approx(math.radians(10.0), rel=1e-9)
+    dyn.set_command([-500.0, 500.0], [0.5 * math.pi, 0.5 * math.pi])
+    for k in range(100, 1000):  # to 10 s: saturated at the reverse limit, then the failure
+        dyn.step(k * h, h)
+    f1 = 80.0 * (1.0 - math.exp(-0.5))  # towards the reverse limit, the command clipped
+    assert dyn.thrust[0] == pytest.approx(-50.0 + (f1 + 50.0) * math.exp(-9.0 / 2.0),
+                                          rel=1e-9)
+    assert 99.0 < dyn.thrust[1] <= 100.0  # the command 500 N saturated at f_max
+    tau = dyn.step(10.0, h)
+    assert dyn.thrust[0] == 0.0  # stuck at zero from the failure on
+    f, a = dyn.thrust[1], dyn.angle[1]  # only the azimuth pushes now
+    assert tau == pytest.approx((f * math.cos(a), f * math.sin(a), -30.0 * f * math.sin(a)))
+    with pytest.raises(ConfigError) as info:
+        ThrusterDynamics([tunnel], [1.0], failure='stern')
+    assert info.value.name == 'thrusters.failure'

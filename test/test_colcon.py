@@ -9,7 +9,8 @@ import pytest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
-EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'dp_demo', 'marine_dp_recorder',
+EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'thrust_allocator', 'dp_demo',
+               'marine_dp_recorder',
                'marine_dp_player', 'marine_dp_report', 'marine_dp_bag', 'run_paper',
                'reproduce_paper', 'marine_dp_benchmark', 'marine_dp_robustness',
                'marine_dp_realtime')

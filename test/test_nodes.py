@@ -621,3 +621,41 @@ def test_sensor_messages_carry_the_axes_variances_in_the_wire_frame():
     assert yaw == pytest.approx(math.pi / 2 - 0.3)  # NED heading 0.3 as ENU yaw
     assert imu.angular_velocity.z == pytest.approx(-0.1)  # FRD r to FLU
     assert imu.orientation_covariance[8] == 0.01 and imu.angular_velocity_covariance[8] == 0.0004
+
+
+def test_thrust_allocator_node_answers_wrenches_with_thruster_commands(
+        ros_context, paper_config, harness_factory):
+    import os
+    from marine_dp.ros.thrust_allocator_node import ThrustAllocatorNode
+    from sensor_msgs.msg import JointState
+    supply = os.path.join(os.path.dirname(paper_config), 'vessels', 'supply_vessel.yaml')
+    node = ThrustAllocatorNode(context=ros_context, parameter_overrides=parameter_overrides(
+        load_params_file(supply)['thrust_allocator']))
+    h = harness_factory(node)
+    h.listen(JointState, 'thrusters/command')
+    h.listen(WrenchStamped, 'wrench/achieved')
+    h.listen(DiagnosticArray, '/diagnostics')
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    h.wait_matched(wrench)
+    bad = ros_io.wrench_msg(np.zeros(3), 1, 'base_link', 'enu')
+    bad.wrench.force.x = float('nan')
+    wrench.publish(bad)  # dropped and counted, never a non-finite command
+    tau = np.array([1e5, 5e4, 1e6])  # FRD: ahead, to starboard, turning to starboard
+    for k in range(20):  # 0.1 s steps: the thrust rate limits need a few from zero
+        wrench.publish(ros_io.wrench_msg(tau, (k + 1) * 100_000_000, 'base_link', 'enu'))
+    assert h.spin_until(lambda: len(h.heard['thrusters/command']) == 20
+                        and len(h.heard['wrench/achieved']) == 20)
+    cmd = h.heard['thrusters/command'][-1]
+    assert cmd.name == ['bow_1', 'bow_2', 'main_starboard', 'main_port']
+    assert ros_io.stamp_to_ns(cmd.header.stamp) == 2_000_000_000
+    assert all(math.isfinite(f) for f in cmd.effort)
+    # The achieved wrench is supply.py's T times the commanded thrusts, and reaches tau.
+    T = np.array([[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -38.1, 38.1]])
+    got = ros_io.tau_from_wrench(h.heard['wrench/achieved'][-1], ENU)
+    np.testing.assert_allclose(got, T @ np.array(cmd.effort), rtol=1e-9)
+    np.testing.assert_allclose(got, tau, rtol=1e-6)
+    first = ros_io.tau_from_wrench(h.heard['wrench/achieved'][0], ENU)
+    assert np.linalg.norm(first - tau) > 1e3  # the first step was rate-limited
+    assert h.spin_until(lambda: any(
+        kv.key == 'wrench dropped (non_finite)' and kv.value == '1'
+        for a in h.heard['/diagnostics'] for s in a.status for kv in s.values), timeout=3.0)

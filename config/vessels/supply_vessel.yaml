@@ -35,3 +35,26 @@ vessel_sim:
       drift_coefficients: [0.05, 0.2, 0.02]
     integration_step: 0.05
     step_period: 0.1
+
+# The thrusters of supply.py (Fossen 2021, Ch. 11.2): two bow tunnel thrusters with yaw
+# arms 30 m and 22 m, and two main propellers whose yaw arms supply.py takes as -L/2 and
+# +L/2 (a simplified layout: the lever is its own, not the hull's beam).  Thrust
+# K n |n| with K = 2.4 (tunnels) and 17.6 (mains) N/rpm^2 and n_max = 250 and 160 rpm:
+# f_max = 150 kN and 450.56 kN, the same in reverse.  Rates: supply.py's propeller
+# revolutions follow a first-order lag of 1 s, so thrust goes from 0 to f_max in about a
+# second; the rate limit is taken as f_max per second, the time constant as 1 s.
+thrust_allocator:
+  ros__parameters:
+    thrusters:
+      names: [bow_1, bow_2, main_starboard, main_port]
+      kinds: [tunnel, tunnel, main, main]
+      x: [30.0, 22.0, -30.0, -30.0]
+      y: [0.0, 0.0, 38.1, -38.1]
+      alpha: [1.5707963267948966, 1.5707963267948966, 0.0, 0.0]
+      f_max: [150000.0, 150000.0, 450560.0, 450560.0]
+      f_min: [-150000.0, -150000.0, -450560.0, -450560.0]
+      rate: [150000.0, 150000.0, 450560.0, 450560.0]
+      azimuth_rate: [0.0, 0.0, 0.0, 0.0]
+      time_constant: [1.0, 1.0, 1.0, 1.0]
+    allocation:
+      period: 0.1

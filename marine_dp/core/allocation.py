@@ -340,3 +340,96 @@ class Allocator:
         res = minimize(cost, self.u / self._f_max_vector(), jac=grad, constraints=cons,
                        method='SLSQP', options={'maxiter': 500, 'ftol': 1e-12})
         return res.x if res.success else None
+
+
+LAYOUT_KEYS = ('kinds', 'x', 'y', 'alpha', 'f_max', 'f_min', 'rate', 'azimuth_rate',
+               'time_constant')
+
+
+def layout_from_params(p):
+    """
+    Return the thrusters of validated parameters (``thrusters.*``), or [] for none.
+
+    Raises
+    ------
+    ConfigError
+        A list whose length is not that of ``thrusters.names``, naming it, or a bad
+        thruster (see :class:`Thruster`).
+
+    """
+    names = list(p['thrusters.names'])
+    if names == ['']:
+        return []
+    for key in LAYOUT_KEYS:
+        if len(p[f'thrusters.{key}']) != len(names):
+            raise ConfigError(f'thrusters.{key}', f'must have {len(names)} entries (one per '
+                                                  f'thruster of thrusters.names), got '
+                                                  f'{len(p[f"thrusters.{key}"])}')
+    if len(set(names)) != len(names) or '' in names:
+        raise ConfigError('thrusters.names', f'must be distinct and non-empty, got {names}')
+    out = []
+    for i, name in enumerate(names):
+        def get(key):
+            return p[f'thrusters.{key}'][i]
+        out.append(Thruster(name, get('kinds'), (get('x'), get('y')), get('alpha'),
+                            get('f_max'), get('f_min'), get('rate'), get('azimuth_rate')))
+        if not get('time_constant') > 0.0:
+            raise ConfigError(f'thrusters.{name}.time_constant',
+                              f"must be > 0 s, got {get('time_constant')}")
+    return out
+
+
+class ThrusterDynamics:
+    """
+    The thrusters as the simulator integrates them: lag, saturation, rate limits, failure.
+
+    Each thruster follows its commanded thrust with a first-order lag (``time_constant``,
+    discretised exactly over each integration step), never faster than its thrust rate,
+    within ``[f_min, f_max]`` (``[0, f_max]`` for an azimuth); an azimuth turns towards its
+    commanded angle at most at its azimuth rate.  From ``failure_time`` on, the thruster
+    named ``failure`` is stuck at zero thrust whatever it is commanded.
+
+    ``step(t, h)`` advances by ``h`` seconds at time ``t`` and returns the wrench the
+    thrusters produce (body FRD, N, N, N m).
+    """
+
+    def __init__(self, thrusters, time_constants, failure='', failure_time=0.0):
+        names = [t.name for t in thrusters]
+        if failure and failure not in names:
+            raise ConfigError('thrusters.failure', f'{failure!r} is not one of {names}')
+        self.thrusters = list(thrusters)
+        self.T = [float(c) for c in time_constants]
+        self.failure, self.failure_time = failure, float(failure_time)
+        self.thrust = [0.0] * len(thrusters)
+        self.angle = [t.alpha for t in thrusters]
+        self.command = [(0.0, t.alpha) for t in thrusters]
+
+    def set_command(self, thrusts, angles):
+        """Hold new commanded thrusts (N) and azimuth angles (rad, FRD) until the next."""
+        self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]
+
+    def step(self, t, h):
+        """Advance the thrusters by ``h`` s from ``t``; return the wrench they produce."""
+        X = Y = N = 0.0
+        for i, th in enumerate(self.thrusters):
+            f_c, a_c = self.command[i]
+            if self.failure == th.name and t + 1e-12 >= self.failure_time:
+                f_c = 0.0
+                self.thrust[i] = 0.0
+            low = 0.0 if th.kind == 'azimuth' else th.f_min
+            f_c = min(max(f_c, low), th.f_max)
+            lag = math.exp(-h / self.T[i])
+            target = f_c + (self.thrust[i] - f_c) * lag
+            step = th.rate * h
+            f = self.thrust[i] + min(max(target - self.thrust[i], -step), step)
+            self.thrust[i] = min(max(f, low), th.f_max)
+            if th.kind == 'azimuth':
+                turn = (a_c - self.angle[i] + math.pi) % (2.0 * math.pi) - math.pi
+                limit = th.azimuth_rate * h
+                self.angle[i] += min(max(turn, -limit), limit)
+            a, f = self.angle[i], self.thrust[i]
+            fx, fy = f * math.cos(a), f * math.sin(a)
+            X += fx
+            Y += fy
+            N += th.lx * fy - th.ly * fx
+        return X, Y, N

@@ -180,6 +180,33 @@ _COMMON = [
           read_only=True),
 ]
 
+#: A vessel's thrusters, one entry per thruster in every list (the allocator and the
+#: simulator read the same layout; a params file gives it once with a YAML anchor).
+_THRUSTERS = [
+    Param('thrusters.names', [''], "Thruster names ([''] : none; the wrench acts directly)",
+          read_only=True),
+    Param('thrusters.kinds', [''], "Per thruster: 'tunnel', 'main' or 'azimuth'",
+          read_only=True),
+    Param('thrusters.x', [0.0], 'Per thruster: position forward of the origin (m, FRD)',
+          read_only=True),
+    Param('thrusters.y', [0.0], 'Per thruster: position to starboard (m, FRD)',
+          read_only=True),
+    Param('thrusters.alpha', [0.0],
+          'Per thruster: fixed thrust direction from the bow towards starboard (rad; tunnel '
+          'and main; an azimuth starts there)', read_only=True),
+    Param('thrusters.f_max', [1.0], 'Per thruster: largest forward thrust (N)',
+          read_only=True),
+    Param('thrusters.f_min', [0.0],
+          'Per thruster: largest reverse thrust as a number <= 0 (N; ignored for an azimuth)',
+          read_only=True),
+    Param('thrusters.rate', [1.0], 'Per thruster: thrust rate limit (N/s)', read_only=True),
+    Param('thrusters.azimuth_rate', [0.0], 'Per thruster: azimuth rate limit (rad/s)',
+          read_only=True),
+    Param('thrusters.time_constant', [1.0],
+          'Per thruster: first-order thrust time constant in the simulator (s)',
+          read_only=True),
+]
+
 SCHEMAS = {
     'vessel_sim': _COMMON + [
         Param('mass_matrix', _IDENTITY,
@@ -441,6 +468,17 @@ SCHEMAS = {
               'when no trajectory runs', read_only=True),
     ],
 }
+
+SCHEMAS['thrust_allocator'] = _COMMON + _THRUSTERS + [
+    Param('allocation.period', 0.1,
+          'Time between wrench commands (s): the step of the rate limits', positive=True,
+          high=10.0, read_only=True),
+    Param('allocation.solver', 'daqp', "QP solver: 'daqp' or 'slsqp' (scipy; slower)",
+          choices=('daqp', 'slsqp'), read_only=True),
+    Param('allocation.slack_weight', 1.0e4,
+          'Weight of the residual of an unreachable wrench against the thrust (heading '
+          'weighted 1000 times more)', positive=True, read_only=True),
+]
 
 SCHEMAS['recorder'] = [
     Param('output', '',

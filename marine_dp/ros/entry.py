@@ -36,6 +36,7 @@ NODES = {
     'trajectory': 'marine_dp.ros.trajectory_node',
     'dp_controller': 'marine_dp.ros.dp_controller_node',
     'marine_dp_recorder': 'marine_dp.ros.recorder_node',
+    'thrust_allocator': 'marine_dp.ros.thrust_allocator_node',
 }
 
 
@@ -77,6 +78,11 @@ def dp_controller():
 def recorder():
     """Run the recorder."""
     return run('marine_dp_recorder')
+
+
+def thrust_allocator():
+    """Run ``thrust_allocator``."""
+    return run('thrust_allocator')
 
 
 _install()  # at import: before anything heavy

@@ -49,6 +49,8 @@ PACKAGE_TOPICS = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     ros_io.SIMULATION_DONE_TOPIC: 'std_msgs/msg/Empty',
     'ground_truth/odom': 'nav_msgs/msg/Odometry',
+    'thrusters/command': 'sensor_msgs/msg/JointState',
+    'wrench/achieved': 'geometry_msgs/msg/WrenchStamped',
     'sensors/gnss': 'geometry_msgs/msg/PoseWithCovarianceStamped',
     'sensors/imu': 'sensor_msgs/msg/Imu',
     'sensors/velocity': 'geometry_msgs/msg/TwistWithCovarianceStamped',

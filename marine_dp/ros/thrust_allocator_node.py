@@ -1,0 +1,98 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``thrust_allocator`` node: the commanded wrench onto the vessel's thrusters.
+
+Subscribes to ``wrench`` (geometry_msgs/WrenchStamped, body frame); publishes
+``thrusters/command`` (sensor_msgs/JointState: one entry per thruster, ``name`` the
+thruster's, ``position`` its azimuth angle in the wire's body frame (rad; FLU: from the
+bow towards port, as REP-103 turns), ``effort`` its thrust (N)), ``wrench/achieved`` (the
+wrench those thrusts produce) and ``/diagnostics``, each stamped with the wrench's stamp.
+The protocol is :class:`~marine_dp.runtime.allocator.AllocatorRuntime`, ROS-free; the
+thruster layout is the ``thrusters.*`` parameters (e.g. config/vessels/supply_vessel.yaml).
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from marine_dp.ros import io as ros_io
+from marine_dp.runtime.allocator import AllocatorRuntime
+
+COMMAND_TOPIC = 'thrusters/command'
+ACHIEVED_TOPIC = 'wrench/achieved'
+
+
+def command_msg(names, allocation, stamp_ns, frames):
+    """Pack an Allocation as sensor_msgs/JointState (angle as position, thrust as effort)."""
+    msg = JointState()
+    ros_io.set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frames.body
+    msg.name = list(names)
+    # FRD angles turn from the bow to starboard; FLU (enu) ones from the bow to port.
+    sign = 1.0 if frames.convention == 'ned' else -1.0
+    msg.position = [sign * float(a) for a in allocation.angle]
+    msg.effort = [float(f) for f in allocation.thrust]
+    return msg
+
+
+class ThrustAllocatorNode(Node):
+    """Allocate each wrench command; see the module docstring."""
+
+    NAME = 'thrust_allocator'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.params = ros_io.declare_schema(self, 'thrust_allocator')
+        self.frames = ros_io.Frames(self.params)
+        self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self))
+        self.finished = ros_io.Finished()
+        qos = ros_io.STREAM_QOS
+        self.command_pub = self.create_publisher(JointState, COMMAND_TOPIC, qos)
+        self.achieved_pub = self.create_publisher(WrenchStamped, ACHIEVED_TOPIC, qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
+        self.create_timer(self.params['diagnostics_period'], self.on_diagnostics)
+
+    def on_wrench(self, msg):
+        """Decode a wrench command and hand it to the runtime."""
+        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
+        if tau is None:
+            return
+        f = self.frames
+        for event in self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau):
+            if event[0] == 'command':
+                self.command_pub.publish(command_msg(self.runtime.names, event[2], event[1], f))
+            elif event[0] == 'achieved':
+                self.achieved_pub.publish(ros_io.wrench_msg(event[2], event[1], f.body,
+                                                            f.convention))
+            else:
+                ros_io.log_event(self, event[1], event[2])
+
+    def on_diagnostics(self):
+        """Publish the runtime's status on /diagnostics."""
+        level, message, values = self.runtime.diagnostics()
+        self.diag_pub.publish(ros_io.diagnostic_array(
+            self, self.get_clock().now().nanoseconds, level, message, values))
+
+
+def main(args=None):
+    """Run the thrust_allocator node."""
+    return ros_io.run_node(ThrustAllocatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
