@@ -147,3 +147,54 @@ def test_lockstep_in_a_sea_equals_the_offline_loop_bit_for_bit_on_repeat(
         'trajectory': {'reference.type': 'setpoint'}})
     trace = SampledLoop(sc).run(2.0)
     np.testing.assert_allclose(np.array([t for _, t in first]), trace.tau, rtol=0, atol=1e-9)
+
+
+def thruster_loop(ctx, paper_config, duration, failure=''):
+    """Run the supply vessel on its thrusters: controller, allocator, thruster dynamics."""
+    import os
+    from marine_dp.core.params import load_params_file
+    from marine_dp.ros.bringup import parameter_overrides
+    from marine_dp.ros.thrust_allocator_node import ThrustAllocatorNode
+    from sensor_msgs.msg import JointState
+    supply = load_params_file(os.path.join(os.path.dirname(paper_config), 'vessels',
+                                           'supply_vessel.yaml'))
+    layout = {k: v for k, v in supply['thrust_allocator'].items() if k.startswith('thrust')}
+    alloc = ThrustAllocatorNode(context=ctx, parameter_overrides=parameter_overrides(
+        {**supply['thrust_allocator'], 'time_mode': 'lockstep', 'allocation.period': 0.02}))
+    sim = {**supply['vessel_sim'], **layout, 'input': 'thrusters', 'step_period': 0.02,
+           'integration_step': 0.02,
+           'initial_eta': [5.0, -5.0, 0.1], 'thrusters.failure': failure,
+           'thrusters.failure_time': 5.0, 'disturbance_decimation': 1}
+    overrides = {'vessel_sim': sim,
+                 'dp_controller': {'control_period': 0.02, 'k1': [0.2, 0.2, 0.2]},
+                 'trajectory': {'reference.type': 'setpoint'}}
+    got = {'cmd': [], 'state': []}
+    listener = rclpy.create_node('listener', context=ctx)
+    listener.create_subscription(JointState, 'thrusters/command', got['cmd'].append,
+                                 ros_io.STREAM_QOS)
+    listener.create_subscription(JointState, 'thrusters/state', got['state'].append,
+                                 ros_io.STREAM_QOS)
+    try:
+        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
+                                   'events', [listener, alloc], timeout_s=120)
+        assert finished
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        listener.destroy_node()
+        alloc.destroy_node()
+    return got
+
+
+def test_lockstep_on_thrusters_is_deterministic_and_a_failed_thruster_stops(
+        paper_config, ros_contexts):
+    a = thruster_loop(ros_contexts(), paper_config, 10.0)
+    b = thruster_loop(ros_contexts(), paper_config, 10.0)
+    assert len(a['cmd']) == 500 and len(a['state']) >= 499
+    assert [list(m.effort) for m in a['cmd']] == [list(m.effort) for m in b['cmd']]
+    assert [list(m.effort) for m in a['state']] == [list(m.effort) for m in b['state']]
+    assert any(abs(f) > 10.0 for m in a['cmd'] for f in m.effort)  # (the paper's small gains)
+    failed = thruster_loop(ros_contexts(), paper_config, 10.0, failure='main_port')
+    port = [(ros_io.stamp_to_ns(m.header.stamp), m.effort[3]) for m in failed['state']]
+    assert any(abs(f) > 0.0 for t, f in port if t < 5_000_000_000)
+    assert all(f == 0.0 for t, f in port if t > 5_000_000_000)

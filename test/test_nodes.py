@@ -659,3 +659,27 @@ def test_thrust_allocator_node_answers_wrenches_with_thruster_commands(
     assert h.spin_until(lambda: any(
         kv.key == 'wrench dropped (non_finite)' and kv.value == '1'
         for a in h.heard['/diagnostics'] for s in a.status for kv in s.values), timeout=3.0)
+
+
+def test_thruster_commands_round_trip_and_bad_ones_name_the_reason():
+    names = ['bow', 'az']
+    msg = ros_io.thrusters_msg(names, [10.0, 20.0], [0.5 * math.pi, 0.3], 7, ENU)
+    assert list(msg.position) == pytest.approx([-0.5 * math.pi, -0.3])  # FLU turns to port
+    thrusts, angles = ros_io.thrusters_from_msg(msg, names, ENU)
+    assert thrusts == [10.0, 20.0] and angles == pytest.approx([0.5 * math.pi, 0.3])
+    for bad, reason in ((ros_io.thrusters_msg(['az', 'bow'], [1.0, 1.0], [0.0, 0.0], 7, ENU),
+                         'names'),
+                        (ros_io.thrusters_msg(names, [float('nan'), 1.0], [0.0, 0.0], 7, ENU),
+                         'non_finite')):
+        with pytest.raises(ros_io.InputError) as info:
+            ros_io.thrusters_from_msg(bad, names, ENU)
+        assert info.value.reason == reason
+
+
+def test_a_thruster_failure_needs_thruster_input(paper_config):
+    from marine_dp.runtime.simulator import SimulatorRuntime
+    from marine_dp.core.params import validate
+    values = {**load_params_file(paper_config)['vessel_sim'], 'thrusters.failure': 'bow'}
+    with pytest.raises(ConfigError) as info:
+        SimulatorRuntime(validate('vessel_sim', values))
+    assert info.value.name == 'thrusters.failure'

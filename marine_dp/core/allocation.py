@@ -433,3 +433,30 @@ class ThrusterDynamics:
             Y += fy
             N += th.lx * fy - th.ly * fx
         return X, Y, N
+
+
+def actuators_from_params(p):
+    """
+    Return the ThrusterDynamics of validated ``vessel_sim`` params, or None for a wrench.
+
+    Raises
+    ------
+    ConfigError
+        ``input: thrusters`` without a layout, or ``thrusters.failure`` without thrusters.
+
+    """
+    if p['input'] != 'thrusters':
+        if p['thrusters.failure']:
+            raise ConfigError('thrusters.failure', "needs input 'thrusters'")
+        return None
+    layout = layout_from_params(p)
+    if not layout:
+        raise ConfigError('thrusters.names', "input 'thrusters' needs a layout")
+    return ThrusterDynamics(layout, p['thrusters.time_constant'], p['thrusters.failure'],
+                            p['thrusters.failure_time'])
+
+
+def allocator_from_params(thrusters, p, period=None):
+    """Return the Allocator of ``thrusters`` with validated ``thrust_allocator`` params."""
+    return Allocator(thrusters, p['allocation.period'] if period is None else period,
+                     p['allocation.slack_weight'], p['allocation.solver'])

@@ -319,6 +319,7 @@ class VesselSimulator:
         self.params = params
         self.disturbance = disturbance
         self.sea = sea
+        self.applied = [0.0, 0.0, 0.0]  # the wrench of the last integration step
         self.dt = float(dt)
         self.t = float(t0)
         self.x = np.concatenate([np.asarray(eta0, float), np.asarray(nu0, float)])
@@ -337,11 +338,13 @@ class VesselSimulator:
         """FRD body velocity [m/s, m/s, rad/s], shape (3,)."""
         return self.x[3:]
 
-    def advance(self, tau, duration):
+    def advance(self, tau, duration, actuators=None):
         """
         Integrate over ``duration`` seconds holding ``tau``; return the new state.
 
         ``duration`` is split into ``round(duration / dt)`` equal RK4 steps (at least one).
+        ``actuators``, if given (``ThrusterDynamics``), replaces ``tau``: its
+        ``step(t, h)`` gives the wrench of each integration step, held over it.
         """
         n = max(1, int(round(duration / self.dt)))
         h = duration / n
@@ -349,8 +352,11 @@ class VesselSimulator:
         x, t0 = self.x.tolist(), self.t
         sea = self.sea
         for i in range(n):
+            if actuators is not None:
+                tau = list(actuators.step(t0 + i * h, h))
             extra = None if sea is None else sea.begin_step(t0 + i * h, x, h)
             x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance, extra)
+        self.applied = tau
         self.x = np.array(x)
         self.t = t0 + duration
         return self.x

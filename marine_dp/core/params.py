@@ -208,7 +208,16 @@ _THRUSTERS = [
 ]
 
 SCHEMAS = {
-    'vessel_sim': _COMMON + [
+    'vessel_sim': _COMMON + _THRUSTERS + [
+        Param('input', 'wrench',
+              "What drives the plant: 'wrench' (tau applied exactly, the paper's mode) or "
+              "'thrusters' (thrusters/command through the thrusters' dynamics; lockstep "
+              'answers are the commands)', choices=('wrench', 'thrusters'), read_only=True),
+        Param('thrusters.failure', '',
+              "A thruster stuck at zero from thrusters.failure_time on ('': none)",
+              read_only=True),
+        Param('thrusters.failure_time', 0.0, 'When thrusters.failure fails (s, sim time)',
+              low=0.0, read_only=True),
         Param('mass_matrix', _IDENTITY,
               'M of eq. (2), 3x3 row-major, symmetric positive definite (kg, kg m, kg m^2)',
               lengths=(9,), read_only=True, required=True),
@@ -450,6 +459,10 @@ SCHEMAS = {
         Param('safety.health_window', 5.0,
               'Supervisor: window (s of controller time) of the health monitor that warns of '
               'a growing error, saturation and drifting estimates', positive=True),
+        Param('safety.anti_windup_threshold', 0.05,
+              'Anti-windup: hold the estimates on a sample after a command the thrusters '
+              'fell short of by more than this share of |tau| (the allocation residual, '
+              'as wrench/achieved reports it); 0: off', low=0.0),
         Param('input_timeout', 0.5,
               'Odometry or reference older than this (s, node clock) counts as lost',
               positive=True),

@@ -65,16 +65,20 @@ class SafetyLimits:
         Bound on every |W_ij| (N), > 0.
     health_window : float
         Length of the health monitor's windows (s of controller time), > 0.
+    anti_windup_threshold : float
+        Share of |tau| the thrusters may fall short by before the estimates are held
+        (see :meth:`Supervisor.report_actuation`); 0 turns that off.
 
     """
 
     def __init__(self, max_wrench, max_tracking_error, max_parameter_estimate,
-                 max_fourier_weight, health_window):
+                 max_fourier_weight, health_window, anti_windup_threshold=0.0):
         self.max_wrench = np.array(max_wrench, dtype=float)
         self.max_tracking_error = np.array(max_tracking_error, dtype=float)
         self.max_parameter_estimate = float(max_parameter_estimate)
         self.max_fourier_weight = float(max_fourier_weight)
         self.health_window = float(health_window)
+        self.anti_windup_threshold = float(anti_windup_threshold)
         # Plain floats for the per-sample checks (numpy's call overhead on 3-vectors is most
         # of a step otherwise).
         self.wrench_rows = tuple(float(v) for v in self.max_wrench)
@@ -85,7 +89,7 @@ class SafetyLimits:
         """Build from validated ``dp_controller`` parameters (``safety.*``)."""
         return cls(p['safety.max_wrench'], p['safety.max_tracking_error'],
                    p['safety.max_parameter_estimate'], p['safety.max_fourier_weight'],
-                   p['safety.health_window'])
+                   p['safety.health_window'], p['safety.anti_windup_threshold'])
 
 
 def _beyond(x, limit):
@@ -195,7 +199,9 @@ class Supervisor:
         self.health = HealthMonitor(limits)
         self.frozen = False
         self.saturated = False
-        self.counts = {'non_finite': 0, 'implausible': 0, 'frozen': 0, 'saturated': 0}
+        self.actuator_limited = False  # the last command was beyond the thrusters
+        self.counts = {'non_finite': 0, 'implausible': 0, 'frozen': 0, 'saturated': 0,
+                       'actuator_limited': 0}
         self.level, self.message = OK, 'tracking'
 
     def step(self, dt, eta, nu, reference):
@@ -206,7 +212,8 @@ class Supervisor:
         """
         c, lim = self.controller, self.limits
         try:
-            tau = c.step(dt, eta, nu, reference, adapt=not (self.frozen or self.saturated))
+            hold = self.frozen or self.saturated or self.actuator_limited
+            tau = c.step(dt, eta, nu, reference, adapt=not hold)
         except NonFiniteInput:
             self.counts['non_finite'] += 1  # refused before it reaches the estimates
             self.level, self.message = ERROR, 'non-finite input refused: zero wrench'
@@ -283,6 +290,25 @@ class Supervisor:
         self.health.reset()
         self.frozen = self.saturated = False
         self.level, self.message = OK, 'tracking'
+
+    def report_actuation(self, commanded, achieved):
+        """
+        Tell the supervisor what the thrusters could give of the last command (anti-windup).
+
+        With ``anti_windup_threshold`` > 0, a command whose allocation residual
+        ``|tau - achieved|`` exceeds that share of ``|tau|`` holds the estimates on the
+        next sample, as a clipped command does: the law must not learn from a wrench the
+        vessel did not get.
+        """
+        limit = self.limits.anti_windup_threshold
+        if limit <= 0.0:
+            self.actuator_limited = False
+            return
+        r = [a - b for a, b in zip(commanded, achieved)]
+        size = math.sqrt(sum(v * v for v in commanded))
+        self.actuator_limited = math.sqrt(sum(v * v for v in r)) > limit * max(size, 1e-9)
+        if self.actuator_limited:
+            self.counts['actuator_limited'] += 1
 
     def status_values(self):
         """Return ``[(key, value)]`` of the counters, for diagnostics."""

@@ -28,6 +28,7 @@ Two forms of the same loop:
 import numpy as np
 
 from marine_dp.core.params import load_scenario, validate
+from marine_dp.core.allocation import actuators_from_params, allocator_from_params
 from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
 from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
@@ -247,6 +248,12 @@ class SampledLoop:
         self.controller = self.supervisor.controller
         self._step = self.supervisor.step if supervised else self.controller.step
         self.k = 0
+        # On thrusters (vessel_sim input 'thrusters'): the allocator between the law and
+        # the thrusters' dynamics, as thrust_allocator and vessel_sim run it.
+        self.actuators = actuators_from_params(scenario.sim_params)
+        self.achieved = np.zeros(3)
+        self.allocator = None if self.actuators is None else allocator_from_params(
+            self.actuators.thrusters, scenario.sections['thrust_allocator'], self.period)
 
     @property
     def t(self):
@@ -260,7 +267,12 @@ class SampledLoop:
         ref = self.scenario.reference(t)
         tau = self._step(self.period, eta, nu, ref)
         self.plant.t = t
-        self.plant.advance(tau, self.period)
+        if self.allocator is not None:
+            a = self.allocator.allocate(tau)
+            self.achieved = a.achieved
+            self.supervisor.report_actuation(tau, a.achieved)  # anti-windup, if on
+            self.actuators.set_command(a.thrust, a.angle)
+        self.plant.advance(tau, self.period, self.actuators)
         self.k += 1
         return t, eta, nu, ref, tau
 

@@ -324,6 +324,51 @@ def vector_msg(values, stamp_ns, frame_id, out_type):
     return msg
 
 
+# --- thrusters -------------------------------------------------------------------------
+
+#: The allocator's command to the thrusters (sensor_msgs/JointState).
+THRUSTER_COMMAND_TOPIC = 'thrusters/command'
+
+
+def _angle_sign(frames):
+    """FRD angles turn from the bow to starboard; FLU ('enu') ones to port."""
+    return 1.0 if frames.convention == 'ned' else -1.0
+
+
+def thrusters_msg(names, thrusts, angles, stamp_ns, frames):
+    """Pack thrusts (N) and angles (rad, FRD) as sensor_msgs/JointState (angle = position)."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frames.body
+    msg.name = list(names)
+    sign = _angle_sign(frames)
+    msg.position = [sign * float(a) for a in angles]
+    msg.effort = [float(f) for f in thrusts]
+    return msg
+
+
+def thrusters_from_msg(msg, names, frames):
+    """
+    Unpack a thruster command into ``(thrusts N, angles rad FRD)`` in the layout's order.
+
+    Raises
+    ------
+    InputError
+        'names' (not the layout's thrusters, in order), 'shape' (lists of other lengths),
+        'non_finite'.
+
+    """
+    if list(msg.name) != list(names):
+        raise InputError('names', f'thrusters {list(msg.name)}, expected {list(names)}')
+    if len(msg.effort) != len(names) or len(msg.position) != len(names):
+        raise InputError('shape', 'effort and position must have one entry per thruster')
+    _finite(msg.effort, 'thruster effort')
+    _finite(msg.position, 'thruster position')
+    sign = _angle_sign(frames)
+    return [float(f) for f in msg.effort], [sign * float(a) for a in msg.position]
+
+
 # --- input bookkeeping -------------------------------------------------------------------
 
 def drop_warner(node):

@@ -51,6 +51,8 @@ PACKAGE_TOPICS = {
     'ground_truth/odom': 'nav_msgs/msg/Odometry',
     'thrusters/command': 'sensor_msgs/msg/JointState',
     'wrench/achieved': 'geometry_msgs/msg/WrenchStamped',
+    'thrusters/state': 'sensor_msgs/msg/JointState',
+    'wrench/applied': 'geometry_msgs/msg/WrenchStamped',
     'sensors/gnss': 'geometry_msgs/msg/PoseWithCovarianceStamped',
     'sensors/imu': 'sensor_msgs/msg/Imu',
     'sensors/velocity': 'geometry_msgs/msg/TwistWithCovarianceStamped',

@@ -32,21 +32,7 @@ from sensor_msgs.msg import JointState
 from marine_dp.ros import io as ros_io
 from marine_dp.runtime.allocator import AllocatorRuntime
 
-COMMAND_TOPIC = 'thrusters/command'
 ACHIEVED_TOPIC = 'wrench/achieved'
-
-
-def command_msg(names, allocation, stamp_ns, frames):
-    """Pack an Allocation as sensor_msgs/JointState (angle as position, thrust as effort)."""
-    msg = JointState()
-    ros_io.set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frames.body
-    msg.name = list(names)
-    # FRD angles turn from the bow to starboard; FLU (enu) ones from the bow to port.
-    sign = 1.0 if frames.convention == 'ned' else -1.0
-    msg.position = [sign * float(a) for a in allocation.angle]
-    msg.effort = [float(f) for f in allocation.thrust]
-    return msg
 
 
 class ThrustAllocatorNode(Node):
@@ -61,7 +47,7 @@ class ThrustAllocatorNode(Node):
         self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self))
         self.finished = ros_io.Finished()
         qos = ros_io.STREAM_QOS
-        self.command_pub = self.create_publisher(JointState, COMMAND_TOPIC, qos)
+        self.command_pub = self.create_publisher(JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos)
         self.achieved_pub = self.create_publisher(WrenchStamped, ACHIEVED_TOPIC, qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
@@ -75,7 +61,9 @@ class ThrustAllocatorNode(Node):
         f = self.frames
         for event in self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau):
             if event[0] == 'command':
-                self.command_pub.publish(command_msg(self.runtime.names, event[2], event[1], f))
+                a = event[2]
+                self.command_pub.publish(ros_io.thrusters_msg(self.runtime.names, a.thrust,
+                                                              a.angle, event[1], f))
             elif event[0] == 'achieved':
                 self.achieved_pub.publish(ros_io.wrench_msg(event[2], event[1], f.body,
                                                             f.convention))

@@ -92,8 +92,20 @@ class VesselSimNode(Node):
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
         # Outgoing messages are filled again each step (publish copies them).
         self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
-        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
-                                 ros_io.STREAM_QOS)
+        self.thruster_pubs = None
+        if self.runtime.actuators is not None:
+            from sensor_msgs.msg import JointState
+            self.answer_topic = ros_io.THRUSTER_COMMAND_TOPIC
+            self.create_subscription(JointState, self.answer_topic, self.on_thrusters,
+                                     ros_io.STREAM_QOS)
+            self.thruster_names = [t.name for t in self.runtime.actuators.thrusters]
+            self.thruster_pubs = (
+                self.create_publisher(JointState, 'thrusters/state', ros_io.STREAM_QOS),
+                self.create_publisher(WrenchStamped, 'wrench/applied', ros_io.STREAM_QOS))
+        else:
+            self.answer_topic = ros_io.WRENCH_TOPIC
+            self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
+                                     ros_io.STREAM_QOS)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.runtime.lockstep:
             self.create_timer(0.01, self.on_tick, clock=self._wall)
@@ -128,7 +140,7 @@ class VesselSimNode(Node):
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
         return (self.start_allowed and self.odom_pub.get_subscription_count() >= n
                 and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
-                and self.count_publishers(self.resolve_topic_name(ros_io.WRENCH_TOPIC)) > 0)
+                and self.count_publishers(self.resolve_topic_name(self.answer_topic)) > 0)
 
     def on_tick(self):
         """Run the runtime's lockstep watchdog or realtime step (the timer)."""
@@ -145,6 +157,14 @@ class VesselSimNode(Node):
         if tau is not None:
             self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
                                              self.wall_ns()))
+
+    def on_thrusters(self, msg):
+        """Decode a thruster command and hand it to the runtime."""
+        command = self.runtime.wrench.decode(ros_io.thrusters_from_msg, msg,
+                                             self.thruster_names, self.frames)
+        if command is not None:
+            self.emit(self.runtime.on_thrusters(ros_io.stamp_to_ns(msg.header.stamp),
+                                                *command, self.wall_ns()))
 
     def emit(self, events):
         """Publish the runtime's events."""
@@ -170,6 +190,12 @@ class VesselSimNode(Node):
                                                            self.frames))
             elif kind == 'environment':
                 self.publish_environment(*event[1:])
+            elif kind == 'thrusters':
+                state_pub, applied_pub = self.thruster_pubs
+                state_pub.publish(ros_io.thrusters_msg(self.thruster_names, event[2], event[3],
+                                                       event[1], self.frames))
+                applied_pub.publish(ros_io.wrench_msg(event[4], event[1], self.frames.body,
+                                                      self.frames.convention))
             else:
                 ros_io.log_event(self, event[1], event[2], throttle=5.0)
 

@@ -23,7 +23,7 @@ command (the last safe one) with an ERROR status.
 """
 
 from marine_dp.core import safety
-from marine_dp.core.allocation import Allocator, layout_from_params
+from marine_dp.core.allocation import allocator_from_params, layout_from_params
 from marine_dp.core.errors import ConfigError
 from marine_dp.runtime.inputs import InputCounter, WRENCH_TOPIC
 
@@ -41,9 +41,7 @@ class AllocatorRuntime:
         thrusters = layout_from_params(params)
         if not thrusters:
             raise ConfigError('thrusters.names', 'the allocator needs at least one thruster')
-        self.allocator = Allocator(thrusters, params['allocation.period'],
-                                   params['allocation.slack_weight'],
-                                   params['allocation.solver'])
+        self.allocator = allocator_from_params(thrusters, params)
         self.wrench = InputCounter(WRENCH_TOPIC, warn)
         self.allocations = self.failures = self.saturated = 0
         self.last = None

@@ -33,6 +33,7 @@ has stayed so for START_SETTLE wall seconds.
 import numpy as np
 
 from marine_dp.core import safety
+from marine_dp.core.allocation import actuators_from_params
 from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import vessel_from_params, VesselSimulator
@@ -62,7 +63,8 @@ class SimulatorRuntime:
     (the run reached ``duration``); with a sea ``('environment', stamp_ns, wind, drift,
     current_force, current_ne, elevation)`` every ``disturbance_decimation`` steps, with sensors
     ``('ground_truth', stamp_ns, eta, nu)`` every step and ``('measurement', stamp_ns,
-    Measurement)`` as they are delivered (stamped with the time they were taken).  Wall
+    Measurement)`` as they are delivered (stamped with the time they were taken), with
+    thrusters ``('thrusters', stamp_ns, thrusts, angles, applied_tau)``.  Wall
     times are steady-clock ns; ``clock_now`` is the node clock (the stamps in realtime
     without ``publish_clock``).
     """
@@ -75,6 +77,7 @@ class SimulatorRuntime:
         p = self.params = params
         self.sim = build_simulator(p)
         self.sensors = make_sensors(p)
+        self.actuators = actuators_from_params(p)
         self.period_ns = seconds_to_ns(p['step_period'])
         if self.period_ns <= 0:
             raise ConfigError('step_period', 'rounds to zero nanoseconds')
@@ -114,6 +117,10 @@ class SimulatorRuntime:
         sim = self.sim
         if fresh and self.k % self.params['disturbance_decimation'] == 0:
             events.append(('disturbance', stamp, sim.lumped_disturbance()))
+            if self.actuators is not None:
+                a = self.actuators
+                events.append(('thrusters', stamp, list(a.thrust), list(a.angle),
+                               tuple(sim.applied)))
             if sim.sea is not None:
                 sea = sim.sea
                 elevation = sea.waves.elevation(sim.t) if sea.waves is not None else 0.0
@@ -161,20 +168,28 @@ class SimulatorRuntime:
 
     def on_wrench(self, stamp, tau, wall_now):
         """Take a decoded wrench (body FRD); in lockstep, the answer that advances a step."""
+        return self._on_answer(stamp, wall_now, lambda: setattr(self, 'tau', tau))
+
+    def on_thrusters(self, stamp, thrusts, angles, wall_now):
+        """Take a decoded thruster command (N; rad, FRD), with ``input: thrusters``."""
+        return self._on_answer(stamp, wall_now,
+                               lambda: self.actuators.set_command(thrusts, angles))
+
+    def _on_answer(self, stamp, wall_now, take):
         if self.lockstep:
             if not self.started or self.done or stamp != self.stamp_ns():
                 return []  # an answer to a step already taken (after a resend): ignore
             self.wrench.accept_stamp(stamp)
-            self.tau = tau
+            take()
             return self._advance(wall_now)
         if self.wrench.accept_stamp(stamp, allow_equal=True):
-            self.tau = tau
+            take()
             self.last_wrench_ns = stamp
         return []
 
     def _advance(self, wall_now):
         self.sim.t = self.k * self.params['step_period']
-        self.sim.advance(self.tau, self.params['step_period'])
+        self.sim.advance(self.tau, self.params['step_period'], self.actuators)
         self.k += 1
         stamp = self.stamp_ns()
         if self.end_ns is not None and stamp >= self.end_ns:
@@ -236,7 +251,7 @@ class SimulatorRuntime:
         elif self.wall_started_ns is None:
             self.started = True
             self.wall_started_ns = wall_now
-        self.sim.advance(self.tau, self.params['step_period'])
+        self.sim.advance(self.tau, self.params['step_period'], self.actuators)
         self.k += 1
         if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
             return events + self._finish(wall_now)
