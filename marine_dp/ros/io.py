@@ -25,12 +25,14 @@ import signal
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Transform, Twist, WrenchStamped
+from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
+                               TwistWithCovarianceStamped, WrenchStamped)
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Empty
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
@@ -267,12 +269,17 @@ def _yaw_covariance(var):
     return [UNMEASURED_VARIANCE, 0.0, 0.0, 0.0, UNMEASURED_VARIANCE, 0.0, 0.0, 0.0, float(var)]
 
 
+def _stamped(msg_type, stamp_ns, frame_id):
+    """Return a new message of ``msg_type`` with its header stamped and framed."""
+    msg = msg_type()
+    set_stamp(msg.header.stamp, stamp_ns)
+    msg.header.frame_id = frame_id
+    return msg
+
+
 def gnss_msg(m, stamp_ns, frames):
     """Pack a GNSS Measurement as geometry_msgs/PoseWithCovarianceStamped (world frame)."""
-    from geometry_msgs.msg import PoseWithCovarianceStamped
-    msg = PoseWithCovarianceStamped()
-    set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frames.world
+    msg = _stamped(PoseWithCovarianceStamped, stamp_ns, frames.world)
     pose = kin.pose_to_wire((m.value[0], m.value[1], 0.0), frames.convention)
     msg.pose.pose.position.x, msg.pose.pose.position.y = float(pose[0]), float(pose[1])
     msg.pose.pose.orientation.w = 1.0
@@ -285,10 +292,7 @@ def gnss_msg(m, stamp_ns, frames):
 
 def imu_msg(m, stamp_ns, frames):
     """Pack a compass (and gyro) Measurement as sensor_msgs/Imu (heading in the world frame)."""
-    from sensor_msgs.msg import Imu
-    msg = Imu()
-    set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frames.body
+    msg = _stamped(Imu, stamp_ns, frames.body)
     yaw = kin.pose_to_wire((0.0, 0.0, m.value[0]), frames.convention)[2]
     _set_quaternion(msg.orientation, float(yaw))
     msg.orientation_covariance = _yaw_covariance(m.variance[0])
@@ -304,10 +308,7 @@ def imu_msg(m, stamp_ns, frames):
 
 def velocity_msg(m, stamp_ns, frames):
     """Pack a body-velocity Measurement as geometry_msgs/TwistWithCovarianceStamped."""
-    from geometry_msgs.msg import TwistWithCovarianceStamped
-    msg = TwistWithCovarianceStamped()
-    set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frames.body
+    msg = _stamped(TwistWithCovarianceStamped, stamp_ns, frames.body)
     w = kin.body_to_wire((m.value[0], m.value[1], 0.0), frames.convention)
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(w[0]), float(w[1])
     msg.twist.covariance = _planar_covariance(*m.variance)  # FLU and FRD share x and y axes
@@ -316,9 +317,7 @@ def velocity_msg(m, stamp_ns, frames):
 
 def vector_msg(values, stamp_ns, frame_id, out_type):
     """Pack three floats as geometry_msgs/Vector3Stamped or PointStamped."""
-    msg = out_type()
-    set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frame_id
+    msg = _stamped(out_type, stamp_ns, frame_id)
     target = msg.vector if hasattr(msg, 'vector') else msg.point
     target.x, target.y, target.z = (float(v) for v in values)
     return msg
@@ -337,10 +336,7 @@ def _angle_sign(frames):
 
 def thrusters_msg(names, thrusts, angles, stamp_ns, frames):
     """Pack thrusts (N) and angles (rad, FRD) as sensor_msgs/JointState (angle = position)."""
-    from sensor_msgs.msg import JointState
-    msg = JointState()
-    set_stamp(msg.header.stamp, stamp_ns)
-    msg.header.frame_id = frames.body
+    msg = _stamped(JointState, stamp_ns, frames.body)
     msg.name = list(names)
     sign = _angle_sign(frames)
     msg.position = [sign * float(a) for a in angles]
