@@ -109,7 +109,7 @@ def test_an_unreachable_tau_gets_the_documented_best(scale, d, yaw):
     assert r.ok and np.linalg.norm(r.residual[:2]) > 1e5
 
     def cost(alloc, res):
-        v = res.u / alloc._f_max_vector()
+        v = res.u / alloc.f_max
         e = res.residual / alloc.tau_scale
         return float(v @ v + e @ (alloc.weights * e))
     if s.ok:

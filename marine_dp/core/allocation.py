@@ -146,15 +146,12 @@ class Allocator:
         self.u = np.zeros(self.n)
         self.angles = [t.alpha for t in self.thrusters]
         self.failed = set()
-        scale = np.abs(self.B) @ self._f_max_vector()
+        # Per allocation variable: its thruster's f_max (the scale of v = u / f_max).
+        self.f_max = np.array([t.f_max for t in self.thrusters for _ in range(t.width)])
+        scale = np.abs(self.B) @ self.f_max
         self.tau_scale = np.where(scale > 0.0, scale, 1.0)
         self.weights = slack_weight * np.array([1.0, 1.0, HEADING_PRIORITY])
-
-    def _f_max_vector(self):
-        out = []
-        for t in self.thrusters:
-            out += [t.f_max] * t.width
-        return np.array(out)
+        self.E = self.B * self.f_max / self.tau_scale[:, None]  # tau_s = E v
 
     def fail(self, name):
         """Take the thruster ``name`` out: it is commanded zero from now on."""
@@ -229,9 +226,6 @@ class Allocator:
         self.angles = self._angles(u)
         return Allocation(self.thrusters, u.copy(), list(self.angles), tau, self.B @ u, True)
 
-    def _scaled_B(self):
-        return self.B * self._f_max_vector() / self.tau_scale[:, None]
-
     def _project(self, v):
         """
         Return the command ``u`` (N) of the scaled solution ``v``, exactly within limits.
@@ -262,7 +256,7 @@ class Allocator:
                 high = min(1.0, prev[0] + step)
                 v[i] = min(max(v[i], low), max(low, high))
             i += w
-        return v * self._f_max_vector()
+        return v * self.f_max
 
     def _into_cone(self, t, k, f):
         """Project an azimuth's thrust onto its cone ``alpha_prev +- azimuth_rate dt``."""
@@ -297,7 +291,7 @@ class Allocator:
         """
         import daqp
         rows, cols, data, lo, hi = self._rows()
-        n, E = self.n, self._scaled_B()
+        n, E = self.n, self.E
         A_in = np.zeros((len(lo), n))
         A_in[rows, cols] = data
         big = 1e30  # DAQP's bounds are finite numbers
@@ -323,7 +317,7 @@ class Allocator:
         rows, cols, data, lo, hi = self._rows()
         A_in = np.zeros((len(lo), self.n))
         A_in[rows, cols] = data
-        w, E = self.weights, self._scaled_B()
+        w, E = self.weights, self.E
 
         def cost(v):
             s = tau_s - E @ v
@@ -337,7 +331,7 @@ class Allocator:
                      'jac': lambda v: A_in[fin_lo]})
         cons.append({'type': 'ineq', 'fun': lambda v: hi[fin_hi] - A_in[fin_hi] @ v,
                      'jac': lambda v: -A_in[fin_hi]})
-        res = minimize(cost, self.u / self._f_max_vector(), jac=grad, constraints=cons,
+        res = minimize(cost, self.u / self.f_max, jac=grad, constraints=cons,
                        method='SLSQP', options={'maxiter': 500, 'ftol': 1e-12})
         return res.x if res.success else None
 

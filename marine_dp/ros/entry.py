@@ -53,7 +53,6 @@ def _install():
 
 def run(name, args=None):
     """Import and run the node ``name``; return its exit code (0 on an early signal)."""
-    _install()
     try:
         return importlib.import_module(NODES[name]).main(args)
     except KeyboardInterrupt:
