@@ -51,3 +51,17 @@ offline_run:
     integration_step: 0.001
     l2_norm: integral
     harmonics_sweep: [0.0, 1.0, 3.0, 5.0]
+
+# Not the paper's (it feeds back the exact state): the state_estimator's model is the
+# paper's vessel above (the same M and D: a params file has no anchors, so they are
+# written twice and a test keeps them equal), with no wave filtering (the paper's world
+# has no waves) and a bias noise picked for its disturbance of about 1 N.  vessel_sim
+# publishes odom itself unless publish_odom is false; then this node does.
+state_estimator:
+  ros__parameters:
+    control_period: 0.001
+    model:
+      mass_matrix: [1.0852, 0.0, 0.0, 0.0, 2.0575, -0.4087, 0.0, -0.4087, 0.2153]
+      damping_matrix: [0.08656, 0.0, 0.0, 0.0, 0.0762, 0.1510, 0.0, 0.0151, 0.0031]
+    bias:
+      noise: [1.0, 1.0, 1.0]

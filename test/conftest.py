@@ -75,3 +75,33 @@ def module_ros_contexts():
 def ros_context(ros_contexts):
     """Return a fresh, initialised rclpy Context, shut down after the test."""
     return ros_contexts()
+
+
+def thruster_overrides(paper_config, failure='', f_max=None, azimuth=False):
+    """
+    Return the supply vessel on its thrusters: the vessel file and every node's overrides.
+
+    ``f_max`` (N) caps every thruster (both ways), so that the paper's gains saturate them;
+    ``azimuth`` takes the layout of supply_vessel_azimuth.yaml (two aft azimuths).
+    """
+    from marine_dp.core.params import load_params_file
+    vessels = os.path.join(os.path.dirname(paper_config), 'vessels')
+    path = os.path.join(vessels, 'supply_vessel.yaml')
+    supply = load_params_file(path)
+    if azimuth:
+        supply['thrust_allocator'].update(load_params_file(
+            os.path.join(vessels, 'supply_vessel_azimuth.yaml'))['thrust_allocator'])
+    layout = {k: v for k, v in supply['thrust_allocator'].items() if k.startswith('thrust')}
+    if f_max is not None:
+        layout.update({'thrusters.f_max': [f_max] * 4, 'thrusters.f_min': [-f_max] * 4})
+    sim = {**supply['vessel_sim'], **layout, 'input': 'thrusters', 'step_period': 0.02,
+           'integration_step': 0.02,
+           'initial_eta': [5.0, -5.0, 0.1], 'thrusters.failure': failure,
+           'thrusters.failure_time': 5.0, 'disturbance_decimation': 1}
+    return path, {
+        'vessel_sim': sim,
+        'dp_controller': {'control_period': 0.02, 'k1': [0.2, 0.2, 0.2],
+                          'actuation_feedback': True},
+        'trajectory': {'reference.type': 'setpoint'},
+        'thrust_allocator': {**supply['thrust_allocator'], **layout,
+                             'allocation.period': 0.02}}

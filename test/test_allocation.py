@@ -1,10 +1,12 @@
 """Thrust allocation: exact where reachable, the documented best where not, limits kept."""
 
 import math
+import os
 
 from hypothesis import given, settings, strategies as st
-from marine_dp.core.allocation import (Allocator, configuration_matrix, POLYGON_SIDES,
-                                       Thruster)
+from marine_dp.core.allocation import (allocator_from_params, Allocator,
+                                       configuration_matrix, LAYOUT_KEYS, layout_from_params,
+                                       POLYGON_SIDES, Thruster)
 from marine_dp.core.errors import ConfigError
 import numpy as np
 import pytest
@@ -56,10 +58,9 @@ def within_limits(alloc, prev_u, prev_angles, r, tol=1e-9):
             assert np.all(r.u[i:i + w] == 0.0), t.name
         elif t.kind == 'azimuth':
             assert math.hypot(*r.u[i:i + 2]) <= t.f_max * (1 + tol), t.name
-            if math.hypot(*prev_u[i:i + 2]) > 1e-6 * t.f_max and math.hypot(
-                    *r.u[i:i + 2]) > 1e-6 * t.f_max:
-                turn = abs((a1 - a0 + math.pi) % (2 * math.pi) - math.pi)
-                assert turn <= t.azimuth_rate * alloc.dt * (1 + 1e-6) + 1e-9, t.name
+            # The angle never turns faster than the azimuth rate, thrusting or idle.
+            turn = abs((a1 - a0 + math.pi) % (2 * math.pi) - math.pi)
+            assert turn <= t.azimuth_rate * alloc.dt * (1 + 1e-6) + 1e-9, t.name
         else:
             assert t.f_min * (1 + tol) <= r.u[i] <= t.f_max * (1 + tol), t.name
         i += w
@@ -82,6 +83,22 @@ def test_limits_are_never_violated_and_a_failed_thruster_is_never_commanded(seq,
         assert r.ok and np.all(np.isfinite(r.u))
         # A failed thruster stops at once: its rate limit does not apply to the failure.
         within_limits(alloc, _zero_failed(alloc, prev_u), prev_angles, r)
+
+
+def test_an_idle_azimuth_turns_at_its_rate_to_push_astern():
+    # Both azimuths point ahead and idle; tau is astern, beyond the tunnels: an azimuth
+    # turns without thrust (as it does) until its cone holds the wrench, then meets it.
+    alloc = Allocator(supply_thrusters(), 0.1)
+    tau = np.array([-2e5, 0.0, 0.0])
+    turn = RAD30 * 0.1
+    steps = 0
+    while np.linalg.norm(alloc.allocate(tau).residual) > 1e-6 * np.linalg.norm(tau):
+        steps += 1
+        assert steps < 200, 'the azimuths never turned astern'
+    # It must turn past a quarter turn to push astern at all (the tunnels take the sway of
+    # a slant), and half a turn at 30 deg/s is 6 s; the thrust ramps at 300 kN/s meanwhile.
+    assert 0.5 * math.pi / turn <= steps <= math.pi / turn + 20
+    assert all(abs(a) > 0.5 * math.pi for a in alloc.angles[2:])
 
 
 def _zero_failed(alloc, u):
@@ -173,7 +190,9 @@ def test_the_allocator_runtime_answers_each_stamp_and_holds_the_last_safe_comman
     tau = np.array([1e5, 5e4, 1e6])
     for k in range(20):  # the rate limits need a few 0.1 s steps from zero
         events = rt.on_wrench(k, tau)
-        assert [e[0] for e in events] == ['command', 'achieved'] and events[0][1] == k
+        first = ['diagnostics'] if k == 0 else []  # the limits, once, for a recording
+        assert [e[0] for e in events] == ['command', 'achieved', *first]
+        assert events[0][1] == k
     np.testing.assert_allclose(events[1][2], tau, rtol=1e-6)
     assert rt.on_wrench(4, np.zeros(3)) == [] and rt.wrench.dropped == {'stamp_backwards': 1}
     held = events[0][2].u.copy()
@@ -214,3 +233,32 @@ def test_thruster_dynamics_lag_rate_saturation_and_failure():
     with pytest.raises(ConfigError) as info:
         ThrusterDynamics([tunnel], [1.0], failure='stern')
     assert info.value.name == 'thrusters.failure'
+
+
+VESSELS = os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels')
+
+
+@pytest.mark.parametrize('files', [['cybership2.yaml'], ['supply_vessel.yaml'],
+                                   ['supply_vessel.yaml', 'supply_vessel_azimuth.yaml']])
+def test_each_vessel_layout_is_one_layout_and_holds_every_direction(files):
+    # vessel_sim's and thrust_allocator's lists are the same layout (written twice: ROS 2
+    # params files have no anchors), and the allocator meets a wrench of a tenth of its
+    # reach in each direction of each DOF, once the azimuths have turned.
+    from marine_dp.core.params import load_scenario
+    paper = os.path.join(VESSELS, '..', 'paper.yaml')  # (a controller's required keys)
+    sc = load_scenario([paper] + [os.path.join(VESSELS, f) for f in files])
+    sim, alloc = sc['vessel_sim'], sc['thrust_allocator']
+    assert layout_from_params(sim) and all(
+        sim[f'thrusters.{k}'] == alloc[f'thrusters.{k}'] for k in ('names', *LAYOUT_KEYS))
+    thrusters = layout_from_params(alloc)
+    B = configuration_matrix(thrusters)
+    assert np.linalg.matrix_rank(B) == 3
+    reach = np.abs(B) @ np.array([t.f_max for t in thrusters for _ in range(t.width)])
+    for dof in range(3):
+        for sign in (1.0, -1.0):
+            a = allocator_from_params(thrusters, alloc)
+            tau = np.zeros(3)
+            tau[dof] = sign * 0.1 * reach[dof]
+            for _ in range(int(60.0 / a.dt)):  # 60 s: any azimuth turns half round
+                r = a.allocate(tau)
+            assert np.linalg.norm(r.residual) <= 1e-6 * np.linalg.norm(tau), (files, tau)

@@ -8,6 +8,8 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 
+from conftest import thruster_overrides
+
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
 
@@ -105,7 +107,7 @@ def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded
         'dp_controller': {'control_period': 0.01, 'adaptation.e_modification': 0.0}})
     try:
         nodes, finished = run_loop(ctx, paper_config, overrides, 'events', [listener],
-                                   timeout_s=120)
+                                   timeout_s=TIMEOUT)
         assert finished
         ctl = nodes[2]
         final = np.abs(ctl.controller.last.z1).max()
@@ -149,34 +151,27 @@ def test_lockstep_in_a_sea_equals_the_offline_loop_bit_for_bit_on_repeat(
     np.testing.assert_allclose(np.array([t for _, t in first]), trace.tau, rtol=0, atol=1e-9)
 
 
-def thruster_loop(ctx, paper_config, duration, failure=''):
+def thruster_loop(ctx, paper_config, duration, failure='', f_max=None, azimuth=False):
     """Run the supply vessel on its thrusters: controller, allocator, thruster dynamics."""
-    import os
-    from marine_dp.core.params import load_params_file
     from marine_dp.ros.bringup import parameter_overrides
     from marine_dp.ros.thrust_allocator_node import ThrustAllocatorNode
     from sensor_msgs.msg import JointState
-    supply = load_params_file(os.path.join(os.path.dirname(paper_config), 'vessels',
-                                           'supply_vessel.yaml'))
-    layout = {k: v for k, v in supply['thrust_allocator'].items() if k.startswith('thrust')}
+    _, sections = thruster_overrides(paper_config, failure, f_max, azimuth)
     alloc = ThrustAllocatorNode(context=ctx, parameter_overrides=parameter_overrides(
-        {**supply['thrust_allocator'], 'time_mode': 'lockstep', 'allocation.period': 0.02}))
-    sim = {**supply['vessel_sim'], **layout, 'input': 'thrusters', 'step_period': 0.02,
-           'integration_step': 0.02,
-           'initial_eta': [5.0, -5.0, 0.1], 'thrusters.failure': failure,
-           'thrusters.failure_time': 5.0, 'disturbance_decimation': 1}
-    overrides = {'vessel_sim': sim,
-                 'dp_controller': {'control_period': 0.02, 'k1': [0.2, 0.2, 0.2]},
-                 'trajectory': {'reference.type': 'setpoint'}}
-    got = {'cmd': [], 'state': []}
+        {**sections.pop('thrust_allocator'), 'time_mode': 'lockstep'}))
+    got = {'cmd': [], 'state': [], 'wrench': []}
     listener = rclpy.create_node('listener', context=ctx)
     listener.create_subscription(JointState, 'thrusters/command', got['cmd'].append,
                                  ros_io.STREAM_QOS)
     listener.create_subscription(JointState, 'thrusters/state', got['state'].append,
                                  ros_io.STREAM_QOS)
+    listener.create_subscription(
+        WrenchStamped, 'wrench',
+        lambda m: got['wrench'].append((ros_io.stamp_to_ns(m.header.stamp),
+                                        ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
     try:
-        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
-                                   'events', [listener, alloc], timeout_s=120)
+        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, sections),
+                                   'events', [listener, alloc], timeout_s=TIMEOUT)
         assert finished
         for n in nodes:
             n.destroy_node()
@@ -186,15 +181,104 @@ def thruster_loop(ctx, paper_config, duration, failure=''):
     return got
 
 
-def test_lockstep_on_thrusters_is_deterministic_and_a_failed_thruster_stops(
+def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thruster_stops(
         paper_config, ros_contexts):
-    a = thruster_loop(ros_contexts(), paper_config, 10.0)
-    b = thruster_loop(ros_contexts(), paper_config, 10.0)
+    # Thrusters capped at 40 N: the paper's gains ask up to about 130 N, so the allocator
+    # falls short and the anti-windup (wrench/achieved back to dp_controller) acts.
+    a = thruster_loop(ros_contexts(), paper_config, 10.0, f_max=40.0)
+    b = thruster_loop(ros_contexts(), paper_config, 10.0, f_max=40.0)
     assert len(a['cmd']) == 500 and len(a['state']) >= 499
     assert [list(m.effort) for m in a['cmd']] == [list(m.effort) for m in b['cmd']]
     assert [list(m.effort) for m in a['state']] == [list(m.effort) for m in b['state']]
-    assert any(abs(f) > 10.0 for m in a['cmd'] for f in m.effort)  # (the paper's small gains)
+    assert max(abs(f) for m in a['cmd'] for f in m.effort) == 40.0  # at the cap
+    # The offline loop through the same allocator, thrusters and anti-windup, to 1e-9.
+    path, sections = thruster_overrides(paper_config, f_max=40.0)
+    loop = SampledLoop(Scenario.from_file([paper_config, path], sections))
+    trace = loop.run(10.0)
+    assert [s for s, _ in a['wrench']] == [k * 20_000_000 for k in range(500)]
+    np.testing.assert_allclose(np.array([t for _, t in a['wrench']]), trace.tau, rtol=0,
+                               atol=1e-9)
+    assert loop.supervisor.counts['actuator_limited'] > 0  # the feedback did act
+    # The azimuth layout (angles in the commands, the idle azimuths turning): the same.
+    az = thruster_loop(ros_contexts(), paper_config, 10.0, f_max=40.0, azimuth=True)
+    _, sections = thruster_overrides(paper_config, f_max=40.0, azimuth=True)
+    trace = SampledLoop(Scenario.from_file([paper_config, path], sections)).run(10.0)
+    np.testing.assert_allclose(np.array([t for _, t in az['wrench']]), trace.tau, rtol=0,
+                               atol=1e-9)
+    angles = np.array([m.position for m in az['cmd']])
+    assert np.ptp(angles[:, 2:], axis=0).min() > 0.1  # the azimuths did turn
     failed = thruster_loop(ros_contexts(), paper_config, 10.0, failure='main_port')
     port = [(ros_io.stamp_to_ns(m.header.stamp), m.effort[3]) for m in failed['state']]
     assert any(abs(f) > 0.0 for t, f in port if t < 5_000_000_000)
     assert all(f == 0.0 for t, f in port if t > 5_000_000_000)
+
+
+def observer_sections(paper_config):
+    """Return the supply vessel in the moderate sea on sensors, the estimator between."""
+    import os
+    config = os.path.dirname(paper_config)
+    files = [paper_config, os.path.join(config, 'vessels', 'supply_vessel.yaml'),
+             os.path.join(config, 'controllers', 'supply_vessel.yaml')]
+    sections = {
+        'vessel_sim': {'environment.sea_state': 'moderate', 'initial_eta': [2.0, -2.0, 0.05],
+                       'step_period': 0.02, 'integration_step': 0.02, 'sensors.enabled': True,
+                       'sensors.gnss.sigma': 0.5, 'sensors.compass.sigma': 0.002,
+                       'sensors.gyro.enabled': True, 'sensors.gyro.sigma': 0.0005,
+                       'publish_odom': False},
+        'trajectory': {'reference.type': 'setpoint'},
+        'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate'}}
+    return files, sections
+
+
+TIMEOUT = 120
+
+
+def observer_loop(ctx, paper_config, duration):
+    """Run vessel_sim, state_estimator, dp_controller and trajectory in lockstep."""
+    from marine_dp.core.params import load_params_file
+    from marine_dp.ros.bringup import parameter_overrides
+    from marine_dp.ros.state_estimator_node import StateEstimatorNode
+    files, sections = observer_sections(paper_config)
+    merged = {}  # the files' values, later files first, as several --params-file give them
+    for path in files:
+        for node, values in load_params_file(path).items():
+            merged.setdefault(node, {}).update(values)
+    est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
+        **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
+    overrides = {node: {**merged[node], **sections.get(node, {})}
+                 for node in ('vessel_sim', 'dp_controller', 'trajectory')}
+    got = []
+    listener = rclpy.create_node('listener', context=ctx)
+    listener.create_subscription(
+        WrenchStamped, 'wrench',
+        lambda m: got.append((ros_io.stamp_to_ns(m.header.stamp),
+                              ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
+    try:
+        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
+                                   'events', [listener, est], timeout_s=TIMEOUT)
+        assert finished
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        listener.destroy_node()
+        est.destroy_node()
+    return got
+
+
+def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offline(
+        paper_config, ros_contexts):
+    first = observer_loop(ros_contexts(), paper_config, 20.0)
+    second = observer_loop(ros_contexts(), paper_config, 20.0)
+    assert [s for s, _ in first] == [k * 20_000_000 for k in range(1000)]
+    assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(first, second))
+    files, sections = observer_sections(paper_config)
+    loop = SampledLoop(Scenario.from_file(files, sections))
+    trace = loop.run(20.0)
+    assert loop.estimator is not None  # the offline loop, too, acts on the estimate
+    # To 1e-9 of each DOF's wrench scale: the heading crosses the wire as an ENU quaternion
+    # (yaw = pi/2 - psi, then back), a rounding of 1e-16 rad that K2 (8.9e8 N m s in yaw)
+    # turns into 1e-7 N m of a 2e6 N m moment; an absolute 1e-9 would ask for equal bits.
+    wrenches = np.array([t for _, t in first])
+    scale = np.abs(trace.tau).max(axis=0)
+    assert np.all(np.abs(wrenches - trace.tau) <= 1e-9 * scale)
+    print('largest difference / scale:', (np.abs(wrenches - trace.tau) / scale).max())

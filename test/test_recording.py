@@ -43,7 +43,8 @@ def count_publishes(nodes, counts=None):
     return counts
 
 
-def recorded_lockstep(ctx, paper_config, bag, duration, overrides=None, count=False):
+def recorded_lockstep(ctx, paper_config, bag, duration, overrides=None, count=False,
+                      extra=()):
     """Record a lockstep run in-process in ``ctx``; return (bag path, publisher-side counts)."""
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
         {'output': str(bag), 'use_sim_time': True, 'source_timestamps': False}))
@@ -60,7 +61,7 @@ def recorded_lockstep(ctx, paper_config, bag, duration, overrides=None, count=Fa
         bringup.build_nodes = build_and_count
         try:
             nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
-                                       'events', [rec], timeout_s=300)
+                                       'events', [rec, *extra], timeout_s=300)
         finally:
             bringup.build_nodes = real_build
         assert finished
@@ -654,3 +655,43 @@ def test_report_of_a_run_in_a_sea_shows_the_environment(paper_config, tmp_path,
     idx = np.searchsorted(run.truth_t, run.gnss_t)
     err = run.gnss[:, :2] - run.truth[idx, :2]
     assert np.abs(err).max() < 0.1 and np.abs(err).max() > 0.0
+
+
+def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
+        paper_config, tmp_path, ros_contexts):
+    # The supply vessel on thrusters capped at 40 N (the paper's gains ask more): the report
+    # reads each thruster's commands, the limits from thrust_allocator's diagnostics and the
+    # achieved wrench, and these are the offline loop's, step by step.
+    from conftest import thruster_overrides
+    from marine_dp.core.simulation import SampledLoop, Scenario
+    from marine_dp.ros.thrust_allocator_node import ThrustAllocatorNode
+    path, sections = thruster_overrides(paper_config, f_max=40.0)
+    ctx = ros_contexts()
+    alloc = ThrustAllocatorNode(context=ctx, parameter_overrides=parameter_overrides(
+        {**sections['thrust_allocator'], 'time_mode': 'lockstep'}))
+    nodes = {k: v for k, v in sections.items() if k != 'thrust_allocator'}
+    try:
+        bag, _ = recorded_lockstep(ctx, paper_config, tmp_path / 'thr', 4.0, nodes,
+                                   extra=[alloc])
+    finally:
+        alloc.destroy_node()
+    runs, results = write_report([bag], str(tmp_path / 'report'))
+    run = runs[0]
+    assert run.thruster_names == ['bow_1', 'bow_2', 'main_starboard', 'main_port']
+    assert run.thruster_limits == {n: (-40.0, 40.0) for n in run.thruster_names}
+    loop = SampledLoop(Scenario.from_file([paper_config, path], sections))
+    thrusts, achieved = [], []
+    for _ in range(200):
+        loop.step()
+        thrusts.append([f for f, _ in loop.actuators.command])
+        achieved.append(loop.achieved.copy())
+    np.testing.assert_allclose(run.thr_cmd, thrusts, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(run.achieved, achieved, rtol=0, atol=1e-9)
+    at_limit = np.mean(np.abs(np.array(thrusts)) >= 40.0 - 4e-5, axis=0)
+    got = results[run.name]['thrusters']
+    assert [got[n]['share_at_limit'] for n in run.thruster_names] == pytest.approx(at_limit)
+    assert max(at_limit) > 0.1 and run.thr_state.shape[1] == 4
+    for name in ('fig9_thrusters', 'fig10_achieved_wrench'):
+        png = tmp_path / 'report' / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
+    assert 'main_port | -40 .. 40 |' in (tmp_path / 'report' / 'metrics.md').read_text()

@@ -81,6 +81,46 @@ def test_stamps_going_backwards_are_dropped_and_counted(paper):
     assert ('odom dropped (stamp_backwards)', '1') in values
 
 
+def test_lockstep_feedback_waits_for_the_achieved_wrench_of_the_step_before(paper):
+    rt = controller(paper, time_mode='lockstep', actuation_feedback=True,
+                    **{'safety.anti_windup_threshold': 0.05})
+    for k in range(3):
+        rt.on_reference(k * MS, paper.reference(k * 1e-3), 0)
+    (_, _, tau0), = wrenches(rt.on_odom(0, ETA, NU, 0))  # the first step: nothing before it
+    theta = rt.controller.theta_hat.copy()
+    assert rt.on_odom(MS, ETA, NU, 0) == []  # waits for the achieved wrench of stamp 0
+    events = rt.on_achieved(0, 0.5 * tau0, 0)  # the thrusters gave half: beyond 5 %
+    assert [e[1] for e in wrenches(events)] == [MS]
+    assert rt.supervisor.counts['actuator_limited'] == 1
+    # The stamp-1 step held the estimates, as the offline loop does after that command.
+    np.testing.assert_array_equal(rt.controller.theta_hat, theta)
+    (_, _, tau1), = wrenches(rt.on_odom(MS, ETA, NU, 0))  # (the resend's answer)
+    assert rt.on_achieved(MS, tau1, 0) == []  # all of it: the next step adapts
+    assert len(wrenches(rt.on_odom(2 * MS, ETA, NU, 0))) == 1
+    assert not np.array_equal(rt.controller.theta_hat, theta)
+    theta = rt.controller.theta_hat.copy()
+    assert rt.on_achieved(MS, tau1, 0) == []  # the allocator's answer to a resend: used once
+    assert rt.on_achieved(5 * MS, tau0, 0) == []  # a stamp never commanded: ignored
+    assert rt.supervisor.counts['actuator_limited'] == 1
+    np.testing.assert_array_equal(rt.controller.theta_hat, theta)
+
+
+def test_feedback_off_ignores_achieved_and_realtime_never_waits_for_it(paper):
+    off = controller(paper, time_mode='lockstep', actuation_feedback=False)
+    off.on_reference(0, paper.reference(0.0), 0)
+    off.on_reference(MS, paper.reference(1e-3), 0)
+    (_, _, tau0), = wrenches(off.on_odom(0, ETA, NU, 0))
+    assert len(wrenches(off.on_odom(MS, ETA, NU, 0))) == 1  # no wait
+    assert off.on_achieved(0, 0.0 * tau0, 0) == []
+    assert off.supervisor.counts['actuator_limited'] == 0
+    rt = controller(paper, time_mode='realtime', actuation_feedback=True)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    (_, _, tau0), = wrenches(rt.on_odom(0, ETA, NU, 0))
+    assert len(wrenches(rt.on_odom(MS, ETA, NU, MS))) == 1  # realtime: no wait
+    assert rt.on_achieved(0, np.zeros(3), MS) == []
+    assert rt.supervisor.counts['actuator_limited'] == 1  # but the residual is used
+
+
 def test_lockstep_without_require_reference_holds_the_first_pose(paper):
     rt = controller(paper, time_mode='lockstep', require_reference=False)
     (_, _, tau0), = wrenches(rt.on_odom(0, ETA, NU, 0))

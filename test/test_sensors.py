@@ -131,8 +131,10 @@ def test_the_simulator_samples_each_step_once_and_a_resend_repeats_no_measuremen
     assert ('ground_truth' in [e[0] for e in first])
     resend = rt.tick(3 * S, True)  # no answer within the resend timeout
     kinds = [e[0] for e in resend]
-    assert kinds[:3] == ['log', 'clock', 'odom']
+    assert kinds[:4] == ['log', 'clock', 'sensor_step', 'odom']  # the counts repeat as well
     assert 'measurement' not in kinds and 'ground_truth' not in kinds
+    assert [e for e in first if e[0] == 'sensor_step'][0][2] == dict(
+        [e for e in resend if e[0] == 'sensor_step'][0][2])
     step = rt.on_wrench(0, np.zeros(3), 3 * S)
     stamps = [e[1] for e in step if e[0] == 'measurement']
     assert stamps == [10_000_000, 10_000_000]

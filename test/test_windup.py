@@ -24,6 +24,7 @@ def run(paper_config, f_max, anti_windup):
     sc = Scenario.from_file(paper_config, {
         'vessel_sim': {**layout(f_max), 'input': 'thrusters', 'step_period': 0.01},
         'dp_controller': {'control_period': 0.01,
+                          'actuation_feedback': True,
                           'safety.anti_windup_threshold': anti_windup}})
     loop = SampledLoop(sc)
     theta, short, z1 = [], [], []

@@ -43,3 +43,43 @@ vessel_sim:
       froude_scale: 70.0
     integration_step: 0.01
     step_period: 0.01
+    # The thrusters (the same lists as thrust_allocator's below: a ROS 2 params file has no
+    # YAML anchors, ros2/rcl#563, so the layout is written twice and a test keeps the two
+    # equal).  vessel_sim uses them with `input: thrusters`.
+    thrusters:
+      names: [bow_tunnel, main_port, main_starboard]
+      kinds: [tunnel, main, main]
+      x: [0.45, -0.499, -0.499]
+      y: [0.0, -0.078, 0.078]
+      alpha: [1.5707963267948966, 0.0, 0.0]
+      f_max: [1.5, 4.06, 4.06]
+      f_min: [-1.5, -5.67, -5.67]
+      rate: [6.0, 16.0, 16.0]
+      azimuth_rate: [0.0, 0.0, 0.0]
+      time_constant: [0.25, 0.25, 0.25]
+
+# CyberShip II's actuators without its rudders (the allocator has no rudder model): two main
+# propellers and the bow tunnel thruster.  The mains: at (l_x, l_y) = (-0.499, -/+0.078) m
+# from the model's origin, thrust T_|n|n n|n| with T+ = 3.65034e-3 and T- = 5.10256e-3
+# N/rps^2 (Skjetne, Smogeli and Fossen 2004, Tables 1-2, read from a public reproduction,
+# not checked against the paper): f_max 4.06 N and f_min -5.67 N at the highest propeller
+# speed of the towing tests, 2000 rpm (reverse gives more: the published coefficients).
+# Estimates (no data here; say so when you use them): the bow tunnel thruster 0.45 m
+# forward of the origin, +-1.5 N; a first-order lag of 0.25 s for every thruster and a rate
+# limit of 4 f_max per second (full thrust in about the lag).  Without the rudders, sway
+# comes from the tunnel alone and yaw mostly from it and the mains' 0.078 m arm.
+thrust_allocator:
+  ros__parameters:
+    thrusters:
+      names: [bow_tunnel, main_port, main_starboard]
+      kinds: [tunnel, main, main]
+      x: [0.45, -0.499, -0.499]
+      y: [0.0, -0.078, 0.078]
+      alpha: [1.5707963267948966, 0.0, 0.0]
+      f_max: [1.5, 4.06, 4.06]
+      f_min: [-1.5, -5.67, -5.67]
+      rate: [6.0, 16.0, 16.0]
+      azimuth_rate: [0.0, 0.0, 0.0]
+      time_constant: [0.25, 0.25, 0.25]
+    allocation:
+      period: 0.01

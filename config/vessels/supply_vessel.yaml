@@ -35,6 +35,20 @@ vessel_sim:
       drift_coefficients: [0.05, 0.2, 0.02]
     integration_step: 0.05
     step_period: 0.1
+    # The thrusters (the same lists as thrust_allocator's below: a ROS 2 params file has no
+    # YAML anchors, ros2/rcl#563, so the layout is written twice and a test keeps the two
+    # equal).  vessel_sim uses them with `input: thrusters`.
+    thrusters:
+      names: [bow_1, bow_2, main_starboard, main_port]
+      kinds: [tunnel, tunnel, main, main]
+      x: [30.0, 22.0, -30.0, -30.0]
+      y: [0.0, 0.0, 38.1, -38.1]
+      alpha: [1.5707963267948966, 1.5707963267948966, 0.0, 0.0]
+      f_max: [150000.0, 150000.0, 450560.0, 450560.0]
+      f_min: [-150000.0, -150000.0, -450560.0, -450560.0]
+      rate: [150000.0, 150000.0, 450560.0, 450560.0]
+      azimuth_rate: [0.0, 0.0, 0.0, 0.0]
+      time_constant: [1.0, 1.0, 1.0, 1.0]
 
 # The thrusters of supply.py (Fossen 2021, Ch. 11.2): two bow tunnel thrusters with yaw
 # arms 30 m and 22 m, and two main propellers whose yaw arms supply.py takes as -L/2 and
@@ -58,3 +72,21 @@ thrust_allocator:
       time_constant: [1.0, 1.0, 1.0, 1.0]
     allocation:
       period: 0.1
+
+# The state estimator's model of this vessel: the same M and D as vessel_sim's (written
+# twice: no YAML anchors in ROS 2 params files, ros2/rcl#563; a test keeps them equal).
+# Its tuning, chosen here by measurement (README, State estimation; not from a source):
+# the bias may change by about 1 kN (x, y) and 100 kN m (yaw) per sqrt(s); the wave model
+# takes the hull length for the wave motion's size and the sea state a scenario names
+# (waves.sea_state, or waves.hs and waves.tp).
+state_estimator:
+  ros__parameters:
+    model:
+      mass_matrix: [6764400.0, 0.0, 0.0, 0.0, 11341200.0, -34015700.0, 0.0, -34015700.0,
+                    4452380000.0]
+      damping_matrix: [77071.1, 0.0, 0.0, 0.0, 254679.0, -2034160.0, 0.0, -672585.0,
+                       385007000.0]
+    waves:
+      length: 76.2
+    bias:
+      noise: [1000.0, 1000.0, 100000.0]

@@ -368,6 +368,7 @@ def main(argv=None):
           f'L2 within 1 % of solve_ivp: {verdict(worst <= 0.01)}')
     sea_figures(args.config or default_config(), duration)
     allocation_figures()
+    observer_figures(args.config or default_config())
     if not args.no_ros:
         ros_figures(args.config or default_config(), duration)
     return 0
@@ -414,10 +415,6 @@ def sea_figures(config, duration):
     print(f"  target the sea <= 1.5 x without it: {verdict(med['sea'] <= 1.5 * med['hull'])}")
 
 
-if __name__ == '__main__':
-    raise SystemExit(main())
-
-
 def allocation_figures(n=500):
     """Print the time of one thrust allocation, DAQP against scipy's SLSQP."""
     from marine_dp.core.allocation import Allocator, Thruster
@@ -439,3 +436,47 @@ def allocation_figures(n=500):
         print(f'  {solver:5s}: {us[solver]:8.1f} us per allocation, {failed} not solved')
     print(f"  ratio slsqp / daqp: {us['slsqp'] / us['daqp']:.1f}; target daqp <= 300 us: "
           f"{verdict(us['daqp'] <= 300.0)}")
+
+
+def observer_figures(config, steps=5000):
+    """Print the time of one state-estimator step against a bare covariance propagation."""
+    import os
+    from marine_dp.core.observer import Estimator
+    files = [config, os.path.join(os.path.dirname(config), 'vessels', 'supply_vessel.yaml')]
+    sc = Scenario.from_file(files, {'state_estimator': {'control_period': 0.02,
+                                                        'waves.sea_state': 'moderate'}})
+    est = Estimator(sc.sections['state_estimator'])
+    rng = np.random.default_rng(1)
+    # 50 Hz steps, a 10 Hz compass with gyro and a 1 Hz GNSS, as the tests' vessel.
+    schedule = []
+    for k in range(steps):
+        pending = {'gnss': [], 'imu': [], 'velocity': []}
+        if k % 50 == 0:
+            pending['gnss'].append((k, (tuple(rng.normal(0.0, 0.5, 2)), (0.25, 0.25))))
+        if k % 5 == 0:
+            pending['imu'].append((k, (float(rng.normal(0.0, 0.002)), 4e-6, 0.0, 2.5e-7)))
+        schedule.append(pending)
+    tau = np.array([1e4, 2e4, 1e5])
+    est.step(0, tau, schedule[0])
+    t0 = time.perf_counter()
+    for k in range(1, steps):
+        est.step(k * 20_000_000, tau, schedule[k])
+    mean = (time.perf_counter() - t0) / (steps - 1) * 1e6
+    full = {'gnss': schedule[0]['gnss'], 'imu': schedule[0]['imu'], 'velocity': []}
+    t0 = time.perf_counter()
+    for k in range(steps, steps + 1000):
+        est.step(k * 20_000_000, tau, full)
+    worst = (time.perf_counter() - t0) / 1000 * 1e6
+    F, P = np.eye(15), est.observer.P.copy()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        P = F @ P @ F.T
+    floor = (time.perf_counter() - t0) / steps * 1e6
+    print('\nState estimator (EKF, 15 states; 50 Hz steps, compass + gyro 10 Hz, GNSS 1 Hz)')
+    print(f'  mean step: {mean:6.1f} us; a step with every sensor at once: {worst:6.1f} us')
+    print(f'  baseline F P F^T alone (numpy, 15 x 15): {floor:5.1f} us; ratio {mean / floor:.1f}')
+    print(f'  target mean step <= 50 us: {verdict(mean <= 50.0)}')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

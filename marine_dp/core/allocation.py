@@ -86,6 +86,11 @@ class Thruster:
         self.rate, self.azimuth_rate = float(rate), float(azimuth_rate)
 
     @property
+    def thrust_range(self):
+        """Return ``(lowest, highest)`` thrust (N): an azimuth's is its magnitude, from 0."""
+        return (0.0 if self.kind == 'azimuth' else self.f_min), self.f_max
+
+    @property
     def width(self):
         """Return the number of allocation variables: 2 for an azimuth, 1 otherwise."""
         return 2 if self.kind == 'azimuth' else 1
@@ -152,12 +157,28 @@ class Allocator:
         self.tau_scale = np.where(scale > 0.0, scale, 1.0)
         self.weights = slack_weight * np.array([1.0, 1.0, HEADING_PRIORITY])
         self.E = self.B * self.f_max / self.tau_scale[:, None]  # tau_s = E v
+        self._steer = self._least_norm()
 
     def fail(self, name):
         """Take the thruster ``name`` out: it is commanded zero from now on."""
         if name not in {t.name for t in self.thrusters}:
             raise ConfigError('thrusters.failure', f'no thruster named {name!r}')
         self.failed.add(name)
+        self._steer = self._least_norm()
+
+    def _least_norm(self):
+        """
+        Return the least-norm map ``v = P tau_s`` of the working thrusters (no limits).
+
+        It gives an idle azimuth the direction to turn to (see :meth:`_angles`).
+        """
+        E = self.E.copy()
+        i = 0
+        for t in self.thrusters:
+            if t.name in self.failed:
+                E[:, i:i + t.width] = 0.0
+            i += t.width
+        return np.linalg.pinv(E)
 
     # --- the programme ---------------------------------------------------------------
 
@@ -223,7 +244,7 @@ class Allocator:
                               self.B @ self.u, False)
         u = self._project(v)  # the solver's tolerance back inside the limits
         self.u = u
-        self.angles = self._angles(u)
+        self.angles = self._angles(u, tau / self.tau_scale)
         return Allocation(self.thrusters, u.copy(), list(self.angles), tau, self.B @ u, True)
 
     def _project(self, v):
@@ -272,13 +293,30 @@ class Allocator:
         along = max(along, 0.0)
         return np.array([along * math.cos(edge), along * math.sin(edge)])
 
-    def _angles(self, u):
+    def _angles(self, u, tau_s):
+        """
+        Return each thruster's angle after the command ``u``.
+
+        An azimuth that thrusts points along its thrust (inside its rate cone).  An idle one
+        (zero thrust: its cone held nothing useful, e.g. tau is astern and it points ahead)
+        turns at its azimuth rate towards the direction the least-norm allocation of tau
+        gives it, as a real azimuth slews without thrust; without that it would never turn.
+        """
         out, i = [], 0
+        want = None
         for t, prev in zip(self.thrusters, self.angles):
-            if t.kind == 'azimuth' and math.hypot(u[i], u[i + 1]) > 1e-9 * t.f_max:
-                out.append(math.atan2(u[i + 1], u[i]))
-            else:
-                out.append(prev)
+            angle = prev
+            if t.kind == 'azimuth' and t.name not in self.failed:
+                if math.hypot(u[i], u[i + 1]) > 1e-9 * t.f_max:
+                    angle = math.atan2(u[i + 1], u[i])
+                else:
+                    want = self._steer @ tau_s if want is None else want
+                    if math.hypot(want[i], want[i + 1]) > 1e-9:
+                        turn = t.azimuth_rate * self.dt
+                        off = (math.atan2(want[i + 1], want[i]) - prev + math.pi) % (
+                            2.0 * math.pi) - math.pi
+                        angle = prev + max(-turn, min(turn, off))
+            out.append(angle)
             i += t.width
         return out
 

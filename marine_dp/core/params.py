@@ -181,7 +181,8 @@ _COMMON = [
 ]
 
 #: A vessel's thrusters, one entry per thruster in every list (the allocator and the
-#: simulator read the same layout; a params file gives it once with a YAML anchor).
+#: simulator read the same layout; a ROS 2 params file has no YAML anchors, ros2/rcl#563,
+#: so a vessel file writes it in both sections and a test keeps them equal).
 _THRUSTERS = [
     Param('thrusters.names', [''], "Thruster names ([''] : none; the wrench acts directly)",
           read_only=True),
@@ -479,8 +480,70 @@ SCHEMAS = {
         Param('require_reference', True,
               'Lockstep: wait for the reference of each step; false holds the first pose '
               'when no trajectory runs', read_only=True),
+        Param('actuation_feedback', False,
+              'Read wrench/achieved (the thrust_allocator\'s) and feed the allocation '
+              'residual to the anti-windup (safety.anti_windup_threshold); in lockstep each '
+              'step then waits for the achieved wrench of the step before', read_only=True),
     ],
 }
+
+SCHEMAS['state_estimator'] = _COMMON + [
+    Param('control_period', 0.1,
+          'Estimate period (s): one prediction and one odometry per period; in lockstep the '
+          "simulator's step_period", positive=True, high=1.0, read_only=True),
+    Param('model.mass_matrix', _IDENTITY,
+          "The observer's M, 3x3 row-major, symmetric positive definite (kg, kg m, kg m^2)",
+          lengths=(9,), read_only=True, required=True),
+    Param('model.damping_matrix', _IDENTITY,
+          "The observer's linear damping D, 3x3 row-major (kg/s, kg m/s, kg m^2/s)",
+          lengths=(9,), read_only=True, required=True),
+    Param('model.quadratic_damping', [0.0, 0.0, 0.0],
+          "The observer's quadratic damping [X_|u|u, Y_|v|v, N_|r|r] magnitudes",
+          lengths=(3,), low=0.0, read_only=True),
+    Param('waves.sea_state', '',
+          "Tune the wave model to a named sea state (config/environment/sea_states.yaml: "
+          "its Hs and Tp, Froude-scaled by waves.froude_scale); '': waves.hs and waves.tp",
+          choices=('', 'calm', 'moderate', 'rough'), read_only=True),
+    Param('waves.froude_scale', 1.0, 'Froude scale of the named sea state (as vessel_sim)',
+          low=1.0, read_only=True),
+    Param('waves.hs', 0.0, 'Significant wave height of the wave model (m)', low=0.0,
+          read_only=True),
+    Param('waves.tp', 0.0, 'Peak period of the wave model (s); 0: no wave filtering',
+          low=0.0, read_only=True),
+    Param('waves.length', 1.0, 'Hull length (m): how the hull averages short waves out',
+          positive=True, read_only=True),
+    Param('waves.damping', 0.1, 'Relative damping lambda of the wave model', positive=True,
+          high=1.0, read_only=True),
+    Param('bias.time_constant', [1000.0, 1000.0, 1000.0],
+          'Time constants T_b of the bias force (s)', lengths=(3,), positive=True,
+          read_only=True),
+    Param('bias.noise', [1.0, 1.0, 1.0],
+          'Process noise intensity of the bias force (N/sqrt(s), N/sqrt(s), N m/sqrt(s)): '
+          'how fast the unmodelled forces may change', lengths=(3,), positive=True,
+          read_only=True, required=True),
+    Param('velocity_noise', [1e-4, 1e-4, 1e-4],
+          'Process noise intensity on nu_dot (m/s^2/sqrt(s), m/s^2/sqrt(s), rad/s^2/sqrt(s))',
+          lengths=(3,), positive=True, read_only=True),
+    Param('innovation.gate', 25.0,
+          'A measurement whose normalised innovation squared exceeds this is rejected '
+          '(25: beyond the 99.999 % point of chi-square with 1 and 2 dof)', positive=True,
+          read_only=True),
+    Param('innovation.reset_after', 5,
+          'This many rejected measurements in a row reset the filter (ERROR)', low=1,
+          high=1000, read_only=True),
+    Param('dead_reckoning.warn_after', 5.0,
+          'WARN when no GNSS fix has been used for this long (s)', positive=True,
+          read_only=True),
+    Param('dead_reckoning.error_after', 30.0,
+          'ERROR when no GNSS fix has been used for this long (s)', positive=True,
+          read_only=True),
+    Param('future_tolerance', 0.1,
+          'Realtime: a measurement stamped more than this (s) after the node clock is '
+          'dropped (from the future)', positive=True, read_only=True),
+    Param('exit_on_simulation_done', True,
+          'End the process (exit code 0) when vessel_sim says on simulation_done that its '
+          'run is over', read_only=True),
+]
 
 SCHEMAS['thrust_allocator'] = _COMMON + _THRUSTERS + [
     Param('allocation.period', 0.1,

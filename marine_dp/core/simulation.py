@@ -32,7 +32,9 @@ from marine_dp.core.allocation import actuators_from_params, allocator_from_para
 from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
 from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
+from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
+from marine_dp.core.observer import Estimator
 from marine_dp.core.reference import make_reference
 from marine_dp.core.safety import make_supervisor
 from marine_dp.core.sensors import make_sensors
@@ -252,25 +254,62 @@ class SampledLoop:
         # the thrusters' dynamics, as thrust_allocator and vessel_sim run it.
         self.actuators = actuators_from_params(scenario.sim_params)
         self.achieved = np.zeros(3)
+        self.feedback = scenario.controller_params['actuation_feedback']
         self.allocator = None if self.actuators is None else allocator_from_params(
             self.actuators.thrusters, scenario.sections['thrust_allocator'], self.period)
+        # With sensors on and publish_odom off, the controller sees the state estimator's
+        # estimate (core.observer.Estimator, as state_estimator runs it), not the truth.
+        sp = scenario.sim_params
+        self.sensors = self.estimator = None
+        self.estimate = None  # the last (eta, nu, pose covariance, velocity covariance)
+        if sp['sensors.enabled'] and not sp['publish_odom']:
+            self.sensors = make_sensors(sp)
+            self.estimator = Estimator(scenario.sections['state_estimator'])
+            self._period_ns = int(round(self.period * 1e9))
+            self._tau = np.zeros(3)
 
     @property
     def t(self):
         """Time of the current sample (s): ``k * period``, free of accumulated rounding."""
         return self.k * self.period
 
+    def _estimate(self, eta, nu):
+        """Sample the sensors, step the estimator; return its (eta, nu), or None."""
+        plant, stamp = self.plant, self.k * self._period_ns
+        sea, ts = plant.sea, plant.t
+        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, eta[2]))
+        pending = {'gnss': [], 'imu': [], 'velocity': []}
+        for m in self.sensors.sample(ts, eta, nu, wave):
+            at = stamp - int(round((ts - m.t) * 1e9))
+            if m.kind == 'gnss':
+                pending['gnss'].append((at, (m.value, m.variance)))
+            elif m.kind == 'compass':
+                pending['imu'].append((at, (m.value[0], m.variance[0], m.rate,
+                                            m.rate_variance)))
+            else:
+                pending['velocity'].append((at, (m.value, m.variance)))
+        self.estimate, _ = self.estimator.step(stamp, self._tau, pending)
+        if self.estimate is None:
+            raise ConfigError('state_estimator', f'no GNSS fix and heading by t = {ts} s: '
+                                                 'the estimator cannot start')
+        return self.estimate[0], self.estimate[1]
+
     def step(self):
         """Run one control period; return ``(t, eta, nu, reference, tau)`` of its start."""
         t = self.t
         eta, nu = self.plant.eta.copy(), self.plant.nu.copy()
         ref = self.scenario.reference(t)
-        tau = self._step(self.period, eta, nu, ref)
+        if self.estimator is None:
+            tau = self._step(self.period, eta, nu, ref)
+        else:  # the controller acts on the estimate; eta, nu stay the truth (recorded)
+            tau = self._step(self.period, *self._estimate(eta, nu), ref)
+            self._tau = tau
         self.plant.t = t
         if self.allocator is not None:
             a = self.allocator.allocate(tau)
             self.achieved = a.achieved
-            self.supervisor.report_actuation(tau, a.achieved)  # anti-windup, if on
+            if self.feedback:  # the anti-windup, as dp_controller reads wrench/achieved
+                self.supervisor.report_actuation(tau, a.achieved)
             self.actuators.set_command(a.thrust, a.angle)
         self.plant.advance(tau, self.period, self.actuators)
         self.k += 1
@@ -293,6 +332,9 @@ class SampledLoop:
             rec['t'][k] = t
             rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = eta, nu, ref[0]
             rec['z1'][k], rec['z2'][k], rec['tau'][k] = law.z1, law.z2, tau
+            if self.estimator is not None:  # the true error, not the law's (on the estimate)
+                rec['z1'][k] = eta - ref[0]
+                rec['z1'][k, 2] = wrap_angle(rec['z1'][k, 2])
             rec['d'][k] = self.plant.lumped_disturbance(t) if self.plant.sea else dist.values(t)
             rec['d_hat'][k] = c.disturbance_estimate()
             rec['theta_hat'][k] = c.theta_hat

@@ -20,7 +20,11 @@ from the bag's own ``ros2msg`` schemas), computes per DOF the max and L2 norm of
 the L2 norm of tau, the RMS and the final error, and writes ``metrics.md``,
 ``metrics.json`` and PNG figures like the paper's Figs. 1-4 (z1, z2, tau, theta_hat)
 plus the disturbance against its estimate.  Several bags give Table 1 side by side,
-labelled by the harmonic limit each controller reported on ``/diagnostics``.
+labelled by the harmonic limit each controller reported on ``/diagnostics``.  A run on
+thrusters adds the thrust of each thruster against its limits (commanded and, from
+vessel_sim, actual; the limits as thrust_allocator reported them on ``/diagnostics``), the
+achieved and applied wrench against the commanded one, and per thruster the peak thrust
+and the share of commands at a limit.
 
 z1 is recomputed from the recorded odometry and reference at every control step
 (full rate); z2, theta_hat and d_hat are the controller's own, published every
@@ -56,8 +60,11 @@ class Run:
         factory = DecoderFactory()
         decoders = {}
         rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist',
-                                'truth', 'gnss', 'wind', 'drift', 'elevation')}
+                                'truth', 'gnss', 'wind', 'drift', 'elevation',
+                                'achieved', 'applied', 'thr_cmd', 'thr_state')}
         self.harmonics = None
+        self.thruster_names = []
+        self.thruster_limits = {}  # name -> (lowest, highest) thrust (N), from /diagnostics
         self.sea = {}  # the simulator's wave parameters, from /diagnostics
         self.convention = None
         for m in bag.messages():
@@ -77,9 +84,16 @@ class Run:
             return topic == suffix or topic.endswith('/' + suffix.lstrip('/'))
         for suffix, key in (('ground_truth/odom', 'truth'), ('sensors/gnss', 'gnss'),
                             ('environment/wind', 'wind'), ('environment/wave_drift', 'drift'),
-                            ('environment/wave_elevation', 'elevation')):
+                            ('environment/wave_elevation', 'elevation'),
+                            ('wrench/achieved', 'achieved'), ('wrench/applied', 'applied')):
             if is_(suffix):
                 self._take_sea(key, msg, rows)
+                return
+        for suffix, key in (('thrusters/command', 'thr_cmd'), ('thrusters/state', 'thr_state')):
+            if is_(suffix):
+                self.thruster_names = self.thruster_names or list(msg.name)
+                if list(msg.name) == self.thruster_names:
+                    rows[key].append((stamp_to_ns(msg.header.stamp), *msg.effort))
                 return
         if is_('odom'):
             if self.convention is None:
@@ -113,6 +127,18 @@ class Run:
                     for kv in status.values:
                         if kv.key.startswith('waves.'):
                             self.sea[kv.key] = float(kv.value)
+                elif status.name.endswith('thrust_allocator'):
+                    self._take_limits(status.values)
+
+    def _take_limits(self, values):
+        found = {}
+        for kv in values:
+            bound, _, rest = kv.key.partition(' ')
+            if bound in ('f_min', 'f_max') and rest.endswith(' (N)'):
+                found.setdefault(rest[:-4], {})[bound] = float(kv.value)
+        for name, b in found.items():
+            if set(b) == {'f_min', 'f_max'}:
+                self.thruster_limits[name] = (b['f_min'], b['f_max'])
 
     def _take_sea(self, key, msg, rows):
         stamp = stamp_to_ns(msg.header.stamp)
@@ -170,6 +196,13 @@ class Run:
         self.drift_t, self.drift = series('drift', lambda r: kin.body_from_wire(r, conv))
         self.elevation_t, elevation = series('elevation', lambda r: r)
         self.elevation = elevation[:, 0]
+        self.achieved_t, self.achieved = series('achieved', lambda r: kin.body_from_wire(r, conv))
+        self.applied_t, self.applied = series('applied', lambda r: kin.body_from_wire(r, conv))
+        n = len(self.thruster_names)
+        for key in ('thr_cmd', 'thr_state'):
+            a = _unique(np.array(rows[key])) if rows[key] else np.zeros((0, n + 1))
+            setattr(self, key + '_t', (a[:, 0] - self.t0) * 1e-9)
+            setattr(self, key, a[:, 1:])
         if rows['theta']:
             a = np.array(rows['theta'])
             self.theta_t, self.theta = (a[:, 0] - self.t0) * 1e-9, a[:, 1:]
@@ -180,6 +213,27 @@ class Run:
         """Per-DOF metrics over the control steps that have a wrench (as the core's)."""
         ok = self.answered
         return metrics(SimpleNamespace(t=self.t[ok], z1=self.z1[ok], tau=self.tau[ok]))
+
+    def thruster_metrics(self):
+        """
+        Per thruster: its limits, the peak commanded |thrust| and the share at a limit.
+
+        A command counts as at a limit within 1e-6 of it (relative); the limits are
+        None when the bag has no thrust_allocator diagnostics.
+        """
+        out = {}
+        for i, name in enumerate(self.thruster_names):
+            f = self.thr_cmd[:, i]
+            low, high = self.thruster_limits.get(name, (None, None))
+            share = None
+            if high is not None and f.size:
+                tol = 1e-6 * max(high, -low)
+                at_low = (f <= low + tol) if low < 0 else np.zeros(f.size, bool)
+                share = float(np.mean((f >= high - tol) | at_low))
+            out[name] = {'f_min': low, 'f_max': high,
+                         'peak': float(np.abs(f).max()) if f.size else None,
+                         'share_at_limit': share}
+        return out
 
 
 def _unique(a):
@@ -211,6 +265,23 @@ def metrics_markdown(runs):
     return '\n'.join(lines)
 
 
+def thrusters_markdown(runs):
+    """Return the thruster table of ``runs`` (empty when none ran on thrusters)."""
+    lines = []
+    for run in runs:
+        for name, m in run.thruster_metrics().items():
+            limits = ('?' if m['f_max'] is None
+                      else f'{m["f_min"]:.6g} .. {m["f_max"]:.6g}')
+            share = '?' if m['share_at_limit'] is None else f'{100 * m["share_at_limit"]:.1f} %'
+            peak = '-' if m['peak'] is None else f'{m["peak"]:.6g}'
+            lines.append(f'| {run.name} | {name} | {limits} | {peak} | {share} |')
+    if not lines:
+        return ''
+    return '\n'.join(['| run | thruster | limits (N) | peak commanded thrust, abs (N) | '
+                      'commands at a limit |', '|-----|----------|------------|------|------|']
+                     + lines)
+
+
 def figures(run, directory):
     """Write the PNG figures of one run into ``directory``; return their paths."""
     import matplotlib
@@ -221,11 +292,13 @@ def figures(run, directory):
     labels = {'x': 'surge / x', 'y': 'sway / y', 'psi': 'yaw / psi'}
 
     def three(title, t, y, unit_of, fname, extra=None):
+        extras = [] if extra is None else extra if isinstance(extra, list) else [extra]
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for i, d in enumerate(DOF):
             axes[i].plot(t, y[:, i], lw=1.0, label=title.split(':')[0])
-            if extra is not None:
-                axes[i].plot(extra[0], extra[1][:, i], lw=1.0, ls='--', label=extra[2])
+            for style, (et, ey, label) in zip(('--', ':'), extras):
+                axes[i].plot(et, ey[:, i], lw=1.0, ls=style, label=label)
+            if extras:
                 axes[i].legend(loc='upper right', fontsize=8)
             axes[i].set_ylabel(f'{labels[d]} [{unit_of[d]}]')
             axes[i].grid(True, alpha=0.3)
@@ -271,7 +344,44 @@ def figures(run, directory):
         extra = (run.truth_t, run.truth, 'true position') if run.truth.size else None
         three('GNSS: measured against true position', run.gnss_t, run.gnss, UNITS,
               'fig8_measured_position.png', extra)
+    if run.thr_cmd.size:
+        out.append(thruster_figure(run, directory, plt))
+    if run.achieved.size:
+        extra = [(run.achieved_t, run.achieved, 'achieved (allocation)')]
+        if run.applied.size:
+            extra.append((run.applied_t, run.applied, 'applied (thrusters)'))
+        three('commanded wrench: against the achieved one', run.t[ok], run.tau[ok], TAU_UNITS,
+              'fig10_achieved_wrench.png', extra)
     return out
+
+
+def thruster_figure(run, directory, plt):
+    """Plot each thruster's commanded and actual thrust against its limits."""
+    names = run.thruster_names
+    stats = run.thruster_metrics()
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.8 + 1.6 * len(names)), sharex=True,
+                             squeeze=False)
+    for i, name in enumerate(names):
+        ax = axes[i, 0]
+        ax.plot(run.thr_cmd_t, run.thr_cmd[:, i], lw=1.0, label='commanded')
+        if run.thr_state.size:
+            ax.plot(run.thr_state_t, run.thr_state[:, i], lw=1.0, ls='--', label='actual')
+        m = stats[name]
+        if m['f_max'] is not None:
+            for bound in (m['f_min'], m['f_max']):
+                ax.axhline(bound, color='r', lw=0.8, ls=':')
+            ax.set_title(f'{name}: {100 * m["share_at_limit"]:.1f} % of commands at a limit '
+                         f'(red: limits)', fontsize=9)
+        ax.set_ylabel('thrust [N]')
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='upper right', fontsize=8)
+    axes[-1, 0].set_xlabel('time [s]')
+    fig.suptitle(f'Thrust per thruster ({run.name})')
+    fig.tight_layout()
+    path = os.path.join(directory, 'fig9_thrusters.png')
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def wave_spectrum_figure(run, directory, plt):
@@ -314,10 +424,11 @@ def write_report(bags, directory, with_figures=True):
     runs = [Run(b) for b in bags]
     os.makedirs(directory, exist_ok=True)
     table = metrics_markdown(runs)
-    results = {r.name: {'bag': r.path, 'harmonics': r.harmonics, 'metrics': r.metrics()}
-               for r in runs}
+    results = {r.name: {'bag': r.path, 'harmonics': r.harmonics, 'metrics': r.metrics(),
+                        'thrusters': r.thruster_metrics()} for r in runs}
+    thrusters = thrusters_markdown(runs)
     with open(os.path.join(directory, 'metrics.md'), 'w', encoding='utf-8') as f:
-        f.write(table + '\n')
+        f.write(table + '\n' + (f'\n{thrusters}\n' if thrusters else ''))
     with open(os.path.join(directory, 'metrics.json'), 'w', encoding='utf-8') as f:
         json.dump(results, f, indent=2)
     if with_figures:
@@ -348,6 +459,9 @@ def main(argv=None):
         print(f'report: {exc}', file=sys.stderr)
         return 2
     print(metrics_markdown(runs))
+    thrusters = thrusters_markdown(runs)
+    if thrusters:
+        print('\n' + thrusters)
     if args.paper:
         from marine_dp.core.paper import format_tables
         t1, t2 = paper_comparison(runs)

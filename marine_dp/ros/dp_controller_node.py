@@ -80,6 +80,9 @@ class DpControllerNode(Node):
         self.create_subscription(Odometry, ros_io.ODOM_TOPIC, self.on_odom, qos)
         self.create_subscription(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
                                  self.on_reference, qos)
+        if p['actuation_feedback']:
+            self.create_subscription(WrenchStamped, ros_io.ACHIEVED_TOPIC, self.on_achieved,
+                                     qos)
         if not self.runtime.lockstep:
             self.create_timer(p['control_period'], self.on_timer)
             self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
@@ -116,6 +119,13 @@ class DpControllerNode(Node):
         if ref is not None:
             self.emit(self.runtime.on_reference(ros_io.stamp_to_ns(msg.header.stamp), ref,
                                                 self.now_ns()))
+
+    def on_achieved(self, msg):
+        """Decode the allocator's achieved wrench and hand it to the runtime."""
+        tau = self.runtime.achieved.decode(ros_io.tau_from_wrench, msg, self.frames)
+        if tau is not None:
+            self.emit(self.runtime.on_achieved(ros_io.stamp_to_ns(msg.header.stamp), tau,
+                                               self.now_ns()))
 
     def on_timer(self):
         """Realtime: the runtime's step or watchdog."""

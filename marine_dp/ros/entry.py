@@ -37,6 +37,7 @@ NODES = {
     'dp_controller': 'marine_dp.ros.dp_controller_node',
     'marine_dp_recorder': 'marine_dp.ros.recorder_node',
     'thrust_allocator': 'marine_dp.ros.thrust_allocator_node',
+    'state_estimator': 'marine_dp.ros.state_estimator_node',
 }
 
 
@@ -82,6 +83,11 @@ def recorder():
 def thrust_allocator():
     """Run ``thrust_allocator``."""
     return run('thrust_allocator')
+
+
+def state_estimator():
+    """Run ``state_estimator``."""
+    return run('state_estimator')
 
 
 _install()  # at import: before anything heavy

@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
                                TwistWithCovarianceStamped, WrenchStamped)
 from nav_msgs.msg import Odometry
+import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException
@@ -43,7 +44,8 @@ from marine_dp.core.params import (default_config, paper_section, SCHEMAS, unkno
                                    validate)
 from marine_dp.recording.replay import stamp_to_ns  # noqa: F401 - ros_io.stamp_to_ns
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
-    DISTURBANCE_TOPIC, InputError, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns,
+    ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
+    ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
 
 #: Reliable, deep enough that a burst is never dropped by the history.
@@ -112,13 +114,15 @@ def _set_quaternion(q, yaw):
 
 # --- odometry ----------------------------------------------------------------------------
 
-def odometry_msg(eta, nu, stamp_ns, frames, out=None):
+def odometry_msg(eta, nu, stamp_ns, frames, out=None, covariances=None):
     """
     Pack a model state (NED pose, FRD velocity) as nav_msgs/Odometry on the wire.
 
     The pose is in ``frames.world``, the twist in ``frames.body`` (child frame), as
     nav_msgs/Odometry defines.  ``out``, if given, is filled and returned instead of a
-    new message (publishing copies it, so a node can reuse one).
+    new message (publishing copies it, so a node can reuse one).  ``covariances``: the
+    3x3 covariances of ``eta`` and ``nu`` (model frames), put on the x, y, yaw entries of
+    the 6x6 ones (the others unmeasured).
     """
     msg = Odometry() if out is None else out
     set_stamp(msg.header.stamp, stamp_ns)
@@ -131,7 +135,24 @@ def odometry_msg(eta, nu, stamp_ns, frames, out=None):
     _set_quaternion(p.orientation, float(pose[2]))
     t = msg.twist.twist
     t.linear.x, t.linear.y, t.angular.z = float(twist[0]), float(twist[1]), float(twist[2])
+    if covariances is not None:
+        conv = frames.convention
+        msg.pose.covariance = _six(covariance_to_wire(covariances[0], kin.rate_to_wire, conv))
+        msg.twist.covariance = _six(covariance_to_wire(covariances[1], kin.body_to_wire,
+                                                       conv))
     return msg
+
+
+def _six(p3):
+    """Place a 3x3 (x, y, yaw) covariance into a row-major 6x6 (x y z roll pitch yaw)."""
+    cov = [0.0] * 36
+    idx = (0, 1, 5)
+    for i in range(3):
+        for j in range(3):
+            cov[6 * idx[i] + idx[j]] = float(p3[i][j])
+    for i in (2, 3, 4):
+        cov[7 * i] = UNMEASURED_VARIANCE
+    return cov
 
 
 def state_from_odometry(msg, frames):
@@ -313,6 +334,103 @@ def velocity_msg(m, stamp_ns, frames):
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(w[0]), float(w[1])
     msg.twist.covariance = _planar_covariance(*m.variance)  # FLU and FRD share x and y axes
     return msg
+
+
+def _positive_definite(block, what):
+    """Raise InputError('covariance') unless the symmetric ``block`` is positive definite."""
+    a = np.asarray(block, float)
+    _finite(a.ravel(), what)
+    if not np.allclose(a, a.T, rtol=1e-9, atol=0.0):
+        raise InputError('covariance', f'{what} is not symmetric')
+    try:
+        np.linalg.cholesky(a)
+    except np.linalg.LinAlgError:
+        raise InputError('covariance', f'{what} is not positive definite: '
+                                       f'{a.ravel().tolist()}') from None
+    return a
+
+
+def gnss_from_msg(msg, frames):
+    """
+    Unpack a GNSS fix (PoseWithCovarianceStamped) into ``(xy NED m, variances m^2)``.
+
+    Raises
+    ------
+    InputError
+        'frame', 'non_finite', or 'covariance' (the x-y block not positive definite).
+
+    """
+    frames.check('GNSS header.frame_id', msg.header.frame_id, frames.world)
+    p = msg.pose.pose.position
+    _finite((p.x, p.y), 'GNSS position')
+    c = msg.pose.covariance
+    block = _positive_definite([[c[0], c[1]], [c[6], c[7]]], 'GNSS x-y covariance')
+    ne = kin.pose_from_wire((p.x, p.y, 0.0), frames.convention)
+    # ENU's x is east, NED's x is north: the variances swap with the axes.
+    var = np.diag(block)[::-1] if frames.convention == 'enu' else np.diag(block)
+    return (float(ne[0]), float(ne[1])), (float(var[0]), float(var[1]))
+
+
+def imu_from_msg(msg, frames):
+    """
+    Unpack a heading (and yaw rate) from sensor_msgs/Imu into model frames.
+
+    Returns ``(heading rad NED, variance, rate rad/s FRD or None, rate variance or
+    None)``.  Raises InputError 'frame', 'non_finite', 'quaternion', 'covariance' (the yaw
+    variance not positive; an orientation covariance of -1, "no orientation", included).
+    """
+    frames.check('IMU header.frame_id', msg.header.frame_id, frames.body)
+    yaw = _yaw(msg.orientation, 'IMU orientation')
+    var = msg.orientation_covariance[8]
+    if not (math.isfinite(var) and var > 0.0) or msg.orientation_covariance[0] == -1.0:
+        raise InputError('covariance', f'IMU yaw variance {var} is not positive')
+    heading = float(kin.pose_from_wire((0.0, 0.0, yaw), frames.convention)[2])
+    rate = rate_var = None
+    if msg.angular_velocity_covariance[0] != -1.0:
+        rate_var = msg.angular_velocity_covariance[8]
+        if not (math.isfinite(rate_var) and rate_var > 0.0):
+            raise InputError('covariance', f'IMU yaw-rate variance {rate_var} is not positive')
+        _finite((msg.angular_velocity.z,), 'IMU angular velocity')
+        rate = float(kin.body_from_wire((0.0, 0.0, msg.angular_velocity.z),
+                                        frames.convention)[2])
+    return heading, float(var), rate, rate_var
+
+
+def velocity_from_msg(msg, frames):
+    """Unpack TwistWithCovarianceStamped into ``([u, v] m/s FRD, variances)``."""
+    frames.check('velocity header.frame_id', msg.header.frame_id, frames.body)
+    t = msg.twist.twist.linear
+    _finite((t.x, t.y), 'velocity')
+    c = msg.twist.covariance
+    block = _positive_definite([[c[0], c[1]], [c[6], c[7]]], 'velocity covariance')
+    uv = kin.body_from_wire((t.x, t.y, 0.0), frames.convention)
+    return (float(uv[0]), float(uv[1])), (float(block[0, 0]), float(block[1, 1]))
+
+
+def covariance_to_wire(P, convert, convention):
+    """
+    Return the 3x3 covariance ``P`` of a model-frame vector on the wire: ``T P T^T``.
+
+    ``convert`` is the vector's linear wire map (:func:`kin.rate_to_wire` for a pose's
+    increments, :func:`kin.body_to_wire` for a body vector), applied to the columns and
+    then to the rows, so the map is written once.
+    """
+    tp = np.array([convert(col, convention) for col in np.asarray(P, float).T]).T
+    return np.array([convert(row, convention) for row in tp])
+
+
+def sensor_step_msg(node, stamp_ns, counts):
+    """Pack the simulator's step (messages published so far per sensor kind)."""
+    return diagnostic_array(node, stamp_ns, safety.OK, 'sensor step',
+                            [(k, str(int(v))) for k, v in sorted(counts.items())])
+
+
+def sensor_step_from_msg(msg):
+    """Unpack a sensors/step message into ``{kind: count}``; InputError 'shape' if bad."""
+    try:
+        return {kv.key: int(kv.value) for kv in msg.status[0].values}
+    except (IndexError, ValueError) as exc:
+        raise InputError('shape', f'not a sensors/step message ({exc})') from None
 
 
 def vector_msg(values, stamp_ns, frame_id, out_type):

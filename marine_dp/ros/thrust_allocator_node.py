@@ -32,8 +32,6 @@ from sensor_msgs.msg import JointState
 from marine_dp.ros import io as ros_io
 from marine_dp.runtime.allocator import AllocatorRuntime
 
-ACHIEVED_TOPIC = 'wrench/achieved'
-
 
 class ThrustAllocatorNode(Node):
     """Allocate each wrench command; see the module docstring."""
@@ -48,7 +46,7 @@ class ThrustAllocatorNode(Node):
         self.finished = ros_io.Finished()
         qos = ros_io.STREAM_QOS
         self.command_pub = self.create_publisher(JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos)
-        self.achieved_pub = self.create_publisher(WrenchStamped, ACHIEVED_TOPIC, qos)
+        self.achieved_pub = self.create_publisher(WrenchStamped, ros_io.ACHIEVED_TOPIC, qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
         self.create_timer(self.params['diagnostics_period'], self.on_diagnostics)
@@ -67,14 +65,17 @@ class ThrustAllocatorNode(Node):
             elif event[0] == 'achieved':
                 self.achieved_pub.publish(ros_io.wrench_msg(event[2], event[1], f.body,
                                                             f.convention))
+            elif event[0] == 'diagnostics':
+                self.on_diagnostics(event[1])
             else:
                 ros_io.log_event(self, event[1], event[2])
 
-    def on_diagnostics(self):
-        """Publish the runtime's status on /diagnostics."""
+    def on_diagnostics(self, stamp=None):
+        """Publish the runtime's status on /diagnostics (stamped ``stamp``, or now)."""
         level, message, values = self.runtime.diagnostics()
-        self.diag_pub.publish(ros_io.diagnostic_array(
-            self, self.get_clock().now().nanoseconds, level, message, values))
+        if stamp is None:
+            stamp = self.get_clock().now().nanoseconds
+        self.diag_pub.publish(ros_io.diagnostic_array(self, stamp, level, message, values))
 
 
 def main(args=None):

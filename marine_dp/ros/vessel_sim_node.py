@@ -66,16 +66,21 @@ class VesselSimNode(Node):
         self.done_pub = self.create_publisher(Empty, ros_io.SIMULATION_DONE_TOPIC,
                                               ros_io.LATCHED_QOS)
         self.truth_pub = self.gnss_pub = self.imu_pub = self.velocity_pub = None
+        self.step_pub = None
         if self.runtime.sensors is not None:
             from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
             from sensor_msgs.msg import Imu
             qos = ros_io.STREAM_QOS
-            self.truth_pub = self.create_publisher(Odometry, 'ground_truth/odom', qos)
-            self.gnss_pub = self.create_publisher(PoseWithCovarianceStamped, 'sensors/gnss', qos)
-            self.imu_pub = self.create_publisher(Imu, 'sensors/imu', qos)
+            self.truth_pub = self.create_publisher(Odometry, ros_io.GROUND_TRUTH_TOPIC, qos)
+            self.gnss_pub = self.create_publisher(PoseWithCovarianceStamped, ros_io.GNSS_TOPIC,
+                                                  qos)
+            self.imu_pub = self.create_publisher(Imu, ros_io.IMU_TOPIC, qos)
             if p['sensors.velocity.enabled']:
                 self.velocity_pub = self.create_publisher(TwistWithCovarianceStamped,
-                                                          'sensors/velocity', qos)
+                                                          ros_io.VELOCITY_TOPIC, qos)
+            if self.runtime.lockstep:
+                self.step_pub = self.create_publisher(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC,
+                                                      qos)
         self.env_pubs = None
         if self.runtime.sim.sea is not None:
             from geometry_msgs.msg import PointStamped, Vector3Stamped
@@ -131,13 +136,20 @@ class VesselSimNode(Node):
         Return True if the ROS graph has the loop connected (the runtime adds the settle).
 
         Connected: ``odom`` has ``wait_for_subscribers`` subscribers, ``wrench`` a
-        publisher, and, while a trajectory publishes ``reference``, that topic has as many
-        subscribers as ``odom`` needs.  No participant can see whether two others (the
+        publisher, every sensor topic a subscriber when a state estimator makes odom, and,
+        while a trajectory publishes ``reference``, that topic has as many subscribers as
+        ``odom`` needs.  No participant can see whether two others (the
         trajectory and a recorder) have matched each other, so the simulator waits a little
         longer than it can see: a recorder then has the first reference too.
         """
         n = self.params['wait_for_subscribers']
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
+        if not self.params['publish_odom'] and self.gnss_pub is not None:
+            # A state estimator makes odom: it must have the sensors from the first step.
+            sensors = [p for p in (self.gnss_pub, self.imu_pub, self.velocity_pub,
+                                   self.step_pub) if p is not None]
+            if any(p.get_subscription_count() == 0 for p in sensors):
+                return False
         return (self.start_allowed and self.odom_pub.get_subscription_count() >= n
                 and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
                 and self.count_publishers(self.resolve_topic_name(self.answer_topic)) > 0)
@@ -185,6 +197,8 @@ class VesselSimNode(Node):
                 self.on_done(event[1])
             elif kind == 'measurement':
                 self.publish_measurement(event[1], event[2])
+            elif kind == 'sensor_step':
+                self.step_pub.publish(ros_io.sensor_step_msg(self, event[1], event[2]))
             elif kind == 'ground_truth':
                 self.truth_pub.publish(ros_io.odometry_msg(event[2], event[3], event[1],
                                                            self.frames))

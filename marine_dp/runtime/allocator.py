@@ -33,8 +33,9 @@ class AllocatorRuntime:
     The allocator's protocol; ``on_wrench`` returns events.
 
     ``('command', stamp_ns, allocation)`` (an :class:`~marine_dp.core.allocation.Allocation`:
-    per thruster its thrust and angle), ``('achieved', stamp_ns, tau)``, and ``('log',
-    level, message)``.
+    per thruster its thrust and angle), ``('achieved', stamp_ns, tau)``, ``('log', level,
+    message)`` and, after the first allocation, ``('diagnostics', stamp_ns)`` (so that a
+    recording of even a short run has the limits; the node's timer publishes the rest).
     """
 
     def __init__(self, params, warn=None):
@@ -60,6 +61,8 @@ class AllocatorRuntime:
         self.allocations += 1
         self.last = result
         events = [('command', stamp, result), ('achieved', stamp, result.achieved)]
+        if self.allocations == 1:
+            events.append(('diagnostics', stamp))
         if not result.ok:
             self.failures += 1
             self.status = (safety.ERROR, 'allocation failed: holding the last safe command')
@@ -82,6 +85,9 @@ class AllocatorRuntime:
         values = self.wrench.status_values() + [
             ('allocations', str(self.allocations)), ('failed allocations', str(self.failures)),
             ('beyond reach', str(self.saturated)), ('solver', self.allocator.solver)]
+        for t in self.allocator.thrusters:  # the limits, for the report of a bag
+            low, high = t.thrust_range
+            values += [(f'f_min {t.name} (N)', repr(low)), (f'f_max {t.name} (N)', repr(high))]
         if self.last is not None:
             values += [(f'thrust {n} (N)', f'{f:.6g}')
                        for n, f in zip(self.names, self.last.thrust)]

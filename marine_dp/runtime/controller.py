@@ -27,6 +27,9 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
   node's timer at ``control_period`` instead.
 * realtime watchdog: odometry or a reference older than ``input_timeout`` on the node
   clock is lost: a zero wrench and an ERROR status until it returns.
+* ``actuation_feedback``: the allocator's achieved wrench of a command (same stamp) goes
+  to the supervisor's anti-windup; in lockstep a step is answered only once the achieved
+  wrench of the step before has come, so the estimates see the same history as offline.
 
 Every step goes through the safety :class:`~marine_dp.core.safety.Supervisor`.
 """
@@ -35,9 +38,11 @@ import numpy as np
 
 from marine_dp.core import safety
 from marine_dp.core.reference import ReferenceBuffer, Setpoint
-from marine_dp.runtime.inputs import InputCounter, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns
+from marine_dp.runtime.inputs import (
+    ACHIEVED_TOPIC, InputCounter, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns)
 
 _HOUR_NS = 3600 * 10 ** 9
+_COMMANDS_KEPT = 64  # commands waiting for their achieved wrench (realtime: no allocator)
 
 
 class ControllerRuntime:
@@ -64,6 +69,10 @@ class ControllerRuntime:
         self.lockstep = params['time_mode'] == 'lockstep'
         self.odom = InputCounter(ODOM_TOPIC, warn)
         self.ref = InputCounter(REFERENCE_TOPIC, warn)
+        self.achieved = InputCounter(ACHIEVED_TOPIC, warn)
+        self.feedback = params['actuation_feedback']
+        self.commanded = {}         # feedback: stamp_ns -> the tau commanded with it
+        self.reported_ns = None     # feedback: the stamp of the last achieved wrench used
         self.steps = 0
         self.first_pose = None
         self.ever_referenced = False
@@ -135,6 +144,26 @@ class ControllerRuntime:
         pending, self.pending_odom = self.pending_odom, None
         return self._realtime_step(now, pending)
 
+    def on_achieved(self, stamp, achieved, now):
+        """
+        Take the achieved wrench (body FRD) of the command stamped ``stamp``.
+
+        Without ``actuation_feedback``, or for a stamp this runtime did not command (a
+        watchdog zero, or one already reported: a resend), it changes nothing.
+        """
+        if not self.feedback or not self.achieved.accept_stamp(stamp, allow_equal=True):
+            return []
+        if self.reported_ns is not None and stamp <= self.reported_ns:
+            return []  # the allocator's answer to a resent command: already used
+        commanded = self.commanded.pop(stamp, None)
+        if commanded is None:
+            return []
+        for old in [s for s in self.commanded if s < stamp]:
+            del self.commanded[old]
+        self.supervisor.report_actuation(commanded, achieved)
+        self.reported_ns = stamp
+        return self._answer_lockstep() if self.lockstep else []
+
     def on_timer(self, now):
         """Realtime timer: run a step (timer trigger), or only watch the inputs' age."""
         if self.params['realtime_trigger'] == 'timer':
@@ -153,6 +182,9 @@ class ControllerRuntime:
         stamp, eta, nu = self.latest_odom
         if self.last_answer is not None and stamp <= self.last_answer[0]:
             return []
+        if (self.feedback and self.last_answer is not None
+                and self.reported_ns != self.last_answer[0]):
+            return []  # the achieved wrench of the step before first (anti-windup)
         if self.params['require_reference']:
             ref = self.pending_refs.pop(stamp, None)
             if ref is None:
@@ -214,6 +246,10 @@ class ControllerRuntime:
         sup = self.supervisor
         tau = sup.step(dt, eta, nu, ref)
         events = [('wrench', stamp, tau)]
+        if self.feedback:
+            self.commanded[stamp] = tau
+            if len(self.commanded) > _COMMANDS_KEPT:
+                del self.commanded[next(iter(self.commanded))]
         if sup.level != safety.OK:
             self.status = (sup.level, sup.message)
             if self._worst is None or self.status[0] > self._worst[0]:
@@ -234,11 +270,13 @@ class ControllerRuntime:
         if self._worst is not None and self._worst[0] > level:
             level, message = self._worst[0], f'{self._worst[1]} (since the last report)'
         self._worst = None
-        drops = self.odom.total_dropped() + self.ref.total_dropped()
+        drops = (self.odom.total_dropped() + self.ref.total_dropped()
+                 + self.achieved.total_dropped())
         if level == safety.OK and drops > self._reported_drops:
             level, message = safety.WARN, 'dropped bad input messages'
         self._reported_drops = drops
-        values = self.odom.status_values() + self.ref.status_values() + [
+        feedback = self.achieved.status_values() if self.feedback else []
+        values = self.odom.status_values() + self.ref.status_values() + feedback + [
             ('controller steps', str(self.steps)), *self.supervisor.status_values(),
             ('harmonics', str(self.controller.gains.h)),
             ('time mode', self.params['time_mode'])]

@@ -19,7 +19,14 @@
 ODOM_TOPIC = 'odom'
 REFERENCE_TOPIC = 'reference'
 WRENCH_TOPIC = 'wrench'
+ACHIEVED_TOPIC = 'wrench/achieved'
 DISTURBANCE_TOPIC = 'disturbance'
+GNSS_TOPIC = 'sensors/gnss'
+IMU_TOPIC = 'sensors/imu'
+VELOCITY_TOPIC = 'sensors/velocity'
+GROUND_TRUTH_TOPIC = 'ground_truth/odom'
+#: Lockstep: the simulator's step with the number of messages published per sensor topic.
+SENSOR_STEP_TOPIC = 'sensors/step'
 
 
 class InputError(ValueError):

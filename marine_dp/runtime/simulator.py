@@ -43,6 +43,10 @@ from marine_dp.runtime.inputs import InputCounter, seconds_to_ns, WRENCH_TOPIC
 #: The documented real-time factor below which the realtime simulator reports WARN.
 MIN_REAL_TIME_FACTOR = 0.95
 
+#: The topic kind each sensor's Measurement is published as (sensors/gnss, sensors/imu:
+#: compass and gyro, sensors/velocity), as sensors/step counts them.
+SENSOR_TOPIC_KINDS = {'gnss': 'gnss', 'compass': 'imu', 'velocity': 'velocity'}
+
 
 def build_simulator(p):
     """Build the VesselSimulator (with its sea, if any) of validated ``vessel_sim`` params."""
@@ -63,7 +67,8 @@ class SimulatorRuntime:
     (the run reached ``duration``); with a sea ``('environment', stamp_ns, wind, drift,
     current_force, current_ne, elevation)`` every ``disturbance_decimation`` steps, with sensors
     ``('ground_truth', stamp_ns, eta, nu)`` every step and ``('measurement', stamp_ns,
-    Measurement)`` as they are delivered (stamped with the time they were taken), with
+    Measurement)`` as they are delivered (stamped with the time they were taken), in
+    lockstep then ``('sensor_step', stamp_ns, {kind: messages so far})``, with
     thrusters ``('thrusters', stamp_ns, thrusts, angles, applied_tau)``.  Wall
     times are steady-clock ns; ``clock_now`` is the node clock (the stamps in realtime
     without ``publish_clock``).
@@ -77,6 +82,7 @@ class SimulatorRuntime:
         p = self.params = params
         self.sim = build_simulator(p)
         self.sensors = make_sensors(p)
+        self.published = {kind: 0 for kind in SENSOR_TOPIC_KINDS.values()}
         self.actuators = actuators_from_params(p)
         self.period_ns = seconds_to_ns(p['step_period'])
         if self.period_ns <= 0:
@@ -134,6 +140,10 @@ class SimulatorRuntime:
             events.append(('ground_truth', stamp, eta, nu))
             for m in self.sensors.sample(sim.t, eta, nu, wave):
                 events.append(('measurement', stamp - seconds_to_ns(sim.t - m.t), m))
+                self.published[SENSOR_TOPIC_KINDS[m.kind]] += 1
+        if self.sensors is not None and self.lockstep:
+            # After the step's measurements: a state estimator answers once it has them all.
+            events.append(('sensor_step', stamp, dict(self.published)))
         if self.params['publish_odom']:
             events.append(('odom', stamp, sim.eta, sim.nu))
         if self.k % self._diag_every == 0:

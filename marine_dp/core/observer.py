@@ -1,0 +1,471 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+State estimation for DP: an extended Kalman filter with a wave model and a bias.
+
+The DP observer of Fossen (2021, Sec. 13.3; Fossen and Perez 2009), ROS-free.  State
+``x`` (15,) = ``[eta (3), nu (3), b (3), xi_1 (3), xi_2 (3)]``:
+
+* ``eta = [x, y, psi]`` (m, m, rad; NED): the low-frequency (LF) pose, the one the
+  controller must act on; ``nu = [u, v, r]`` (m/s, m/s, rad/s; FRD body): LF velocity;
+* ``b`` (N, N, N m; NED world frame): a slowly varying bias force, everything the model
+  lacks (current, mean wind and wave drift, unmodelled damping), ``b_dot = -b / T_b + w_b``;
+* per DOF a linear second-order wave model of the first-order wave motion
+  ``eta_w = xi_2``: ``xi_1_dot = xi_2``, ``xi_2_dot = -omega_0^2 xi_1 - 2 lambda omega_0
+  xi_2 + K_w w`` (the transfer ``K_w s / (s^2 + 2 lambda omega_0 s + omega_0^2)``, peak
+  at ``omega_0``), with ``K_w = sigma_w sqrt(4 lambda omega_0)`` so that the stationary
+  standard deviation of ``xi_2`` is ``sigma_w``.
+
+The LF model is the paper's with the vessel's quadratic damping, ``M nu_dot + D nu +
+D_q |nu| nu = tau + R(psi)^T b``, ``eta_dot = R(psi) nu`` (``D_q`` diagonal; no Coriolis:
+small at DP speeds, left to the bias).  The measurements see the total motion: GNSS
+``[x, y] + eta_w[0:2]``, the compass ``psi + eta_w[2]``, the gyro ``r``, a velocity
+sensor ``[u, v]``.  So the filter splits the measured position into the LF part and the
+wave part, and ``eta`` does not follow the wave-frequency motion (wave filtering);
+between GNSS fixes, and through a dropout, it predicts from the model and the commanded
+tau (dead reckoning).
+
+Discretisation at the step ``h``: the wave model exactly (its transition and noise
+matrices by Van Loan's method, once), the LF part by explicit Euler with its Jacobian
+(``h`` is the control period, far below the LF time constants).  Each measurement is an
+update with its own variance (the covariance as ``P - K S K^T``, kept symmetric); one
+whose normalised innovation squared (NIS) exceeds ``innovation_gate`` is rejected, and
+``divergence_count`` rejections in a row mark the filter diverged (the caller restarts
+it at the next fix: :class:`Estimator`).
+
+Why an EKF and not the nonlinear passive observer of Fossen and Strand (1999): the
+sensors come at their own rates (GNSS at 1 Hz, compass at 10 Hz, a control step at
+10-100 Hz), and an EKF takes each when it comes, with the variance the sensor reports; it
+gives the covariance nav_msgs/Odometry carries and the innovation statistics that tell a
+diverging estimate from noise.  Its tuning comes from the sea state (``omega_0 = 2 pi /
+T_p``; ``sigma_w`` from ``H_s``, see :func:`wave_tuning`).
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.kinematics import wrap_angle
+from marine_dp.core.safety import ERROR, OK, WARN
+
+G = 9.81
+ETA, NU, BIAS = slice(0, 3), slice(3, 6), slice(6, 9)
+XI1, XI2 = slice(9, 12), slice(12, 15)  # the wave model: xi_1, xi_2 = eta_w
+N_STATE = 15
+
+#: NIS bound of one measurement: above it the measurement is rejected.  25 is beyond the
+#: 99.999 % point of chi-square with 1 dof (19.5) and with 2 dof (23.0).
+DEFAULT_GATE = 25.0
+
+
+def wave_tuning(hs, tp, length):
+    """
+    Return ``(omega_0, sigma_w)`` of the wave model for a sea of ``hs`` (m), ``tp`` (s).
+
+    ``omega_0 = 2 pi / T_p`` (rad/s); ``sigma_w = [s, s, s k_p / 2]`` with ``s = H_s / 4
+    exp(-k_p L / 4)`` (m, m, rad), ``k_p = omega_0^2 / g``: the elevation's standard
+    deviation, attenuated as a hull of length ``length`` (m) averages waves shorter than
+    itself, and the yaw a wave slope gives.  An estimate for tuning (the filter needs the
+    order of magnitude), not a hydrodynamic response.
+    """
+    if not (tp > 0.0 and hs >= 0.0 and length > 0.0):
+        raise ConfigError('waves', f'needs tp > 0, hs >= 0 and a length > 0; got tp {tp}, '
+                                   f'hs {hs}, length {length}')
+    omega = 2.0 * math.pi / tp
+    k = omega * omega / G
+    s = 0.25 * hs * math.exp(-k * length / 4.0)
+    return omega, (s, s, 0.5 * k * s)
+
+
+class Observer:
+    """
+    The DP extended Kalman filter; see the module docstring.
+
+    Parameters
+    ----------
+    M, D : array_like, shape (3, 3)
+        The model's inertia (kg, kg m, kg m^2) and linear damping.
+    quadratic_damping : array_like, shape (3,)
+        The diagonal of ``D_q`` (kg/m, kg/m, kg m^2); zeros for a linear model.
+    period : float
+        The prediction step h (s).
+    omega_0, wave_damping, wave_sigma : array_like, shape (3,)
+        The wave model per DOF: peak frequency (rad/s), relative damping lambda, and the
+        standard deviation of the wave motion (m, m, rad); ``wave_sigma`` 0 turns the wave
+        model of that DOF off.
+    bias_time_constant : array_like, shape (3,)
+        ``T_b`` (s).
+    bias_noise : array_like, shape (3,)
+        Intensity of ``w_b`` (N/sqrt(s), N/sqrt(s), N m/sqrt(s)).
+    velocity_noise : array_like, shape (3,)
+        Intensity of the LF model's process noise on ``nu_dot`` (m/s^2/sqrt(s), rad/s^2/
+        sqrt(s)).
+    innovation_gate : float
+        NIS above which a measurement is rejected.
+    divergence_count : int
+        Rejections in a row that reset the filter.
+
+    """
+
+    def __init__(self, M, D, quadratic_damping, period, omega_0, wave_damping, wave_sigma,
+                 bias_time_constant, bias_noise, velocity_noise, innovation_gate=DEFAULT_GATE,
+                 divergence_count=5):
+        M, D = np.asarray(M, float).reshape(3, 3), np.asarray(D, float).reshape(3, 3)
+        self.Dq = np.asarray(quadratic_damping, float)
+        if self.Dq.shape != (3,) or np.any(self.Dq < 0.0):
+            raise ConfigError('quadratic_damping', f'must be 3 values >= 0, got {self.Dq}')
+        if not period > 0.0:
+            raise ConfigError('control_period', f'must be > 0 s, got {period}')
+        self.h = float(period)
+        self.Minv = np.linalg.inv(M)
+        self.MinvD = self.Minv @ D
+        self.gate = float(innovation_gate)
+        self.divergence_count = int(divergence_count)
+        omega_0 = np.asarray(omega_0, float)
+        lam = np.asarray(wave_damping, float)
+        sigma = np.asarray(wave_sigma, float)
+        t_b = np.asarray(bias_time_constant, float)
+        if np.any(omega_0 <= 0.0) or np.any(lam <= 0.0) or np.any(sigma < 0.0):
+            raise ConfigError('waves', 'needs omega_0 > 0, damping > 0 and sigma >= 0')
+        if np.any(t_b <= 0.0):
+            raise ConfigError('bias_time_constant', f'must be > 0 s, got {t_b}')
+        self.wave_on = sigma > 0.0
+        self.omega_0 = omega_0
+        # The wave block: exact transition and noise over h (Van Loan), per DOF.
+        self.Phi_w = np.zeros((6, 6))
+        self.Q_w = np.zeros((6, 6))
+        for i in range(3):
+            w0, z = omega_0[i], lam[i]
+            A = np.array([[0.0, 1.0], [-w0 * w0, -2.0 * z * w0]])
+            k_w = sigma[i] * math.sqrt(4.0 * z * w0)
+            Gq = np.array([[0.0, 0.0], [0.0, k_w * k_w]])
+            big = expm(np.block([[-A, Gq], [np.zeros((2, 2)), A.T]]) * self.h)
+            phi = big[2:, 2:].T
+            q = phi @ big[:2, 2:]
+            idx = [i, 3 + i]  # xi_1 of DOF i, xi_2 of DOF i (within the wave block)
+            self.Phi_w[np.ix_(idx, idx)] = phi if self.wave_on[i] else np.zeros((2, 2))
+            self.Q_w[np.ix_(idx, idx)] = 0.5 * (q + q.T) if self.wave_on[i] else 0.0
+        self.bias_decay = 1.0 - self.h / t_b
+        self.Q = np.zeros((N_STATE, N_STATE))
+        self.Q[NU, NU] = np.diag(np.asarray(velocity_noise, float) ** 2) * self.h
+        self.Q[BIAS, BIAS] = np.diag(np.asarray(bias_noise, float) ** 2) * self.h
+        self.Q[9:, 9:] = self.Q_w
+        self.wave_sigma = sigma
+        self.bias_scale = np.asarray(bias_noise, float) * np.sqrt(t_b / 2.0)  # stationary
+        self._F = np.eye(N_STATE)  # the Jacobian; predict() fills its state-dependent part
+        self._F[9:, 9:] = self.Phi_w
+        self._F[BIAS, BIAS] = np.diag(self.bias_decay)
+        self._F[2, 5] = self.h
+        self._F[3:6, 8] = self.h * self.Minv[:, 2]
+        self._F_nunu = np.eye(3) - self.h * self.MinvD
+        self._Mh = self.h * self.Minv
+        self.x = np.zeros(N_STATE)
+        self.P = np.eye(N_STATE)
+        self.initialised = False
+        self.rejected_in_a_row = {}  # per measurement kind
+        self.counts = {'updates': 0, 'rejected': 0}
+
+    # --- state ------------------------------------------------------------------------
+
+    @property
+    def eta(self):
+        """Return the LF pose estimate (NED), shape (3,)."""
+        return self.x[ETA].copy()
+
+    @property
+    def nu(self):
+        """Return the LF body velocity estimate (FRD), shape (3,)."""
+        return self.x[NU].copy()
+
+    @property
+    def bias(self):
+        """Return the bias force estimate (NED world frame), shape (3,)."""
+        return self.x[BIAS].copy()
+
+    @property
+    def wave_motion(self):
+        """Return the wave motion estimate ``eta_w`` (NED), shape (3,)."""
+        return self.x[XI2].copy()
+
+    def start(self, eta, nu=None, eta_variance=(1.0, 1.0, 0.01)):
+        """
+        Start (or restart) the filter at the pose ``eta`` (NED), ``nu`` (FRD) or at rest.
+
+        The covariance starts at ``eta_variance`` on the pose, 1 (m/s)^2 or (rad/s)^2 on
+        the velocity, the stationary variances of the bias and the wave model.
+        """
+        self.x = np.zeros(N_STATE)
+        self.x[ETA] = eta
+        if nu is not None:
+            self.x[NU] = nu
+        p = np.concatenate([np.asarray(eta_variance, float), np.ones(3),
+                            np.maximum(self.bias_scale, 1e-9) ** 2,
+                            (np.maximum(self.wave_sigma, 1e-9) / self.omega_0) ** 2,
+                            np.maximum(self.wave_sigma, 1e-9) ** 2])
+        self.P = np.diag(p)
+        self.initialised = True
+        self.rejected_in_a_row = {}
+
+    # --- the filter -------------------------------------------------------------------
+
+    def predict(self, tau):
+        """Advance the estimate by one step ``h`` with the commanded ``tau`` (body FRD)."""
+        x, h = self.x, self.h
+        psi = x[2]
+        c, s = math.cos(psi), math.sin(psi)
+        u, v, r = x[3], x[4], x[5]
+        bx, by = x[6], x[7]
+        quad = self.Dq * np.abs(x[NU])
+        # R(psi)^T b (the bias force in the body frame) and its derivative in psi.
+        bb = np.array([c * bx + s * by, -s * bx + c * by, x[8]])
+        dbb = np.array([-s * bx + c * by, -c * bx - s * by, 0.0])
+        F, Mh = self._F, self._Mh
+        F[0, 2] = h * (-s * u - c * v)
+        F[1, 2] = h * (c * u - s * v)
+        F[0, 3], F[0, 4], F[1, 3], F[1, 4] = h * c, -h * s, h * s, h * c
+        F[NU, 2] = Mh @ dbb
+        F[3:6, 6:8] = Mh[:, :2] @ np.array([[c, s], [-s, c]])
+        F[NU, NU] = self._F_nunu - Mh * (2.0 * quad)  # d(D_q |nu| nu)/d nu = 2 D_q |nu|
+        nu_dot = self.Minv @ (np.asarray(tau, float) + bb - quad * x[NU]) - self.MinvD @ x[NU]
+        new = np.empty(N_STATE)
+        new[0] = x[0] + h * (c * u - s * v)
+        new[1] = x[1] + h * (s * u + c * v)
+        new[2] = x[2] + h * r
+        new[NU] = x[NU] + h * nu_dot
+        new[BIAS] = self.bias_decay * x[BIAS]
+        new[9:] = self.Phi_w @ x[9:]
+        self.x = new
+        P = F @ self.P @ F.T
+        P += self.Q
+        self.P = 0.5 * (P + P.T)
+
+    def _update(self, kind, rows, z, var, angle=False):
+        """
+        One measurement update: ``z_k = sum of x[rows[k]] + noise(var[k])``, k < 2.
+
+        Returns the NIS and whether the measurement was accepted.
+        """
+        P, x = self.P, self.x
+        m = len(rows)
+        # P H^T, column k the sum of P's columns rows[k]; S = H P H^T + R.
+        PHt = np.empty((N_STATE, m))
+        for k, idx in enumerate(rows):
+            PHt[:, k] = P[:, idx[0]] if len(idx) == 1 else P[:, idx[0]] + P[:, idx[1]]
+        S = np.empty((m, m))
+        nu_z = np.empty(m)
+        for k, idx in enumerate(rows):
+            S[k] = PHt[idx].sum(axis=0)
+            S[k, k] += var[k]
+            nu_z[k] = z[k] - sum(x[i] for i in idx)
+        if angle:
+            nu_z[0] = wrap_angle(nu_z[0])
+        if m == 1:
+            Sinv = np.array([[1.0 / S[0, 0]]])
+        else:
+            det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+            Sinv = np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det
+        nis = float(nu_z @ Sinv @ nu_z)
+        if not math.isfinite(nis) or nis > self.gate:
+            self.counts['rejected'] += 1
+            self.rejected_in_a_row[kind] = self.rejected_in_a_row.get(kind, 0) + 1
+            return nis, False
+        self.rejected_in_a_row[kind] = 0
+        K = PHt @ Sinv
+        self.x = x + K @ nu_z
+        P = P - K @ PHt.T  # P - K S K^T
+        self.P = 0.5 * (P + P.T)
+        self.counts['updates'] += 1
+        return nis, True
+
+    def _xi2(self, i):
+        """Return the state rows of DOF i's measured pose: LF, plus the wave if modelled."""
+        return [i, 12 + i] if self.wave_on[i] else [i]
+
+    def update_position(self, xy, variance):
+        """Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2); return (nis, ok)."""
+        return self._update('position', [self._xi2(0), self._xi2(1)], xy, variance)
+
+    def update_heading(self, psi, variance):
+        """Take a compass heading (rad, NED) with its variance; return (nis, ok)."""
+        return self._update('heading', [self._xi2(2)], [psi], [variance], angle=True)
+
+    def update_yaw_rate(self, r, variance):
+        """Take a gyro yaw rate (rad/s, FRD) with its variance; return (nis, ok)."""
+        return self._update('yaw_rate', [[5]], [r], [variance])
+
+    def update_velocity(self, uv, variance):
+        """Take a body velocity ``[u, v]`` (m/s, FRD) with its variances; return (nis, ok)."""
+        return self._update('velocity', [[3], [4]], uv, variance)
+
+    @property
+    def diverged(self):
+        """Return True once ``divergence_count`` measurements of a kind in a row were rejected."""
+        return max(self.rejected_in_a_row.values(), default=0) >= self.divergence_count
+
+    def pose_covariance(self):
+        """Return the covariance of ``eta`` (NED), shape (3, 3)."""
+        return self.P[ETA, ETA].copy()
+
+    def velocity_covariance(self):
+        """Return the covariance of ``nu`` (FRD), shape (3, 3)."""
+        return self.P[NU, NU].copy()
+
+
+def wave_model_from_params(p):
+    """
+    Return ``(omega_0, sigma_w)`` of validated ``state_estimator`` params.
+
+    From the named sea state ``waves.sea_state`` (Froude-scaled) or ``waves.hs`` and
+    ``waves.tp``; ``tp`` 0 turns the wave model off (sigma 0).
+    """
+    hs, tp = p['waves.hs'], p['waves.tp']
+    if p['waves.sea_state']:
+        from marine_dp.core.environment import named_sea_state
+        sea = named_sea_state(p['waves.sea_state'], p['waves.froude_scale'])
+        hs, tp = sea['waves.hs'], sea['waves.tp']
+    if tp == 0.0:
+        return (1.0, 1.0, 1.0), (0.0, 0.0, 0.0)
+    omega, sigma = wave_tuning(hs, tp, p['waves.length'])
+    return (omega,) * 3, sigma
+
+
+def observer_from_params(p):
+    """Build the Observer of validated ``state_estimator`` params."""
+    omega_0, sigma = wave_model_from_params(p)
+    return Observer(p['model.mass_matrix'], p['model.damping_matrix'],
+                    p['model.quadratic_damping'], p['control_period'], omega_0,
+                    (p['waves.damping'],) * 3, sigma, p['bias.time_constant'], p['bias.noise'],
+                    p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'])
+
+
+#: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity.
+ORDER = ('gnss', 'imu', 'velocity')
+
+
+class Estimator:
+    """
+    One step of state estimation, as the ``state_estimator`` node and the offline loop run it.
+
+    ``step(stamp_ns, tau, pending)`` predicts the Observer from the last step's stamp to
+    ``stamp_ns`` (whole ``control_period`` steps) with the commanded ``tau`` (body FRD),
+    applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds of :data:`ORDER`:
+    GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate variance)``,
+    velocity ``(uv, variances)``) in that order, and returns ``(estimate, logs)``:
+    ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)`` or None before the
+    filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
+    ``(level, message)``.  ``status`` is the ``(level, message)`` after the step:
+    dead reckoning (no fix used for ``dead_reckoning.warn_after`` / ``error_after`` s)
+    is WARN / ERROR; a filter that rejected ``innovation.reset_after`` measurements in a
+    row, or went non-finite, restarts at the next fix with an ERROR.
+    """
+
+    def __init__(self, params):
+        self.params = params
+        self.observer = observer_from_params(params)
+        self.h_ns = int(round(params['control_period'] * 1e9))
+        self.last_ns = None         # the stamp of the last estimate
+        self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
+        self.first_fix = self.first_heading = None
+        self.rejected = {k: 0 for k in ORDER}
+        self.resets = 0
+        self.status = (WARN, 'waiting for a GNSS fix and a heading')
+
+    def step(self, stamp, tau, pending):
+        """Run one step; see the class docstring."""
+        obs, logs = self.observer, []
+        if obs.initialised and self.last_ns is not None:
+            n = max(1, min(100, round((stamp - self.last_ns) / self.h_ns)))
+            for _ in range(n):
+                obs.predict(tau)
+        self._apply(pending)
+        if obs.initialised and obs.diverged:
+            kind = max(obs.rejected_in_a_row, key=obs.rejected_in_a_row.get)
+            logs.append(self._restart(f'estimate diverged ({obs.divergence_count} {kind} '
+                                      'measurements in a row beyond innovation.gate)'))
+        if obs.initialised and not (np.all(np.isfinite(obs.x)) and np.all(np.isfinite(obs.P))):
+            logs.append(self._restart('non-finite estimate'))  # never published
+        if not obs.initialised:
+            self._start()
+        if not obs.initialised:
+            if self.status[0] == OK:
+                self.status = (WARN, 'waiting for a GNSS fix and a heading')
+            return None, logs
+        self.last_ns = stamp
+        if logs:
+            self.status = (ERROR, logs[-1][1])
+        else:
+            self._dead_reckoning(stamp)
+        return (obs.eta, obs.nu, obs.pose_covariance(), obs.velocity_covariance()), logs
+
+    def _restart(self, why):
+        self.resets += 1
+        self.observer.initialised = False
+        self.first_fix = self.first_heading = None
+        self.status = (ERROR, f'{why}: restarted at the next fix')
+        return self.status
+
+    def _apply(self, pending):
+        obs = self.observer
+        for stamp, (xy, var) in pending.get('gnss', ()):
+            if obs.initialised:
+                if obs.update_position(xy, var)[1]:
+                    self.last_fix_ns = stamp
+                else:
+                    self.rejected['gnss'] += 1
+            self.first_fix = (stamp, xy, var)
+        for _, (psi, var, rate, rate_var) in pending.get('imu', ()):
+            if obs.initialised:
+                if not obs.update_heading(psi, var)[1]:
+                    self.rejected['imu'] += 1
+                if rate is not None and not obs.update_yaw_rate(rate, rate_var)[1]:
+                    self.rejected['imu'] += 1
+            self.first_heading = (psi, var)
+        for _, (uv, var) in pending.get('velocity', ()):
+            if obs.initialised and not obs.update_velocity(uv, var)[1]:
+                self.rejected['velocity'] += 1
+
+    def _start(self):
+        if self.first_fix is None or self.first_heading is None:
+            return
+        stamp, xy, var = self.first_fix
+        psi, psi_var = self.first_heading
+        self.observer.start([xy[0], xy[1], psi], eta_variance=(var[0], var[1], psi_var))
+        self.last_fix_ns = stamp
+
+    def _dead_reckoning(self, stamp):
+        age = (stamp - self.last_fix_ns) * 1e-9
+        p = self.params
+        if age > p['dead_reckoning.error_after']:
+            self.status = (ERROR, f'dead reckoning: no GNSS fix for {age:.1f} s')
+        elif age > p['dead_reckoning.warn_after']:
+            self.status = (WARN, f'dead reckoning: no GNSS fix for {age:.1f} s')
+        else:
+            self.status = (OK, 'estimating')
+
+    def status_values(self):
+        """Return ``[(key, value)]`` for diagnostics."""
+        obs = self.observer
+        values = [(f'{k} rejected (innovation)', str(n)) for k, n in self.rejected.items()]
+        values.append(('resets', str(self.resets)))
+        if obs.initialised:
+            sd = np.sqrt(np.diag(obs.pose_covariance()))
+            values += [('position sigma (m)', f'{math.hypot(sd[0], sd[1]):.4g}'),
+                       ('heading sigma (rad)', f'{sd[2]:.4g}')]
+            if self.last_ns is not None and self.last_fix_ns is not None:
+                values.append(('since the last fix (s)',
+                               f'{(self.last_ns - self.last_fix_ns) * 1e-9:.3g}'))
+        return values

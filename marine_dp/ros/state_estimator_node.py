@@ -1,0 +1,146 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The ``state_estimator`` node: the sensors and the commanded wrench in, odometry out.
+
+Subscribes to ``sensors/gnss`` (geometry_msgs/PoseWithCovarianceStamped), ``sensors/imu``
+(sensor_msgs/Imu: heading, and yaw rate when its covariance is not -1),
+``sensors/velocity`` (geometry_msgs/TwistWithCovarianceStamped), ``wrench`` (the commanded
+tau) and, in lockstep, ``sensors/step`` (the simulator's step); publishes ``odom``
+(nav_msgs/Odometry with the estimate's covariance: the low-frequency pose and velocity,
+the wave motion filtered out), ``~/bias`` (WrenchStamped, world frame), ``~/wave_motion``
+(Vector3Stamped: the estimated first-order wave motion x, y, yaw) and ``/diagnostics``.
+Run vessel_sim with ``publish_odom: false`` and ``sensors.enabled: true`` so that this
+node's odom is the one dp_controller reads.  The protocol is
+:class:`~marine_dp.runtime.estimator.EstimatorRuntime`, the filter
+:class:`~marine_dp.core.observer.Observer`; both ROS-free.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import (PoseWithCovarianceStamped, TwistWithCovarianceStamped,
+                               Vector3Stamped, WrenchStamped)
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+
+from marine_dp.core import kinematics as kin
+from marine_dp.ros import io as ros_io
+from marine_dp.runtime.estimator import EstimatorRuntime
+
+
+class StateEstimatorNode(Node):
+    """Estimate the state; see the module docstring."""
+
+    NAME = 'state_estimator'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.params = ros_io.declare_schema(self, 'state_estimator')
+        p = self.params
+        self.runtime = EstimatorRuntime(p, ros_io.drop_warner(self))
+        self.frames = ros_io.Frames(p)
+        self.finished = ros_io.Finished()
+        ros_io.exit_on_simulation_done(self)
+        self._odom_out = Odometry()
+        qos = ros_io.STREAM_QOS
+        self.odom_pub = self.create_publisher(Odometry, ros_io.ODOM_TOPIC, qos)
+        self.bias_pub = self.create_publisher(WrenchStamped, '~/bias', qos)
+        self.wave_pub = self.create_publisher(Vector3Stamped, '~/wave_motion', qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        rt = self.runtime
+        for msg_type, topic, decode, take, kind in (
+                (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, ros_io.gnss_from_msg,
+                 rt.on_gnss, 'gnss'),
+                (Imu, ros_io.IMU_TOPIC, ros_io.imu_from_msg, rt.on_imu, 'imu'),
+                (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, ros_io.velocity_from_msg,
+                 rt.on_velocity, 'velocity')):
+            self.create_subscription(msg_type, topic, self._measurement(decode, take, kind),
+                                     qos)
+        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
+        if rt.lockstep:
+            self.create_subscription(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC, self.on_step,
+                                     qos)
+        else:
+            self.create_timer(p['control_period'], self.on_timer)
+            self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
+
+    def now_ns(self):
+        """Return the node clock in integer nanoseconds."""
+        return self.get_clock().now().nanoseconds
+
+    def _measurement(self, decode, take, kind):
+        def callback(msg):
+            counter = self.runtime.inputs[kind]
+            value = counter.decode(decode, msg, self.frames)
+            if value is None:
+                self.emit(self.runtime.dropped(kind))
+                return
+            self.emit(take(ros_io.stamp_to_ns(msg.header.stamp), *value, now=self.now_ns()))
+        return callback
+
+    def on_wrench(self, msg):
+        """Decode the commanded wrench and hand it to the runtime."""
+        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
+        if tau is not None:
+            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
+                                             self.now_ns()))
+
+    def on_step(self, msg):
+        """Lockstep: the simulator's step."""
+        counts = self.runtime.step_input.decode(ros_io.sensor_step_from_msg, msg)
+        if counts is not None:
+            self.emit(self.runtime.on_step(ros_io.stamp_to_ns(msg.header.stamp), counts))
+
+    def on_timer(self):
+        """Realtime: one step."""
+        self.emit(self.runtime.on_timer(self.now_ns()))
+
+    def on_diagnostics_timer(self):
+        """Realtime: publish diagnostics."""
+        self.publish_diagnostics(self.now_ns())
+
+    def emit(self, events):
+        """Publish the runtime's events."""
+        f = self.frames
+        for event in events:
+            kind = event[0]
+            if kind == 'odom':
+                _, stamp, eta, nu, pose_cov, vel_cov = event
+                self.odom_pub.publish(ros_io.odometry_msg(eta, nu, stamp, f, self._odom_out,
+                                                          (pose_cov, vel_cov)))
+                obs = self.runtime.observer
+                bias = kin.rate_to_wire(obs.bias, f.convention)  # a world-frame vector
+                self.bias_pub.publish(ros_io.wrench_msg(bias, stamp, f.world, 'ned'))
+                self.wave_pub.publish(ros_io.vector_msg(
+                    kin.rate_to_wire(obs.wave_motion, f.convention), stamp, f.world,
+                    Vector3Stamped))
+            elif kind == 'diagnostics':
+                self.publish_diagnostics(event[1])
+            else:
+                ros_io.log_event(self, event[1], event[2], throttle=5.0)
+
+    def publish_diagnostics(self, stamp):
+        """Publish the runtime's status on /diagnostics."""
+        level, message, values = self.runtime.diagnostics()
+        self.diag_pub.publish(ros_io.diagnostic_array(self, stamp, level, message, values))
+
+
+def main(args=None):
+    """Run the state_estimator node."""
+    return ros_io.run_node(StateEstimatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

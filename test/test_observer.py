@@ -1,0 +1,252 @@
+"""
+The state estimator: wave filtering, dead reckoning, the closed loop, bad measurements.
+
+The vessel is the supply vessel (vessels/supply_vessel.yaml) in the moderate sea (Hs 3 m,
+Tp 9 s) with a 1 Hz GNSS of 0.5 m noise, a 10 Hz compass and gyro, at 50 Hz, on the
+paper's law tuned for it (controllers/supply_vessel.yaml).
+"""
+
+import math
+import os
+
+from hypothesis import given, settings, strategies as st
+from marine_dp.core.observer import Observer
+from marine_dp.core.simulation import metrics, SampledLoop, Scenario
+from marine_dp.core import safety
+from marine_dp.runtime.estimator import EstimatorRuntime
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config')
+FILES = [os.path.join(CONFIG, 'paper.yaml'), os.path.join(CONFIG, 'vessels', 'supply_vessel.yaml'),
+         os.path.join(CONFIG, 'controllers', 'supply_vessel.yaml')]
+S = 1_000_000_000
+
+
+def sensors(observer=True, **extra):
+    return {'environment.sea_state': 'moderate', 'initial_eta': [2.0, -2.0, 0.05],
+            'step_period': 0.02, 'integration_step': 0.02, 'sensors.enabled': True,
+            'sensors.gnss.rate': 1.0, 'sensors.gnss.sigma': 0.5, 'sensors.compass.rate': 10.0,
+            'sensors.compass.sigma': 0.002, 'sensors.gyro.enabled': True,
+            'sensors.gyro.sigma': 0.0005, 'publish_odom': not observer, **extra}
+
+
+def scenario(observer=True, sim=None, estimator=None):
+    return Scenario.from_file(FILES, {
+        'vessel_sim': sensors(observer, **(sim or {})),
+        'trajectory': {'reference.type': 'setpoint'},
+        'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate',
+                            **(estimator or {})}})
+
+
+def recorded(loop, steps):
+    """Step ``loop``; return (t, true eta, estimated eta, GNSS fixes (t, x, y), statuses)."""
+    fixes, real = [], loop.sensors.sample
+
+    def sample(t, eta, nu, wave):
+        out = real(t, eta, nu, wave)
+        fixes.extend((m.t, *m.value) for m in out if m.kind == 'gnss')
+        return out
+    loop.sensors.sample = sample
+    t, true, est, status = [], [], [], []
+    for _ in range(steps):
+        tk, eta, _, _, _ = loop.step()
+        t.append(tk)
+        true.append(eta)
+        est.append(loop.estimate[0])
+        status.append(loop.estimator.status)
+    return np.array(t), np.array(true), np.array(est), np.array(fixes), status
+
+
+def test_the_prediction_is_the_plant_model():
+    # No sea, no measurements: the filter's prediction follows the plant (linear M, D).
+    sc = Scenario.from_file(FILES[:2], {'vessel_sim': {'initial_eta': [0.0, 0.0, 0.3]}})
+    from marine_dp.core.model import VesselSimulator
+    plant = VesselSimulator(sc.params, np.array([0.0, 0.0, 0.3]), np.zeros(3), None, 0.1)
+    p = sc.sections['state_estimator']
+    obs = Observer(p['model.mass_matrix'], p['model.damping_matrix'], [0.0] * 3, 0.1,
+                   [1.0] * 3, [0.1] * 3, [0.0] * 3, [1e9] * 3, [1.0] * 3, [1e-4] * 3)
+    obs.start([0.0, 0.0, 0.3])
+    for k in range(3000):  # 300 s of a varying wrench
+        tau = np.array([2e5 * math.sin(0.01 * k), 1e5, 2e6 * math.cos(0.02 * k)])
+        plant.t = 0.1 * k
+        plant.advance(tau, 0.1, None)
+        obs.predict(tau)
+    # Euler against RK4 over 300 s: within 0.5 % of the distance run.
+    assert np.linalg.norm(obs.eta[:2] - plant.eta[:2]) < 5e-3 * np.linalg.norm(plant.eta[:2])
+    assert abs(obs.eta[2] - plant.eta[2]) < 5e-3 * abs(plant.eta[2])
+
+
+@pytest.mark.slow
+def test_the_estimate_does_not_follow_the_wave_motion():
+    # 1200 s: at the wave peak frequency the estimated position's spectrum is at least
+    # 20 dB below the measured one's, in x and in y.
+    sc = scenario()
+    loop = SampledLoop(sc)
+    t, true, est, fixes, _ = recorded(loop, 60000)
+    fp = 1.0 / loop.plant.sea.waves.tp
+    for axis in (0, 1):
+        f, measured = welch(fixes[:, 1 + axis], fs=1.0, nperseg=256)
+        _, estimated = welch(est[::50, axis], fs=1.0, nperseg=256)
+        i = int(np.argmin(np.abs(f - fp)))
+        ratio_db = 10.0 * math.log10(estimated[i] / measured[i])
+        print(f'axis {axis}: estimate {ratio_db:.1f} dB against the GNSS at {f[i]:.4f} Hz')
+        assert ratio_db <= -20.0
+    # And it is the low-frequency pose: closer to the truth than the fixes are.
+    err = np.sqrt(np.mean((est[3000:, :2] - true[3000:, :2]) ** 2, axis=0))
+    assert np.all(err < 0.5)
+
+
+def test_dead_reckoning_through_a_30_s_dropout_warns_then_errs_then_recovers():
+    sc = scenario(sim={'sensors.gnss.dropouts': [300.0, 30.0]},
+                  estimator={'dead_reckoning.warn_after': 5.0,
+                             'dead_reckoning.error_after': 20.0})
+    loop = SampledLoop(sc)
+    t, true, est, _, status = recorded(loop, int(360.0 / 0.02))
+    err = np.linalg.norm(est[:, :2] - true[:, :2], axis=1)
+    at = {s: int(round(s / 0.02)) for s in (300.0, 330.0)}
+    before = err[at[300.0] - 3000:at[300.0]].mean()
+    print(f'position error: mean {before:.3f} m over the 60 s before the dropout, '
+          f'{err[at[330.0] - 1]:.3f} m at its end (30 s), '
+          f'max {err[at[300.0]:at[330.0]].max():.3f} m within it')
+    levels = [s[0] for s in status]
+    # The first fix of the dropout would have been at 300 s: WARN after 5 s without,
+    # ERROR after 20 s, OK again once fixes return.
+    assert levels[at[300.0] + 200] == safety.OK  # 304 s: 4 s since the 299 s fix
+    assert levels[at[300.0] + 400] == safety.WARN and 'dead reckoning' in status[
+        at[300.0] + 400][1]
+    assert levels[at[330.0] - 10] == safety.ERROR
+    assert levels[at[330.0] + 100] == safety.OK
+    assert np.all(np.isfinite(est))
+    assert err[at[300.0]:at[330.0]].max() < 3.0  # bounded: the model and tau carry it
+
+
+def closed_loop_metrics(observer, duration=600.0):
+    loop = SampledLoop(scenario(observer))
+    trace = loop.run(duration)
+    settled = trace.t >= 120.0  # after the 2 m start offset has settled
+    from types import SimpleNamespace
+    return metrics(SimpleNamespace(t=trace.t[settled], z1=trace.z1[settled],
+                                   tau=trace.tau[settled]))
+
+
+@pytest.mark.slow
+def test_the_paper_law_on_the_estimate_holds_the_vessel_like_on_the_truth():
+    truth, estimate = closed_loop_metrics(False), closed_loop_metrics(True)
+    for d in ('x', 'y', 'psi'):
+        print(f'{d}: truth max {abs(truth[d]["max_z1"]):.3f} RMS {truth[d]["rms_z1"]:.3f} '
+              f'L2 tau {truth[d]["l2_tau"]:.4g}; estimate max {abs(estimate[d]["max_z1"]):.3f} '
+              f'RMS {estimate[d]["rms_z1"]:.3f} L2 tau {estimate[d]["l2_tau"]:.4g}')
+    # Held: within 2 m and 0.05 rad over the last 480 s.  Fed the 0.5 m GNSS through the
+    # filter it holds less tightly than on the truth (the README gives both).
+    for d, hold in (('x', 2.0), ('y', 2.0), ('psi', 0.05)):
+        assert abs(truth[d]['max_z1']) < hold and abs(estimate[d]['max_z1']) < hold
+
+
+# --- the protocol, without DDS -----------------------------------------------------------
+
+def runtime(**changes):
+    sc = scenario()
+    return EstimatorRuntime({**sc.sections['state_estimator'], 'time_mode': 'lockstep',
+                             **changes})
+
+
+FIX = ((10.0, -5.0), (0.25, 0.25))
+
+
+def test_lockstep_answers_a_step_once_its_measurements_and_the_last_wrench_came():
+    rt = runtime()
+    assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0}) == []  # none came yet
+    assert rt.on_gnss(0, *FIX) == []
+    (odom,) = [e for e in rt.on_imu(0, 0.1, 4e-6, 0.0, 2.5e-7) if e[0] == 'odom']
+    np.testing.assert_allclose(odom[2], [10.0, -5.0, 0.1])
+    stamp = S // 50
+    assert rt.on_step(stamp, {'gnss': 1, 'imu': 1, 'velocity': 0}) == []  # no wrench yet
+    assert [e[0] for e in rt.on_wrench(0, np.zeros(3))] == ['odom']
+    assert rt.on_step(stamp, {'gnss': 1, 'imu': 1, 'velocity': 0})[0][1] == stamp  # resend
+
+
+def test_bad_stamps_are_dropped_and_counted_by_reason():
+    rt = runtime(time_mode='realtime')
+    rt.on_gnss(5 * S, *FIX, now=5 * S)
+    rt.on_gnss(4 * S, *FIX, now=5 * S)  # backwards
+    rt.on_gnss(7 * S, *FIX, now=5 * S)  # 2 s in the future
+    assert rt.inputs['gnss'].dropped == {'stamp_backwards': 1, 'future': 1}
+    level, message, values = (lambda d: d)(rt.diagnostics())
+    assert dict(values)['sensors/gnss dropped (future)'] == '1'
+
+
+def test_a_diverging_estimate_is_restarted_with_an_error():
+    rt = runtime(time_mode='realtime')
+    rt.on_gnss(0, *FIX, now=0)
+    rt.on_imu(0, 0.1, 4e-6, now=0)
+    rt.on_timer(0)
+    events = []
+    for k in range(1, 8):  # the vessel "jumps" 500 m: every fix beyond the gate
+        rt.on_gnss(k * S, (510.0, -5.0), (0.25, 0.25), now=k * S)
+        rt.on_imu(k * S, 0.1, 4e-6, now=k * S)  # the compass goes on
+        events += rt.on_timer(k * S)
+    logs = [e for e in events if e[0] == 'log' and e[1] == safety.ERROR]
+    assert logs and 'diverged' in logs[0][2]
+    assert rt.estimator.resets == 1
+    odom = [e for e in events if e[0] == 'odom']
+    assert abs(odom[-1][2][0] - 510.0) < 1.0  # restarted at the fixes
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e12, 1e12), st.floats(-1e12, 1e12),
+                          st.floats(1e-300, 1e12), st.floats(-1e3, 1e3),
+                          st.floats(1e-300, 1e6), st.floats(-1e12, 1e12)),
+                min_size=1, max_size=30))
+def test_the_estimate_is_never_non_finite(seq):
+    # Finite but extreme measurements, variances and wrenches, any order of magnitude.
+    rt = runtime(time_mode='realtime')
+    for k, (x, y, var, psi, psi_var, force) in enumerate(seq):
+        now = k * S // 10
+        rt.on_gnss(now, (x, y), (var, var), now=now)
+        rt.on_imu(now, psi, psi_var, now=now)
+        rt.on_wrench(now, np.array([force, force, force]), now=now)
+        for e in rt.on_timer(now):
+            if e[0] == 'odom':
+                for a in e[2:]:
+                    assert np.all(np.isfinite(a))
+
+
+def test_decoding_drops_nan_a_covariance_not_positive_definite_and_no_heading():
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from marine_dp.ros import io as ros_io
+    from sensor_msgs.msg import Imu
+    frames = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '',
+                            'body_frame_id': ''})
+
+    def gnss(x, cov):
+        m = PoseWithCovarianceStamped()
+        m.header.frame_id = 'odom'
+        m.pose.pose.position.x = x
+        m.pose.covariance = cov + [0.0] * (36 - len(cov))
+        return m
+    good = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.36]
+    assert ros_io.gnss_from_msg(gnss(1.0, good), frames) == ((0.0, 1.0), (0.36, 0.25))
+    for msg, reason in ((gnss(float('nan'), good), 'non_finite'),
+                        (gnss(1.0, [0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.1]), 'covariance'),
+                        (gnss(1.0, [0.25, 0.5, 0.0, 0.0, 0.0, 0.0, 0.5, 0.25]), 'covariance')):
+        with pytest.raises(ros_io.InputError) as info:
+            ros_io.gnss_from_msg(msg, frames)
+        assert info.value.reason == reason
+    imu = Imu()
+    imu.header.frame_id = 'base_link'
+    imu.orientation.w = 1.0
+    imu.orientation_covariance = [-1.0] + [0.0] * 8  # "no orientation"
+    with pytest.raises(ros_io.InputError) as info:
+        ros_io.imu_from_msg(imu, frames)
+    assert info.value.reason == 'covariance'
+
+
+@pytest.mark.parametrize('name', ['paper.yaml', 'vessels/supply_vessel.yaml'])
+def test_the_estimator_model_in_a_file_is_its_vessel(name):
+    # Written twice (no YAML anchors in ROS 2 params files): the two must stay equal.
+    from marine_dp.core.params import load_params_file
+    sections = load_params_file(os.path.join(CONFIG, name))
+    for key in ('mass_matrix', 'damping_matrix'):
+        assert sections['state_estimator'][f'model.{key}'] == sections['vessel_sim'][key]
