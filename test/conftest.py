@@ -105,3 +105,29 @@ def thruster_overrides(paper_config, failure='', f_max=None, azimuth=False):
         'trajectory': {'reference.type': 'setpoint'},
         'thrust_allocator': {**supply['thrust_allocator'], **layout,
                              'allocation.period': 0.02}}
+
+
+def observer_sections(paper_config):
+    """Return the supply vessel in the moderate sea on sensors, the estimator between."""
+    config = os.path.dirname(paper_config)
+    files = [paper_config, os.path.join(config, 'vessels', 'supply_vessel.yaml'),
+             os.path.join(config, 'controllers', 'supply_vessel.yaml')]
+    sections = {
+        'vessel_sim': {'environment.sea_state': 'moderate', 'initial_eta': [2.0, -2.0, 0.05],
+                       'step_period': 0.02, 'integration_step': 0.02, 'sensors.enabled': True,
+                       'sensors.gnss.sigma': 0.5, 'sensors.compass.sigma': 0.002,
+                       'sensors.gyro.enabled': True, 'sensors.gyro.sigma': 0.0005,
+                       'publish_odom': False},
+        'trajectory': {'reference.type': 'setpoint'},
+        'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate'}}
+    return files, sections
+
+
+def merged_params_files(paths):
+    """Return ``{node: {name: value}}`` of params files, later first (as --params-file)."""
+    from marine_dp.core.params import load_params_file
+    merged = {}
+    for path in paths:
+        for node, values in load_params_file(path).items():
+            merged.setdefault(node, {}).update(values)
+    return merged

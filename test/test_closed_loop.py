@@ -8,7 +8,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 
-from conftest import thruster_overrides
+from conftest import merged_params_files, observer_sections, thruster_overrides
 
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
@@ -213,36 +213,15 @@ def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thru
     assert all(f == 0.0 for t, f in port if t > 5_000_000_000)
 
 
-def observer_sections(paper_config):
-    """Return the supply vessel in the moderate sea on sensors, the estimator between."""
-    import os
-    config = os.path.dirname(paper_config)
-    files = [paper_config, os.path.join(config, 'vessels', 'supply_vessel.yaml'),
-             os.path.join(config, 'controllers', 'supply_vessel.yaml')]
-    sections = {
-        'vessel_sim': {'environment.sea_state': 'moderate', 'initial_eta': [2.0, -2.0, 0.05],
-                       'step_period': 0.02, 'integration_step': 0.02, 'sensors.enabled': True,
-                       'sensors.gnss.sigma': 0.5, 'sensors.compass.sigma': 0.002,
-                       'sensors.gyro.enabled': True, 'sensors.gyro.sigma': 0.0005,
-                       'publish_odom': False},
-        'trajectory': {'reference.type': 'setpoint'},
-        'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate'}}
-    return files, sections
-
-
 TIMEOUT = 120
 
 
 def observer_loop(ctx, paper_config, duration):
     """Run vessel_sim, state_estimator, dp_controller and trajectory in lockstep."""
-    from marine_dp.core.params import load_params_file
     from marine_dp.ros.bringup import parameter_overrides
     from marine_dp.ros.state_estimator_node import StateEstimatorNode
     files, sections = observer_sections(paper_config)
-    merged = {}  # the files' values, later files first, as several --params-file give them
-    for path in files:
-        for node, values in load_params_file(path).items():
-            merged.setdefault(node, {}).update(values)
+    merged = merged_params_files(files)
     est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
         **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
     overrides = {node: {**merged[node], **sections.get(node, {})}

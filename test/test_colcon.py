@@ -162,6 +162,45 @@ def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
         assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]
 
 
+def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(workspace):
+    # README, State estimation: four processes, realtime on the simulator's clock, the
+    # supply vessel's files; vessel_sim ends after 3 s and says so, the others follow.
+    import signal
+    share = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config'
+    lib = workspace / 'install' / 'marine_dp' / 'lib' / 'marine_dp'
+    paper, supply = share / 'paper.yaml', share / 'vessels' / 'supply_vessel.yaml'
+    gains = share / 'controllers' / 'supply_vessel.yaml'
+
+    def files(*paths):
+        return [a for p in paths for a in ('--params-file', str(p))]
+    sim_time = ['-p', 'use_sim_time:=true']
+    commands = {
+        'state_estimator': [*files(paper, supply), '-p', 'control_period:=0.02',
+                            '-p', 'waves.sea_state:=moderate', *sim_time],
+        'dp_controller': [*files(paper, gains), *sim_time],
+        'trajectory': [*files(paper), '-p', 'reference.type:=setpoint', *sim_time],
+        'vessel_sim': [*files(paper, supply), '-p', 'publish_odom:=false',
+                       '-p', 'sensors.enabled:=true', '-p', 'sensors.gnss.sigma:=0.5',
+                       '-p', 'environment.sea_state:=moderate', '-p', 'duration:=3.0']}
+    procs = {exe: subprocess.Popen([str(lib / exe), '--ros-args', *args],
+                                   env=installed_env(workspace), stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+             for exe, args in commands.items()}
+    outs = {}
+    for exe, proc in procs.items():
+        try:
+            outs[exe] = proc.communicate(timeout=90)[0]
+        except subprocess.TimeoutExpired:
+            for p in procs.values():
+                p.send_signal(signal.SIGINT)
+            raise AssertionError(f'{exe} did not end by itself')
+        assert proc.returncode == 0, (exe, outs[exe])
+        assert 'Traceback' not in outs[exe] and '[ERROR]' not in outs[exe], outs[exe]
+    assert 'simulated 3.0 s: done' in outs['vessel_sim'], outs['vessel_sim']
+    for exe in ('state_estimator', 'dp_controller', 'trajectory'):
+        assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]
+
+
 def test_installed_demo_runs_the_lockstep_loop_to_its_end(workspace, tmp_path):
     config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
     rc, out = run_installed(

@@ -695,3 +695,32 @@ def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
         png = tmp_path / 'report' / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
     assert 'main_port | -40 .. 40 |' in (tmp_path / 'report' / 'metrics.md').read_text()
+
+
+def test_report_of_a_run_through_the_state_estimator_scores_the_true_pose(
+        paper_config, tmp_path, ros_contexts):
+    # odom is then the estimate: the report's z1 is the true pose's (as the offline loop's
+    # trace), and fig11 draws the estimate against the truth.
+    from conftest import merged_params_files, observer_sections
+    from marine_dp.core.simulation import SampledLoop, Scenario
+    from marine_dp.ros.state_estimator_node import StateEstimatorNode
+    files, sections = observer_sections(paper_config)
+    merged = merged_params_files(files)
+    ctx = ros_contexts()
+    est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
+        **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
+    overrides = {node: {**merged[node], **sections.get(node, {})}
+                 for node in ('vessel_sim', 'dp_controller', 'trajectory')}
+    try:
+        bag, _ = recorded_lockstep(ctx, paper_config, tmp_path / 'est', 10.0, overrides,
+                                   extra=[est])
+    finally:
+        est.destroy_node()
+    runs, _ = write_report([bag], str(tmp_path / 'report'))
+    run = runs[0]
+    assert run.estimated is not None
+    trace = SampledLoop(Scenario.from_file(files, sections)).run(10.0)
+    np.testing.assert_allclose(run.z1, trace.z1, rtol=0, atol=1e-9)
+    assert np.abs(run.estimated - run.eta).max() > 0.01  # the estimate is not the truth
+    png = tmp_path / 'report' / 'fig11_estimate.png'
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

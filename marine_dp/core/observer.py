@@ -360,8 +360,8 @@ class Estimator:
     """
     One step of state estimation, as the ``state_estimator`` node and the offline loop run it.
 
-    ``step(stamp_ns, tau, pending)`` predicts the Observer from the last step's stamp to
-    ``stamp_ns`` (whole ``control_period`` steps) with the commanded ``tau`` (body FRD),
+    ``step(stamp_ns, tau, pending)`` predicts the Observer to ``stamp_ns`` in whole
+    ``control_period`` steps (one per step in lockstep) with the commanded ``tau`` (body FRD),
     applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds of :data:`ORDER`:
     GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate variance)``,
     velocity ``(uv, variances)``) in that order, and returns ``(estimate, logs)``:
@@ -378,6 +378,7 @@ class Estimator:
         self.observer = observer_from_params(params)
         self.h_ns = int(round(params['control_period'] * 1e9))
         self.last_ns = None         # the stamp of the last estimate
+        self.predicted_ns = None    # the time the filter's prediction has reached
         self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
         self.first_fix = self.first_heading = None
         self.rejected = {k: 0 for k in ORDER}
@@ -387,10 +388,13 @@ class Estimator:
     def step(self, stamp, tau, pending):
         """Run one step; see the class docstring."""
         obs, logs = self.observer, []
-        if obs.initialised and self.last_ns is not None:
-            n = max(1, min(100, round((stamp - self.last_ns) / self.h_ns)))
-            for _ in range(n):
+        if obs.initialised:
+            # Whole steps of h up to the stamp: the filter's time keeps to the clock's
+            # (realtime jitter does not accumulate); after a long gap it catches up 100.
+            n = round((stamp - self.predicted_ns) / self.h_ns)
+            for _ in range(max(0, min(100, n))):
                 obs.predict(tau)
+            self.predicted_ns = stamp if n > 100 else self.predicted_ns + max(0, n) * self.h_ns
         self._apply(pending)
         if obs.initialised and obs.diverged:
             kind = max(obs.rejected_in_a_row, key=obs.rejected_in_a_row.get)
@@ -400,6 +404,7 @@ class Estimator:
             logs.append(self._restart('non-finite estimate'))  # never published
         if not obs.initialised:
             self._start()
+            self.predicted_ns = stamp
         if not obs.initialised:
             if self.status[0] == OK:
                 self.status = (WARN, 'waiting for a GNSS fix and a heading')

@@ -27,8 +27,9 @@ achieved and applied wrench against the commanded one, and per thruster the peak
 and the share of commands at a limit.
 
 z1 is recomputed from the recorded odometry and reference at every control step
-(full rate); z2, theta_hat and d_hat are the controller's own, published every
-``tuning_decimation`` steps.
+(full rate), from the true pose (``ground_truth/odom``) when odom was a state estimator's
+estimate (which ``fig11_estimate.png`` then draws against the truth); z2, theta_hat and
+d_hat are the controller's own, published every ``tuning_decimation`` steps.
 """
 
 import argparse
@@ -163,6 +164,15 @@ class Run:
         self.t = (odom[:, 0] - self.t0) * 1e-9
         self.eta = np.array([kin.pose_from_wire(r, conv) for r in odom[:, 1:4]])
         self.nu = np.array([kin.body_from_wire(r, conv) for r in odom[:, 4:7]])
+        # With a state estimator, odom is its estimate: the errors are the true pose's.
+        self.estimated = None
+        if rows['truth']:
+            truth = _unique(np.array(rows['truth']))
+            at = _match(odom[:, 0], truth[:, 0])
+            if np.all(at >= 0):
+                true_eta = np.array([kin.pose_from_wire(r, conv) for r in truth[at, 1:4]])
+                if not np.array_equal(true_eta, self.eta):
+                    self.estimated, self.eta = self.eta, true_eta
         wrench = _unique(np.array(rows['wrench']))
         idx = _match(wrench[:, 0], odom[:, 0])
         keep = idx >= 0
@@ -344,6 +354,9 @@ def figures(run, directory):
         extra = (run.truth_t, run.truth, 'true position') if run.truth.size else None
         three('GNSS: measured against true position', run.gnss_t, run.gnss, UNITS,
               'fig8_measured_position.png', extra)
+    if run.estimated is not None:
+        three('estimate: the state estimator\'s pose against the true one', run.t,
+              run.estimated, UNITS, 'fig11_estimate.png', (run.t, run.eta, 'true pose'))
     if run.thr_cmd.size:
         out.append(thruster_figure(run, directory, plt))
     if run.achieved.size:

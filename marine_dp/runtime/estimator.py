@@ -25,7 +25,8 @@ in arrival order), and answers with the estimate:
   come on each (dropped ones count: they came), and the wrench of the step before, so a
   repeat gives the same estimate whatever the order of delivery.  A repeated step (the
   simulator's resend) gets the same odometry again.
-* realtime: a step on the node's timer, stamped with the node clock.
+* realtime: a step on the node's timer, stamped with the node clock (and, until the
+  first estimate, on each measurement, so that the first fix and heading answer at once).
 
 It starts at the first GNSS fix and heading.  A measurement with a non-finite value, a
 covariance that is not positive definite, a stamp going backwards or (realtime) more than
@@ -99,13 +100,13 @@ class EstimatorRuntime:
         """Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2)."""
         self.came['gnss'] += 1
         self._take('gnss', stamp, now, (tuple(xy), tuple(variance)))
-        return self._lockstep_ready()
+        return self._ready(now)
 
     def on_imu(self, stamp, heading, variance, rate=None, rate_variance=None, now=None):
         """Take a heading (rad, NED) and, if given, a yaw rate (rad/s, FRD)."""
         self.came['imu'] += 1
         self._take('imu', stamp, now, (heading, variance, rate, rate_variance))
-        return self._lockstep_ready()
+        return self._ready(now)
 
     def on_velocity(self, stamp, uv, variance, now=None):
         """Take a body velocity ``[u, v]`` (m/s, FRD) with its variances."""
@@ -135,6 +136,20 @@ class EstimatorRuntime:
         return self._step(now)
 
     # --- steps ---------------------------------------------------------------------------
+
+    def _ready(self, now):
+        """
+        Return the events a measurement makes possible.
+
+        Lockstep: the step it completes.  Realtime: before the first estimate, a step at
+        once (the first fix and heading start the filter without waiting for the timer:
+        on the simulator's clock the timer would wait for a clock that waits for this).
+        """
+        if self.lockstep:
+            return self._lockstep_ready()
+        if self.estimator.last_ns is None and now is not None:
+            return self._step(now)
+        return []
 
     def _lockstep_ready(self):
         if not self.lockstep or self.tick is None:
