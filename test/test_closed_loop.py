@@ -13,22 +13,32 @@ from conftest import merged_params_files, observer_sections, thruster_overrides
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
 
-def lockstep_run(ctx, paper_config, duration, executor='events', overrides=None):
-    """Run the loop in context ``ctx``; return the wrench sequence (stamp_ns, tau FRD)."""
+def lockstep_run(ctx, paper_config, duration, executor='events', overrides=None, extra=(),
+                 listen=None, timeout_s=300):
+    """
+    Run the loop in context ``ctx``; return the wrench sequence (stamp_ns, tau FRD).
+
+    ``extra``: more nodes in the loop (destroyed here); ``listen(node)`` adds subscriptions
+    to the listening node.
+    """
     got = []
     listener = rclpy.create_node('listener', context=ctx)
     listener.create_subscription(
         WrenchStamped, 'wrench',
         lambda m: got.append((ros_io.stamp_to_ns(m.header.stamp),
                               ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
+    if listen is not None:
+        listen(listener)
     try:
         nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
-                                   executor, [listener], timeout_s=300)
+                                   executor, [listener, *extra], timeout_s=timeout_s)
         assert finished
         for n in nodes:
             n.destroy_node()
     finally:
         listener.destroy_node()
+        for n in extra:
+            n.destroy_node()
     return got
 
 
@@ -107,7 +117,7 @@ def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded
         'dp_controller': {'control_period': 0.01, 'adaptation.e_modification': 0.0}})
     try:
         nodes, finished = run_loop(ctx, paper_config, overrides, 'events', [listener],
-                                   timeout_s=TIMEOUT)
+                                   timeout_s=120)
         assert finished
         ctl = nodes[2]
         final = np.abs(ctl.controller.last.z1).max()
@@ -159,25 +169,13 @@ def thruster_loop(ctx, paper_config, duration, failure='', f_max=None, azimuth=F
     _, sections = thruster_overrides(paper_config, failure, f_max, azimuth)
     alloc = ThrustAllocatorNode(context=ctx, parameter_overrides=parameter_overrides(
         {**sections.pop('thrust_allocator'), 'time_mode': 'lockstep'}))
-    got = {'cmd': [], 'state': [], 'wrench': []}
-    listener = rclpy.create_node('listener', context=ctx)
-    listener.create_subscription(JointState, 'thrusters/command', got['cmd'].append,
-                                 ros_io.STREAM_QOS)
-    listener.create_subscription(JointState, 'thrusters/state', got['state'].append,
-                                 ros_io.STREAM_QOS)
-    listener.create_subscription(
-        WrenchStamped, 'wrench',
-        lambda m: got['wrench'].append((ros_io.stamp_to_ns(m.header.stamp),
-                                        ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
-    try:
-        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, sections),
-                                   'events', [listener, alloc], timeout_s=TIMEOUT)
-        assert finished
-        for n in nodes:
-            n.destroy_node()
-    finally:
-        listener.destroy_node()
-        alloc.destroy_node()
+    got = {'cmd': [], 'state': []}
+
+    def listen(node):
+        for topic, key in (('thrusters/command', 'cmd'), ('thrusters/state', 'state')):
+            node.create_subscription(JointState, topic, got[key].append, ros_io.STREAM_QOS)
+    got['wrench'] = lockstep_run(ctx, paper_config, duration, overrides=sections,
+                                 extra=[alloc], listen=listen, timeout_s=120)
     return got
 
 
@@ -213,9 +211,6 @@ def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thru
     assert all(f == 0.0 for t, f in port if t > 5_000_000_000)
 
 
-TIMEOUT = 120
-
-
 def observer_loop(ctx, paper_config, duration):
     """Run vessel_sim, state_estimator, dp_controller and trajectory in lockstep."""
     from marine_dp.ros.bringup import parameter_overrides
@@ -226,22 +221,8 @@ def observer_loop(ctx, paper_config, duration):
         **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
     overrides = {node: {**merged[node], **sections.get(node, {})}
                  for node in ('vessel_sim', 'dp_controller', 'trajectory')}
-    got = []
-    listener = rclpy.create_node('listener', context=ctx)
-    listener.create_subscription(
-        WrenchStamped, 'wrench',
-        lambda m: got.append((ros_io.stamp_to_ns(m.header.stamp),
-                              ros_io.tau_from_wrench(m, ENU))), ros_io.STREAM_QOS)
-    try:
-        nodes, finished = run_loop(ctx, paper_config, lockstep_overrides(duration, overrides),
-                                   'events', [listener, est], timeout_s=TIMEOUT)
-        assert finished
-        for n in nodes:
-            n.destroy_node()
-    finally:
-        listener.destroy_node()
-        est.destroy_node()
-    return got
+    return lockstep_run(ctx, paper_config, duration, overrides=overrides, extra=[est],
+                        timeout_s=120)
 
 
 def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offline(

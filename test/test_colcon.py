@@ -136,17 +136,18 @@ def test_installed_node_with_no_parameters_runs_the_installed_paper_file(workspa
     assert f'no parameters given: using {config}' in first, out
 
 
-def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
-    # Three processes as a user starts them from a shell: each exits 0 by itself.
+def run_processes(ws, commands):
+    """
+    Start each installed executable of ``{exe: args}`` as its own process, as from a shell.
+
+    Return ``{exe: output}`` once every one has ended by itself with code 0 (else fail,
+    after a SIGINT to all of them).
+    """
     import signal
-    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
-    lib = workspace / 'install' / 'marine_dp' / 'lib' / 'marine_dp'
-    common = ['--ros-args', '--params-file', str(config), '-p', 'time_mode:=lockstep']
-    procs = {exe: subprocess.Popen([str(lib / exe), *common, *extra],
-                                   env=installed_env(workspace), stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True)
-             for exe, extra in (('trajectory', []), ('dp_controller', []),
-                                ('vessel_sim', ['-p', 'duration:=0.5']))}
+    lib = ws / 'install' / 'marine_dp' / 'lib' / 'marine_dp'
+    procs = {exe: subprocess.Popen([str(lib / exe), *args], env=installed_env(ws),
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for exe, args in commands.items()}
     outs = {}
     for exe, proc in procs.items():
         try:
@@ -157,6 +158,15 @@ def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
             raise AssertionError(f'{exe} did not end by itself')
         assert proc.returncode == 0, (exe, outs[exe])
         assert 'Traceback' not in outs[exe], outs[exe]
+    return outs
+
+
+def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
+    # Three processes as a user starts them from a shell: each exits 0 by itself.
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    common = ['--ros-args', '--params-file', str(config), '-p', 'time_mode:=lockstep']
+    outs = run_processes(workspace, {exe: [*common, *extra] for exe, extra in (
+        ('trajectory', []), ('dp_controller', []), ('vessel_sim', ['-p', 'duration:=0.5']))})
     assert 'simulated 0.5 s: done' in outs['vessel_sim']
     for exe in ('trajectory', 'dp_controller'):
         assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]
@@ -165,9 +175,7 @@ def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
 def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(workspace):
     # README, State estimation: four processes, realtime on the simulator's clock, the
     # supply vessel's files; vessel_sim ends after 3 s and says so, the others follow.
-    import signal
     share = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config'
-    lib = workspace / 'install' / 'marine_dp' / 'lib' / 'marine_dp'
     paper, supply = share / 'paper.yaml', share / 'vessels' / 'supply_vessel.yaml'
     gains = share / 'controllers' / 'supply_vessel.yaml'
 
@@ -182,20 +190,10 @@ def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(worksp
         'vessel_sim': [*files(paper, supply), '-p', 'publish_odom:=false',
                        '-p', 'sensors.enabled:=true', '-p', 'sensors.gnss.sigma:=0.5',
                        '-p', 'environment.sea_state:=moderate', '-p', 'duration:=3.0']}
-    procs = {exe: subprocess.Popen([str(lib / exe), '--ros-args', *args],
-                                   env=installed_env(workspace), stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True)
-             for exe, args in commands.items()}
-    outs = {}
-    for exe, proc in procs.items():
-        try:
-            outs[exe] = proc.communicate(timeout=90)[0]
-        except subprocess.TimeoutExpired:
-            for p in procs.values():
-                p.send_signal(signal.SIGINT)
-            raise AssertionError(f'{exe} did not end by itself')
-        assert proc.returncode == 0, (exe, outs[exe])
-        assert 'Traceback' not in outs[exe] and '[ERROR]' not in outs[exe], outs[exe]
+    outs = run_processes(workspace, {exe: ['--ros-args', *args]
+                                     for exe, args in commands.items()})
+    for exe, out in outs.items():
+        assert '[ERROR]' not in out, (exe, out)
     assert 'simulated 3.0 s: done' in outs['vessel_sim'], outs['vessel_sim']
     for exe in ('state_estimator', 'dp_controller', 'trajectory'):
         assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]

@@ -336,9 +336,13 @@ def velocity_msg(m, stamp_ns, frames):
     return msg
 
 
-def _positive_definite(block, what):
-    """Raise InputError('covariance') unless the symmetric ``block`` is positive definite."""
-    a = np.asarray(block, float)
+def _planar_block(cov, what):
+    """
+    Return the x-y block of a row-major 6x6 covariance, checked positive definite.
+
+    Raises InputError('covariance') unless it is symmetric and positive definite.
+    """
+    a = np.array([[cov[0], cov[1]], [cov[6], cov[7]]], float)
     _finite(a.ravel(), what)
     if not np.allclose(a, a.T, rtol=1e-9, atol=0.0):
         raise InputError('covariance', f'{what} is not symmetric')
@@ -363,8 +367,7 @@ def gnss_from_msg(msg, frames):
     frames.check('GNSS header.frame_id', msg.header.frame_id, frames.world)
     p = msg.pose.pose.position
     _finite((p.x, p.y), 'GNSS position')
-    c = msg.pose.covariance
-    block = _positive_definite([[c[0], c[1]], [c[6], c[7]]], 'GNSS x-y covariance')
+    block = _planar_block(msg.pose.covariance, 'GNSS x-y covariance')
     ne = kin.pose_from_wire((p.x, p.y, 0.0), frames.convention)
     # ENU's x is east, NED's x is north: the variances swap with the axes.
     var = np.diag(block)[::-1] if frames.convention == 'enu' else np.diag(block)
@@ -401,8 +404,7 @@ def velocity_from_msg(msg, frames):
     frames.check('velocity header.frame_id', msg.header.frame_id, frames.body)
     t = msg.twist.twist.linear
     _finite((t.x, t.y), 'velocity')
-    c = msg.twist.covariance
-    block = _positive_definite([[c[0], c[1]], [c[6], c[7]]], 'velocity covariance')
+    block = _planar_block(msg.twist.covariance, 'velocity covariance')
     uv = kin.body_from_wire((t.x, t.y, 0.0), frames.convention)
     return (float(uv[0]), float(uv[1])), (float(block[0, 0]), float(block[1, 1]))
 
