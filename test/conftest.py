@@ -17,6 +17,22 @@ import pytest  # noqa: E402
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')
 
 
+def _nominal():
+    """Return the paper's vessel as theta: the baselines' nominal model here (exact)."""
+    from marine_dp.core.baselines import theta_of_model
+    p = Scenario.from_file(CONFIG).sim_params
+    return theta_of_model(p['mass_matrix'], p['damping_matrix'])
+
+
+NOMINAL = _nominal()
+CONTROLLERS = {
+    'paper': {},
+    'backstepping': {'controller.type': 'backstepping', 'harmonics': 0, 'theta0': NOMINAL},
+    'pid': {'controller.type': 'pid', 'pid.kp': [44.5, 30.0, 37.0], 'pid.ki': [5.0, 5.0, 5.0],
+            'pid.kd': [6.0, 4.0, 4.5], 'theta0': NOMINAL},
+}
+
+
 @pytest.fixture
 def paper_config():
     """Path of the source tree's config/paper.yaml."""

@@ -8,7 +8,8 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 
-from conftest import merged_params_files, observer_sections, thruster_overrides
+from conftest import (CONTROLLERS, merged_params_files, observer_sections,
+                      thruster_overrides)
 
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
@@ -242,3 +243,18 @@ def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offlin
     scale = np.abs(trace.tau).max(axis=0)
     assert np.all(np.abs(wrenches - trace.tau) <= 1e-9 * scale)
     print('largest difference / scale:', (np.abs(wrenches - trace.tau) / scale).max())
+
+
+def test_lockstep_with_each_baseline_controller_is_deterministic_and_equals_offline(
+        paper_config, ros_contexts):
+    for kind in ('backstepping', 'pid'):
+        overrides = {'dp_controller': CONTROLLERS[kind]}
+        first = lockstep_run(ros_contexts(), paper_config, 1.0, overrides=overrides)
+        second = lockstep_run(ros_contexts(), paper_config, 1.0, executor='single',
+                              overrides=overrides)
+        assert len(first) == 1000
+        assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(first, second))
+        sc = Scenario.from_file(paper_config, {'dp_controller': CONTROLLERS[kind]})
+        trace = SampledLoop(sc).run(1.0)
+        np.testing.assert_allclose(np.array([t for _, t in first]), trace.tau, rtol=0,
+                                   atol=1e-9)

@@ -432,6 +432,12 @@ class AdaptiveController:
         self.last = law
         return tau
 
+    def retune(self, other):
+        """Take the gains and robustness terms of ``other`` (built from new parameters)."""
+        self.gains = other.gains
+        self.normalisation, self.leakage = other.normalisation, other.leakage
+        self.e_modification = other.e_modification
+
     def disturbance_estimate(self, phi=None):
         """Return d_hat = W^T phi (N, N, N m) at the last sample's z2 (or at ``phi``)."""
         if phi is None:
@@ -441,11 +447,33 @@ class AdaptiveController:
         return self.W.T @ phi
 
 
+#: The controllers ``dp_controller`` can run (``controller.type``).
+CONTROLLER_TYPES = ('paper', 'backstepping', 'pid')
+
+
 def make_controller(params):
-    """Build an AdaptiveController from validated ``dp_controller`` parameters."""
+    """
+    Build the controller ``controller.type`` names from validated ``dp_controller`` params.
+
+    'paper': the paper's adaptive law (AdaptiveController); 'backstepping': the same law
+    without adaptation (:class:`~marine_dp.core.baselines.FixedBackstepping`); 'pid': the
+    nonlinear PID (:class:`~marine_dp.core.baselines.NonlinearPID`).
+    """
+    kind = params['controller.type']
+    if kind == 'pid':
+        from marine_dp.core.baselines import NonlinearPID, PIDGains
+        return NonlinearPID(PIDGains(params['pid.kp'], params['pid.ki'], params['pid.kd'],
+                                     params['pid.integral_limit']), params['theta0'])
+    if kind not in CONTROLLER_TYPES:
+        raise ConfigError('controller.type', f'{kind!r} is not one of {CONTROLLER_TYPES}')
     gains = Gains(params['k1'], params['k2'], params['gamma'], params['psi'],
                   params['psi_l'], params['harmonics'])
-    return AdaptiveController(gains, params['theta0'], params['discretisation.integration'],
-                              params['discretisation.tau_uses'],
-                              params['adaptation.normalisation'], params['adaptation.leakage'],
-                              params['adaptation.e_modification'])
+    options = dict(integration=params['discretisation.integration'],
+                   tau_uses=params['discretisation.tau_uses'],
+                   normalisation=params['adaptation.normalisation'],
+                   leakage=params['adaptation.leakage'],
+                   e_modification=params['adaptation.e_modification'])
+    if kind == 'backstepping':
+        from marine_dp.core.baselines import FixedBackstepping
+        return FixedBackstepping(gains, params['theta0'], **options)
+    return AdaptiveController(gains, params['theta0'], **options)

@@ -25,6 +25,10 @@ class ConfigError(ValueError):
         self.name = name
         self.problem = problem
 
+    def __reduce__(self):
+        """Pickle by ``(name, problem)``: the error crosses a process pool intact."""
+        return type(self), (self.name, self.problem)
+
 
 class NonFiniteInput(ValueError):
     """The pose, velocity or reference given to the law holds NaN or Inf."""

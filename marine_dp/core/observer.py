@@ -43,7 +43,7 @@ matrices by Van Loan's method, once), the LF part by explicit Euler with its Jac
 update with its own variance (the covariance as ``P - K S K^T``, kept symmetric); one
 whose normalised innovation squared (NIS) exceeds ``innovation_gate`` is rejected, and
 ``divergence_count`` rejections in a row mark the filter diverged (the caller restarts
-it at the next fix: :class:`Estimator`).
+it at the latest measurements: :class:`Estimator`).
 
 Why an EKF and not the nonlinear passive observer of Fossen and Strand (1999): the
 sensors come at their own rates (GNSS at 1 Hz, compass at 10 Hz, a control step at
@@ -369,8 +369,10 @@ class Estimator:
     filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
     ``(level, message)``.  ``status`` is the ``(level, message)`` after the step:
     dead reckoning (no fix used for ``dead_reckoning.warn_after`` / ``error_after`` s)
-    is WARN / ERROR; a filter that rejected ``innovation.reset_after`` measurements in a
-    row, or went non-finite, restarts at the next fix with an ERROR.
+    is WARN / ERROR; a filter that rejected ``innovation.reset_after`` measurements of a
+    sensor in a row, or went non-finite, restarts at once at the latest GNSS fix and
+    heading (the rejected ones: the filter, not the sensors, is taken to be wrong), with
+    an ERROR, so an estimate is published at every step once the filter has started.
     """
 
     def __init__(self, params):
@@ -380,7 +382,7 @@ class Estimator:
         self.last_ns = None         # the stamp of the last estimate
         self.predicted_ns = None    # the time the filter's prediction has reached
         self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
-        self.first_fix = self.first_heading = None
+        self.latest_fix = self.latest_heading = None
         self.rejected = {k: 0 for k in ORDER}
         self.resets = 0
         self.status = (WARN, 'waiting for a GNSS fix and a heading')
@@ -418,9 +420,8 @@ class Estimator:
 
     def _restart(self, why):
         self.resets += 1
-        self.observer.initialised = False
-        self.first_fix = self.first_heading = None
-        self.status = (ERROR, f'{why}: restarted at the next fix')
+        self.observer.initialised = False  # started again below, at the latest measurements
+        self.status = (ERROR, f'{why}: restarted at the latest fix and heading')
         return self.status
 
     def _apply(self, pending):
@@ -431,23 +432,23 @@ class Estimator:
                     self.last_fix_ns = stamp
                 else:
                     self.rejected['gnss'] += 1
-            self.first_fix = (stamp, xy, var)
+            self.latest_fix = (stamp, xy, var)
         for _, (psi, var, rate, rate_var) in pending.get('imu', ()):
             if obs.initialised:
                 if not obs.update_heading(psi, var)[1]:
                     self.rejected['imu'] += 1
                 if rate is not None and not obs.update_yaw_rate(rate, rate_var)[1]:
                     self.rejected['imu'] += 1
-            self.first_heading = (psi, var)
+            self.latest_heading = (psi, var)
         for _, (uv, var) in pending.get('velocity', ()):
             if obs.initialised and not obs.update_velocity(uv, var)[1]:
                 self.rejected['velocity'] += 1
 
     def _start(self):
-        if self.first_fix is None or self.first_heading is None:
+        if self.latest_fix is None or self.latest_heading is None:
             return
-        stamp, xy, var = self.first_fix
-        psi, psi_var = self.first_heading
+        stamp, xy, var = self.latest_fix
+        psi, psi_var = self.latest_heading
         self.observer.start([xy[0], xy[1], psi], eta_variance=(var[0], var[1], psi_var))
         self.last_fix_ns = stamp
 

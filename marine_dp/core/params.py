@@ -480,6 +480,23 @@ SCHEMAS = {
         Param('require_reference', True,
               'Lockstep: wait for the reference of each step; false holds the first pose '
               'when no trajectory runs', read_only=True),
+        Param('controller.type', 'paper',
+              "The law: 'paper' (the paper's adaptive backstepping law), 'backstepping' (the "
+              "same law without adaptation: theta_hat held at theta0, harmonics 0) or 'pid' "
+              '(a nonlinear PID with reference feedforward from theta0 and integral '
+              'anti-windup; see core/baselines.py)',
+              choices=('paper', 'backstepping', 'pid'), read_only=True),
+        Param('pid.kp', [0.0, 0.0, 0.0],
+              'PID proportional gains (N/m, N/m, N m/rad); > 0 for controller.type pid',
+              lengths=(3,), low=0.0),
+        Param('pid.ki', [0.0, 0.0, 0.0],
+              'PID integral gains (N/(m s), N/(m s), N m/(rad s))', lengths=(3,), low=0.0),
+        Param('pid.kd', [0.0, 0.0, 0.0],
+              'PID derivative gains on nu - nu_d (N s/m, N s/m, N m s/rad); > 0 for pid',
+              lengths=(3,), low=0.0),
+        Param('pid.integral_limit', [1.0, 1.0, 1.0],
+              'Anti-windup: the bound of each integral of the error (m s, m s, rad s)',
+              lengths=(3,), positive=True),
         Param('actuation_feedback', False,
               'Read wrench/achieved (the thrust_allocator\'s) and feed the allocation '
               'residual to the anti-windup (safety.anti_windup_threshold); in lockstep each '
@@ -529,7 +546,8 @@ SCHEMAS['state_estimator'] = _COMMON + [
           '(25: beyond the 99.999 % point of chi-square with 1 and 2 dof)', positive=True,
           read_only=True),
     Param('innovation.reset_after', 5,
-          'This many rejected measurements in a row reset the filter (ERROR)', low=1,
+          'This many rejected measurements of a sensor in a row restart the filter at the '
+          'latest fix and heading (ERROR)', low=1,
           high=1000, read_only=True),
     Param('dead_reckoning.warn_after', 5.0,
           'WARN when no GNSS fix has been used for this long (s)', positive=True,

@@ -84,7 +84,7 @@ class Scenario:
         return cls({node: validate(node, values) for node, values in sections.items()})
 
     def controller(self):
-        """Return a fresh AdaptiveController of this scenario."""
+        """Return a fresh controller of this scenario (the one controller.type names)."""
         return make_controller(self.controller_params)
 
     def supervisor(self):
@@ -97,14 +97,20 @@ class Trace:
     Sampled signals of a run, each an array with one row per sample.
 
     Attributes: ``t`` (n,), ``eta``, ``nu``, ``eta_d``, ``z1``, ``z2``, ``tau``,
-    ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, 9).
+    ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, 9); a run on thrusters also ``thrust``
+    (n, thrusters; the commanded thrusts, N) and ``limited`` (n,; the command clipped by
+    the supervisor or beyond the thrusters), else those are None.
     """
 
     FIELDS = ('t', 'eta', 'nu', 'eta_d', 'z1', 'z2', 'tau', 'd', 'd_hat', 'theta_hat')
+    OPTIONAL = ('thrust', 'limited')
 
     def __init__(self, **arrays):
         for name in self.FIELDS:
             setattr(self, name, np.asarray(arrays[name]))
+        for name in self.OPTIONAL:
+            value = arrays.get(name)
+            setattr(self, name, None if value is None else np.asarray(value))
 
 
 def continuous_rhs(t, x, scenario_params, disturbance, reference, gains, h_rows):
@@ -325,6 +331,9 @@ class SampledLoop:
         rec = {k: np.empty((n, 3)) for k in Trace.FIELDS}
         rec['t'] = np.empty(n)
         rec['theta_hat'] = np.empty((n, P))
+        if self.actuators is not None:
+            rec['thrust'] = np.empty((n, len(self.actuators.thrusters)))
+            rec['limited'] = np.empty(n, bool)
         c, dist = self.controller, self.scenario.disturbance
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
@@ -338,6 +347,11 @@ class SampledLoop:
             rec['d'][k] = self.plant.lumped_disturbance(t) if self.plant.sea else dist.values(t)
             rec['d_hat'][k] = c.disturbance_estimate()
             rec['theta_hat'][k] = c.theta_hat
+            if self.actuators is not None:
+                rec['thrust'][k] = [f for f, _ in self.actuators.command]
+                sup = self.supervisor
+                rec['limited'][k] = sup.saturated or (
+                    np.linalg.norm(tau - self.achieved) > 1e-6 * max(np.linalg.norm(tau), 1e-9))
         return Trace(**rec)
 
 

@@ -98,10 +98,7 @@ class ControllerRuntime:
 
     def use(self, built):
         """Take the gains and limits of a Supervisor built from new parameters."""
-        c, new = self.controller, built.controller
-        c.gains = new.gains
-        c.normalisation, c.leakage = new.normalisation, new.leakage
-        c.e_modification = new.e_modification
+        self.controller.retune(built.controller)
         self.supervisor.limits = self.supervisor.health.limits = built.limits
         self._timeout_ns = seconds_to_ns(self.params['input_timeout'])
 

@@ -32,9 +32,9 @@ It starts at the first GNSS fix and heading.  A measurement with a non-finite va
 covariance that is not positive definite, a stamp going backwards or (realtime) more than
 ``future_tolerance`` after the node clock is dropped and counted; one the filter rejects
 (innovation beyond ``innovation.gate``) is counted, and ``innovation.reset_after`` of those
-in a row restart the filter at the next fix with an ERROR.  Without a GNSS fix for
-``dead_reckoning.warn_after`` (``error_after``) seconds the status is WARN (ERROR): dead
-reckoning.
+in a row restart the filter at once at the latest fix and heading, with an ERROR.
+Without a GNSS fix for ``dead_reckoning.warn_after`` (``error_after``) seconds the status
+is WARN (ERROR): dead reckoning.
 """
 
 import numpy as np

@@ -1,0 +1,55 @@
+# The scenario suite of marine_dp_evaluate: not a ROS params file, a table.  Each scenario
+# is params files (relative to config/, merged in order as several --params-file are) and
+# overrides ({node: {parameter: value}}), a duration (s), the time of its last setpoint
+# change (step_time, s: settling is measured from it), when scoring starts (score_from,
+# s: the other metrics leave the start-up transient out), the spread of the initial pose
+# (pose_sigma: m, m, rad; each run draws its offset from its seed), and the controllers it
+# compares, each its own files and overrides; nominal_model: vessel gives a baseline the
+# vessel's own M and D as theta0 (an exactly identified model: the baselines' best case).
+scenarios:
+  paper_section5:
+    description: "The paper's Section 5: eq. (48) on its vessel, the sinusoidal disturbance"
+    files: [paper.yaml]
+    duration: 50.0
+    pose_sigma: [0.2, 0.2, 0.1]
+    controllers:
+      paper: {}
+      backstepping: {files: [controllers/backstepping.yaml], nominal_model: vessel}
+      pid: {files: [controllers/paper_vessel_pid.yaml], nominal_model: vessel}
+  station_keeping_calm: &station
+    description: 'The supply vessel holding the origin on thrusters, sensors and observer'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: calm}
+      state_estimator: {waves.sea_state: calm}
+    duration: 300.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: &supply
+      paper: {files: [controllers/supply_vessel.yaml]}
+      backstepping: {files: [controllers/supply_vessel.yaml, controllers/backstepping.yaml],
+                     nominal_model: vessel}
+      pid: {files: [controllers/supply_vessel.yaml, controllers/supply_vessel_pid.yaml],
+            nominal_model: vessel}
+  station_keeping_moderate:
+    <<: *station
+    overrides:
+      vessel_sim: {environment.sea_state: moderate}
+      state_estimator: {waves.sea_state: moderate}
+  station_keeping_rough:
+    <<: *station
+    overrides:
+      vessel_sim: {environment.sea_state: rough}
+      state_estimator: {waves.sea_state: rough}
+  thruster_failure:
+    description: 'Station keeping in the moderate sea; the port main propeller fails at 150 s'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, thrusters.failure: main_port,
+                   thrusters.failure_time: 150.0}
+      state_estimator: {waves.sea_state: moderate}
+    duration: 300.0
+    step_time: 150.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *supply

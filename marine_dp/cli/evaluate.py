@@ -1,0 +1,300 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Which controller wins, where: N seeded runs per (scenario, controller), with statistics.
+
+``marine_dp_evaluate [--suite FILE] [--scenarios A,B] [--controllers X,Y] [--runs N]
+[--duration S] [--workers W] [--output DIR]`` runs every trial of the suite
+(``config/scenarios/suite.yaml``: scenarios as params files, each with the controllers it
+compares) offline, seed ``0..N-1`` each (the environment's seed: wave phases, gusts,
+current, sensor noise; and the initial pose's offset), in a process pool with a progress
+bar, and writes ``results.json`` (every run's metrics), ``report.md`` (per scenario and
+metric the mean, standard deviation and 95 % interval per controller, and the winner),
+``report.json`` (the same), box plots of the main metrics per controller and a footprint
+plot per scenario.  ``--scheduler ADDRESS`` runs the trials on a Dask distributed cluster
+instead.  A run's numbers depend only on its (scenario, controller, seed): the same with
+any number of workers, here or on a cluster.
+"""
+
+import argparse
+import json
+import os
+import sys
+
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.evaluation import load_suite, run_trial, summary
+
+#: The metrics the report ranks by (lower is better), with their units.
+HEADLINE = {'footprint_p95': 'm', 'iae_x': 'm s', 'iae_y': 'm s', 'iae_psi': 'rad s',
+            'max_excursion_x': 'm', 'max_excursion_y': 'm', 'thrust_energy': 'N^1.5 s',
+            'wear': 'N', 'saturated_share': '', 'settling_time_x': 's'}
+TRACK_EVERY = 50
+
+
+def _trial(args):
+    scenario, controller, seed, duration, name, cname = args
+    try:
+        metrics, track = run_trial(scenario, controller, seed, duration,
+                                   TRACK_EVERY if seed == 0 else 0)
+    except ConfigError as exc:  # name the trial as well as the parameter
+        raise ConfigError(f'{name}, {cname}, seed {seed}: {exc.name}', exc.problem) from None
+    return name, cname, seed, metrics, track
+
+
+def trials(suite, scenarios, controllers, runs, duration):
+    """Return the list of trial arguments (scenario, controller, seed, ...)."""
+    out = []
+    for name in scenarios:
+        sc = suite[name]
+        for cname in sc['controllers']:
+            if controllers and cname not in controllers:
+                continue
+            for seed in range(runs):
+                out.append((sc, sc['controllers'][cname], seed, duration, name, cname))
+    return out
+
+
+def run_all(jobs, workers, progress=True, scheduler=None):
+    """
+    Run ``jobs``; return their results (in no particular order).
+
+    On the Dask distributed scheduler at ``scheduler`` (an address) if given, else in a
+    process pool when ``workers`` > 1, else here.
+    """
+    from tqdm import tqdm
+    bar = tqdm(total=len(jobs), desc='trials', unit='run', disable=not progress,
+               file=sys.stderr)
+    results = []
+    if scheduler:
+        from distributed import as_completed, Client
+        with Client(scheduler) as client:
+            for future in as_completed(client.map(_trial, jobs, pure=False)):
+                results.append(future.result())
+                bar.update()
+    elif workers <= 1:
+        for job in jobs:
+            results.append(_trial(job))
+            bar.update()
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for r in pool.map(_trial, jobs, chunksize=1):
+                results.append(r)
+                bar.update()
+    bar.close()
+    return results
+
+
+def per_seed(results):
+    """Return ``{scenario: {controller: {seed: metrics}}}``."""
+    out = {}
+    for name, cname, seed, metrics, _ in results:
+        out.setdefault(name, {}).setdefault(cname, {})[seed] = metrics
+    return out
+
+
+def aggregate(results):
+    """Return ``{scenario: {controller: {metric: summary}}}`` of the runs."""
+    out = {}
+    for name, ctrls in per_seed(results).items():
+        out[name] = {}
+        for cname, runs in ctrls.items():
+            rows = list(runs.values())
+            out[name][cname] = {k: summary([r[k] for r in rows]) for k in rows[0]}
+    return out
+
+
+def winner(stats, metric, runs=None):
+    """
+    Return the verdict on ``metric`` (lower wins), or None if no controller has it.
+
+    ``(names, ratio, clear)``: the controllers with the lowest mean (several when equal to
+    4 significant digits), their mean over the runner-up's, and whether the difference is
+    clear: with ``runs`` (``{controller: {seed: metrics}}``), the 95 % interval of the
+    paired difference over the seeds both ran (the same sea, noise and start) lies below
+    zero; without, the two intervals do not overlap.
+    """
+    rows = sorted((s[metric]['mean'], 0.0 if s[metric]['ci95'] != s[metric]['ci95']
+                   else s[metric]['ci95'], c) for c, s in stats.items()
+                  if s[metric]['n'] > 0)
+    if not rows:
+        return None
+    best, ci = rows[0][0], rows[0][1]
+    tied = [c for m, _, c in rows if f'{m:.4g}' == f'{best:.4g}']
+    rest = [r for r in rows if r[2] not in tied]
+    if not rest:
+        return tied, float('nan'), False
+    ratio = best / rest[0][0] if rest[0][0] else float('nan')
+    if runs is not None:
+        a, b = runs[tied[0]], runs[rest[0][2]]
+        diff = summary([a[k][metric] - b[k][metric] for k in sorted(set(a) & set(b))])
+        if diff['n'] > 1:
+            return tied, ratio, diff['mean'] + diff['ci95'] < 0.0
+    return tied, ratio, best + ci < rest[0][0] - rest[0][1]
+
+
+def verdict(w):
+    """Format a winner() verdict."""
+    if w is None:
+        return '-'
+    names, ratio, clear = w
+    if ratio != ratio:
+        return 'all equal'
+    return (f"{' = '.join(names)}, x{ratio:.2f} of the next"
+            f"{'' if clear else ' (not clear)'}")
+
+
+def fmt(s):
+    """Format a summary as mean +- half-width of the 95 % interval."""
+    if s['n'] == 0:
+        return '-'
+    if s['n'] == 1 or s['ci95'] != s['ci95']:
+        return f"{s['mean']:.4g}"
+    return f"{s['mean']:.4g} ± {s['ci95']:.2g}"
+
+
+def report_markdown(suite, stats, runs, seeds=None):
+    """Return the report as Markdown (``seeds``: per_seed(results), for paired verdicts)."""
+    lines = [f'# marine_dp_evaluate: {runs} seeded runs per scenario and controller', '',
+             'Mean ± half-width of the 95 % interval of the mean (Student t). Lower is '
+             "better; the winner's mean is given as a share of the next controller's, and "
+             'the win is clear when the 95 % interval of the paired difference (the same '
+             'seeds: the same sea, noise and start) lies below zero.', '']
+    for name, ctrls in stats.items():
+        names = list(ctrls)
+        lines += [f"## {name}", '', suite[name]['description'], '',
+                  '| metric | ' + ' | '.join(names) + ' | winner |',
+                  '|---|' + '---|' * len(names) + '---|']
+        for metric, unit in HEADLINE.items():
+            if all(ctrls[c][metric]['n'] == 0 for c in names):  # (no thrusters)
+                continue
+            label = f'{metric} ({unit})' if unit else metric
+            lines.append(f'| {label} | ' + ' | '.join(fmt(ctrls[c][metric]) for c in names)
+                         + f' | {verdict(winner(ctrls, metric, (seeds or {}).get(name)))} |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def headline_markdown(stats, seeds=None,
+                      metrics=('footprint_p95', 'iae_x', 'iae_psi', 'thrust_energy')):
+    """Return the headline: per scenario and main metric, the winner and by how much."""
+    lines = ['| scenario | ' + ' | '.join(metrics) + ' |',
+             '|---|' + '---|' * len(metrics)]
+    for name, ctrls in stats.items():
+        paired = (seeds or {}).get(name)
+        cells = [verdict(winner(ctrls, m, paired)) if any(ctrls[c][m]['n'] for c in ctrls)
+                 else '-' for m in metrics]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+def figures(stats, results, directory):
+    """Write a box plot per scenario (main metrics) and a footprint plot; return paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    out = []
+    for name, ctrls in stats.items():
+        names = list(ctrls)
+        metrics = [m for m in ('footprint_p95', 'iae_x', 'iae_y', 'thrust_energy')
+                   if any(ctrls[c][m]['n'] for c in names)]
+        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.6),
+                                 squeeze=False)
+        for ax, m in zip(axes[0], metrics):
+            data = [[r[3][m] for r in results if r[0] == name and r[1] == c] for c in names]
+            ax.boxplot(data)
+            ax.set_xticks(range(1, len(names) + 1), names, rotation=20)
+            ax.set_title(f'{m} ({HEADLINE.get(m, "")})', fontsize=9)
+            ax.grid(True, alpha=0.3)
+        fig.suptitle(name)
+        fig.tight_layout()
+        path = os.path.join(directory, f'{name}_boxplots.png')
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        out.append(path)
+        fig, ax = plt.subplots(figsize=(5, 5))
+        for r in results:
+            if r[0] == name and r[4]:
+                xy = list(zip(*r[4]))
+                ax.plot(xy[1], xy[0], lw=0.8, label=f'{r[1]} (seed 0)')  # east, north
+        ax.set_xlabel('east error [m]')
+        ax.set_ylabel('north error [m]')
+        ax.set_aspect('equal', 'datalim')
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title(f'{name}: footprint')
+        fig.tight_layout()
+        path = os.path.join(directory, f'{name}_footprint.png')
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        out.append(path)
+    return out
+
+
+def main(argv=None):
+    """Console entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--suite', default=None, help='suite file (default: the installed)')
+    parser.add_argument('--scenarios', default='', help='comma-separated (default: all)')
+    parser.add_argument('--controllers', default='', help='comma-separated (default: all)')
+    parser.add_argument('--runs', type=int, default=10, help='seeded runs per pair')
+    parser.add_argument('--duration', type=float, default=None,
+                        help="override every scenario's duration (s)")
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--scheduler', default='',
+                        help='a Dask distributed scheduler address (tcp://host:8786): run the '
+                             "trials on its cluster (pip install 'marine_dp[cluster]')")
+    parser.add_argument('--output', default='evaluation')
+    parser.add_argument('--no-progress', action='store_true')
+    parser.add_argument('--no-figures', action='store_true')
+    args = parser.parse_args(argv)
+    try:
+        suite = load_suite(args.suite)
+        scenarios = [s for s in args.scenarios.split(',') if s] or list(suite)
+        for s in scenarios:
+            if s not in suite:
+                raise ConfigError('--scenarios', f'{s!r} is not one of {list(suite)}')
+        if args.runs < 1:
+            raise ConfigError('--runs', f'must be >= 1, got {args.runs}')
+        controllers = [c for c in args.controllers.split(',') if c]
+        jobs = trials(suite, scenarios, controllers, args.runs, args.duration)
+        if not jobs:
+            raise ConfigError('--controllers', f'{controllers} match no controller of '
+                                               f'{scenarios}')
+        results = run_all(jobs, args.workers, not args.no_progress, args.scheduler)
+    except ConfigError as exc:
+        print(f'marine_dp_evaluate: {exc}', file=sys.stderr)
+        return 2
+    results.sort(key=lambda r: (scenarios.index(r[0]), r[1], r[2]))
+    stats = aggregate(results)
+    os.makedirs(args.output, exist_ok=True)
+    with open(os.path.join(args.output, 'results.json'), 'w', encoding='utf-8') as f:
+        json.dump([{'scenario': r[0], 'controller': r[1], 'seed': r[2], 'metrics': r[3]}
+                   for r in results], f, indent=1)
+    with open(os.path.join(args.output, 'report.json'), 'w', encoding='utf-8') as f:
+        json.dump(stats, f, indent=1)
+    seeds = per_seed(results)
+    text = report_markdown(suite, stats, args.runs, seeds)
+    with open(os.path.join(args.output, 'report.md'), 'w', encoding='utf-8') as f:
+        f.write(text + '\n\n## Headline\n\n' + headline_markdown(stats, seeds) + '\n')
+    if not args.no_figures:
+        figures(stats, results, args.output)
+    print(text)
+    print(f'\nwrote {os.path.abspath(args.output)}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,178 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Baseline controllers beside the paper's law, behind its interface.
+
+Each has the :class:`~marine_dp.core.controller.AdaptiveController` interface the safety
+Supervisor, the node and the offline loop use: ``step(dt, eta, nu, reference, adapt)``
+returns tau (body FRD), ``last`` holds the sample's ``z1``, ``z2``, ``tau_feedback``,
+``Yd`` and ``phi`` (so that ``control_from(last, theta_hat, W)`` is the command),
+``theta_hat`` and ``W`` the estimates (fixed here), ``reset()``, ``retune(other)``,
+``disturbance_estimate()`` and ``gains.h``.
+
+* :class:`FixedBackstepping`: the paper's backstepping law with theta_hat held at its
+  nominal ``theta0`` and no Fourier terms (h = 0, no adaptation): what the adaptation buys.
+* :class:`NonlinearPID`: the industry baseline, a nonlinear PID with reference
+  feedforward and integral anti-windup (Fossen 2021, Sec. 12.3)::
+
+      e = eta - eta_d (yaw wrapped),  nu_d = R(psi)^T eta_d_dot,
+      nu_d_dot = R^T eta_d_ddot - S(r) R^T eta_d_dot,
+      tau = M_n nu_d_dot + D_n nu_d - R^T (K_p e + K_i xi) - K_d (nu - nu_d),
+      xi_dot = e, each |xi_i| <= integral_limit_i,
+
+  with the nominal ``M_n``, ``D_n`` of ``theta0`` (m11, m22, m23, m33, d11, d22, d23,
+  d32, d33).  The integral stops (conditional integration) whenever the supervisor holds
+  adaptation: a clipped or short-fallen command, a tracking error beyond its limit.
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.core.controller import AdaptiveController, P
+from marine_dp.core.errors import ConfigError, NonFiniteInput, require_finite
+from marine_dp.core.kinematics import wrap_angle
+
+
+class FixedBackstepping(AdaptiveController):
+    """The paper's law without adaptation: theta_hat = theta0 always, no Fourier terms."""
+
+    def __init__(self, gains, theta0, **kwargs):
+        if gains.h != 0:
+            raise ConfigError('harmonics', 'must be 0 for controller.type backstepping (it '
+                                           f'has no Fourier terms), got {gains.h}')
+        super().__init__(gains, theta0, **kwargs)
+
+    def step(self, dt, eta, nu, reference, adapt=True):
+        """Return tau of the law with the estimates held (see AdaptiveController.step)."""
+        return super().step(dt, eta, nu, reference, adapt=False)
+
+
+class PIDGains:
+    """The PID's gains, validated: ``kp``, ``kd`` > 0, ``ki`` >= 0, ``integral_limit`` > 0."""
+
+    h = 0  # no Fourier terms (for the interface)
+
+    def __init__(self, kp, ki, kd, integral_limit):
+        self.kp = _vector('pid.kp', kp, positive=True)
+        self.ki = _vector('pid.ki', ki, positive=False)
+        self.kd = _vector('pid.kd', kd, positive=True)
+        self.integral_limit = _vector('pid.integral_limit', integral_limit, positive=True)
+
+
+def _vector(name, value, positive):
+    a = np.array(value, dtype=float).reshape(-1)
+    if a.size != 3:
+        raise ConfigError(name, f'must have 3 entries, got {a.size}')
+    require_finite(name, a)
+    if positive and not np.all(a > 0.0):
+        raise ConfigError(name, f'must be > 0 for controller.type pid, got {a.tolist()}')
+    if not np.all(a >= 0.0):
+        raise ConfigError(name, f'must be >= 0, got {a.tolist()}')
+    return a
+
+
+class _Sample:
+    """One PID sample, in the law's shape (``control_from`` gives its tau)."""
+
+    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi')
+
+    def __init__(self, z1, z2, tau):
+        self.z1, self.z2, self.tau_feedback = z1, z2, tau
+        self.Yd = np.zeros((3, P))
+        self.phi = np.zeros(3)
+
+
+def nominal_model(theta):
+    """Return ``(M, D)`` (3x3) of theta = (m11, m22, m23, m33, d11, d22, d23, d32, d33)."""
+    m11, m22, m23, m33, d11, d22, d23, d32, d33 = (float(v) for v in theta)
+    M = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
+    D = np.array([[d11, 0.0, 0.0], [0.0, d22, d23], [0.0, d32, d33]])
+    return M, D
+
+
+def theta_of_model(M, D):
+    """Return theta (9,) of ``M``, ``D`` (3x3 or 9 row-major): nominal_model's inverse."""
+    M, D = np.asarray(M, float).reshape(3, 3), np.asarray(D, float).reshape(3, 3)
+    return [M[0, 0], M[1, 1], M[1, 2], M[2, 2], D[0, 0], D[1, 1], D[1, 2], D[2, 1], D[2, 2]]
+
+
+class NonlinearPID:
+    """
+    The nonlinear PID with feedforward; see the module docstring.
+
+    Parameters
+    ----------
+    gains : PIDGains
+    theta0 : array_like, shape (9,)
+        The nominal model of the feedforward (zeros: no feedforward).
+
+    """
+
+    def __init__(self, gains, theta0):
+        self.gains = gains
+        self.theta0 = np.array(theta0, dtype=float)
+        if self.theta0.shape != (P,):
+            raise ConfigError('theta0', f'must have {P} entries, got {self.theta0.size}')
+        require_finite('theta0', self.theta0)
+        self.M, self.D = nominal_model(self.theta0)
+        self.reset()
+
+    def reset(self):
+        """Zero the integral (and forget the last sample)."""
+        self.xi = np.zeros(3)
+        self.theta_hat = self.theta0.copy()  # fixed: the nominal model
+        self.W = np.zeros((3, 3))            # no disturbance estimate
+        self.last = None
+
+    def retune(self, other):
+        """Take the gains of ``other`` (a PID built from new parameters)."""
+        self.gains = other.gains
+
+    def disturbance_estimate(self, phi=None):
+        """Return zeros: the PID has no disturbance estimate (its integral acts instead)."""
+        return np.zeros(3)
+
+    def step(self, dt, eta, nu, reference, adapt=True):
+        """
+        Return tau (body FRD; N, N, N m) for this sample; ``adapt`` False holds the integral.
+
+        Raises
+        ------
+        NonFiniteInput
+            If an input holds NaN or Inf; the integral is untouched then.
+
+        """
+        eta_d, eta_d_dot, eta_d_ddot = reference
+        for name, v in (('eta', eta), ('nu', nu), ('eta_d', eta_d), ('eta_d_dot', eta_d_dot),
+                        ('eta_d_ddot', eta_d_ddot)):
+            if not all(math.isfinite(x) for x in v):
+                raise NonFiniteInput(f'{name} holds a non-finite value: {list(v)}')
+        g = self.gains
+        psi, r = float(eta[2]), float(nu[2])
+        c, s = math.cos(psi), math.sin(psi)
+        RT = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        e = np.array(eta, float) - np.array(eta_d, float)
+        e[2] = wrap_angle(e[2])
+        nu_d = RT @ np.asarray(eta_d_dot, float)
+        S = np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        nu_d_dot = RT @ np.asarray(eta_d_ddot, float) - S @ nu_d
+        if adapt:
+            self.xi = np.clip(self.xi + dt * e, -g.integral_limit, g.integral_limit)
+        z2 = np.asarray(nu, float) - nu_d
+        tau = (self.M @ nu_d_dot + self.D @ nu_d - RT @ (g.kp * e + g.ki * self.xi)
+               - g.kd * z2)
+        self.last = _Sample(e, z2, tau)
+        return tau

@@ -1,0 +1,114 @@
+"""DP trials: metrics on known signals, seeded runs, statistics, the evaluate command."""
+
+import json
+import math
+
+from marine_dp.cli import evaluate
+from marine_dp.core.evaluation import (dp_metrics, load_suite, seeded_sections,
+                                       settling_time, summary)
+from marine_dp.core.simulation import Trace
+import numpy as np
+import pytest
+from scipy import stats
+
+
+def trace(t, z1, thrust=None, limited=None):
+    n = t.size
+    zeros = np.zeros((n, 3))
+    return Trace(t=t, eta=z1, nu=zeros, eta_d=zeros, z1=z1, z2=zeros, tau=zeros, d=zeros,
+                 d_hat=zeros, theta_hat=np.zeros((n, 9)), thrust=thrust, limited=limited)
+
+
+def test_metrics_of_known_signals():
+    t = np.arange(0.0, 100.0, 0.1)
+    z1 = np.zeros((t.size, 3))
+    z1[:, 0] = 2.0 * np.exp(-t / 10.0)        # settles within 0.5 m at 10 ln 4 s
+    z1[:, 1] = 0.3                             # a constant offset
+    thrust = np.column_stack([np.full(t.size, 4.0), np.where(t < 50.0, 0.0, 9.0)])
+    limited = t < 25.0
+    m = dp_metrics(trace(t, z1, thrust, limited))
+    assert m['iae_y'] == pytest.approx(0.3 * 100.0)
+    assert m['iae_x'] == pytest.approx(20.0 * (1 - math.exp(-10.0)), rel=2e-2)  # sum ~ integral
+    assert m['max_excursion_x'] == pytest.approx(2.0)
+    assert m['settling_time_x'] == pytest.approx(10.0 * math.log(4.0), abs=0.1)
+    assert m['settling_time_y'] == 0.0  # 0.3 m is inside the 0.5 m band throughout
+    horizontal = np.hypot(z1[:, 0], z1[:, 1])
+    assert m['footprint_p95'] == pytest.approx(np.sort(horizontal)[int(0.95 * (t.size - 1))],
+                                               rel=1e-2)
+    assert m['thrust_energy'] == pytest.approx((8.0 * 100.0) + 27.0 * 50.0, rel=1e-9)
+    assert m['wear'] == pytest.approx(9.0)
+    assert m['saturated_share'] == pytest.approx(0.25)
+
+
+def test_settling_time_is_nan_when_it_ends_outside_the_band():
+    t = np.arange(0.0, 10.0, 1.0)
+    assert math.isnan(settling_time(t, np.linspace(0.0, 2.0, 10), 0.0, 0.5))
+
+
+def test_the_interval_is_students_t():
+    rng = np.random.default_rng(3)
+    v = rng.normal(5.0, 2.0, 12)
+    s = summary(list(v) + [float('nan')])  # NaN (a run that never settled) left out
+    lo, hi = stats.t.interval(0.95, 11, loc=v.mean(), scale=stats.sem(v))
+    assert s['n'] == 12 and s['mean'] == pytest.approx(v.mean())
+    assert s['ci95'] == pytest.approx((hi - lo) / 2.0)
+
+
+def test_seeds_change_the_environment_and_the_start_and_repeat_exactly():
+    base = {'vessel_sim': {'initial_eta': [1.0, 2.0, 0.0]}}
+    a, b, a2 = (seeded_sections(base, s, (1.0, 1.0, 0.1)) for s in (0, 1, 0))
+    assert a == a2 and a['vessel_sim']['environment.seed'] == 0
+    assert a['vessel_sim']['initial_eta'] != b['vessel_sim']['initial_eta']
+    assert base['vessel_sim'] == {'initial_eta': [1.0, 2.0, 0.0]}  # not changed
+
+
+def test_the_suite_loads_and_names_a_missing_key(tmp_path):
+    suite = load_suite()
+    assert {'paper_section5', 'station_keeping_moderate', 'thruster_failure'} <= set(suite)
+    bad = tmp_path / 'scenarios' / 'suite.yaml'
+    bad.parent.mkdir()
+    bad.write_text('scenarios:\n  x: {files: [paper.yaml], controllers: {}}\n')
+    with pytest.raises(Exception) as info:
+        load_suite(str(bad))
+    assert 'x.duration' in str(info.value)
+
+
+@pytest.mark.slow
+def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
+    args = ['--scenarios', 'station_keeping_moderate', '--runs', '2', '--duration', '70',
+            '--no-progress', '--no-figures']
+    assert evaluate.main(args + ['--workers', '1', '--output', str(tmp_path / 'a')]) == 0
+    assert evaluate.main(args + ['--workers', '2', '--output', str(tmp_path / 'b')]) == 0
+    a = json.loads((tmp_path / 'a' / 'results.json').read_text())
+    b = json.loads((tmp_path / 'b' / 'results.json').read_text())
+    assert a == b and len(a) == 6  # 3 controllers x 2 seeds
+    assert a[0]['metrics'] != a[1]['metrics']  # the seeds differ
+    report = (tmp_path / 'a' / 'report.md').read_text()
+    assert '## station_keeping_moderate' in report and 'footprint_p95 (m)' in report
+
+
+def test_evaluate_refuses_an_unknown_scenario(capsys):
+    assert evaluate.main(['--scenarios', 'nowhere', '--no-progress']) == 2
+    assert "'nowhere' is not one of" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_of_two_workers_gives_the_local_numbers(tmp_path):
+    from distributed import LocalCluster
+    args = ['--scenarios', 'paper_section5', '--runs', '2', '--duration', '2',
+            '--no-progress', '--no-figures']
+    assert evaluate.main(args + ['--workers', '1', '--output', str(tmp_path / 'local')]) == 0
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        assert evaluate.main(args + ['--scheduler', cluster.scheduler_address,
+                                     '--output', str(tmp_path / 'dask')]) == 0
+    local = json.loads((tmp_path / 'local' / 'results.json').read_text())
+    dask = json.loads((tmp_path / 'dask' / 'results.json').read_text())
+    assert local == dask and len(local) == 6
+
+
+def test_a_config_error_crosses_a_process_boundary_intact():
+    import pickle
+    from marine_dp.core.errors import ConfigError
+    err = pickle.loads(pickle.dumps(ConfigError('pid.kp', 'must be > 0')))
+    assert (err.name, err.problem, str(err)) == ('pid.kp', 'must be > 0', 'pid.kp: must be > 0')
