@@ -149,9 +149,11 @@ def suite_file():
 
 def load_suite(path=None):
     """
-    Read a suite: ``{scenario: {files, overrides, duration, step_time, score_from,
-    pose_sigma, description, controllers: {name: {files, overrides, nominal_model}}}}``,
-    the files' paths made absolute (they are relative to config/).
+    Read a suite file (default: the installed config/scenarios/suite.yaml).
+
+    Returns ``{scenario: {files, overrides, duration, step_time, score_from, pose_sigma,
+    description, controllers: {name: {files, overrides, nominal_model}}}}``, the files'
+    paths made absolute (they are relative to config/).
 
     Raises
     ------
