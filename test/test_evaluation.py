@@ -11,6 +11,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from conftest import CONFIG
+
+FILES_SUPPLY = [CONFIG, CONFIG.replace('paper.yaml', 'vessels/supply_vessel.yaml'),
+                CONFIG.replace('paper.yaml', 'controllers/supply_vessel.yaml')]
+
 
 def trace(t, z1, thrust=None, limited=None):
     n = t.size
@@ -112,3 +117,48 @@ def test_a_config_error_crosses_a_process_boundary_intact():
     from marine_dp.core.errors import ConfigError
     err = pickle.loads(pickle.dumps(ConfigError('pid.kp', 'must be > 0')))
     assert (err.name, err.problem, str(err)) == ('pid.kp', 'must be > 0', 'pid.kp: must be > 0')
+
+
+def test_waypoints_move_smoothly_with_their_derivatives():
+    from marine_dp.core.reference import Waypoints
+    ref = Waypoints([0.0, 0.0, 0.0], [(10.0, 20.0, 0.0, 0.0), (100.0, 20.0, 20.0, -0.7)],
+                    60.0)
+    np.testing.assert_allclose(ref(5.0)[0], [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(ref(40.0)[0], [10.0, 0.0, 0.0])  # half way: s(1/2) = 1/2
+    np.testing.assert_allclose(ref(90.0)[0], [20.0, 0.0, 0.0])
+    np.testing.assert_allclose(ref(500.0)[0], [20.0, 20.0, -0.7])
+    for t in (12.0, 40.0, 69.0, 130.0):  # the derivatives are those of the pose
+        h = 1e-4
+        d1 = (ref(t + h)[0] - ref(t - h)[0]) / (2 * h)
+        d2 = (ref(t + h)[1] - ref(t - h)[1]) / (2 * h)
+        np.testing.assert_allclose(ref(t)[1], d1, atol=1e-6)
+        np.testing.assert_allclose(ref(t)[2], d2, atol=1e-6)
+    with pytest.raises(Exception) as info:
+        Waypoints([0.0] * 3, [(10.0, 1.0, 0.0, 0.0), (30.0, 2.0, 0.0, 0.0)], 60.0)
+    assert 'reference.waypoints' in str(info.value)
+
+
+def test_a_current_step_changes_the_current_at_its_time():
+    from marine_dp.core.simulation import Scenario, SampledLoop
+    sc = Scenario.from_file(FILES_SUPPLY, {'vessel_sim': {
+        'current.speed': 0.5, 'current.step_time': 2.0, 'current.step_speed': 1.0,
+        'current.step_direction': 1.5707963267948966, 'step_period': 0.1,
+        'integration_step': 0.05}, 'dp_controller': {'control_period': 0.02}})
+    loop = SampledLoop(sc, control_period=0.1)
+    for _ in range(19):
+        loop.step()
+    np.testing.assert_allclose(loop.plant.sea.current_world(), [0.5, 0.0], atol=1e-12)
+    for _ in range(2):
+        loop.step()
+    np.testing.assert_allclose(loop.plant.sea.current_world(), [0.0, 1.0], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_every_trial_of_the_suite_runs_and_scores_finite():
+    # Each scenario with each of its controllers, the first 70 s (past every score_from).
+    from marine_dp.core.evaluation import run_trial
+    for name, sc in load_suite().items():
+        for cname, ctrl in sc['controllers'].items():
+            m, _ = run_trial(sc, ctrl, 1, duration=min(sc['duration'], 70.0))
+            for key in ('iae_x', 'iae_y', 'iae_psi', 'footprint_p95', 'l2_tau_x'):
+                assert math.isfinite(m[key]), (name, cname, key)

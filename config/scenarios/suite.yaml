@@ -53,3 +53,45 @@ scenarios:
     score_from: 60.0
     pose_sigma: [1.0, 1.0, 0.02]
     controllers: *supply
+  box_trial:
+    description: "The DP 4-corner box: 20 m in surge, 20 m in sway, 45 deg of heading, back (moderate sea)"
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate}
+      state_estimator: {waves.sea_state: moderate}
+      trajectory: {reference.type: waypoints, reference.move_time: 60.0,
+                   reference.waypoints: [60.0, 20.0, 0.0, 0.0,
+                                         240.0, 20.0, 20.0, 0.0,
+                                         420.0, 20.0, 20.0, -0.7853981633974483,
+                                         600.0, 0.0, 20.0, -0.7853981633974483,
+                                         780.0, 0.0, 0.0, 0.0]}
+    duration: 960.0
+    step_time: 780.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *supply
+  current_step:
+    description: 'Station keeping in the moderate sea; at 150 s its 0.5 m/s current turns from the bow to the beam'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, current.step_time: 150.0,
+                   current.step_speed: 0.5, current.step_direction: 1.5707963267948966}
+      state_estimator: {waves.sea_state: moderate}
+    duration: 300.0
+    step_time: 150.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *supply
+  heading_change_beam_wind:
+    description: 'A 30 deg heading change at 60 s with the moderate sea wind on the beam'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, wind.direction: 1.5707963267948966}
+      state_estimator: {waves.sea_state: moderate}
+      trajectory: {reference.type: waypoints, reference.move_time: 60.0,
+                   reference.waypoints: [60.0, 0.0, 0.0, 0.5235987755982988]}
+    duration: 300.0
+    step_time: 60.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *supply

@@ -87,12 +87,22 @@ class GaussMarkov:
 class Current:
     """Ocean current: speed and direction (towards) about their means; see the module."""
 
-    def __init__(self, speed, direction, speed_sigma, direction_sigma, time_constant, rng):
+    def __init__(self, speed, direction, speed_sigma, direction_sigma, time_constant, rng,
+                 step=None):
         if not speed >= 0.0:
             raise ConfigError('current.speed', f'must be >= 0 and finite, got {speed}')
         self.speed = GaussMarkov(speed, speed_sigma, time_constant, rng, 'current.speed')
         self.direction = GaussMarkov(direction, direction_sigma, time_constant, rng,
                                      'current.direction')
+        self.step_at = step  # (t, speed, direction): a step change of the mean and value
+
+    def change(self, t):
+        """Apply the step change of the current if its time has come (once)."""
+        if self.step_at is not None and t >= self.step_at[0] - 1e-12:
+            _, speed, direction = self.step_at
+            self.speed.mean = self.speed.value = float(speed)
+            self.direction.mean = self.direction.value = float(direction)
+            self.step_at = None
 
     def step(self, h):
         """Advance the slowly varying current by ``h`` s."""
@@ -312,6 +322,7 @@ class Sea:
         if self.current is not None:
             if t > 0.0:
                 self.current.step(h)
+            self.current.change(t)
             self._current_ne = self.current.world()
         if self.wind is not None:
             if t > 0.0:
@@ -417,10 +428,13 @@ def make_sea(p, params):
     from marine_dp.core.model import HullTerms
     p = sea_values(p)
     current = wind = waves = None
-    if p['current.speed'] > 0.0 or p['current.speed_sigma'] > 0.0:
+    step = None
+    if p['current.step_time'] > 0.0:
+        step = (p['current.step_time'], p['current.step_speed'], p['current.step_direction'])
+    if p['current.speed'] > 0.0 or p['current.speed_sigma'] > 0.0 or step:
         current = Current(p['current.speed'], p['current.direction'], p['current.speed_sigma'],
                           p['current.direction_sigma'], p['current.time_constant'],
-                          np.random.default_rng([p['environment.seed'], 1]))
+                          np.random.default_rng([p['environment.seed'], 1]), step)
     if p['wind.speed'] > 0.0 or p['wind.gust_sigma'] > 0.0:
         wind = Wind(p['wind.speed'], p['wind.direction'], p['wind.gust_sigma'],
                     p['wind.gust_time_constant'], p['wind.coefficients'],

@@ -270,6 +270,14 @@ SCHEMAS = {
               read_only=True),
         Param('current.time_constant', 600.0, 'Gauss-Markov time constant of the current (s)',
               positive=True, read_only=True),
+        Param('current.step_time', 0.0,
+              'A step change of the current at this time (s; 0: none) to current.step_speed '
+              'towards current.step_direction', low=0.0, read_only=True),
+        Param('current.step_speed', 0.0, 'The current speed after the step (m/s)', low=0.0,
+              read_only=True),
+        Param('current.step_direction', 0.0,
+              'The direction the current flows towards after the step (rad from north)',
+              read_only=True),
         Param('wind.speed', 0.0, 'Mean wind speed at 10 m (m/s)', low=0.0, read_only=True),
         Param('wind.direction', 0.0,
               'Direction the wind comes from (rad from north, clockwise)', read_only=True),
@@ -384,7 +392,8 @@ SCHEMAS = {
     'trajectory': _COMMON + [
         Param('reference.type', 'setpoint',
               "'eq48': the paper's eq. (48) family (amplitude, frequency, phase, ramp); "
-              "'setpoint': constant pose (station keeping)",
+              "'setpoint': constant pose (station keeping); 'waypoints': reference.setpoint, "
+              'then each waypoint in turn by a smooth move (DP trials)',
               choices=REFERENCE_TYPES),
         Param('reference.amplitude', [0.0, 0.0, 0.0],
               'eq48 amplitudes [m, m, yaw in reference.yaw_unit]', lengths=(3,)),
@@ -398,7 +407,13 @@ SCHEMAS = {
               'the tables (see README)',
               choices=('rad', 'deg')),
         Param('reference.setpoint', [0.0, 0.0, 0.0],
-              'Setpoint pose [north m, east m, yaw rad] (NED)', lengths=(3,)),
+              'Setpoint pose [north m, east m, yaw rad] (NED); the start of waypoints',
+              lengths=(3,)),
+        Param('reference.waypoints', [0.0, 0.0, 0.0, 0.0],
+              'Waypoints as [t s, north m, east m, yaw rad, ...] (4 numbers each; t '
+              'increasing): the move to each starts at its t'),
+        Param('reference.move_time', 60.0,
+              'Duration of each waypoint move (s; minimum-jerk profile)', positive=True),
         Param('exit_on_simulation_done', True,
               'End the process (exit code 0) when vessel_sim says on simulation_done that '
               'its run is over', read_only=True),

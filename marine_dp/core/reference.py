@@ -93,6 +93,57 @@ class Setpoint:
         return self.eta.copy(), self._zero.copy(), self._zero.copy()
 
 
+class Waypoints:
+    """
+    A sequence of poses, each reached from the one before by a smooth move.
+
+    Holds ``start`` until the first waypoint's time; waypoint ``i`` ``(t_i, pose_i)`` is
+    reached from the pose before it by the minimum-jerk blend ``s(u) = 10 u^3 - 15 u^4 +
+    6 u^5``, ``u = (t - t_i) / T`` over the move time ``T`` (zero velocity and
+    acceleration at both ends): the DP trials' steps (the 4-corner box, a heading change).
+
+    Parameters
+    ----------
+    start : array_like, shape (3,)
+        The pose held before the first waypoint (NED; m, m, rad).
+    waypoints : sequence of (t, x, y, psi)
+        Start times (s, increasing, each move over before the next starts) and poses.
+    move_time : float
+        ``T`` (s), > 0.
+
+    """
+
+    def __init__(self, start, waypoints, move_time):
+        if not move_time > 0.0:
+            raise ConfigError('reference.move_time', f'must be > 0 s, got {move_time}')
+        self.T = float(move_time)
+        self.legs = []
+        pose, last = np.array(start, float), -math.inf
+        for t, x, y, psi in waypoints:
+            if t < last + self.T:
+                raise ConfigError('reference.waypoints', f'waypoint at {t} s starts before the '
+                                                         f'move before it is over')
+            nxt = np.array([x, y, psi], float)
+            self.legs.append((float(t), pose, nxt - pose))
+            pose, last = nxt, float(t)
+        self.start = np.array(start, float)
+
+    def __call__(self, t):
+        """Return ``(eta_d, eta_d_dot, eta_d_ddot)`` at time ``t`` (s)."""
+        zero = np.zeros(3)
+        eta = self.start.copy()
+        for t0, base, delta in self.legs:
+            if t < t0:
+                break
+            u = min((t - t0) / self.T, 1.0)
+            eta = base + delta * (u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u))
+            if u < 1.0:
+                s1 = 30.0 * u * u * (1.0 - u) ** 2 / self.T
+                s2 = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / self.T ** 2
+                return eta, delta * s1, delta * s2
+        return eta, zero, zero.copy()
+
+
 def extrapolate(reference, dt):
     """Second-order Taylor step of ``(eta_d, eta_d_dot, eta_d_ddot)`` by ``dt`` s."""
     eta_d, d1, d2 = reference
@@ -147,7 +198,7 @@ class ReferenceBuffer:
 
 
 #: The reference types of ``reference.type``.
-REFERENCE_TYPES = ('eq48', 'setpoint')
+REFERENCE_TYPES = ('eq48', 'setpoint', 'waypoints')
 
 
 def make_reference(params):
@@ -155,6 +206,14 @@ def make_reference(params):
     kind = params['reference.type']
     if kind == 'setpoint':
         return Setpoint(params['reference.setpoint'])
+    if kind == 'waypoints':
+        flat = list(params['reference.waypoints'])
+        if len(flat) % 4 or not flat:
+            raise ConfigError('reference.waypoints', 'must be groups of 4 (t s, north m, east m, '
+                                                     f'yaw rad), got {len(flat)} numbers')
+        return Waypoints(params['reference.setpoint'],
+                         [flat[i:i + 4] for i in range(0, len(flat), 4)],
+                         params['reference.move_time'])
     amplitude = list(params['reference.amplitude'])
     if params['reference.yaw_unit'] == 'deg':
         amplitude[2] = math.radians(amplitude[2])
