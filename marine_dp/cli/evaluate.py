@@ -135,8 +135,8 @@ def winner(stats, metric, runs=None):
     best, ci = rows[0][0], rows[0][1]
     tied = [c for m, _, c in rows if f'{m:.4g}' == f'{best:.4g}']
     rest = [r for r in rows if r[2] not in tied]
-    if not rest:
-        return tied, float('nan'), False
+    if not rest:  # all equal, or the others have no value (a time that never came)
+        return tied, float('nan'), len(rows) < len(stats)
     ratio = best / rest[0][0] if rest[0][0] else float('nan')
     if runs is not None:
         a, b = runs[tied[0]], runs[rest[0][2]]
@@ -152,7 +152,7 @@ def verdict(w):
         return '-'
     names, ratio, clear = w
     if ratio != ratio:
-        return 'all equal'
+        return f"{' = '.join(names)}, the only one with a value" if clear else 'all equal'
     return (f"{' = '.join(names)}, x{ratio:.2f} of the next"
             f"{'' if clear else ' (not clear)'}")
 
