@@ -194,9 +194,26 @@ def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(worksp
                                      for exe, args in commands.items()})
     for exe, out in outs.items():
         assert '[ERROR]' not in out, (exe, out)
+    assert 'stamp_backwards' not in outs['vessel_sim'], outs['vessel_sim']
     assert 'simulated 3.0 s: done' in outs['vessel_sim'], outs['vessel_sim']
     for exe in ('state_estimator', 'dp_controller', 'trajectory'):
         assert 'the simulator says its run is done: exiting' in outs[exe], outs[exe]
+
+
+def test_installed_realtime_nodes_as_the_readme_starts_them_keep_wrench_stamps_in_order(
+        workspace):
+    # README, The nodes: three processes in real time on the simulator's clock (3 s);
+    # vessel_sim drops no wrench as out of order.  (The drop a user saw at start with ros2
+    # run did not happen here even before the fix, in 3 runs: test_runtime's
+    # test_realtime_wrench_stamps_never_go_backwards pins the mechanism.)
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config' / 'paper.yaml'
+    common = ['--ros-args', '--params-file', str(config)]
+    sim_time = ['-p', 'use_sim_time:=true']
+    outs = run_processes(workspace, {
+        'trajectory': [*common, *sim_time], 'dp_controller': [*common, *sim_time],
+        'vessel_sim': [*common, '-p', 'duration:=3.0']})
+    assert 'simulated 3.0 s: done' in outs['vessel_sim'], outs['vessel_sim']
+    assert 'stamp_backwards' not in outs['vessel_sim'], outs['vessel_sim']
 
 
 def test_installed_demo_runs_the_lockstep_loop_to_its_end(workspace, tmp_path):

@@ -162,6 +162,20 @@ def test_realtime_watchdog_zero_wrench_while_odometry_is_lost_then_recovers(pape
     assert rt.last_step_ns == 600 * MS  # the dt after a loss restarts at one period
 
 
+def test_realtime_wrench_stamps_never_go_backwards(paper):
+    # The watchdog's zero wrench is stamped with the node clock; an odometry stamped before
+    # it that arrives after it (late, or the one that waited for the first reference) must
+    # not make the next wrench older: the simulator would drop it as out of order.
+    rt = controller(paper, input_timeout=0.5)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    sent = [e[1] for e in wrenches(rt.on_timer(now=501 * MS))]  # lost: zero at 501 ms
+    rt.on_reference(450 * MS, paper.reference(0.45), 502 * MS)
+    sent += [e[1] for e in wrenches(rt.on_odom(450 * MS, ETA, NU, 502 * MS))]  # late
+    sent += [e[1] for e in wrenches(rt.on_odom(520 * MS, ETA, NU, 522 * MS))]
+    assert sent == [501 * MS, 501 * MS, 520 * MS]
+
+
 def test_realtime_reference_lost_is_named(paper):
     rt = controller(paper, input_timeout=0.5)
     rt.on_reference(0, paper.reference(0.0), 0)

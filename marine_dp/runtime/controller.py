@@ -27,6 +27,9 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
   node's timer at ``control_period`` instead.
 * realtime watchdog: odometry or a reference older than ``input_timeout`` on the node
   clock is lost: a zero wrench and an ERROR status until it returns.
+* wrench stamps never go backwards: the watchdog's zero wrench carries the node clock, a
+  step the odometry's stamp, which can be older; a stamp is raised to the last one sent
+  (:meth:`_stamp`), so the simulator never drops a wrench as out of order.
 * ``actuation_feedback``: the allocator's achieved wrench of a command (same stamp) goes
   to the supervisor's anti-windup; in lockstep a step is answered only once the achieved
   wrench of the step before has come, so the estimates see the same history as offline.
@@ -84,6 +87,7 @@ class ControllerRuntime:
         self.pending_refs = {}      # lockstep: stamp_ns -> reference
         self.last_answer = None     # lockstep: (stamp_ns, tau)
         self.last_step_ns = None    # realtime: the stamp of the last step (for dt)
+        self.last_sent_ns = None    # realtime: the stamp of the last wrench sent
         self.status = (safety.OK, 'starting')
         self._worst = None          # the worst status since the last diagnostics report
         self._reported_drops = 0
@@ -218,7 +222,7 @@ class ControllerRuntime:
         self.status = (safety.ERROR, f'no {" or ".join(lost)} within '
                                      f'{self.params["input_timeout"]} s: zero wrench' + hint)
         self.last_step_ns = None
-        return [('wrench', now, np.zeros(3))]
+        return [('wrench', self._stamp(now), np.zeros(3))]
 
     def _realtime_step(self, now, stamp):
         lost = self._lost(now)
@@ -239,10 +243,19 @@ class ControllerRuntime:
 
     # --- the step ----------------------------------------------------------------------
 
+    def _stamp(self, stamp):
+        """Return the stamp of the next wrench: ``stamp``, or the last sent if that is later."""
+        if self.lockstep:
+            return stamp  # one answer per odometry stamp, in order
+        if self.last_sent_ns is not None and stamp < self.last_sent_ns:
+            stamp = self.last_sent_ns
+        self.last_sent_ns = stamp
+        return stamp
+
     def _control(self, stamp, eta, nu, ref, dt):
         sup = self.supervisor
         tau = sup.step(dt, eta, nu, ref)
-        events = [('wrench', stamp, tau)]
+        events = [('wrench', self._stamp(stamp), tau)]
         if self.feedback:
             self.commanded[stamp] = tau
             if len(self.commanded) > _COMMANDS_KEPT:
