@@ -158,6 +158,8 @@ FIX = ((10.0, -5.0), (0.25, 0.25))
 def test_lockstep_answers_a_step_once_its_measurements_and_the_last_wrench_came():
     rt = runtime()
     assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0}) == []  # none came yet
+    assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0}) == []  # a resend: waits too
+    assert rt.step_input.dropped == {}
     assert rt.on_gnss(0, *FIX) == []
     (odom,) = [e for e in rt.on_imu(0, 0.1, 4e-6, 0.0, 2.5e-7) if e[0] == 'odom']
     np.testing.assert_allclose(odom[2], [10.0, -5.0, 0.1])

@@ -124,6 +124,8 @@ class EstimatorRuntime:
         """Lockstep: the simulator's step ``stamp`` with its published ``counts`` per kind."""
         if self.last_answer is not None and stamp == self.last_answer[0]:
             return [self.last_answer[1]]  # the simulator resent this step
+        if self.tick is not None and stamp == self.tick[0]:
+            return self._lockstep_ready()  # resent while its measurements are on their way
         if not self.step_input.accept_stamp(stamp):
             return []
         self.tick = (stamp, dict(counts))
