@@ -139,6 +139,24 @@ def observer_sections(paper_config):
     return files, sections
 
 
+def observer_nodes(ctx, paper_config):
+    """
+    Build the state estimator of observer_sections in ``ctx`` (lockstep).
+
+    Return ``(estimator node, overrides of the three loop nodes, files, sections)``: the
+    files' values with the sections on top, as several --params-file and -p give them.
+    """
+    from marine_dp.ros.bringup import parameter_overrides
+    from marine_dp.ros.state_estimator_node import StateEstimatorNode
+    files, sections = observer_sections(paper_config)
+    merged = merged_params_files(files)
+    est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
+        **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
+    overrides = {node: {**merged[node], **sections.get(node, {})}
+                 for node in ('vessel_sim', 'dp_controller', 'trajectory')}
+    return est, overrides, files, sections
+
+
 def merged_params_files(paths):
     """Return ``{node: {name: value}}`` of params files, later first (as --params-file)."""
     from marine_dp.core.params import load_params_file

@@ -8,8 +8,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import rclpy
 
-from conftest import (CONTROLLERS, merged_params_files, observer_sections,
-                      thruster_overrides)
+from conftest import CONTROLLERS, observer_nodes, observer_sections, thruster_overrides
 
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
 
@@ -214,14 +213,7 @@ def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thru
 
 def observer_loop(ctx, paper_config, duration):
     """Run vessel_sim, state_estimator, dp_controller and trajectory in lockstep."""
-    from marine_dp.ros.bringup import parameter_overrides
-    from marine_dp.ros.state_estimator_node import StateEstimatorNode
-    files, sections = observer_sections(paper_config)
-    merged = merged_params_files(files)
-    est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
-        **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
-    overrides = {node: {**merged[node], **sections.get(node, {})}
-                 for node in ('vessel_sim', 'dp_controller', 'trajectory')}
+    est, overrides, _, _ = observer_nodes(ctx, paper_config)
     return lockstep_run(ctx, paper_config, duration, overrides=overrides, extra=[est],
                         timeout_s=120)
 

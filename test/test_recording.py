@@ -701,16 +701,10 @@ def test_report_of_a_run_through_the_state_estimator_scores_the_true_pose(
         paper_config, tmp_path, ros_contexts):
     # odom is then the estimate: the report's z1 is the true pose's (as the offline loop's
     # trace), and fig11 draws the estimate against the truth.
-    from conftest import merged_params_files, observer_sections
+    from conftest import observer_nodes
     from marine_dp.core.simulation import SampledLoop, Scenario
-    from marine_dp.ros.state_estimator_node import StateEstimatorNode
-    files, sections = observer_sections(paper_config)
-    merged = merged_params_files(files)
     ctx = ros_contexts()
-    est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
-        **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))
-    overrides = {node: {**merged[node], **sections.get(node, {})}
-                 for node in ('vessel_sim', 'dp_controller', 'trajectory')}
+    est, overrides, files, sections = observer_nodes(ctx, paper_config)
     try:
         bag, _ = recorded_lockstep(ctx, paper_config, tmp_path / 'est', 10.0, overrides,
                                    extra=[est])
