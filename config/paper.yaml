@@ -33,6 +33,18 @@ dp_controller:
     harmonics: 5
     theta0: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     control_period: 0.001
+    # Section 5's gains of the comparison controller (Du et al., 2018), used only with
+    # controller.type du2018: OUR RECONSTRUCTION of that controller (core/du2018.py).
+    du2018:
+      k1: [27.0, 25.0, 22.0]
+      k2: [15.0, 16.0, 14.0]
+      g: [-1.205, -1.260, -1.315, -1.370, -1.425, -1.480, -1.535, -1.590, -1.645, -1.655,
+          -1.710, -1.765]
+      l: [2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0,
+          0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0,
+          0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0]
+      q_alpha: [6.0e-4, 7.0e-4, 5.5e-4]
+      q_kappa: [2.0e-4, 2.0e-4, 2.0e-4]
     discretisation:
       integration: forward_euler
       tau_uses: after_update

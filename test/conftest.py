@@ -30,6 +30,8 @@ CONTROLLERS = {
     'backstepping': {'controller.type': 'backstepping', 'harmonics': 0, 'theta0': NOMINAL},
     'pid': {'controller.type': 'pid', 'pid.kp': [44.5, 30.0, 37.0], 'pid.ki': [5.0, 5.0, 5.0],
             'pid.kd': [6.0, 4.0, 4.5], 'theta0': NOMINAL},
+    # Our reconstruction of Du et al. (2018), with paper.yaml's du2018.* (Section 5's gains).
+    'du2018': {'controller.type': 'du2018'},
 }
 
 

@@ -14,7 +14,7 @@ def scenario(kind, **more):
     return Scenario.from_file(CONFIG, {'dp_controller': {**CONTROLLERS[kind], **more}})
 
 
-@pytest.mark.parametrize('kind', ['backstepping', 'pid'])
+@pytest.mark.parametrize('kind', ['backstepping', 'pid', 'du2018'])
 def test_each_baseline_tracks_eq_48(kind):
     # 20 s of Section 5 at 1 kHz: the error falls from its 1 m start to within 10 cm.
     trace = SampledLoop(scenario(kind)).run(20.0)
@@ -27,6 +27,11 @@ def test_each_baseline_tracks_eq_48(kind):
     ({'controller.type': 'pid', 'pid.kp': [1.0, 1.0, 1.0]}, 'pid.kd'),
     ({'controller.type': 'backstepping'}, 'harmonics'),  # paper.yaml's h = 5
     ({'controller.type': 'lqr'}, 'controller.type'),
+    ({'controller.type': 'du2018', 'du2018.g': [1.0] * 12}, 'du2018.g'),  # not Hurwitz
+    ({'controller.type': 'du2018', 'du2018.g': [-1.0] * 12}, 'du2018.g'),  # not controllable
+    ({'controller.type': 'du2018', 'du2018.l': [2.0] * 36}, 'du2018.l'),  # not per DOF
+    ({'controller.type': 'du2018', 'du2018.q_kappa': [0.0] * 3}, 'du2018.q_kappa'),
+    ({'controller.type': 'du2018', 'du2018.k1': [0.0] * 3}, 'du2018.k1'),
 ])
 def test_bad_controller_parameters_are_refused_naming_the_key(changes, key):
     with pytest.raises(ConfigError) as info:

@@ -239,7 +239,7 @@ def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offlin
 
 def test_lockstep_with_each_baseline_controller_is_deterministic_and_equals_offline(
         paper_config, ros_contexts):
-    for kind in ('backstepping', 'pid'):
+    for kind in ('backstepping', 'pid', 'du2018'):
         overrides = {'dp_controller': CONTROLLERS[kind]}
         first = lockstep_run(ros_contexts(), paper_config, 1.0, overrides=overrides)
         second = lockstep_run(ros_contexts(), paper_config, 1.0, executor='single',

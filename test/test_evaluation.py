@@ -109,7 +109,7 @@ def test_a_dask_cluster_of_two_workers_gives_the_local_numbers(tmp_path):
                                      '--output', str(tmp_path / 'dask')]) == 0
     local = json.loads((tmp_path / 'local' / 'results.json').read_text())
     dask = json.loads((tmp_path / 'dask' / 'results.json').read_text())
-    assert local == dask and len(local) == 6
+    assert local == dask and len(local) == 2 * 4  # runs x controllers of paper_section5
 
 
 def test_a_config_error_crosses_a_process_boundary_intact():

@@ -16,6 +16,8 @@ scenarios:
       paper: {}
       backstepping: {files: [controllers/backstepping.yaml], nominal_model: vessel}
       pid: {files: [controllers/paper_vessel_pid.yaml], nominal_model: vessel}
+      # Our reconstruction of Du et al. (2018) with Section 5's gains (paper.yaml du2018.*).
+      du2018: {overrides: {dp_controller: {controller.type: du2018}}}
   station_keeping_calm: &station
     description: 'The supply vessel holding the origin on thrusters, sensors and observer'
     files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]

@@ -17,7 +17,9 @@ Reproduce Tables 1 and 2 of the paper offline (no ROS) and compare with its numb
 
 ``reproduce_paper [--config config/paper.yaml] [--output paper_tables.json]``
 runs the Section 5 setup for every harmonic limit of ``offline_run.harmonics_sweep``
-and prints each metric beside the paper's and the relative difference.
+and prints each metric beside the paper's and the relative difference; then Table 2's
+comparison controller, Du et al. (2018), as OUR RECONSTRUCTION of it (core/du2018.py;
+``--no-du2018`` skips it), beside the paper's rows for it.
 """
 
 import argparse
@@ -29,9 +31,10 @@ import time
 import numpy as np
 
 from marine_dp.core.controller import LAW_PRESETS
-from marine_dp.core.paper import compare, format_tables
+from marine_dp.core.paper import compare, compare_du2018, format_tables
 from marine_dp.core.params import default_config
-from marine_dp.core.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
+from marine_dp.core.simulation import (DOF, metrics, run_continuous,
+                                       run_continuous_controller, SampledLoop, Scenario)
 
 
 def run_case(scenario, harmonics):
@@ -46,8 +49,25 @@ def run_case(scenario, harmonics):
     return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
 
 
-def reproduce(config, overrides=None, harmonics=None, log=print):
-    """Run the sweep; return ``(table1, table2, setup)``."""
+def run_du2018(scenario):
+    """
+    Run Section 5 with the reconstruction of Du et al. (2018); return (metrics, seconds).
+
+    Its gains are ``dp_controller``'s ``du2018.*`` (Section 5's, in paper.yaml); the loop is
+    ``offline_run.control``'s, as for the paper's law.
+    """
+    sc = Scenario({**scenario.sections,
+                   'dp_controller': {**scenario.controller_params, 'controller.type': 'du2018'}})
+    t0 = time.perf_counter()
+    if sc.offline['control'] == 'sampled':
+        trace = SampledLoop(sc).run(sc.offline['duration'])
+    else:
+        trace = run_continuous_controller(sc)
+    return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
+
+
+def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False):
+    """Run the sweep; return ``(table1, table2, setup)`` (and Du's rows if ``du2018``)."""
     scenario = Scenario.from_file(config, overrides)
     sweep = harmonics if harmonics is not None else [
         int(h) for h in scenario.offline['harmonics_sweep']] or [
@@ -61,7 +81,11 @@ def reproduce(config, overrides=None, harmonics=None, log=print):
              'initial_yaw_unit': scenario.sim_params['initial_yaw_unit'],
              'control_period': scenario.controller_params['control_period']}
     table1, table2 = compare(results)
-    return table1, table2, setup
+    if not du2018:
+        return table1, table2, setup
+    m, seconds = run_du2018(scenario)
+    log(f'Du et al. (2018), our reconstruction: {seconds:.1f} s wall')
+    return table1, table2, setup, compare_du2018(m)
 
 
 def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None, log=print):
@@ -126,6 +150,8 @@ def main(argv=None):
     parser.add_argument('--control', choices=('continuous', 'sampled'), default=None)
     parser.add_argument('--duration', type=float, default=None,
                         help='horizon in s (default: offline_run.duration, 50 s)')
+    parser.add_argument('--no-du2018', action='store_true',
+                        help="skip Table 2's comparison controller (our reconstruction)")
     parser.add_argument('--sampling-study', action='store_true',
                         help='instead: L2 of z1 against the continuous law at 50..2000 Hz')
     args = parser.parse_args(argv)
@@ -145,10 +171,15 @@ def main(argv=None):
         overrides['offline_run']['control'] = args.control
     if args.duration:
         overrides['offline_run']['duration'] = args.duration
-    table1, table2, setup = reproduce(config, overrides, args.harmonics)
-    print(format_tables(table1, table2))
+    out = reproduce(config, overrides, args.harmonics, du2018=not args.no_du2018)
+    table1, table2, setup = out[:3]
+    du = out[3] if len(out) > 3 else None
+    print(format_tables(table1, table2, du))
+    result = {'setup': setup, 'table1': table1, 'table2': table2}
+    if du:
+        result['table2_du2018_reconstruction'] = du
     with open(args.output, 'w', encoding='utf-8') as f:
-        json.dump({'setup': setup, 'table1': table1, 'table2': table2}, f, indent=2)
+        json.dump(result, f, indent=2)
     print(f'\nwrote {os.path.abspath(args.output)}')
     return 0
 

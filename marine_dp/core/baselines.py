@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import AdaptiveController, P
+from marine_dp.core.controller import AdaptiveController, P, THETA_NAMES
 from marine_dp.core.errors import ConfigError, NonFiniteInput, require_finite
 from marine_dp.core.kinematics import wrap_angle
 
@@ -120,6 +120,8 @@ class NonlinearPID:
         The nominal model of the feedforward (zeros: no feedforward).
 
     """
+
+    theta_names = THETA_NAMES
 
     def __init__(self, gains, theta0):
         self.gains = gains

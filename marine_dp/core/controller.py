@@ -350,6 +350,7 @@ class AdaptiveController:
     """
 
     INTEGRATIONS = ('forward_euler', 'trapezoidal')
+    theta_names = THETA_NAMES
     TAU_USES = ('before_update', 'after_update')
 
     def __init__(self, gains, theta0=None, integration='forward_euler',
@@ -448,7 +449,7 @@ class AdaptiveController:
 
 
 #: The controllers ``dp_controller`` can run (``controller.type``).
-CONTROLLER_TYPES = ('paper', 'backstepping', 'pid')
+CONTROLLER_TYPES = ('paper', 'backstepping', 'pid', 'du2018')
 
 
 def make_controller(params):
@@ -457,9 +458,13 @@ def make_controller(params):
 
     'paper': the paper's adaptive law (AdaptiveController); 'backstepping': the same law
     without adaptation (:class:`~marine_dp.core.baselines.FixedBackstepping`); 'pid': the
-    nonlinear PID (:class:`~marine_dp.core.baselines.NonlinearPID`).
+    nonlinear PID (:class:`~marine_dp.core.baselines.NonlinearPID`); 'du2018': our
+    reconstruction of the paper's comparison controller (:class:`~marine_dp.core.du2018.Du2018`).
     """
     kind = params['controller.type']
+    if kind == 'du2018':
+        from marine_dp.core.du2018 import du2018_from_params
+        return du2018_from_params(params)
     if kind == 'pid':
         from marine_dp.core.baselines import NonlinearPID, PIDGains
         return NonlinearPID(PIDGains(params['pid.kp'], params['pid.ki'], params['pid.kd'],

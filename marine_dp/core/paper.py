@@ -32,6 +32,11 @@ PAPER_TABLE1 = {
 #: Table 2, proposed controller (h = 5): (L2 of z1, L2 of tau) per DOF.
 PAPER_TABLE2 = {'x': (0.4805, 29.1535), 'y': (0.4784, 113.0200), 'psi': (0.3133, 25.2283)}
 
+#: Table 2, the comparison controller of Du et al. (2018) as the paper ran it: (L2 of z1,
+#: L2 of tau) per DOF.  Compared with OUR RECONSTRUCTION of that controller (core/du2018.py).
+PAPER_TABLE2_DU2018 = {'x': (0.4807, 56.7218), 'y': (0.5751, 199.7748),
+                       'psi': (0.3200, 46.9422)}
+
 
 def rel(ours, paper):
     """Relative difference (ours - paper) / |paper|."""
@@ -60,7 +65,18 @@ def compare(results):
     return table1, table2
 
 
-def format_tables(table1, table2):
+def compare_du2018(m):
+    """Rows of Table 2 for the reconstruction of Du et al. (2018) from its ``metrics``."""
+    rows = []
+    for dof in DOF:
+        pz, pt = PAPER_TABLE2_DU2018[dof]
+        z, tau = m[dof]['l2_z1'], m[dof]['l2_tau']
+        rows.append({'dof': dof, 'l2_z1': z, 'paper_l2_z1': pz, 'rel_l2_z1': rel(z, pz),
+                     'l2_tau': tau, 'paper_l2_tau': pt, 'rel_l2_tau': rel(tau, pt)})
+    return rows
+
+
+def format_tables(table1, table2, table2_du2018=None):
     """Return Tables 1 and 2 as Markdown text."""
     lines = ['Table 1: max and L2 norm of z1 (ours | paper | relative difference)', '',
              '| h | DOF | max z1 | paper | rel. | L2 z1 | paper | rel. |',
@@ -73,11 +89,16 @@ def format_tables(table1, table2):
         else:
             lines.append(f"| {r['h']} | {r['dof']} | {r['max_z1']:.4f} | - | - | "
                          f"{r['l2_z1']:.4f} | - | - |")
-    if table2:
-        lines += ['', 'Table 2, proposed controller (h = 5): L2 norms (ours | paper | rel.)', '',
+    for title, rows in (('Table 2, proposed controller (h = 5): L2 norms (ours | paper | rel.)',
+                         table2),
+                        ('Table 2, Du et al. (2018): OUR RECONSTRUCTION (core/du2018.py) | the '
+                         "paper's run of the authors' controller | rel.", table2_du2018)):
+        if not rows:
+            continue
+        lines += ['', title, '',
                   '| DOF | L2 z1 | paper | rel. | L2 tau | paper | rel. |',
                   '|-----|-------|-------|------|--------|-------|------|']
-        for r in table2:
+        for r in rows:
             lines.append(f"| {r['dof']} | {r['l2_z1']:.4f} | {r['paper_l2_z1']:.4f} | "
                          f"{100 * r['rel_l2_z1']:+.2f} % | {r['l2_tau']:.4f} | "
                          f"{r['paper_l2_tau']:.4f} | {100 * r['rel_l2_tau']:+.2f} % |")

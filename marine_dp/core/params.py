@@ -499,8 +499,9 @@ SCHEMAS = {
               "The law: 'paper' (the paper's adaptive backstepping law), 'backstepping' (the "
               "same law without adaptation: theta_hat held at theta0, harmonics 0) or 'pid' "
               '(a nonlinear PID with reference feedforward from theta0 and integral '
-              'anti-windup; see core/baselines.py)',
-              choices=('paper', 'backstepping', 'pid'), read_only=True),
+              "anti-windup; see core/baselines.py) or 'du2018' (OUR RECONSTRUCTION of the "
+              "comparison controller of the paper's Table 2, Du et al. 2018; core/du2018.py)",
+              choices=('paper', 'backstepping', 'pid', 'du2018'), read_only=True),
         Param('pid.kp', [0.0, 0.0, 0.0],
               'PID proportional gains (N/m, N/m, N m/rad); > 0 for controller.type pid',
               lengths=(3,), low=0.0),
@@ -512,6 +513,30 @@ SCHEMAS = {
         Param('pid.integral_limit', [1.0, 1.0, 1.0],
               'Anti-windup: the bound of each integral of the error (m s, m s, rad s)',
               lengths=(3,), positive=True),
+        Param('du2018.k1', [0.0, 0.0, 0.0],
+              'du2018 (a reconstruction): K1, diagonal (1/s); > 0 for controller.type du2018',
+              lengths=(3,), low=0.0, read_only=True),
+        Param('du2018.k2', [0.0, 0.0, 0.0],
+              'du2018 (a reconstruction): K2, diagonal; > 0 for controller.type du2018',
+              lengths=(3,), low=0.0, read_only=True),
+        Param('du2018.g', [0.0] * 12,
+              'du2018 (a reconstruction): diagonal of G of the disturbance model xi_dot = '
+              'G xi + L d (1/s), < 0, four per DOF', lengths=(12,), read_only=True),
+        Param('du2018.l', [0.0] * 36,
+              'du2018 (a reconstruction): L (12 x 3, row-major) of the disturbance model',
+              lengths=(36,), read_only=True),
+        Param('du2018.q_alpha', [0.0, 0.0, 0.0],
+              'du2018 (a reconstruction): Q_alpha_i = q_alpha[i] I_6, the adaptation gain of '
+              'row i of M and D', lengths=(3,), low=0.0, read_only=True),
+        Param('du2018.q_kappa', [0.0, 0.0, 0.0],
+              'du2018 (a reconstruction): Q_kappa_i = q_kappa[i] I_228, the adaptation gain '
+              'of the disturbance parameters of DOF i', lengths=(3,), low=0.0, read_only=True),
+        Param('du2018.alpha_bound', 1000.0,
+              'du2018 (a reconstruction): projection radius of each alpha_hat_i (ours)',
+              positive=True, read_only=True),
+        Param('du2018.kappa_bound', 1000.0,
+              'du2018 (a reconstruction): projection radius of each kappa_hat_i (ours)',
+              positive=True, read_only=True),
         Param('actuation_feedback', False,
               'Read wrench/achieved (the thrust_allocator\'s) and feed the allocation '
               'residual to the anti-windup (safety.anti_windup_threshold); in lockstep each '

@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import control_from, make_controller, THETA_NAMES
+from marine_dp.core.controller import control_from, make_controller
 from marine_dp.core.errors import NonFiniteInput
 
 OK, WARN, ERROR = 0, 1, 2
@@ -277,7 +277,7 @@ class Supervisor:
         th = c.theta_hat
         if _beyond(th, lim.max_parameter_estimate):
             i = int(np.abs(th).argmax())
-            return (f'theta_hat[{THETA_NAMES[i]}] = {c.theta_hat[i]:.3g} beyond '
+            return (f'theta_hat[{c.theta_names[i]}] = {c.theta_hat[i]:.3g} beyond '
                     f'safety.max_parameter_estimate {lim.max_parameter_estimate:g}')
         if c.W.size and _beyond(c.W, lim.max_fourier_weight):
             return (f'Fourier weight max |W| = {np.abs(c.W).max():.3g} beyond '

@@ -97,7 +97,8 @@ class Trace:
     Sampled signals of a run, each an array with one row per sample.
 
     Attributes: ``t`` (n,), ``eta``, ``nu``, ``eta_d``, ``z1``, ``z2``, ``tau``,
-    ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, 9); a run on thrusters also ``thrust``
+    ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, the controller's entries: 9, 18 for
+    the reconstruction of Du et al.); a run on thrusters also ``thrust``
     (n, thrusters; the commanded thrusts, N) and ``limited`` (n,; the command clipped by
     the supervisor or beyond the thrusters), else those are None.
     """
@@ -227,6 +228,56 @@ def _trace_from_states(t_grid, xs, scenario, gains, rows, dist):
     return Trace(t=t_grid, eta=xs[:, 0:3], nu=xs[:, 3:6], theta_hat=xs[:, 6:6 + P], **rec)
 
 
+def _controller_rhs(t, x, plant, dist, reference, controller):
+    """``x_dot`` of ``[eta, nu, controller state]`` for a controller with ``derivative``."""
+    eta, nu = x[0:3], x[3:6]
+    tau, x_ctrl_dot, _ = controller.derivative(eta, nu, reference(t), x[6:])
+    out = np.empty_like(x)
+    out[0:6] = _plant_rhs(x[0:6].tolist(), tau.tolist(), [float(v) for v in dist(t, eta, nu)],
+                          plant.M_inv_rows, plant.M_inv_D_rows)
+    out[6:] = x_ctrl_dot
+    return out
+
+
+def run_continuous_controller(scenario, duration=None, dt=None):
+    """
+    Integrate the plant with a continuous-time controller other than the paper's law.
+
+    The controller (``scenario.controller()``) gives ``state()`` and
+    ``derivative(eta, nu, reference, x) -> (tau, x_dot, sample)`` (the reconstruction of
+    Du et al. 2018 does); fixed-step RK4 as :func:`run_continuous`.  Returns a :class:`Trace`
+    (``theta_hat`` with the controller's entries).
+    """
+    if scenario.sea() is not None:
+        raise ConfigError('offline_run.control', "'continuous' integrates the paper's plant "
+                                                 "only; a vessel with a sea needs 'sampled'")
+    duration = scenario.offline['duration'] if duration is None else duration
+    dt = scenario.offline['integration_step'] if dt is None else dt
+    controller = scenario.controller()
+    if not hasattr(controller, 'derivative'):
+        raise ConfigError('controller.type', f'{scenario.controller_params["controller.type"]!r}'
+                                             ' has no continuous-time form here')
+    dist = _time_disturbance(scenario.disturbance)
+    x = np.concatenate([scenario.eta0, scenario.nu0, controller.state()])
+    n = int(round(duration / dt))
+    t_grid = np.arange(n + 1) * dt
+    args = (scenario.params, dist, scenario.reference, controller)
+    rec = {k: np.empty((n + 1, 3)) for k in Trace.FIELDS if k != 't'}
+    rec['theta_hat'] = np.empty((n + 1, controller.theta_hat.size))
+    for k in range(n + 1):
+        t = t_grid[k]
+        ref = scenario.reference(t)
+        tau, _, s = controller.derivative(x[0:3], x[3:6], ref, x[6:])
+        theta_hat, W, _ = controller.split(x[6:])
+        rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = x[0:3], x[3:6], ref[0]
+        rec['z1'][k], rec['z2'][k], rec['tau'][k] = s.z1, s.z2, tau
+        rec['d'][k], rec['d_hat'][k] = dist(t, x[0:3], x[3:6]), W.T @ s.phi
+        rec['theta_hat'][k] = theta_hat
+        if k < n:
+            x = rk4_step(_controller_rhs, t, x, dt, *args)
+    return Trace(t=t_grid, **rec)
+
+
 class SampledLoop:
     """
     The sampled closed loop: one supervised controller step, then the plant over one period.
@@ -330,7 +381,7 @@ class SampledLoop:
             return None
         rec = {k: np.empty((n, 3)) for k in Trace.FIELDS}
         rec['t'] = np.empty(n)
-        rec['theta_hat'] = np.empty((n, P))
+        rec['theta_hat'] = np.empty((n, self.controller.theta_hat.size))
         if self.actuators is not None:
             rec['thrust'] = np.empty((n, len(self.actuators.thrusters)))
             rec['limited'] = np.empty(n, bool)

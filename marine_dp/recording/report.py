@@ -328,7 +328,9 @@ def figures(run, directory):
     three('tau: control input (Fig. 3)', run.t[ok], run.tau[ok], TAU_UNITS, 'fig3_tau.png')
     if run.theta.size:
         fig, ax = plt.subplots(figsize=(8, 4.5))
-        for i, name in enumerate(THETA_NAMES):
+        names = THETA_NAMES if run.theta.shape[1] == len(THETA_NAMES) else [
+            f'theta[{i}]' for i in range(run.theta.shape[1])]
+        for i, name in enumerate(names):
             ax.plot(run.theta_t, run.theta[:, i], lw=1.0, label=name)
         ax.set_xlabel('time [s]')
         ax.set_ylabel('estimate [kg, kg m, kg m^2; kg/s, ...]')

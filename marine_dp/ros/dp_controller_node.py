@@ -41,7 +41,6 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
-from marine_dp.core.controller import THETA_NAMES
 from marine_dp.ros import io as ros_io
 from marine_dp.runtime.controller import ControllerRuntime
 
@@ -166,14 +165,16 @@ class DpControllerNode(Node):
         self.dhat_pub.publish(ros_io.wrench_msg(c.disturbance_estimate(), stamp,
                                                 self.frames.body, conv))
         theta = Float64MultiArray()
-        theta.layout.dim = [MultiArrayDimension(label='theta: ' + ' '.join(THETA_NAMES),
-                                                size=len(THETA_NAMES), stride=len(THETA_NAMES))]
+        names = c.theta_names
+        theta.layout.dim = [MultiArrayDimension(label='theta: ' + ' '.join(names),
+                                                size=len(names), stride=len(names))]
         theta.data = [float(v) for v in c.theta_hat]
         self.theta_pub.publish(theta)
         rows = c.W.shape[0]
         weights = Float64MultiArray()
         weights.layout.dim = [
-            MultiArrayDimension(label=weights_row_label(c.gains.h), size=rows, stride=rows * 3),
+            MultiArrayDimension(label=getattr(c, 'weights_label', None)
+                                or weights_row_label(c.gains.h), size=rows, stride=rows * 3),
             MultiArrayDimension(label='column: surge sway yaw (model frame FRD)', size=3,
                                 stride=3)]
         weights.data = [float(v) for v in c.W.ravel()]
