@@ -24,6 +24,12 @@ Speed figures of the package, each beside a baseline measured in the same run.
   as the baseline, with the ratio and the L2 of z1 of both (target: at least 25 times
   faster than real time, L2 within 1 %).
 
+``--batch`` instead: the batch engine (``core/batch.py``) against a process pool running
+the single-run loop, side by side on the same machine with the same workers, for
+``--batch-runs`` (200) runs of ``--batch-duration`` (300) s of Section 5 (each run its own
+start offset and disturbance phases): aggregate simulated seconds per wall second of each,
+their ratio (target: at least 10), and the largest difference of their final states.
+
 Targets are reported, never asserted: the exit code is 0 whatever the figures.
 """
 
@@ -323,13 +329,85 @@ def ros_figures(config, duration):
     recording_figures(config)
 
 
+def batch_overrides(runs, seed=0):
+    """Per-run overrides of Section 5: a start offset and the disturbance's phases."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(runs):
+        offset = rng.normal(0.0, [0.2, 0.2, 0.1])
+        out.append({'vessel_sim': {
+            'initial_eta': (np.array([1.0, -1.0, 1.0]) + offset).tolist(),
+            'disturbance.type': 'sinusoids', 'disturbance.amplitude': [1.0, 1.0, 1.0],
+            'disturbance.frequency': [1.0, 1.0, 1.0],
+            'disturbance.phase': rng.uniform(0.0, 2.0 * math.pi, 3).tolist()}})
+    return out
+
+
+def _single_runs(config, overrides, duration):
+    """Run each override singly (SampledLoop, the law alone); return the final states."""
+    finals = []
+    for o in overrides:
+        loop = SampledLoop(Scenario.from_file(config, o), supervised=False)
+        loop.run(duration, record=False)
+        finals.append(loop.plant.x.copy())
+    return finals
+
+
+def _batch_runs(config, overrides, duration):
+    """Run the overrides as one batch (BatchLoop); return the final states."""
+    from marine_dp.core.batch import BatchLoop
+    loop = BatchLoop([Scenario.from_file(config, o) for o in overrides])
+    loop.run(duration, record=False)
+    return list(np.stack(loop.x, axis=-1))
+
+
+def batch_figures(config, runs, duration, workers):
+    """Print (and return) the batch engine's throughput against the process pool's."""
+    from concurrent.futures import ProcessPoolExecutor
+    overrides = batch_overrides(runs)
+    # Both split the runs into the same contiguous shares, one per worker.
+    shares = [overrides[i::workers] for i in range(workers)]
+    out = {}
+    print(f'Batch engine against a process pool of the single-run loop: {runs} runs of '
+          f'{duration:g} s (Section 5 at 1 kHz, each its own start and disturbance phases), '
+          f'{workers} workers each')
+    for name, fn in (('batch', _batch_runs), ('pool', _single_runs)):
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(workers) as pool:
+            parts = list(pool.map(fn, [config] * workers, shares, [duration] * workers))
+        wall = time.perf_counter() - t0
+        finals = [None] * runs
+        for i, part in enumerate(parts):
+            finals[i::workers] = part
+        out[name] = {'wall_s': wall, 'sim_s_per_wall_s': runs * duration / wall,
+                     'finals': np.array(finals)}
+        print(f'  {name:5s}: {wall:8.1f} s wall, {runs * duration / wall:8.1f} simulated s '
+              'per wall s')
+    ratio = out['batch']['sim_s_per_wall_s'] / out['pool']['sim_s_per_wall_s']
+    diff = float(np.abs(out['batch']['finals'] - out['pool']['finals']).max())
+    print(f'  ratio batch / pool: {ratio:.1f} (target >= 10: {verdict(ratio >= 10.0)}); '
+          f'largest difference of the final states: {diff:.3g}')
+    return {'batch_sim_s_per_wall_s': out['batch']['sim_s_per_wall_s'],
+            'pool_sim_s_per_wall_s': out['pool']['sim_s_per_wall_s'], 'ratio': ratio,
+            'final_state_difference': diff}
+
+
 def main(argv=None):
     """Print the figures."""
     parser = argparse.ArgumentParser(description='marine_dp speed figures')
     parser.add_argument('--config', default=None)
     parser.add_argument('--quick', action='store_true', help='10 s runs instead of 50 s')
     parser.add_argument('--no-ros', action='store_true', help='only the core figures')
+    parser.add_argument('--batch', action='store_true',
+                        help='instead: the batch engine against a process pool')
+    parser.add_argument('--batch-runs', type=int, default=200)
+    parser.add_argument('--batch-duration', type=float, default=300.0)
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     args = parser.parse_args(argv)
+    if args.batch:
+        batch_figures(args.config or default_config(), args.batch_runs, args.batch_duration,
+                      args.workers)
+        return 0
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
 

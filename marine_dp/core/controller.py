@@ -199,14 +199,17 @@ def fourier_basis(z2, ell):
 
     Parameters
     ----------
-    z2 : numpy.ndarray, shape (3,)
-        Auxiliary error of eq. (7).
+    z2 : numpy.ndarray, shape (3,) or (N, 3)
+        Auxiliary error of eq. (7) (a batch: one row per run; phi then (N, 3 (2h+1))).
     ell : numpy.ndarray, shape (h, 1)
         Harmonic numbers 1..h as a column.
 
     """
-    lz = ell * z2
-    return np.concatenate([np.tanh(z2), np.cos(lz).ravel(), np.sin(lz).ravel()])
+    if z2.ndim == 1:
+        lz = ell * z2
+        return np.concatenate([np.tanh(z2), np.cos(lz).ravel(), np.sin(lz).ravel()])
+    lz = (ell * z2[:, None, :]).reshape(z2.shape[0], -1)  # the same products, per run
+    return np.concatenate([np.tanh(z2), np.cos(lz), np.sin(lz)], axis=1)
 
 
 class LawOutput:
@@ -274,17 +277,33 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     NonFiniteInput
         If an input holds NaN or Inf; nothing has been computed then.
 
+    Notes
+    -----
+    A batch of runs (the batch engine, ``core/batch.py``): ``eta`` and ``nu`` of shape
+    (N, 3), ``theta_hat`` (N, 9), ``W`` (N, 3 (2h+1), 3), one reference for all; every
+    output then has a leading axis N (``Yd`` is the reference's, shared), computed by the
+    same expressions on arrays.  A batch is not checked for NaN (its engine masks runs).
+
     """
-    # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step otherwise.
-    e0, e1, psi = _floats(eta)
-    n0, n1, n2 = _floats(nu)
     d0, d1, d2 = _floats(eta_d)
     v0, v1, v2 = _floats(eta_d_dot)
     w = _floats(eta_d_ddot)
-    if not math.isfinite(e0 + e1 + psi + n0 + n1 + n2 + d0 + d1 + d2 + v0 + v1 + v2
-                         + w[0] + w[1] + w[2]):
-        raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
-    c, s = math.cos(psi), math.sin(psi)
+    if np.ndim(eta) == 2:  # a batch: a component per column, one entry per run
+        e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
+        n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
+        cos, sin = np.cos, np.sin
+
+        def stack(parts):
+            return np.array(parts).T  # (N, k): a view of the (k, N) rows
+    else:
+        # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step else.
+        e0, e1, psi = _floats(eta)
+        n0, n1, n2 = _floats(nu)
+        if not math.isfinite(e0 + e1 + psi + n0 + n1 + n2 + d0 + d1 + d2 + v0 + v1 + v2
+                             + w[0] + w[1] + w[2]):
+            raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
+        cos, sin, stack = math.cos, math.sin, np.array
+    c, s = cos(psi), sin(psi)
     z1x, z1y = e0 - d0, e1 - d1
     z1r = kin.wrap_angle(psi - d2)
     k1 = gains.k1_rows
@@ -292,13 +311,13 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     px = v0 - k1[0] * z1x
     py = v1 - k1[1] * z1y
     z = (n0 - (c * px + s * py), n1 - (-s * px + c * py), n2 - (v2 - k1[2] * z1r))
-    z2 = np.array(z)
+    z2 = stack(z)
     K = gains.K2_rows
     out = LawOutput()
-    out.z1 = np.array([z1x, z1y, z1r])
+    out.z1 = stack([z1x, z1y, z1r])
     out.z2 = z2
     # -K2 z2 - J^T z1
-    out.tau_feedback = np.array([
+    out.tau_feedback = stack([
         -(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
         -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
         -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r])
@@ -307,25 +326,31 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     phi = fourier_basis(z2, gains.ell)
     g = gains.gamma_rows
     # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out
-    theta_rate = np.array([
+    theta_rate = stack([
         -g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
         -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]), -g[6] * (b3 * z[1]),
         -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])])
-    W_rate = np.multiply.outer(-gains.psi_all * phi, z2)
+    W_rate = (-gains.psi_all * phi)[..., :, None] * z2[..., None, :]  # (-psi phi) z2^T
     if normalisation > 0.0:
         theta_rate /= 1.0 + normalisation * float(np.sum(Yd * Yd))
-        W_rate /= 1.0 + normalisation * float(phi @ phi)
-    leak = leakage + e_modification * math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
-    if leak > 0.0:
+        W_rate /= (1.0 + normalisation * np.einsum('...i,...i->...', phi, phi))[..., None, None]
+    if leakage > 0.0 or e_modification > 0.0:
+        leak = np.asarray(leakage + e_modification * np.sqrt(z[0] * z[0] + z[1] * z[1]
+                                                             + z[2] * z[2]))[..., None]
         theta_rate -= leak * gains.gamma * (theta_hat - theta0)
-        W_rate -= leak * gains.psi_all[:, None] * W
+        W_rate -= leak[..., None] * gains.psi_all[:, None] * W
     out.Yd, out.phi, out.theta_rate, out.W_rate = Yd, phi, theta_rate, W_rate
     return out
 
 
 def control_from(law, theta_hat, W):
-    """Return tau of eq. (24) from an evaluated law and the estimates to use."""
-    return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
+    """Return tau of eq. (24) from an evaluated law and the estimates to use (or a batch's)."""
+    if theta_hat.ndim == 1:
+        return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
+    # The same matrix-vector products per run (numpy's stacked matmul), so a batch of one
+    # is the single run to the last bit.
+    return (law.tau_feedback + (law.Yd @ theta_hat[:, :, None])[:, :, 0]
+            + (np.swapaxes(W, 1, 2) @ law.phi[:, :, None])[:, :, 0])
 
 
 class AdaptiveController:

@@ -121,8 +121,16 @@ def vessel_dynamics(t, x, u, params, disturbance=None):
 
 
 def _plant_rhs(x, tau, d, minv, minvd):
-    """Eqs. (1)-(2) on plain floats (lists of 6, 3, 3): the one formula of the plant."""
-    c, s = math.cos(x[2]), math.sin(x[2])
+    """
+    Eqs. (1)-(2) on plain floats (lists of 6, 3, 3): the one formula of the plant.
+
+    A batch of runs (core/batch.py) passes arrays, one entry per run, for the floats.
+    """
+    psi = x[2]
+    if isinstance(psi, float):
+        c, s = math.cos(psi), math.sin(psi)
+    else:
+        c, s = np.cos(psi), np.sin(psi)
     u, v, r = x[3], x[4], x[5]
     f0, f1, f2 = tau[0] - d[0], tau[1] - d[1], tau[2] - d[2]
     a, b = minv, minvd
@@ -433,15 +441,50 @@ class Disturbance:
 
     def values(self, t):
         """Return ``d(t)`` as a list of three floats (N, N, N m), body frame (FRD)."""
-        out = list(self._bias)
-        sin = math.sin
-        for i, a, w, p in self._terms:
-            out[i] += a * sin(w * t + p)
-        return out
+        return _disturbance_values(self._bias, self._terms, t, math.sin)
 
     def __call__(self, t):
         """Return ``d(t)``, shape (3,), in the body frame (FRD)."""
         return np.array(self.values(t))
+
+
+def _disturbance_values(bias, terms, t, sin):
+    """``d_i = bias_i + sum a sin(w t + p)`` over ``terms`` (dof, a, w, p): floats or arrays."""
+    out = list(bias)
+    for i, a, w, p in terms:
+        out[i] = out[i] + a * sin(w * t + p)
+    return out
+
+
+class BatchDisturbance:
+    """
+    The disturbances of a batch of runs, ``values(t)`` three arrays (one entry per run).
+
+    The terms of every run, in the single run's order: a run without a term has amplitude
+    0 there (adding an exact zero leaves its sum unchanged).
+    """
+
+    def __init__(self, disturbances):
+        n = len(disturbances)
+        self.bias = [np.array([d._bias[i] for d in disturbances]) for i in range(3)]
+        keys = []
+        for d in disturbances:
+            for k in range(d.amplitude.shape[0]):
+                for i in range(3):
+                    if d.amplitude[k, i] != 0.0 and (k, i) not in keys:
+                        keys.append((k, i))
+        keys.sort()
+        self.terms = []
+        for k, i in keys:
+            a, w, p = np.zeros(n), np.zeros(n), np.zeros(n)
+            for j, d in enumerate(disturbances):
+                if k < d.amplitude.shape[0]:
+                    a[j], w[j], p[j] = d.amplitude[k, i], d.frequency[k, i], d.phase[k, i]
+            self.terms.append((i, a, w, p))
+
+    def values(self, t):
+        """Return ``d(t)`` of every run as three arrays (N, N, N m), body frame."""
+        return _disturbance_values(self.bias, self.terms, t, np.sin)
 
 
 DISTURBANCE_TYPES = ('none', 'constant', 'sinusoids', 'paper')

@@ -1,0 +1,162 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The batch engine: N runs of the sampled loop stepped together as arrays.
+
+:class:`BatchLoop` is :class:`~marine_dp.core.simulation.SampledLoop` with
+``supervised=False`` (the law alone) for N runs at once: the plant's RK4
+(``model._plant_rk4``), the law (``controller.evaluate_law``, eq. 24 in ``control_from``)
+and the disturbance (``model._disturbance_values``) are the single run's own functions,
+given arrays with one entry per run instead of floats, so there is one formula of each.
+A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
+
+What may differ between the runs: the initial pose and velocity and the disturbance (bias,
+amplitudes, frequencies, phases); everything else (vessel, reference, controller and its
+gains, periods) is shared, and a batch of scenarios that differ there is refused naming
+the parameter.  Not in a batch: a sea, sensors or thrusters (their models step one run),
+and controllers other than the paper's law and its unadapted form (``controller.type``
+``paper`` and ``backstepping``).
+
+The supervisor is not run (it is a per-run policy with resets); instead each run records
+whether it ever needed it (:attr:`BatchLoop.supervisor_needed`: a wrench beyond
+``safety.max_wrench``, a tracking error beyond ``safety.max_tracking_error``, or a
+non-finite value), so a batch can be screened and such runs re-run singly.
+"""
+
+import numpy as np
+
+from marine_dp.core.controller import AdaptiveController
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.model import _plant_rk4, BatchDisturbance
+
+#: Sections whose parameters every run of a batch must share, but for these names.
+_PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'disturbance.bias',
+                           'disturbance.amplitude', 'disturbance.frequency',
+                           'disturbance.phase')}
+
+
+def _check_shared(scenarios):
+    first = scenarios[0].sections
+    for sc in scenarios[1:]:
+        for node, values in first.items():
+            skip = _PER_RUN.get(node, ())
+            for name, value in values.items():
+                if (name not in skip and not name.endswith('seed')
+                        and sc.sections[node].get(name) != value):
+                    raise ConfigError(f'{node}.{name}', 'differs between the runs of a batch '
+                                                        '(only the start and the disturbance '
+                                                        'may)')
+
+
+class BatchLoop:
+    """
+    N sampled closed loops stepped together (see the module docstring).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        One per run; they may differ only in the start and the disturbance.
+    control_period, integration_step : float, optional
+        As :class:`~marine_dp.core.simulation.SampledLoop`'s.
+
+    Attributes
+    ----------
+    x : list of 6 numpy.ndarray, shape (N,)
+        The plant states ``[x, y, psi, u, v, r]``, one entry per run.
+    controller : AdaptiveController
+        Its ``theta_hat`` (N, 9) and ``W`` (N, 3 (2h+1), 3) hold every run's estimates.
+    supervisor_needed : numpy.ndarray of bool, shape (N,)
+
+    """
+
+    def __init__(self, scenarios, control_period=None, integration_step=None):
+        if not scenarios:
+            raise ConfigError('scenarios', 'a batch needs at least one run')
+        _check_shared(scenarios)
+        sc = scenarios[0]
+        sp = sc.sim_params
+        if sc.sea() is not None or sp['sensors.enabled'] or sp['input'] == 'thrusters':
+            raise ConfigError('vessel_sim', 'the batch engine runs the paper\'s plant only: no '
+                                            'sea, sensors or thrusters')
+        self.controller = sc.controller()
+        if not isinstance(self.controller, AdaptiveController):
+            raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
+                                                 ' does not run in a batch (paper, backstepping '
+                                                 'do)')
+        self.scenario = sc
+        self.n = len(scenarios)
+        self.period = (sc.controller_params['control_period']
+                       if control_period is None else float(control_period))
+        step = sp['integration_step'] if integration_step is None else integration_step
+        self.substeps = max(1, int(round(self.period / step)))
+        self.h = self.period / self.substeps
+        c = self.controller
+        c.theta_hat = np.tile(c.theta0, (self.n, 1))
+        c.W = np.zeros((self.n,) + c.W.shape)
+        start = np.array([np.concatenate([s.eta0, s.nu0]) for s in scenarios])
+        self.x = [start[:, i].copy() for i in range(6)]
+        self.disturbance = BatchDisturbance([s.disturbance for s in scenarios])
+        lim = sc.controller_params
+        self._wrench_limit = np.array(lim['safety.max_wrench'])
+        self._error_limit = np.array(lim['safety.max_tracking_error'])
+        self.supervisor_needed = np.zeros(self.n, bool)
+        self.k = 0
+
+    @property
+    def t(self):
+        """Time of the current sample (s)."""
+        return self.k * self.period
+
+    def step(self):
+        """Run one control period of every run; return ``(t, eta, nu, reference, tau)``."""
+        t = self.t
+        eta = np.array(self.x[0:3]).T
+        nu = np.array(self.x[3:6]).T
+        ref = self.scenario.reference(t)
+        tau = self.controller.step(self.period, eta, nu, ref)
+        law = self.controller.last
+        # (NaN compares False: the isfinite term catches it.)
+        self.supervisor_needed |= (np.any(np.abs(tau) > self._wrench_limit, axis=1)
+                                   | np.any(np.abs(law.z1) > self._error_limit, axis=1)
+                                   | ~np.all(np.isfinite(tau), axis=1))
+        u = [tau[:, 0], tau[:, 1], tau[:, 2]]
+        x, h, params = self.x, self.h, self.scenario.params
+        for i in range(self.substeps):
+            x = _plant_rk4(x, t + i * h, h, u, params, self.disturbance)
+        self.x = x
+        self.k += 1
+        return t, eta, nu, ref, tau
+
+    def run(self, duration, record=True):
+        """
+        Run every run for ``duration`` s; return a dict of arrays (n samples, N runs, ...).
+
+        Keys ``t`` (n,), ``eta``, ``nu``, ``z1``, ``tau`` (n, N, 3), ``theta_hat``
+        (n, N, 9); None with ``record`` False.
+        """
+        n = int(round(duration / self.period))
+        if not record:
+            for _ in range(n):
+                self.step()
+            return None
+        out = {'t': np.empty(n), 'eta': np.empty((n, self.n, 3)), 'nu': np.empty((n, self.n, 3)),
+               'z1': np.empty((n, self.n, 3)), 'tau': np.empty((n, self.n, 3)),
+               'theta_hat': np.empty((n, self.n, self.controller.theta0.size))}
+        for k in range(n):
+            t, eta, nu, _, tau = self.step()
+            out['t'][k], out['eta'][k], out['nu'][k], out['tau'][k] = t, eta, nu, tau
+            out['z1'][k] = self.controller.last.z1
+            out['theta_hat'][k] = self.controller.theta_hat
+        return out

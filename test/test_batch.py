@@ -1,0 +1,85 @@
+"""The batch engine (core/batch.py): N runs as arrays, each equal to its single run."""
+
+from marine_dp.cli.benchmark import batch_overrides
+from marine_dp.core.batch import BatchLoop
+from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.errors import ConfigError
+from marine_dp.core.simulation import SampledLoop, Scenario
+import numpy as np
+import pytest
+
+from conftest import CONFIG, CONTROLLERS
+
+
+def single(sc, duration, period=None):
+    trace = SampledLoop(sc, period, supervised=False).run(duration)
+    return trace
+
+
+@pytest.mark.parametrize('changes, period', [
+    (LAW_PRESETS['paper'], None),                                       # the main job's law
+    ({}, None),                                                         # the default law
+    ({'discretisation.tau_uses': 'before_update',
+      'discretisation.integration': 'trapezoidal', 'adaptation.normalisation': 1.0,
+      'adaptation.leakage': 0.01}, None),
+    ({'harmonics': 0, **CONTROLLERS['backstepping']}, None),             # unadapted
+    ({'control_period': 0.01}, 0.01),                                   # 10 plant steps a sample
+])
+def test_a_batch_of_one_is_the_single_run_loop(changes, period):
+    sc = Scenario.from_file(CONFIG, {'dp_controller': changes})
+    trace = single(sc, 8.0, period)
+    out = BatchLoop([sc], period).run(8.0)
+    for name in ('eta', 'nu', 'z1', 'tau', 'theta_hat'):
+        diff = np.abs(out[name][:, 0] - getattr(trace, name)).max()
+        assert diff <= 1e-12, (name, diff)
+    assert np.abs(trace.tau).max() > 10.0  # a run that moves: the comparison is not trivial
+
+
+def test_every_run_of_a_batch_is_its_own_single_run():
+    overrides = batch_overrides(5, seed=3)
+    scenarios = [Scenario.from_file(CONFIG, o) for o in overrides]
+    out = BatchLoop(scenarios).run(5.0)
+    finals = []
+    for j, sc in enumerate(scenarios):
+        trace = single(sc, 5.0)
+        # To rounding, not to the bit as a batch of one: numpy's tanh over N x 3 entries
+        # (vectorised) differs in the last bit from its tanh over 3 for about half of the
+        # arguments (sin and cos do not), and the loop carries that 1e-16 on: measured
+        # 3.4e-12 N of a 60 N wrench.  So 1e-12 of each DOF's wrench scale.
+        scale = np.abs(trace.tau).max(axis=0)
+        assert np.all(np.abs(out['tau'][:, j] - trace.tau).max(axis=0) <= 1e-12 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-12
+        finals.append(trace.eta[-1])
+    # The runs differ (start and disturbance phases), so the batch is not one run N times.
+    assert np.ptp(np.array(finals), axis=0).max() > 1e-3
+
+
+@pytest.mark.parametrize('overrides, key', [
+    ({'dp_controller': CONTROLLERS['pid']}, 'controller.type'),
+    ({'vessel_sim': {'sensors.enabled': True}}, 'vessel_sim'),
+])
+def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
+    with pytest.raises(ConfigError) as info:
+        BatchLoop([Scenario.from_file(CONFIG, overrides)])
+    assert info.value.name == key
+
+
+def test_runs_that_differ_beyond_start_and_disturbance_are_refused():
+    a = Scenario.from_file(CONFIG)
+    b = Scenario.from_file(CONFIG, {'dp_controller': {'k1': [7.0, 7.0, 8.0]}})
+    with pytest.raises(ConfigError) as info:
+        BatchLoop([a, b])
+    assert info.value.name == 'dp_controller.k1'
+
+
+def test_runs_the_supervisor_would_act_on_are_flagged():
+    # A wrench limit between the two runs' peaks: only the run with the larger start error
+    # (a larger initial wrench) goes beyond it.
+    tight = {'dp_controller': {'safety.max_wrench': [80.0, 2000.0, 1000.0]}}
+    far = {'vessel_sim': {'initial_eta': [3.0, -1.0, 1.0]}, **tight}
+    scenarios = [Scenario.from_file(CONFIG, tight), Scenario.from_file(CONFIG, far)]
+    loop = BatchLoop(scenarios)
+    out = loop.run(2.0)
+    peak = np.abs(out['tau'][:, :, 0]).max(axis=0)
+    assert peak[0] < 80.0 < peak[1]  # measured 55 and 97 N
+    assert loop.supervisor_needed.tolist() == [False, True]
