@@ -181,8 +181,11 @@ def test_trajectory_lockstep_answers_the_clock_with_analytic_derivatives(
     h.wait_matched(clock)
     for ns in (0, 1_500_000_000, 7_250_000_000):
         clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(ns)))
-    assert h.spin_until(lambda: len(h.heard['reference']) == 3)
-    for msg, ns in zip(h.heard['reference'], (0, 1_500_000_000, 7_250_000_000)):
+    # Each clock's own stamp and (lockstep_lookahead, from the second clock on) the next
+    # step's: the stamp plus the last step between two clocks.
+    sent = (0, 1_500_000_000, 3_000_000_000, 7_250_000_000, 13_000_000_000)
+    assert h.spin_until(lambda: len(h.heard['reference']) == len(sent))
+    for msg, ns in zip(h.heard['reference'], sent):
         assert ros_io.stamp_to_ns(msg.header.stamp) == ns
         got = ros_io.reference_from_msg(msg, ENU)
         want = paper.reference(ns * 1e-9)

@@ -333,9 +333,22 @@ def test_realtime_without_publish_clock_stamps_with_the_node_clock(paper):
 # --- the trajectory ------------------------------------------------------------------------
 
 def test_trajectory_lockstep_answers_every_clock_with_its_stamp(paper):
-    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep'}, False)
+    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep',
+                            'lockstep_lookahead': False}, False)
     assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]
     assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]  # a resend is answered again
+    assert rt.on_clock(8 * MS) == [(8 * MS, 0.008)]
+
+
+def test_trajectory_lockstep_sends_the_next_steps_reference_ahead(paper):
+    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep'}, False)
+    stamps = lambda events: [s for s, _ in events]  # noqa: E731
+    assert stamps(rt.on_clock(0)) == [0]             # the step is not known yet
+    assert stamps(rt.on_clock(MS)) == [MS, 2 * MS]   # now it is: one step ahead
+    assert stamps(rt.on_clock(2 * MS)) == [3 * MS]   # 2 ms went ahead: only the next
+    assert stamps(rt.on_clock(2 * MS)) == [2 * MS]   # a resent clock is answered again
+    assert stamps(rt.on_clock(3 * MS)) == [4 * MS]
+    assert all(t == s * 1e-9 for s, t in rt.on_clock(4 * MS))
 
 
 def test_trajectory_on_sim_time_publishes_one_period_ahead_without_repeats(paper):

@@ -90,6 +90,29 @@ def verdict(ok):
     return 'meets target' if ok else 'MISSES target'
 
 
+#: Every figure of this run under its stable key (``--json`` writes them; README, Speed).
+FIGURES = {}
+
+
+def figure(key, value, unit, baseline=None, target=None, better='lower', note=''):
+    """
+    Record one figure under ``key``; return ``value``.
+
+    ``value`` (``unit``), its ``baseline`` measured in the same run (or None), its
+    ``target`` and whether ``better`` is 'lower' or 'higher'.
+    """
+    entry = {'value': float(value), 'unit': unit}
+    if baseline is not None:
+        entry['baseline'] = float(baseline)
+    if target is not None:
+        entry['target'] = float(target)
+        entry['meets_target'] = bool(value <= target if better == 'lower' else value >= target)
+    if note:
+        entry['note'] = note
+    FIGURES[key] = entry
+    return value
+
+
 # --- ROS figures (rclpy imported only here) -----------------------------------------------
 
 def _fresh_context():
@@ -175,13 +198,14 @@ def _cpu_seconds(pid):
 
 def realtime_latency(config, seconds=10.0, warmup=2.0):
     """
-    Realtime at 100 Hz, each node its own process: odometry-to-wrench delay and CPU.
+    Realtime at 100 Hz, each node its own process: odometry-to-wrench delay, CPU, memory.
 
     The simulator runs on the wall clock here (``publish_clock: false``), so that stamps are
     publish times; with the default (the simulator is the clock) the messages are the same.
 
-    Returns ``(delays_ms, {node: cpu share})``; a delay is the wrench's arrival time here
-    minus its stamp, which is the publish time of the odometry it answers.
+    Returns ``(delays_ms, {node: cpu share}, {node: resident MiB})``; a delay is the
+    wrench's reception time by the middleware here minus its stamp, the publish time of the
+    odometry it answers.  Each node spins its default executor (``executor: events``).
     """
     import subprocess
     import rclpy
@@ -203,10 +227,13 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     node = rclpy.create_node('bench_latency', context=ctx)
     delays, measuring = [], [False]
 
-    def on_wrench(msg):
+    def on_wrench(msg, info):
+        # The middleware's reception time, not this callback's: the measuring side's own
+        # executor latency stays out of the figure (a callback with message info needs the
+        # SingleThreadedExecutor; rclpy's EventsExecutor does not pass it).
         if measuring[0] and (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.torque.z):
-            now = time.time_ns()
-            delays.append((now - ros_io.stamp_to_ns(msg.header.stamp)) * 1e-6)
+            delays.append((info['received_timestamp'] - ros_io.stamp_to_ns(msg.header.stamp))
+                          * 1e-6)
 
     node.create_subscription(WrenchStamped, 'wrench', on_wrench, ros_io.STREAM_QOS)
     ex = SingleThreadedExecutor(context=ctx)
@@ -219,6 +246,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     measuring[0] = False
     wall = time.monotonic() - t0
     share = {n: (_cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
+    rss = {n: _rss_mib(p.pid) for n, p in procs.items()}
     for p in procs.values():
         p.send_signal(2)
     for p in procs.values():
@@ -226,7 +254,16 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     ex.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)
-    return delays, share
+    return delays, share, rss
+
+
+def _rss_mib(pid):
+    """Resident set size of process ``pid`` (MiB), from /proc."""
+    with open(f'/proc/{pid}/status') as f:
+        for line in f:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    return float('nan')
 
 
 def recorder_throughput(rate_hz, seconds=5.0):
@@ -283,6 +320,8 @@ def recording_figures(config):
         print(f'  offered {rate:6d}/s: sent {sent / 5:8.0f}/s, bare subscriber kept '
               f'{bare / 5:8.0f}/s, recorder kept {kept / 5:8.0f}/s, ratio {ratio:.2f} '
               f'(target >= 0.80: {verdict(ratio >= 0.8)})')
+        figure(f'recorder.kept_per_s.at_{rate}', kept / 5, 'messages/s', baseline=bare / 5,
+               note='baseline: a bare counting subscriber on the same stream')
     from marine_dp.cli.paper_run import record_run
     from marine_dp.recording.report import write_report
     tmp = tempfile.mkdtemp()
@@ -297,6 +336,8 @@ def recording_figures(config):
         n = sum(open_bag(bag).message_counts().values())
         print(f'\nSection 5 (h = 5, 50 s, 1 kHz) recorded in lockstep: {t_rec:.1f} s wall, '
               f'{n} messages; report (metrics, 5 figures): {t_rep:.1f} s')
+        figure('recording.section5_lockstep_wall_s', t_rec, 's')
+        figure('recording.report_wall_s', t_rep, 's')
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -314,18 +355,31 @@ def ros_figures(config, duration):
         print(f'  {kind:6s} executor: ping-pong {base:8.0f} round trips/s, lockstep loop '
               f'{loop:7.0f} steps/s, ratio {loop / base:.2f} (target >= 0.50: '
               f'{verdict(loop / base >= 0.5)})')
+        figure(f'lockstep.{kind}.steps_per_s', loop, 'steps/s', baseline=base,
+               note='baseline: bare ping-pong round trips/s, same executor')
+        figure(f'lockstep.{kind}.ratio_to_ping_pong', loop / base, '1', target=0.5,
+               better='higher')
     steps, wall = lockstep_rate(config, 'events', duration)
     print(f'  Section 5 in lockstep, {duration:g} s at 1 kHz, events executor: {wall:.1f} s '
           f'wall, {duration / wall:.2f}x real time (target > 1: {verdict(duration / wall > 1)})')
-    delays, share = realtime_latency(config)
+    figure('lockstep.section5_realtime_factor', duration / wall, 'x real time', target=1.0,
+           better='higher')
+    delays, share, rss = realtime_latency(config)
     if delays:
         p50, p99 = np.percentile(delays, [50, 99])
         print(f'\nRealtime, 100 Hz, one process per node: {len(delays)} wrenches, odometry '
               f'publish to wrench arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms '
-              f'(target p99 < 2 ms: {verdict(p99 < 2.0)})')
+              f'(targets p50 < 0.25 ms: {verdict(p50 < 0.25)}, p99 < 0.5 ms: '
+              f'{verdict(p99 < 0.5)})')
+        figure('realtime.latency_p50_ms', p50, 'ms', target=0.25)
+        figure('realtime.latency_p99_ms', p99, 'ms', target=0.5)
     else:
         print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
     print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))
+    print('  resident memory: ' + ', '.join(f'{n} {m:.1f} MiB' for n, m in rss.items()))
+    for n in share:
+        figure(f'realtime.cpu_share.{n}', share[n], 'share of one core')
+        figure(f'realtime.rss_mib.{n}', rss[n], 'MiB')
     recording_figures(config)
 
 
@@ -387,6 +441,12 @@ def batch_figures(config, runs, duration, workers):
     diff = float(np.abs(out['batch']['finals'] - out['pool']['finals']).max())
     print(f'  ratio batch / pool: {ratio:.1f} (target >= 10: {verdict(ratio >= 10.0)}); '
           f'largest difference of the final states: {diff:.3g}')
+    figure('batch.sim_s_per_wall_s', out['batch']['sim_s_per_wall_s'], 'simulated s / wall s',
+           baseline=out['pool']['sim_s_per_wall_s'],
+           note=f'baseline: a process pool of the single-run loop; {runs} runs of '
+                f'{duration:g} s, {workers} workers')
+    figure('batch.ratio_to_pool', ratio, '1', target=10.0, better='higher')
+    figure('batch.final_state_difference', diff, 'm, rad, m/s, rad/s')
     return {'batch_sim_s_per_wall_s': out['batch']['sim_s_per_wall_s'],
             'pool_sim_s_per_wall_s': out['pool']['sim_s_per_wall_s'], 'ratio': ratio,
             'final_state_difference': diff}
@@ -403,11 +463,38 @@ def main(argv=None):
     parser.add_argument('--batch-runs', type=int, default=200)
     parser.add_argument('--batch-duration', type=float, default=300.0)
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--json', metavar='FILE', default=None,
+                        help='also write every figure, its baseline and target to FILE')
     args = parser.parse_args(argv)
-    if args.batch:
-        batch_figures(args.config or default_config(), args.batch_runs, args.batch_duration,
-                      args.workers)
-        return 0
+    try:
+        if args.batch:
+            batch_figures(args.config or default_config(), args.batch_runs,
+                          args.batch_duration, args.workers)
+        else:
+            core_and_ros_figures(args)
+    finally:
+        if args.json:
+            write_json(args.json, argv)
+    return 0
+
+
+def write_json(path, argv):
+    """Write FIGURES with the machine and the command line (README, Speed: the keys)."""
+    import json
+    import platform
+    doc = {'schema': 1, 'command': ['marine_dp_benchmark', *(sys.argv[1:] if argv is None
+                                                             else argv)],
+           'date_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()),
+           'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
+                       'platform': platform.platform()},
+           'figures': FIGURES}
+    with open(path, 'w', encoding='utf-8') as f:
+        json.dump(doc, f, indent=2, sort_keys=True)
+    print(f'\nwrote {os.path.abspath(path)}')
+
+
+def core_and_ros_figures(args):
+    """Print the default figures: controller, offline loop, sea, allocation, observer, ROS."""
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
 
@@ -418,11 +505,16 @@ def main(argv=None):
     for h, v in us.items():
         print(f'  h = {h:2d}: {v:7.2f} us/step, supervised {sup[h]:7.2f} us/step '
               f'(ratio {sup[h] / v:.2f})')
+        figure(f'controller_step.h{h}_us', v, 'us', target=10.0 if h == 5 else None)
+        figure(f'controller_step.h{h}_supervised_us', sup[h], 'us', baseline=v)
     # Linear growth: the cost per harmonic from 20 to 50 is no steeper than from 5 to 20
     # (50 % slack for timer noise, 0.05 us absolute).
     slope_low, slope_high = (us[20] - us[5]) / 15.0, (us[50] - us[20]) / 30.0
     linear = slope_high <= 1.5 * slope_low + 0.05
-    print(f'  target h = 5 <= 30 us: {verdict(us[5] <= 30.0)}; cost per harmonic '
+    figure('controller_step.us_per_harmonic_5_to_20', slope_low, 'us')
+    figure('controller_step.us_per_harmonic_20_to_50', slope_high, 'us',
+           baseline=slope_low, note='linear in h: at most 1.5 x the baseline + 0.05 us')
+    print(f'  target h = 5 <= 10 us: {verdict(us[5] <= 10.0)}; cost per harmonic '
           f'{slope_low:.3f} us (5->20), {slope_high:.3f} us (20->50): '
           f'{"linear" if linear else "steeper than linear"}')
 
@@ -442,8 +534,11 @@ def main(argv=None):
         worst = max(worst, abs(r))
         print(f'  L2 z1 {d:3s}: {m[d]["l2_z1"]:.5f} vs {base_m[d]["l2_z1"]:.5f} '
               f'({100 * r:+.3f} %)')
-    print(f'  target >= 25x real time: {verdict(rtf >= 25.0)}; '
+    print(f'  target >= 50x real time: {verdict(rtf >= 50.0)}; '
           f'L2 within 1 % of solve_ivp: {verdict(worst <= 0.01)}')
+    figure('offline_1khz.realtime_factor', rtf, 'x real time', baseline=duration / base_wall,
+           target=50.0, better='higher', note='baseline: solve_ivp RK45 rtol 1e-8')
+    figure('offline_1khz.l2_z1_worst_relative_to_solve_ivp', worst, '1', target=0.01)
     sea_figures(args.config or default_config(), duration)
     allocation_figures()
     observer_figures(args.config or default_config())
@@ -491,6 +586,8 @@ def sea_figures(config, duration):
     print(f"  + current, wind, waves, sensors:       {med['sea']:6.2f} s wall "
           f"(ratio to the hull alone {med['sea'] / med['hull']:.2f})")
     print(f"  target the sea <= 1.5 x without it: {verdict(med['sea'] <= 1.5 * med['hull'])}")
+    figure('sea.wall_ratio_to_hull', med['sea'] / med['hull'], '1', target=1.5,
+           note='baseline: the same run with the hull terms only')
 
 
 def allocation_figures(n=500):
@@ -514,6 +611,8 @@ def allocation_figures(n=500):
         print(f'  {solver:5s}: {us[solver]:8.1f} us per allocation, {failed} not solved')
     print(f"  ratio slsqp / daqp: {us['slsqp'] / us['daqp']:.1f}; target daqp <= 300 us: "
           f"{verdict(us['daqp'] <= 300.0)}")
+    figure('allocation.daqp_us', us['daqp'], 'us', baseline=us['slsqp'], target=300.0,
+           note='baseline: scipy SLSQP on the same programme')
 
 
 def observer_figures(config, steps=5000):
@@ -554,6 +653,9 @@ def observer_figures(config, steps=5000):
     print(f'  mean step: {mean:6.1f} us; a step with every sensor at once: {worst:6.1f} us')
     print(f'  baseline F P F^T alone (numpy, 15 x 15): {floor:5.1f} us; ratio {mean / floor:.1f}')
     print(f'  target mean step <= 50 us: {verdict(mean <= 50.0)}')
+    figure('observer.mean_step_us', mean, 'us', baseline=floor, target=50.0,
+           note='baseline: F P F^T alone')
+    figure('observer.all_sensors_step_us', worst, 'us', baseline=floor)
 
 
 if __name__ == '__main__':

@@ -37,32 +37,22 @@ from marine_dp.core.simulation import (DOF, metrics, run_continuous,
                                        run_continuous_controller, SampledLoop, Scenario)
 
 
-def run_case(scenario, harmonics):
-    """Run the scenario at harmonic limit ``harmonics``; return (metrics, seconds)."""
+def run_case(scenario, changes):
+    """
+    Run the scenario with ``dp_controller`` ``changes``; return (metrics, seconds).
+
+    The loop is ``offline_run.control``'s; the continuous-time form of the controller the
+    changes name (the paper's law, or the reconstruction of Du et al. 2018).
+    """
     sc = Scenario({**scenario.sections,
-                   'dp_controller': {**scenario.controller_params, 'harmonics': harmonics}})
+                   'dp_controller': {**scenario.controller_params, **changes}})
     t0 = time.perf_counter()
     if sc.offline['control'] == 'sampled':
         trace = SampledLoop(sc).run(sc.offline['duration'])
+    elif sc.controller_params['controller.type'] == 'du2018':
+        trace = run_continuous_controller(sc)
     else:
         trace = run_continuous(sc)
-    return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
-
-
-def run_du2018(scenario):
-    """
-    Run Section 5 with the reconstruction of Du et al. (2018); return (metrics, seconds).
-
-    Its gains are ``dp_controller``'s ``du2018.*`` (Section 5's, in paper.yaml); the loop is
-    ``offline_run.control``'s, as for the paper's law.
-    """
-    sc = Scenario({**scenario.sections,
-                   'dp_controller': {**scenario.controller_params, 'controller.type': 'du2018'}})
-    t0 = time.perf_counter()
-    if sc.offline['control'] == 'sampled':
-        trace = SampledLoop(sc).run(sc.offline['duration'])
-    else:
-        trace = run_continuous_controller(sc)
     return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
 
 
@@ -74,7 +64,7 @@ def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False):
         scenario.controller_params['harmonics']]
     results = {}
     for h in sweep:
-        results[h], seconds = run_case(scenario, h)
+        results[h], seconds = run_case(scenario, {'harmonics': h})
         log(f'h = {h}: {seconds:.1f} s wall')
     setup = {'config': os.path.abspath(config), 'offline_run': scenario.offline,
              'yaw_unit': scenario.trajectory_params['reference.yaw_unit'],
@@ -83,7 +73,8 @@ def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False):
     table1, table2 = compare(results)
     if not du2018:
         return table1, table2, setup
-    m, seconds = run_du2018(scenario)
+    # Table 2's comparison controller: its gains are du2018.* (Section 5's, in paper.yaml).
+    m, seconds = run_case(scenario, {'controller.type': 'du2018'})
     log(f'Du et al. (2018), our reconstruction: {seconds:.1f} s wall')
     return table1, table2, setup, compare_du2018(m)
 

@@ -176,6 +176,8 @@ class Gains:
         self.psi_l = _positive('psi_l', psi_l, 3 * self.h).reshape(self.h, 3)
         # Gains of the stacked weight rows [E; D_1..D_h; F_1..F_h].
         self.psi_all = np.concatenate([self.psi, self.psi_l.ravel(), self.psi_l.ravel()])
+        self.neg_psi_all = -self.psi_all
+        self.psi_column = self.psi_all[:, None]
         # Plain-float copies for the per-sample scalar arithmetic of evaluate_law.
         self.k1_rows = tuple(float(v) for v in self.k1)
         self.K2_rows = tuple(float(v) for v in self.K2.ravel())
@@ -193,7 +195,29 @@ def _positive(name, value, n):
     return arr
 
 
-def fourier_basis(z2, ell):
+class Workspace:
+    """
+    Preallocated arrays of one controller's sampled step (no allocation per step).
+
+    ``phi`` (3 (2h+1),) and ``W_rate`` (3 (2h+1), 3) are overwritten by the next
+    evaluation: a LawOutput evaluated with a workspace is valid until then.
+    """
+
+    def __init__(self, h):
+        rows = 3 * (2 * h + 1)
+        self.h = h
+        self.lz = np.empty((h, 3))
+        self.phi = np.empty(rows)
+        self.tanh = self.phi[:3]
+        self.cos = self.phi[3:3 + 3 * h].reshape(h, 3)
+        self.sin = self.phi[3 + 3 * h:].reshape(h, 3)
+        self.scaled = np.empty(rows)
+        self.scaled_column = self.scaled[:, None]
+        self.W_rate = np.empty((rows, 3))
+        self.dW = np.empty((rows, 3))
+
+
+def fourier_basis(z2, ell, work=None):
     """
     Return ``phi = [Tanh(z2), Cos(l z2) for l, Sin(l z2) for l]``, shape (3 (2h+1),).
 
@@ -203,13 +227,20 @@ def fourier_basis(z2, ell):
         Auxiliary error of eq. (7) (a batch: one row per run; phi then (N, 3 (2h+1))).
     ell : numpy.ndarray, shape (h, 1)
         Harmonic numbers 1..h as a column.
+    work : Workspace, optional
+        Where to write phi (one run); a fresh one if not given.
 
     """
-    if z2.ndim == 1:
-        lz = ell * z2
-        return np.concatenate([np.tanh(z2), np.cos(lz).ravel(), np.sin(lz).ravel()])
-    lz = (ell * z2[:, None, :]).reshape(z2.shape[0], -1)  # the same products, per run
-    return np.concatenate([np.tanh(z2), np.cos(lz), np.sin(lz)], axis=1)
+    if z2.ndim == 2:  # a batch: the same products and functions, one row per run
+        lz = (ell * z2[:, None, :]).reshape(z2.shape[0], -1)
+        return np.concatenate([np.tanh(z2), np.cos(lz), np.sin(lz)], axis=1)
+    if work is None:
+        work = Workspace(ell.shape[0])
+    np.multiply(ell, z2, out=work.lz)
+    np.tanh(z2, out=work.tanh)
+    np.cos(work.lz, out=work.cos)
+    np.sin(work.lz, out=work.sin)
+    return work.phi
 
 
 class LawOutput:
@@ -223,7 +254,9 @@ class LawOutput:
     tau_feedback : numpy.ndarray, shape (3,)
         ``-K2 z2 - J^T z1``.
     Yd : numpy.ndarray, shape (3, 9)
-        Regressor.
+        Regressor (built when first read).
+    yd_parts : tuple of float
+        ``(nu_d, nu_d_dot)`` of the reference, the six numbers Y_d is made of.
     phi : numpy.ndarray, shape (3 (2h+1),)
         Fourier basis.
     theta_rate : numpy.ndarray, shape (9,)
@@ -233,11 +266,30 @@ class LawOutput:
 
     """
 
-    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi', 'theta_rate', 'W_rate')
+    __slots__ = ('z1', 'z2', 'tau_feedback', 'yd_parts', '_Yd', 'phi', 'theta_rate', 'W_rate')
+
+    @property
+    def Yd(self):
+        """Y_d of eq. (5), shape (3, 9)."""
+        if self._Yd is None:
+            self._Yd = _regressor_matrix(*self.yd_parts)
+        return self._Yd
+
+
+def _yd_times(parts, th):
+    """
+    Return ``Y_d theta`` (three floats, or arrays for a batch) from Y_d's six numbers.
+
+    ``th`` is theta's nine entries (floats, or rows of a batch); the zeros of Y_d left
+    out, as in the rates of eq. (25).
+    """
+    b1, b2, b3, a1, a2, a3 = parts
+    return (a1 * th[0] + b1 * th[4], a2 * th[1] + a3 * th[2] + b2 * th[5] + b3 * th[6],
+            a2 * th[2] + a3 * th[3] + b2 * th[7] + b3 * th[8])
 
 
 def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, theta0=None,
-                 normalisation=0.0, leakage=0.0, e_modification=0.0):
+                 normalisation=0.0, leakage=0.0, e_modification=0.0, work=None):
     """
     Evaluate the law's errors, feedback part and adaptive rates (no state change).
 
@@ -267,6 +319,8 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         nu >= 0 (s/m): e-modification (Narendra and Annaswamy, 1987)
         ``-nu |z2| Gamma (theta_hat - theta0)`` (resp. ``-nu |z2| psi W``): a leakage that
         fades as the error does; 0 is the paper's law.
+    work : Workspace, optional
+        Preallocated arrays for phi and W_rate (one run; valid until the next use).
 
     Returns
     -------
@@ -321,35 +375,52 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         -(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
         -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
         -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r])
-    b1, b2, b3, a1, a2, a3 = _desired_body(d2, (v0, v1, v2), w)
-    Yd = _regressor_matrix(b1, b2, b3, a1, a2, a3)
-    phi = fourier_basis(z2, gains.ell)
+    parts = _desired_body(d2, (v0, v1, v2), w)
+    b1, b2, b3, a1, a2, a3 = parts
+    if stack is np.array:  # one run: into the workspace
+        work = work or Workspace(gains.h)
+        phi = fourier_basis(z2, gains.ell, work)
+    else:
+        phi = fourier_basis(z2, gains.ell)
     g = gains.gamma_rows
     # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out
     theta_rate = stack([
         -g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
         -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]), -g[6] * (b3 * z[1]),
         -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])])
-    W_rate = (-gains.psi_all * phi)[..., :, None] * z2[..., None, :]  # (-psi phi) z2^T
+    # (-psi phi) z2^T
+    if stack is np.array:
+        np.multiply(gains.neg_psi_all, phi, out=work.scaled)
+        W_rate = np.multiply(work.scaled_column, z2, out=work.W_rate)
+    else:
+        W_rate = (gains.neg_psi_all * phi)[:, :, None] * z2[:, None, :]
+    out.yd_parts, out._Yd = parts, None
     if normalisation > 0.0:
-        theta_rate /= 1.0 + normalisation * float(np.sum(Yd * Yd))
+        theta_rate /= 1.0 + normalisation * float(np.sum(out.Yd * out.Yd))
         W_rate /= (1.0 + normalisation * np.einsum('...i,...i->...', phi, phi))[..., None, None]
     if leakage > 0.0 or e_modification > 0.0:
-        leak = np.asarray(leakage + e_modification * np.sqrt(z[0] * z[0] + z[1] * z[1]
-                                                             + z[2] * z[2]))[..., None]
+        if stack is np.array:  # one run: a float
+            leak = leakage + e_modification * math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+        else:  # a batch: one per run, as a column
+            leak = (leakage + e_modification * np.sqrt(z[0] * z[0] + z[1] * z[1]
+                                                       + z[2] * z[2]))[:, None]
         theta_rate -= leak * gains.gamma * (theta_hat - theta0)
-        W_rate -= leak[..., None] * gains.psi_all[:, None] * W
-    out.Yd, out.phi, out.theta_rate, out.W_rate = Yd, phi, theta_rate, W_rate
+        W_rate -= (leak if stack is np.array else leak[:, :, None]) * gains.psi_column * W
+    out.phi, out.theta_rate, out.W_rate = phi, theta_rate, W_rate
     return out
 
 
 def control_from(law, theta_hat, W):
     """Return tau of eq. (24) from an evaluated law and the estimates to use (or a batch's)."""
+    parts = getattr(law, 'yd_parts', None)  # the baselines' samples carry Yd itself
     if theta_hat.ndim == 1:
-        return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
-    # The same matrix-vector products per run (numpy's stacked matmul), so a batch of one
-    # is the single run to the last bit.
-    return (law.tau_feedback + (law.Yd @ theta_hat[:, :, None])[:, :, 0]
+        if parts is None:
+            return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
+        return law.tau_feedback + _yd_times(parts, theta_hat.tolist()) + W.T @ law.phi
+    # A batch: Y_d theta per run from the same products, W^T phi by numpy's stacked matmul
+    # (the same matrix-vector product per run), so a batch of one is the single run to the
+    # last bit.
+    return (law.tau_feedback + np.array(_yd_times(parts, theta_hat.T)).T
             + (np.swapaxes(W, 1, 2) @ law.phi[:, :, None])[:, :, 0])
 
 
@@ -409,6 +480,7 @@ class AdaptiveController:
         self.W = np.zeros((3 * (2 * self.gains.h + 1), 3))
         self._last_rates = None
         self.last = None
+        self._work = Workspace(self.gains.h)
 
     def step(self, dt, eta, nu, reference, adapt=True):
         """
@@ -436,8 +508,14 @@ class AdaptiveController:
             tau in the body frame (FRD; N, N, N m).
 
         """
+        # The workspace holds this sample's phi and W_rate; trapezoidal integration keeps
+        # the rates of the sample before, so it evaluates into fresh arrays.
+        work = None if self.integration == 'trapezoidal' or np.ndim(eta) == 2 else self._work
+        if work is not None and work.h != self.gains.h:
+            work = self._work = Workspace(self.gains.h)
         law = evaluate_law(eta, nu, *reference, self.theta_hat, self.W, self.gains,
-                           self.theta0, self.normalisation, self.leakage, self.e_modification)
+                           self.theta0, self.normalisation, self.leakage, self.e_modification,
+                           work)
         if self.tau_uses == 'before_update' or not adapt:
             tau = control_from(law, self.theta_hat, self.W)
             if not adapt:
@@ -450,6 +528,9 @@ class AdaptiveController:
             self._last_rates = rates
             self.theta_hat = self.theta_hat + (0.5 * dt) * (rates[0] + prev[0])
             self.W = self.W + (0.5 * dt) * (rates[1] + prev[1])
+        elif work is not None:  # W in place: dt W_rate into the workspace, then added
+            self.theta_hat = self.theta_hat + dt * rates[0]
+            np.add(self.W, np.multiply(rates[1], dt, out=work.dW), out=self.W)
         else:
             self.theta_hat = self.theta_hat + dt * rates[0]
             self.W = self.W + dt * rates[1]

@@ -65,7 +65,7 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import alpha_dot, evaluate_law, Gains, P
+from marine_dp.core.controller import AdaptiveController, alpha_dot, evaluate_law, Gains, P
 from marine_dp.core.errors import ConfigError, require_finite
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -199,13 +199,8 @@ class Du2018:
         """Take the gains of ``other`` (built from new parameters)."""
         self.gains = other.gains
 
-    def disturbance_estimate(self, phi=None):
-        """Return d_hat = W^T phi (N, N, N m) at the last sample (or at ``phi``)."""
-        if phi is None:
-            if self.last is None:
-                return np.zeros(3)
-            phi = self.last.phi
-        return self.W.T @ phi
+    #: d_hat = W^T phi at the last sample (or at ``phi``): the paper's law's, as W, phi are.
+    disturbance_estimate = AdaptiveController.disturbance_estimate
 
     def evaluate(self, eta, nu, reference, filters):
         """

@@ -178,6 +178,10 @@ _COMMON = [
     Param('diagnostics_period', 1.0,
           'Period of /diagnostics (s; node clock, or stamps in lockstep)', positive=True,
           read_only=True),
+    Param('executor', 'events',
+          "The executor of the node's own process (ros2 run): 'events' (rclpy's "
+          "EventsExecutor, the fastest) or 'single' (the SingleThreadedExecutor)",
+          choices=('events', 'single'), read_only=True),
 ]
 
 #: A vessel's thrusters, one entry per thruster in every list (the allocator and the
@@ -419,6 +423,11 @@ SCHEMAS = {
               'its run is over', read_only=True),
         Param('publish_period', 0.001,
               'Wall-clock publish period in realtime mode (s)', positive=True, high=10.0,
+              read_only=True),
+        Param('lockstep_lookahead', True,
+              'Lockstep: with each /clock also publish the reference of the next step (this '
+              'stamp plus the last step), so that it waits at the controller before that '
+              "step's state comes; the controller still waits for the exact stamp",
               read_only=True),
     ],
     'dp_controller': _COMMON + [

@@ -157,6 +157,15 @@ def _time_disturbance(disturbance):
     return lambda t, eta, nu: disturbance(t)
 
 
+def _continuous_horizon(scenario, duration, dt):
+    """Return the horizon and step of a continuous-time run; refuse a plant with a sea."""
+    if scenario.sea() is not None:
+        raise ConfigError('offline_run.control', "'continuous' integrates the paper's plant "
+                                                 "only; a vessel with a sea needs 'sampled'")
+    return (scenario.offline['duration'] if duration is None else duration,
+            scenario.offline['integration_step'] if dt is None else dt)
+
+
 def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, atol=1e-10,
                    disturbance=None, theta0=None):
     """
@@ -181,11 +190,7 @@ def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, at
         Initial estimate; default the scenario's ``theta0``.
 
     """
-    if scenario.sea() is not None:
-        raise ConfigError('offline_run.control', "'continuous' integrates the paper's plant "
-                                                 "only; a vessel with a sea needs 'sampled'")
-    duration = scenario.offline['duration'] if duration is None else duration
-    dt = scenario.offline['integration_step'] if dt is None else dt
+    duration, dt = _continuous_horizon(scenario, duration, dt)
     controller = scenario.controller()
     gains = controller.gains
     rows = controller.W.shape[0]
@@ -248,11 +253,7 @@ def run_continuous_controller(scenario, duration=None, dt=None):
     Du et al. 2018 does); fixed-step RK4 as :func:`run_continuous`.  Returns a :class:`Trace`
     (``theta_hat`` with the controller's entries).
     """
-    if scenario.sea() is not None:
-        raise ConfigError('offline_run.control', "'continuous' integrates the paper's plant "
-                                                 "only; a vessel with a sea needs 'sampled'")
-    duration = scenario.offline['duration'] if duration is None else duration
-    dt = scenario.offline['integration_step'] if dt is None else dt
+    duration, dt = _continuous_horizon(scenario, duration, dt)
     controller = scenario.controller()
     if not hasattr(controller, 'derivative'):
         raise ConfigError('controller.type', f'{scenario.controller_params["controller.type"]!r}'

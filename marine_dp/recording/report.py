@@ -437,6 +437,20 @@ def write_report(bags, directory, with_figures=True):
 
     """
     runs = [Run(b) for b in bags]
+    results = write_summary(runs, directory)
+    if with_figures:
+        for r in runs:
+            figures(r, run_directory(directory, r, len(runs)))
+    return runs, results
+
+
+def run_directory(directory, run, count):
+    """Where the figures of ``run`` go in a report of ``count`` runs."""
+    return os.path.join(directory, run.name) if count > 1 else directory
+
+
+def write_summary(runs, directory):
+    """Write metrics.md and metrics.json of ``runs`` into ``directory``; return the metrics."""
     os.makedirs(directory, exist_ok=True)
     table = metrics_markdown(runs)
     results = {r.name: {'bag': r.path, 'harmonics': r.harmonics, 'metrics': r.metrics(),
@@ -446,10 +460,7 @@ def write_report(bags, directory, with_figures=True):
         f.write(table + '\n' + (f'\n{thrusters}\n' if thrusters else ''))
     with open(os.path.join(directory, 'metrics.json'), 'w', encoding='utf-8') as f:
         json.dump(results, f, indent=2)
-    if with_figures:
-        for r in runs:
-            figures(r, os.path.join(directory, r.name) if len(runs) > 1 else directory)
-    return runs, results
+    return results
 
 
 def paper_comparison(runs):

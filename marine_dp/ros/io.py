@@ -686,10 +686,12 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
 
     ``build()`` makes the nodes (after ``rclpy.init(args=args)``); ``spin(executor,
     nodes)`` runs them (default: until every node's ``finished`` is set, if any has one,
-    or the context goes down); ``make_executor()`` gives the executor (default: a
-    SingleThreadedExecutor).  A bad parameter at start (ConfigError, or one of
-    ``start_errors``) stops with the reason and exit code 2; one of ``stop_errors``
-    raised while spinning stops with the reason and exit code 1.  ``close(node)`` runs
+    or the context goes down); ``make_executor()`` gives the executor (default: the one
+    the first node's ``executor`` parameter names, else a SingleThreadedExecutor; the
+    recorder's message-info callbacks need the latter).  A bad parameter at start
+    (ConfigError, or one of ``start_errors``) stops with the reason and exit code 2; one of
+    ``stop_errors`` raised while spinning stops with the reason and exit code 1.
+    ``close(node)`` runs
     for each node before it is destroyed, whatever ended the run (the recorder closes its
     bag there).  SIGINT and SIGTERM at any moment end with code 0: rclpy's handlers shut
     the context down, and whatever that interrupts (a wait, a publish inside a callback)
@@ -710,7 +712,13 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
         except (ConfigError, *start_errors) as exc:
             print(f'[{name}] refusing to start: {exc}', flush=True)
             return 2
-        executor = make_executor() if make_executor else SingleThreadedExecutor()
+        if make_executor:
+            executor = make_executor()
+        elif nodes and getattr(nodes[0], 'params', {}).get('executor') == 'events':
+            from rclpy.experimental import EventsExecutor  # the node's 'executor' parameter
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
         if spin is not None:
@@ -718,7 +726,9 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
         else:
             flags = [f for f in (getattr(n, 'finished', None) for n in nodes) if f is not None]
             while context.ok() and not (flags and all(f.is_set() for f in flags)):
-                executor.spin_once()
+                # A bounded wait: rclpy's EventsExecutor does not wake when SIGINT shuts the
+                # context down (events are handled as they come either way).
+                executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except stop_errors as exc:

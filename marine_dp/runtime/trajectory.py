@@ -16,7 +16,12 @@
 The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
 
 * lockstep: every ``/clock`` message is answered with eta_d at its stamp, so the
-  controller gets the reference of exactly the step it is answering.
+  controller gets the reference of exactly the step it is answering; with
+  ``lockstep_lookahead`` (the default) also with eta_d of the next step (the stamp plus
+  the last step between two clocks), which then waits at the controller before that step's
+  state comes: the reference leaves the critical path, the controller still waits for the
+  exact stamp (the run stays deterministic).  A stamp already sent ahead is not sent
+  again, but a resent clock is answered again.
 * realtime on the simulator's clock (``use_sim_time``): at clock t, the references of
   the ``publish_period`` grid up to one period ahead that were not sent yet (at t = 0:
   those of 0 and of one period), so each one is there before the state of that stamp.
@@ -50,6 +55,9 @@ class TrajectoryRuntime:
         self.period_ns = seconds_to_ns(params['publish_period'])
         self.start_ns = start_ns
         self._next_ns = 0
+        self.lookahead = params['lockstep_lookahead']
+        self._last_clock_ns = None  # lockstep: the last clock stamp, and the last sent
+        self._sent_ns = None
 
     @property
     def on_clock_messages(self):
@@ -59,12 +67,27 @@ class TrajectoryRuntime:
     def on_clock(self, stamp):
         """Answer a ``/clock`` message stamped ``stamp``."""
         if self.lockstep:
-            return [(stamp, stamp * 1e-9)]
+            return self._lockstep(stamp)
         period = self.period_ns
         first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
         last = (stamp // period + 1) * period
         self._next_ns = max(self._next_ns, last + period)
         return [(grid, grid * 1e-9) for grid in range(first, last + 1, period)]
+
+    def _lockstep(self, stamp):
+        last, sent = self._last_clock_ns, self._sent_ns
+        out = []
+        if sent is None or stamp > sent or stamp == last:  # new, or a resent clock
+            out.append(stamp)
+        if self.lookahead and last is not None and stamp > last:
+            ahead = stamp + (stamp - last)
+            if sent is None or ahead > sent:
+                out.append(ahead)
+        if last is None or stamp > last:
+            self._last_clock_ns = stamp
+        if out:
+            self._sent_ns = max(out) if sent is None else max(sent, max(out))
+        return [(s, s * 1e-9) for s in out]
 
     def on_timer(self, now):
         """Answer the realtime timer at node-clock ``now``."""
