@@ -181,9 +181,9 @@ def lockstep_rate(config, kind, duration):
     ctx = _fresh_context()
     nodes, finished = run_loop(ctx, config, lockstep_overrides(duration), kind,
                                timeout_s=max(600.0, 10 * duration))
-    sim = nodes[0]
-    wall = (sim.wall_done_ns - sim.wall_started_ns) * 1e-9 if finished else float('nan')
-    steps = sim.k
+    rt = nodes[0].runtime  # vessel_sim's protocol: it times the run on the wall clock
+    wall = (rt.wall_done_ns - rt.wall_started_ns) * 1e-9 if finished else float('nan')
+    steps = rt.k
     for n in nodes:
         n.destroy_node()
     rclpy.try_shutdown(context=ctx)
@@ -220,7 +220,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
             'trajectory': ['-p', 'publish_period:=0.01'],
             'dp_controller': ['-p', 'control_period:=0.01']}
     procs = {name: subprocess.Popen(
-        [sys.executable, '-m', f'marine_dp.{name}_node', '--ros-args', '--params-file',
+        [sys.executable, '-m', f'marine_dp.ros.{name}_node', '--ros-args', '--params-file',
          config, *extra], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         for name, extra in mods.items()}
     ctx = _fresh_context()
@@ -458,6 +458,7 @@ def main(argv=None):
     parser.add_argument('--config', default=None)
     parser.add_argument('--quick', action='store_true', help='10 s runs instead of 50 s')
     parser.add_argument('--no-ros', action='store_true', help='only the core figures')
+    parser.add_argument('--ros-only', action='store_true', help='only the ROS figures')
     parser.add_argument('--batch', action='store_true',
                         help='instead: the batch engine against a process pool')
     parser.add_argument('--batch-runs', type=int, default=200)
@@ -495,6 +496,9 @@ def write_json(path, argv):
 
 def core_and_ros_figures(args):
     """Print the default figures: controller, offline loop, sea, allocation, observer, ROS."""
+    if args.ros_only:
+        ros_figures(args.config or default_config(), 10.0 if args.quick else 50.0)
+        return
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
 
