@@ -257,6 +257,125 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     return delays, share, rss
 
 
+def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
+    """
+    The realtime latency's baseline: a bare answerer in another process, measured alike.
+
+    Odometry stamped with the wall time of its publish, at ``rate_hz``, to
+    ``marine_dp.cli.pong`` (its own process, the EventsExecutor), which sends each back as a
+    WrenchStamped; the delay is the answer's reception time by the middleware here minus
+    the stamp, as :func:`realtime_latency` measures ``dp_controller``.  Returns the delays
+    (ms).
+    """
+    import subprocess
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from marine_dp.ros import io as ros_io
+    from marine_dp.ros.bringup import spin_until
+    from rclpy.executors import SingleThreadedExecutor
+    proc = subprocess.Popen([sys.executable, '-m', 'marine_dp.cli.pong',
+                             str(warmup + seconds + 5.0)], env=dict(os.environ),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ctx = _fresh_context()
+    node = rclpy.create_node('bench_ping', context=ctx)
+    pub = node.create_publisher(Odometry, 'bench_odom', ros_io.STREAM_QOS)
+    out, delays, measuring = Odometry(), [], [False]
+
+    def tick():
+        out.header.stamp = ros_io.ns_to_stamp(time.time_ns())
+        pub.publish(out)
+
+    def on_wrench(msg, info):
+        if measuring[0]:
+            delays.append((info['received_timestamp'] - ros_io.stamp_to_ns(msg.header.stamp))
+                          * 1e-6)
+
+    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    spin_until(ex, lambda: pub.get_subscription_count() > 0, 20.0, 0.01)
+    node.create_timer(1.0 / rate_hz, tick)
+    spin_until(ex, lambda: False, warmup, 0.01)
+    measuring[0] = True
+    spin_until(ex, lambda: False, seconds, 0.01)
+    measuring[0] = False
+    proc.terminate()
+    proc.wait(timeout=20)
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return delays
+
+
+def cross_process_round_trips(n=3000):
+    """
+    Round trips per second of a bare Odometry -> WrenchStamped ping-pong across processes.
+
+    The answerer is ``marine_dp.cli.pong`` in its own process (EventsExecutor); here the
+    next Odometry goes out as each answer comes (EventsExecutor): the baseline of the
+    lockstep loop with one process per node.
+    """
+    import subprocess
+    import rclpy
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from marine_dp.ros import io as ros_io
+    from marine_dp.ros.bringup import make_executor, spin_until
+    proc = subprocess.Popen([sys.executable, '-m', 'marine_dp.cli.pong', '120'],
+                            env=dict(os.environ), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    ctx = _fresh_context()
+    node = rclpy.create_node('bench_ping', context=ctx)
+    pub = node.create_publisher(Odometry, 'bench_odom', ros_io.STREAM_QOS)
+    out, count = Odometry(), [0]
+
+    def on_wrench(msg):
+        count[0] += 1
+        if count[0] < n:
+            out.header.stamp = ros_io.ns_to_stamp(count[0])
+            pub.publish(out)
+
+    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
+    ex = make_executor('events', ctx)
+    ex.add_node(node)
+    spin_until(ex, lambda: pub.get_subscription_count() > 0, 20.0, 0.01)
+    spin_until(ex, lambda: False, 1.0, 0.01)  # the answerer's subscription settles
+    t0 = time.perf_counter()
+    pub.publish(out)
+    spin_until(ex, lambda: count[0] >= n, 60.0, 0.01)
+    rate = count[0] / (time.perf_counter() - t0)
+    proc.terminate()
+    proc.wait(timeout=20)
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return rate
+
+
+def lockstep_processes_rate(config, duration=10.0):
+    """
+    Steps per wall second of the lockstep loop with each node in its own process.
+
+    vessel_sim, trajectory and dp_controller as ``ros2 run`` starts them (their default
+    EventsExecutor), the reference one step ahead; the rate is vessel_sim's own count over
+    its wall time from the first step to the last (its closing log line).
+    """
+    import re
+    import subprocess
+    common = ['--ros-args', '--params-file', config, '-p', 'time_mode:=lockstep']
+    extra = {'vessel_sim': ['-p', f'duration:={duration}'], 'trajectory': [],
+             'dp_controller': []}
+    procs = {name: subprocess.Popen(
+        [sys.executable, '-m', f'marine_dp.ros.{name}_node', *common, *args],
+        env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        for name, args in extra.items()}
+    outs = {name: p.communicate(timeout=max(120.0, 20 * duration))[0]
+            for name, p in procs.items()}
+    found = re.search(r'(\d+) lockstep steps, (\d+) steps per wall second', outs['vessel_sim'])
+    return float(found.group(2)) if found else float('nan')
+
+
 def _rss_mib(pid):
     """Resident set size of process ``pid`` (MiB), from /proc."""
     with open(f'/proc/{pid}/status') as f:
@@ -359,6 +478,14 @@ def ros_figures(config, duration):
                note='baseline: bare ping-pong round trips/s, same executor')
         figure(f'lockstep.{kind}.ratio_to_ping_pong', loop / base, '1', target=0.5,
                better='higher')
+    base = cross_process_round_trips()
+    loop = lockstep_processes_rate(config)
+    print(f'  one process per node (EventsExecutor each): cross-process ping-pong {base:8.0f} '
+          f'round trips/s, lockstep loop {loop:7.0f} steps/s, ratio {loop / base:.2f}')
+    figure('lockstep.processes.steps_per_s', loop, 'steps/s', baseline=base,
+           note='baseline: a bare ping-pong across two processes (marine_dp.cli.pong)')
+    figure('lockstep.processes.ratio_to_ping_pong', loop / base, '1', target=0.5,
+           better='higher')
     steps, wall = lockstep_rate(config, 'events', duration)
     print(f'  Section 5 in lockstep, {duration:g} s at 1 kHz, events executor: {wall:.1f} s '
           f'wall, {duration / wall:.2f}x real time (target > 1: {verdict(duration / wall > 1)})')
@@ -371,8 +498,13 @@ def ros_figures(config, duration):
               f'publish to wrench arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms '
               f'(targets p50 < 0.25 ms: {verdict(p50 < 0.25)}, p99 < 0.5 ms: '
               f'{verdict(p99 < 0.5)})')
-        figure('realtime.latency_p50_ms', p50, 'ms', target=0.25)
-        figure('realtime.latency_p99_ms', p99, 'ms', target=0.5)
+        base = cross_process_ping_pong()
+        b50, b99 = np.percentile(base, [50, 99]) if base else (float('nan'),) * 2
+        print(f'  baseline, a bare answerer in its own process measured alike: {len(base)} '
+              f'answers, p50 {b50:.3f} ms, p99 {b99:.3f} ms')
+        figure('realtime.latency_p50_ms', p50, 'ms', baseline=b50, target=0.25,
+               note='baseline: a bare cross-process ping-pong (marine_dp.cli.pong)')
+        figure('realtime.latency_p99_ms', p99, 'ms', baseline=b99, target=0.5)
     else:
         print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
     print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))

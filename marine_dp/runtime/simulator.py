@@ -158,6 +158,10 @@ class SimulatorRuntime:
         if rtf is not None:
             message += (f' (real-time factor {rtf:.3f}, {self.late_wrenches} late wrenches, '
                         f'{self.overruns} step overruns)')
+        elif (self.lockstep and self.wall_started_ns is not None
+              and wall_now > self.wall_started_ns):
+            steps_per_s = self.k / ((wall_now - self.wall_started_ns) * 1e-9)
+            message += f' ({self.k} lockstep steps, {steps_per_s:.0f} steps per wall second)'
         return [('done', message)]
 
     def _settled(self, connected, wall_now):
