@@ -56,13 +56,18 @@ def _ros_args(config, values):
 
 
 class Process:
-    """A node in its own process; its output is kept (and the simulator's 'done' watched)."""
+    """
+    A node in its own process; its output is kept (and the simulator's 'done' watched).
 
-    def __init__(self, module, args, env):
+    ``prefix``: a command the process runs under (``['ip', 'netns', 'exec', NAME]`` puts it
+    in a network namespace; it execs the node, so signals reach the node).
+    """
+
+    def __init__(self, module, args, env, prefix=()):
         self.module = module
         self.lines = []
         self.done = threading.Event()
-        self.proc = subprocess.Popen([sys.executable, '-m', module, *args], env=env,
+        self.proc = subprocess.Popen([*prefix, sys.executable, '-m', module, *args], env=env,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      text=True, start_new_session=True)
         self._reader = threading.Thread(target=self._read, daemon=True)

@@ -1,0 +1,135 @@
+"""
+Two hosts: network namespaces joined by a veth pair, DDS over UDP only.
+
+vessel_sim and trajectory in one namespace, dp_controller and the recorder in the other,
+each node its own process, Fast DDS with its UDPv4 transport only (no shared memory), the
+discovery range SUBNET. Needs root (``ip netns``); skipped with the reason where namespaces
+cannot be made. The addresses exist only inside the namespaces this test makes.
+"""
+
+import os
+import subprocess
+import time
+
+from marine_dp.cli.realtime_run import Process
+from marine_dp.core.simulation import SampledLoop, Scenario
+import numpy as np
+import pytest
+
+from conftest import CONFIG
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _ip(*args):
+    return subprocess.run(['ip', *args], capture_output=True, text=True, timeout=20)
+
+
+@pytest.fixture
+def hosts():
+    """Two namespaces, 'sim' and 'ctl', joined by a veth pair; yield their names."""
+    tag = f'{os.getpid() % 10000}'
+    a, b = f'mdp{tag}s', f'mdp{tag}c'
+    sub = 10 + os.getpid() % 200
+    steps = [('netns', 'add', a), ('netns', 'add', b),
+             ('link', 'add', f've{tag}s', 'type', 'veth', 'peer', 'name', f've{tag}c'),
+             ('link', 'set', f've{tag}s', 'netns', a), ('link', 'set', f've{tag}c', 'netns', b),
+             ('-n', a, 'addr', 'add', f'10.213.{sub}.1/24', 'dev', f've{tag}s'),
+             ('-n', b, 'addr', 'add', f'10.213.{sub}.2/24', 'dev', f've{tag}c'),
+             ('-n', a, 'link', 'set', f've{tag}s', 'up'),
+             ('-n', b, 'link', 'set', f've{tag}c', 'up'),
+             ('-n', a, 'link', 'set', 'lo', 'up'), ('-n', b, 'link', 'set', 'lo', 'up')]
+    try:
+        for step in steps:
+            res = _ip(*step)
+            if res.returncode != 0:
+                raise OSError(f'ip {" ".join(step)}: {res.stderr.strip()}')
+    except (OSError, subprocess.SubprocessError) as exc:
+        for ns in (a, b):
+            _ip('netns', 'del', ns)
+        reason = f'network namespaces cannot be made here: {exc}'
+        print(reason)
+        pytest.skip(reason)
+    yield {'sim': a, 'ctl': b, 'veth': f've{tag}c'}
+    for ns in (a, b):
+        _ip('netns', 'del', ns)  # the veth pair goes with them
+
+
+def _rx_bytes(ns, dev):
+    out = _ip('-n', ns, '-s', '-j', 'link', 'show', dev).stdout
+    import json
+    return json.loads(out)[0]['stats64']['rx']['bytes']
+
+
+def _env():
+    return {**os.environ, 'ROS_DOMAIN_ID': str(1 + (os.getpid() + 91) % 200),
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+            'PYTHONUNBUFFERED': '1'}
+
+
+def _wrenches(bag):
+    from mcap_ros2.decoder import DecoderFactory
+    from marine_dp.recording.bag import open_bag
+    factory, out = DecoderFactory(), {}
+    for m in open_bag(bag).messages(topics=['/wrench']):
+        w = factory.decoder_for('cdr', m.schema)(m.data)
+        stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
+        out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
+    return out
+
+
+def _run(hosts, tmp_path, args, duration):
+    """Run the four processes, ``args`` per node; return (bag, bytes over the veth, codes)."""
+    env, bag = _env(), str(tmp_path / 'bag')
+    on = {name: ['ip', 'netns', 'exec', ns] for name, ns in hosts.items() if name != 'veth'}
+    before = _rx_bytes(hosts['ctl'], hosts['veth'])
+    rec = Process('marine_dp.ros.recorder_node',
+                  ['--ros-args', '-p', f'output:={bag}', '-p', 'use_sim_time:=true'], env,
+                  on['ctl'])
+    ctl = Process('marine_dp.ros.dp_controller_node', args['dp_controller'], env, on['ctl'])
+    traj = Process('marine_dp.ros.trajectory_node', args['trajectory'], env, on['sim'])
+    time.sleep(1.0)
+    sim = Process('marine_dp.ros.vessel_sim_node',
+                  args['vessel_sim'] + ['-p', f'duration:={duration}',
+                                        '-p', 'wait_for_subscribers:=2'], env, on['sim'])
+    done = sim.done.wait(120.0)
+    time.sleep(0.5)
+    codes = {p.module: (p.stop(), p.lines[-5:]) for p in (sim, traj, ctl, rec)}
+    assert done, codes
+    assert all(c == 0 for c, _ in codes.values()), codes
+    carried = _rx_bytes(hosts['ctl'], hosts['veth']) - before
+    return bag, carried, codes
+
+
+def _args(common, **per_node):
+    return {node: ['--ros-args', '--params-file', CONFIG, *common,
+                   *[a for k, v in per_node.get(node, {}).items() for a in ('-p', f'{k}:={v}')]]
+            for node in ('vessel_sim', 'trajectory', 'dp_controller')}
+
+
+def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_path):
+    bag, carried, _ = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 2.0)
+    got = _wrenches(bag)
+    assert sorted(got) == [1_000_000 * k for k in range(2000)]
+    trace = SampledLoop(Scenario.from_file(CONFIG)).run(2.0)
+    # On the wire in FLU (frame_convention enu); the model's tau is FRD.
+    wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+    # The loop went over the veth: 2000 odometry messages alone are over 1 MB.
+    assert carried > 1_000_000, carried
+    print(f'lockstep across the veth: {carried / 1e6:.1f} MB received by the controller host')
+
+
+def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_path):
+    # 100 Hz on the simulator's clock, as the README's realtime run: every process ends by
+    # itself with 0, and the controller answered (nearly) every step over the link.
+    args = _args([], vessel_sim={'step_period': 0.01},
+                 trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
+                 dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
+    bag, carried, codes = _run(hosts, tmp_path, args, 3.0)
+    got = _wrenches(bag)
+    values = np.array(list(got.values()))
+    assert len(got) >= 270, (len(got), codes)  # 300 steps; the first wait for discovery
+    assert np.all(np.isfinite(values)) and np.abs(values).max() > 1.0
+    assert carried > 100_000, carried
+    print(f'realtime across the veth: {len(got)} wrenches, {carried / 1e6:.2f} MB')
