@@ -47,6 +47,7 @@ setup(
         ('share/' + package_name + '/config/controllers', glob('config/controllers/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/environment', glob('config/environment/*.yaml')),
+        ('share/' + package_name + '/config/middleware', glob('config/middleware/*.xml')),
     ],
     python_requires='>=3.10',
     # Only what a sourced ROS 2 install does not bring.

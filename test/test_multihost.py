@@ -61,10 +61,14 @@ def _rx_bytes(ns, dev):
     return json.loads(out)[0]['stats64']['rx']['bytes']
 
 
-def _env():
+LOSSY_LINK_PROFILE = os.path.join(os.path.dirname(CONFIG), 'middleware',
+                                  'fastdds_lossy_link.xml')
+
+
+def _env(**more):
     return {**os.environ, 'ROS_DOMAIN_ID': str(1 + (os.getpid() + 91) % 200),
             'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
-            'PYTHONUNBUFFERED': '1'}
+            'PYTHONUNBUFFERED': '1', **more}
 
 
 def _wrenches(bag):
@@ -78,9 +82,9 @@ def _wrenches(bag):
     return out
 
 
-def _run(hosts, tmp_path, args, duration):
+def _run(hosts, tmp_path, args, duration, env=None):
     """Run the four processes, ``args`` per node; return (bag, bytes over the veth, codes)."""
-    env, bag = _env(), str(tmp_path / 'bag')
+    env, bag = env or _env(), str(tmp_path / 'bag')
     on = {name: ['ip', 'netns', 'exec', ns] for name, ns in hosts.items() if name != 'veth'}
     before = _rx_bytes(hosts['ctl'], hosts['veth'])
     rec = Process('marine_dp.ros.recorder_node',
@@ -108,7 +112,7 @@ def _args(common, **per_node):
 
 
 def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_path):
-    bag, carried, _ = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 2.0)
+    bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 2.0)
     got = _wrenches(bag)
     assert sorted(got) == [1_000_000 * k for k in range(2000)]
     trace = SampledLoop(Scenario.from_file(CONFIG)).run(2.0)
@@ -117,7 +121,9 @@ def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_p
     np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
     # The loop went over the veth: 2000 odometry messages alone are over 1 MB.
     assert carried > 1_000_000, carried
-    print(f'lockstep across the veth: {carried / 1e6:.1f} MB received by the controller host')
+    steps = [line for line in codes['marine_dp.ros.vessel_sim_node'][1] if 'lockstep' in line]
+    print(f'lockstep across the veth: {carried / 1e6:.1f} MB received by the controller host; '
+          f'{steps[-1] if steps else "?"}')
 
 
 def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_path):
@@ -133,3 +139,44 @@ def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_pat
     assert np.all(np.isfinite(values)) and np.abs(values).max() > 1.0
     assert carried > 100_000, carried
     print(f'realtime across the veth: {len(got)} wrenches, {carried / 1e6:.2f} MB')
+
+
+def _drop(ns, percent):
+    """Drop ``percent`` % of the UDP packets a namespace receives; return a problem or None."""
+    rules = ['add table inet mdp_loss',
+             'add chain inet mdp_loss input { type filter hook input priority 0 ; }',
+             f'add rule inet mdp_loss input meta l4proto udp numgen random mod 100 < {percent} '
+             'drop']
+    for rule in rules:
+        try:
+            res = subprocess.run(['ip', 'netns', 'exec', ns, 'nft', *rule.split()],
+                                 capture_output=True, text=True, timeout=20)
+        except OSError as exc:
+            return f'nft cannot run here: {exc}'
+        if res.returncode != 0:
+            return f'nft {rule}: {res.stderr.strip()}'
+    return None
+
+
+@pytest.mark.parametrize('percent', [5, 20])
+def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
+    # Random loss on both sides of the link (nftables numgen; the kernel has no netem),
+    # with the package's Fast DDS profile for lossy links (heartbeats every 20 ms): reliable
+    # QoS repairs every loss, so the run is the offline loop's to 1e-9, only slower.
+    for ns in (hosts['sim'], hosts['ctl']):
+        problem = _drop(ns, percent)
+        if problem:
+            print(problem)
+            pytest.skip(problem)
+    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
+    t0 = time.monotonic()
+    bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
+    wall = time.monotonic() - t0
+    got = _wrenches(bag)
+    assert sorted(got) == [1_000_000 * k for k in range(500)]  # the recorder lost nothing
+    trace = SampledLoop(Scenario.from_file(CONFIG)).run(0.5)
+    wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+    sim = codes['marine_dp.ros.vessel_sim_node'][1]
+    steps = [line for line in sim if 'lockstep steps' in line]
+    print(f'{percent} % loss: {steps[-1] if steps else "?"}; {wall:.1f} s wall in all')

@@ -22,6 +22,7 @@ Times are integer nanoseconds, so that lockstep stamps are exact.
 
 import math
 import signal
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -729,6 +730,8 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
                 # A bounded wait: rclpy's EventsExecutor does not wake when SIGINT shuts the
                 # context down (events are handled as they come either way).
                 executor.spin_once(timeout_sec=0.2)
+            if context.ok():
+                _wait_for_acks(nodes, ACK_WAIT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except stop_errors as exc:
@@ -754,6 +757,31 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
                     raise
         rclpy.try_shutdown()
     return code
+
+
+#: How long a node that ends by itself waits for its reliable subscribers' acknowledgments.
+ACK_WAIT_S = 2.0
+
+
+def _wait_for_acks(nodes, seconds):
+    """
+    Wait (at most ``seconds`` in all) until every publisher's messages are acknowledged.
+
+    A node that ends by itself (its run is done) would otherwise take with it what its
+    reliable writers had not yet got through to every reader: on a lossy link the last
+    messages to the recorder, still being repaired.
+    """
+    from rclpy.duration import Duration
+    end = time.monotonic() + seconds
+    for node in nodes:
+        for pub in node.publishers:
+            left = end - time.monotonic()
+            if left <= 0.0:
+                return
+            try:
+                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            except Exception:  # noqa: B902 - a best-effort writer, or the context going down
+                pass
 
 
 def run_node(node_class, args=None, **kwargs):
