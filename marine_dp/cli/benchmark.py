@@ -259,13 +259,12 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
 
 def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     """
-    The realtime latency's baseline: a bare answerer in another process, measured alike.
+    Return the realtime latency's baseline: a bare answerer in another process (ms).
 
     Odometry stamped with the wall time of its publish, at ``rate_hz``, to
     ``marine_dp.cli.pong`` (its own process, the EventsExecutor), which sends each back as a
     WrenchStamped; the delay is the answer's reception time by the middleware here minus
-    the stamp, as :func:`realtime_latency` measures ``dp_controller``.  Returns the delays
-    (ms).
+    the stamp, as :func:`realtime_latency` measures ``dp_controller``.
     """
     import subprocess
     import rclpy
@@ -355,7 +354,7 @@ def cross_process_round_trips(n=3000):
 
 def lockstep_processes_rate(config, duration=10.0):
     """
-    Steps per wall second of the lockstep loop with each node in its own process.
+    Return the steps per wall second of the lockstep loop, each node its own process.
 
     vessel_sim, trajectory and dp_controller as ``ros2 run`` starts them (their default
     EventsExecutor), the reference one step ahead; the rate is vessel_sim's own count over
