@@ -336,7 +336,7 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     A batch of runs (the batch engine, ``core/batch.py``): ``eta`` and ``nu`` of shape
     (N, 3), ``theta_hat`` (N, 9), ``W`` (N, 3 (2h+1), 3), one reference for all; every
     output then has a leading axis N (``Yd`` is the reference's, shared), computed by the
-    same expressions on arrays.  A batch is not checked for NaN (its engine masks runs).
+    same expressions on arrays.  A batch is not checked for NaN (its engine flags such runs).
 
     """
     d0, d1, d2 = _floats(eta_d)

@@ -692,11 +692,12 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     recorder's message-info callbacks need the latter).  A bad parameter at start
     (ConfigError, or one of ``start_errors``) stops with the reason and exit code 2; one of
     ``stop_errors`` raised while spinning stops with the reason and exit code 1.
-    ``close(node)`` runs
-    for each node before it is destroyed, whatever ended the run (the recorder closes its
-    bag there).  SIGINT and SIGTERM at any moment end with code 0: rclpy's handlers shut
-    the context down, and whatever that interrupts (a wait, a publish inside a callback)
-    ends the spin quietly; once the context is down, no error of rclpy's is the nodes'.
+    ``close(node)`` runs for each node before it is destroyed, whatever ended the run (the
+    recorder closes its bag there); nodes that end by themselves first wait for their
+    reliable subscribers' acknowledgments (at most ``ACK_WAIT_S``).  SIGINT and SIGTERM at
+    any moment end with code 0: rclpy's handlers shut the context down, and whatever that
+    interrupts (a wait, a publish inside a callback) ends the spin quietly; once the
+    context is down, no error of rclpy's is the nodes'.
     """
     global RCLPY_RUNNING
     import rclpy
