@@ -167,3 +167,15 @@ def merged_params_files(paths):
         for node, values in load_params_file(path).items():
             merged.setdefault(node, {}).update(values)
     return merged
+
+
+def bag_wrenches(bag):
+    """Return ``{stamp ns: (force x, force y, torque z)}`` of a bag's /wrench (as on the wire)."""
+    from mcap_ros2.decoder import DecoderFactory
+    from marine_dp.recording.bag import open_bag
+    factory, out = DecoderFactory(), {}
+    for m in open_bag(bag).messages(topics=['/wrench']):
+        w = factory.decoder_for('cdr', m.schema)(m.data)
+        stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
+        out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
+    return out

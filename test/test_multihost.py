@@ -16,7 +16,7 @@ from marine_dp.core.simulation import SampledLoop, Scenario
 import numpy as np
 import pytest
 
-from conftest import CONFIG
+from conftest import bag_wrenches, CONFIG
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -71,17 +71,6 @@ def _env(**more):
             'PYTHONUNBUFFERED': '1', **more}
 
 
-def _wrenches(bag):
-    from mcap_ros2.decoder import DecoderFactory
-    from marine_dp.recording.bag import open_bag
-    factory, out = DecoderFactory(), {}
-    for m in open_bag(bag).messages(topics=['/wrench']):
-        w = factory.decoder_for('cdr', m.schema)(m.data)
-        stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
-        out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
-    return out
-
-
 def _run(hosts, tmp_path, args, duration, env=None):
     """Run the four processes, ``args`` per node; return (bag, bytes over the veth, codes)."""
     env, bag = env or _env(), str(tmp_path / 'bag')
@@ -113,7 +102,7 @@ def _args(common, **per_node):
 
 def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_path):
     bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 2.0)
-    got = _wrenches(bag)
+    got = bag_wrenches(bag)
     assert sorted(got) == [1_000_000 * k for k in range(2000)]
     trace = SampledLoop(Scenario.from_file(CONFIG)).run(2.0)
     # On the wire in FLU (frame_convention enu); the model's tau is FRD.
@@ -133,7 +122,7 @@ def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_pat
                  trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
                  dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
     bag, carried, codes = _run(hosts, tmp_path, args, 3.0)
-    got = _wrenches(bag)
+    got = bag_wrenches(bag)
     values = np.array(list(got.values()))
     assert len(got) >= 270, (len(got), codes)  # 300 steps; the first wait for discovery
     assert np.all(np.isfinite(values)) and np.abs(values).max() > 1.0
@@ -172,7 +161,7 @@ def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
     t0 = time.monotonic()
     bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
     wall = time.monotonic() - t0
-    got = _wrenches(bag)
+    got = bag_wrenches(bag)
     assert sorted(got) == [1_000_000 * k for k in range(500)]  # the recorder lost nothing
     trace = SampledLoop(Scenario.from_file(CONFIG)).run(0.5)
     wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])

@@ -91,7 +91,6 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     import os
     import time
     import numpy as np
-    from mcap_ros2.decoder import DecoderFactory
     from marine_dp.recording.bag import open_bag
     from marine_dp.cli.realtime_run import Process
     from marine_dp.recording.replay import header_stamp_ns
@@ -152,13 +151,7 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
         assert code == 0, player.lines[-5:]
         assert all(c == 0 for c, _ in codes.values()), codes
 
-    def wrenches(bag):
-        factory, out = DecoderFactory(), {}
-        for m in open_bag(bag).messages(topics=['/wrench']):
-            w = factory.decoder_for('cdr', m.schema)(m.data)
-            stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
-            out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
-        return out
+    from conftest import bag_wrenches as wrenches
     recorded = wrenches(orig)
     assert len(recorded) == 2000
     for bag, out in ((orig, again), (late, str(tmp_path / 'again_late'))):

@@ -299,11 +299,7 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     measuring[0] = True
     spin_until(ex, lambda: False, seconds, 0.01)
     measuring[0] = False
-    proc.terminate()
-    proc.wait(timeout=20)
-    ex.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
+    _end_ping(proc, ex, node, ctx)
     return delays
 
 
@@ -344,12 +340,18 @@ def cross_process_round_trips(n=3000):
     pub.publish(out)
     spin_until(ex, lambda: count[0] >= n, 60.0, 0.01)
     rate = count[0] / (time.perf_counter() - t0)
+    _end_ping(proc, ex, node, ctx)
+    return rate
+
+
+def _end_ping(proc, executor, node, context):
+    """Stop the answerer process and this side's executor, node and context."""
+    import rclpy
     proc.terminate()
     proc.wait(timeout=20)
-    ex.shutdown()
+    executor.shutdown()
     node.destroy_node()
-    rclpy.try_shutdown(context=ctx)
-    return rate
+    rclpy.try_shutdown(context=context)
 
 
 def lockstep_processes_rate(config, duration=10.0):
