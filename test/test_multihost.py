@@ -169,3 +169,27 @@ def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
     sim = codes['marine_dp.ros.vessel_sim_node'][1]
     steps = [line for line in sim if 'lockstep steps' in line]
     print(f'{percent} % loss: {steps[-1] if steps else "?"}; {wall:.1f} s wall in all')
+
+
+@pytest.mark.parametrize('percent', [5, 20])
+def test_realtime_over_a_lossy_link_stays_closed(hosts, tmp_path, percent):
+    # UDP packets dropped each way, 100 Hz on the simulator's clock, the lossy-link profile:
+    # late wrenches are counted by the simulator (it holds the last one), none is
+    # non-finite, the recorder gets them all, and every process ends by itself with 0.
+    for ns in (hosts['sim'], hosts['ctl']):
+        problem = _drop(ns, percent)
+        if problem:
+            print(problem)
+            pytest.skip(problem)
+    args = _args([], vessel_sim={'step_period': 0.01},
+                 trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
+                 dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
+    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
+    bag, carried, codes = _run(hosts, tmp_path, args, 3.0, env)
+    got = bag_wrenches(bag)
+    values = np.array(list(got.values()))
+    assert np.all(np.isfinite(values))
+    assert len(got) >= 250, (len(got), codes)
+    done = [line for line in codes['marine_dp.ros.vessel_sim_node'][1] if ': done' in line]
+    print(f'realtime, {percent} % loss: {len(got)} of 300 wrenches recorded; '
+          f'{done[-1] if done else "?"}')
