@@ -100,14 +100,26 @@ def _args(common, **per_node):
             for node in ('vessel_sim', 'trajectory', 'dp_controller')}
 
 
+def _realtime_args():
+    """100 Hz on the simulator's clock, as the README's realtime run."""
+    return _args([], vessel_sim={'step_period': 0.01},
+                 trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
+                 dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
+
+
+def _assert_offline(got, seconds):
+    """Check recorded wrenches ``{stamp: wire values}`` against the offline loop, to 1e-9."""
+    trace = SampledLoop(Scenario.from_file(CONFIG)).run(seconds)
+    # On the wire in FLU (frame_convention enu); the model's tau is FRD.
+    wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+
+
 def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_path):
     bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 2.0)
     got = bag_wrenches(bag)
     assert sorted(got) == [1_000_000 * k for k in range(2000)]
-    trace = SampledLoop(Scenario.from_file(CONFIG)).run(2.0)
-    # On the wire in FLU (frame_convention enu); the model's tau is FRD.
-    wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])
-    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+    _assert_offline(got, 2.0)
     # The loop went over the veth: 2000 odometry messages alone are over 1 MB.
     assert carried > 1_000_000, carried
     steps = [line for line in codes['marine_dp.ros.vessel_sim_node'][1] if 'lockstep' in line]
@@ -118,9 +130,7 @@ def test_lockstep_across_two_hosts_over_udp_equals_the_offline_loop(hosts, tmp_p
 def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_path):
     # 100 Hz on the simulator's clock, as the README's realtime run: every process ends by
     # itself with 0, and the controller answered (nearly) every step over the link.
-    args = _args([], vessel_sim={'step_period': 0.01},
-                 trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
-                 dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
+    args = _realtime_args()
     bag, carried, codes = _run(hosts, tmp_path, args, 3.0)
     got = bag_wrenches(bag)
     values = np.array(list(got.values()))
@@ -147,25 +157,28 @@ def _drop(ns, percent):
     return None
 
 
-@pytest.mark.parametrize('percent', [5, 20])
-def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
-    # Random loss on both sides of the link (nftables numgen; the kernel has no netem),
-    # with the package's Fast DDS profile for lossy links (heartbeats every 20 ms): reliable
-    # QoS repairs every loss, so the run is the offline loop's to 1e-9, only slower.
+def _lose_each_way(hosts, percent):
+    """Drop ``percent`` % of UDP on both sides of the link, or skip with the reason."""
     for ns in (hosts['sim'], hosts['ctl']):
         problem = _drop(ns, percent)
         if problem:
             print(problem)
             pytest.skip(problem)
+
+
+@pytest.mark.parametrize('percent', [5, 20])
+def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
+    # Random loss on both sides of the link (nftables numgen; the kernel has no netem),
+    # with the package's Fast DDS profile for lossy links (heartbeats every 20 ms): reliable
+    # QoS repairs every loss, so the run is the offline loop's to 1e-9, only slower.
+    _lose_each_way(hosts, percent)
     env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
     t0 = time.monotonic()
     bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
     wall = time.monotonic() - t0
     got = bag_wrenches(bag)
     assert sorted(got) == [1_000_000 * k for k in range(500)]  # the recorder lost nothing
-    trace = SampledLoop(Scenario.from_file(CONFIG)).run(0.5)
-    wrenches = np.array([got[s] for s in sorted(got)]) * np.array([1.0, -1.0, -1.0])
-    np.testing.assert_allclose(wrenches, trace.tau, rtol=0, atol=1e-9)
+    _assert_offline(got, 0.5)
     sim = codes['marine_dp.ros.vessel_sim_node'][1]
     steps = [line for line in sim if 'lockstep steps' in line]
     print(f'{percent} % loss: {steps[-1] if steps else "?"}; {wall:.1f} s wall in all')
@@ -176,14 +189,8 @@ def test_realtime_over_a_lossy_link_stays_closed(hosts, tmp_path, percent):
     # UDP packets dropped each way, 100 Hz on the simulator's clock, the lossy-link profile:
     # late wrenches are counted by the simulator (it holds the last one), none is
     # non-finite, the recorder gets them all, and every process ends by itself with 0.
-    for ns in (hosts['sim'], hosts['ctl']):
-        problem = _drop(ns, percent)
-        if problem:
-            print(problem)
-            pytest.skip(problem)
-    args = _args([], vessel_sim={'step_period': 0.01},
-                 trajectory={'use_sim_time': 'true', 'publish_period': 0.01},
-                 dp_controller={'use_sim_time': 'true', 'control_period': 0.01})
+    _lose_each_way(hosts, percent)
+    args = _realtime_args()
     env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
     bag, carried, codes = _run(hosts, tmp_path, args, 3.0, env)
     got = bag_wrenches(bag)
