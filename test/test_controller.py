@@ -236,3 +236,32 @@ def test_yaw_error_is_wrapped_so_full_turns_do_not_matter(paper):
     np.testing.assert_allclose(a.z1, b.z1, atol=1e-12)
     np.testing.assert_allclose(a.tau_feedback, b.tau_feedback, atol=1e-9)
     assert -math.pi <= a.z1[2] < math.pi
+
+
+def test_the_sampled_loop_replays_a_realtime_runs_late_wrenches_and_references(paper):
+    # What marine_dp_realtime compares a realtime run with: the offline loop where step 5's
+    # plant got step 4's wrench (a late wrench, held), step 6's got none yet (zero) and
+    # step 8's law ran on step 7's reference carried forward.
+    import copy
+    from marine_dp.core.reference import extrapolate
+    base = SampledLoop(paper)
+    out = [base.step() for _ in range(5)]
+    before = copy.deepcopy(base.plant)
+    replay = SampledLoop(paper, held={5: 4, 6: None}, reference_from={8: 7})
+    got = [replay.step() for _ in range(5)]
+    for a, b in zip(out, got):  # the same up to the first late step
+        np.testing.assert_array_equal(a[4], b[4])
+    t5, eta5, nu5, _, tau5 = replay.step()
+    np.testing.assert_array_equal(eta5, before.eta)
+    before.advance(out[4][4], base.period)  # step 4's wrench over step 5
+    np.testing.assert_array_equal(replay.plant.x, before.x)
+    assert not np.allclose(tau5, out[4][4])  # step 5's own command was different
+    replay.step()
+    before.advance(np.zeros(3), base.period)
+    np.testing.assert_array_equal(replay.plant.x, before.x)
+    replay.step()
+    _, _, _, ref8, _ = replay.step()
+    p = base.period
+    for got_part, want in zip(ref8, extrapolate(paper.reference(7 * p), p)):
+        np.testing.assert_array_equal(got_part, want)
+    assert not np.allclose(ref8[0], paper.reference(8 * p)[0], rtol=0, atol=1e-15)

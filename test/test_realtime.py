@@ -11,7 +11,7 @@ from conftest import CONFIG
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def test_two_minutes_realtime_at_100_hz_stay_bounded_and_match_lockstep(tmp_path):
+def test_two_minutes_realtime_at_100_hz_stay_bounded_and_equal_offline_with_their_timing(tmp_path):
     # What the README's realtime commands do: four processes (recorder, trajectory,
     # dp_controller, vessel_sim), 100 Hz, the simulator's /clock as the one time base.
     env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + os.getpid() % 100)}
@@ -24,11 +24,16 @@ def test_two_minutes_realtime_at_100_hz_stay_bounded_and_match_lockstep(tmp_path
     # Bounded over the whole run: after the start-up transient every 10 s window stays
     # below 1 cm / 0.01 rad, the last one included (the runs had diverged by now).
     assert all(err < 0.01 for start, err in s['windows'] if start >= 10.0), s['windows']
-    # The first 50 s give the lockstep (offline) loop's metrics: each state's reference is
-    # there before it, so only a late wrench (a few in 12000) can make a difference.
-    for dof, m in s['first_50_s'].items():
-        assert abs(m['rel_l2_z1']) < 0.01, (dof, m, s['late_wrenches'])
-        assert abs(m['rel_l2_tau']) < 0.03, (dof, m, s['late_wrenches'])
+    # The first 50 s are the offline loop's with this run's timing replayed: the steps the
+    # simulator integrated with an older wrench (late) and those the controller ran on an
+    # extrapolated reference, as their /diagnostics name them. A late wrench in the first
+    # second's transient moves the L2 of tau by percent (seen: 4 % on y from 3 late
+    # wrenches), so the plain lockstep metrics are reported, not compared.
+    rp = s['replay_first_50_s']
+    assert rp['steps_compared'] == 5000
+    assert rp['max_tau_difference'] <= 1e-9 * rp['tau_scale'], (rp, s['held_steps'])
+    assert rp['max_z1_difference'] <= 1e-9, (rp, s['extrapolated_steps'])
+    assert len(s['held_steps']) == s['late_wrenches']  # every late step replayed
     assert s['diagnostic_levels']['dp_controller']['ERROR'] == 0
     assert s['late_wrenches'] < 0.01 * s['steps']
     assert 0.9 < s['real_time_factor'] < 1.1

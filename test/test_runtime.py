@@ -5,9 +5,10 @@ Stamps are integer nanoseconds; ``now`` is passed in, so every timeout is exact.
 """
 
 from marine_dp.core import safety
-from marine_dp.runtime.controller import ControllerRuntime
-from marine_dp.runtime.inputs import InputCounter, InputError
-from marine_dp.runtime.simulator import SimulatorRuntime
+from marine_dp.core.reference import extrapolate
+from marine_dp.runtime.controller import ControllerRuntime, EXTRAPOLATED_KEY
+from marine_dp.runtime.inputs import InputCounter, InputError, parse_stamp_pairs
+from marine_dp.runtime.simulator import HELD_KEY, SimulatorRuntime
 from marine_dp.runtime.trajectory import TrajectoryRuntime
 import numpy as np
 import pytest
@@ -176,6 +177,25 @@ def test_realtime_wrench_stamps_never_go_backwards(paper):
     assert sent == [501 * MS, 501 * MS, 520 * MS]
 
 
+def test_realtime_counts_and_names_the_steps_run_on_an_extrapolated_reference(paper):
+    rt = controller(paper, control_period=0.01)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    rt.on_reference(10 * MS, paper.reference(0.01), 10 * MS)
+    rt.on_odom(10 * MS, ETA, NU, 10 * MS)  # its own reference: exact
+    (_, _, tau), = wrenches(rt.on_odom(20 * MS, ETA, NU, 20 * MS))  # reference 20 ms late
+    assert rt.extrapolated == 1 and rt.extrapolated_from == [(20 * MS, 10 * MS)]
+    values = dict(rt.diagnostics()[2])
+    assert values['references extrapolated'] == '1'
+    assert parse_stamp_pairs(values[EXTRAPOLATED_KEY]) == [(20 * MS, 10 * MS)]
+    # The law ran on the reference of 10 ms carried to 20 ms by its own derivatives.
+    core = paper.supervisor()
+    core.step(0.01, ETA, NU, paper.reference(0.0))
+    core.step(0.01, ETA, NU, paper.reference(0.01))
+    expected = core.step(0.01, ETA, NU, extrapolate(paper.reference(0.01), 0.01))
+    np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-12)
+
+
 def test_realtime_reference_lost_is_named(paper):
     rt = controller(paper, input_timeout=0.5)
     rt.on_reference(0, paper.reference(0.0), 0)
@@ -294,6 +314,7 @@ def test_realtime_first_answer_timeout_starts_with_zero_wrench(paper):
     timeout = int(rt.FIRST_ANSWER_TIMEOUT * S)
     events = rt.tick(S + timeout, True)
     assert events[0][:2] == ('log', safety.WARN) and rt.k == 1 and rt.late_wrenches == 1
+    assert rt.held == [(0, None)]  # integrated with no wrench at all (zero)
 
 
 def test_realtime_counts_late_wrenches_and_overruns(paper):
@@ -308,6 +329,8 @@ def test_realtime_counts_late_wrenches_and_overruns(paper):
     assert rt.k == 4 and rt.late_wrenches == 3 and rt.overruns == 1
     values = dict(rt.diagnostics(wall)[2])
     assert values['late wrenches'] == '3' and values['step overruns'] == '1'
+    # Which wrench each late step was integrated with: the answer to state 0, held.
+    assert parse_stamp_pairs(values[HELD_KEY]) == [(10 * MS, 0), (20 * MS, 0), (30 * MS, 0)]
 
 
 def test_realtime_below_the_real_time_factor_threshold_is_a_warning(paper):

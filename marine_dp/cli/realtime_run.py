@@ -22,7 +22,9 @@ The paper's scenario in real time, one process per node, recorded and checked.
 simulator publishing ``/clock`` and the others on ``use_sim_time:=true``.  When the
 simulator has run ``duration`` simulated seconds it stops them all with SIGINT and reads
 the bag: the largest |z1| per window, the metrics of the first 50 s against the offline
-:class:`~marine_dp.core.simulation.SampledLoop` at the same rate (the lockstep run), the
+:class:`~marine_dp.core.simulation.SampledLoop` at the same rate (the lockstep run) and,
+step by step, against that loop with the run's late wrenches and extrapolated references
+replayed (as vessel_sim and dp_controller name them on /diagnostics), the
 levels on ``/diagnostics``, the simulator's real-time factor and late wrenches.  The
 soak is the same command with ``--duration 600`` or more.  Exit code 0 when the error
 stayed bounded, 1 when it did not.
@@ -42,6 +44,9 @@ import numpy as np
 from marine_dp.recording.bag import default_bag_name, open_bag
 from marine_dp.core.controller import LAW_PRESETS as LAWS
 from marine_dp.core.simulation import DOF, metrics, SampledLoop, Scenario
+from marine_dp.runtime.controller import EXTRAPOLATED_KEY
+from marine_dp.runtime.inputs import parse_stamp_pairs
+from marine_dp.runtime.simulator import HELD_KEY
 
 BOUND = 0.05      # m or rad: the largest |z1| allowed in the last window
 WINDOW = 10.0     # s: windows of the error trace
@@ -159,22 +164,11 @@ def analyse(bag, config, rate, law='default'):
                'windows': windows, 'final_window_max_abs_z1': windows[-1][1]}
     summary['bounded'] = bool(np.isfinite(err).all() and summary['final_window_max_abs_z1']
                               < BOUND)
-    if t[-1] >= COMPARE:
-        sel = t <= COMPARE
-        ours = metrics(_ns(t[sel], z1[sel], r.tau[ok][sel]))
-        sc = Scenario.from_file(config, {'dp_controller': {'control_period': 1.0 / rate,
-                                                           **LAWS[law]}})
-        off = metrics(SampledLoop(sc).run(COMPARE))
-        summary['first_50_s'] = {
-            d: {'l2_z1': ours[d]['l2_z1'], 'lockstep_l2_z1': off[d]['l2_z1'],
-                'rel_l2_z1': ours[d]['l2_z1'] / off[d]['l2_z1'] - 1,
-                'max_z1': ours[d]['max_z1'], 'lockstep_max_z1': off[d]['max_z1'],
-                'l2_tau': ours[d]['l2_tau'], 'lockstep_l2_tau': off[d]['l2_tau'],
-                'rel_l2_tau': ours[d]['l2_tau'] / off[d]['l2_tau'] - 1} for d in DOF}
-    levels, late, rtf = {}, None, None
+    levels, late, rtf, last = {}, None, None, {}
     for _, name, level, message, values in diagnostics(bag):
         node = name.split('/')[-1].split(':')[-1].strip()
         levels.setdefault(node, {0: 0, 1: 0, 2: 0})[min(level, 2)] += 1
+        last[node] = values
         if level and node.endswith('dp_controller'):
             summary.setdefault('controller_messages', [])
             if message not in summary['controller_messages']:
@@ -183,8 +177,55 @@ def analyse(bag, config, rate, law='default'):
             late, rtf = int(values['late wrenches']), float(values['real-time factor'])
     summary['diagnostic_levels'] = {n: {'OK': v[0], 'WARN': v[1], 'ERROR': v[2]}
                                     for n, v in levels.items()}
+    held, extrapolated = _events(last, rate)
+    summary['held_steps'] = sorted(held.items())
+    summary['extrapolated_steps'] = sorted(extrapolated.items())
+    if t[-1] >= COMPARE:
+        sel = t <= COMPARE
+        ours = metrics(_ns(t[sel], z1[sel], r.tau[ok][sel]))
+        overrides = {'dp_controller': {'control_period': 1.0 / rate, **LAWS[law]}}
+        off = metrics(SampledLoop(Scenario.from_file(config, overrides)).run(COMPARE))
+        summary['first_50_s'] = {
+            d: {'l2_z1': ours[d]['l2_z1'], 'lockstep_l2_z1': off[d]['l2_z1'],
+                'rel_l2_z1': ours[d]['l2_z1'] / off[d]['l2_z1'] - 1,
+                'max_z1': ours[d]['max_z1'], 'lockstep_max_z1': off[d]['max_z1'],
+                'l2_tau': ours[d]['l2_tau'], 'lockstep_l2_tau': off[d]['l2_tau'],
+                'rel_l2_tau': ours[d]['l2_tau'] / off[d]['l2_tau'] - 1} for d in DOF}
+        # The offline loop with this run's late wrenches and late references replayed: what
+        # the realtime run must equal, step by step, whatever its timing was.
+        replay = SampledLoop(Scenario.from_file(config, overrides), held=held,
+                             reference_from=extrapolated).run(COMPARE)
+        k = np.rint(t[sel] * rate).astype(int)
+        inside = k < replay.t.size
+        tau_rt, z1_rt = r.tau[ok][sel][inside], z1[sel][inside]
+        tau_off, z1_off = replay.tau[k[inside]], replay.z1[k[inside]]
+        summary['replay_first_50_s'] = {
+            'steps_compared': int(inside.sum()),
+            'max_tau_difference': float(np.abs(tau_rt - tau_off).max()),
+            'tau_scale': float(np.abs(tau_off).max()),
+            'max_z1_difference': float(np.abs(z1_rt - z1_off).max())}
     summary['late_wrenches'], summary['real_time_factor'] = late, rtf
     return summary
+
+
+def _events(last, rate):
+    """
+    Return this run's ``(held, extrapolated)`` as step indices ``{k: j}``.
+
+    From the last /diagnostics of vessel_sim (the steps integrated with an older wrench,
+    j None before the first) and of dp_controller (the steps run on an older reference,
+    extrapolated); :class:`SampledLoop` replays them.
+    """
+    period_ns = 1e9 / rate
+
+    def step(ns):
+        return None if ns is None else int(round(ns / period_ns))
+
+    out = []
+    for key in (HELD_KEY, EXTRAPOLATED_KEY):
+        pairs = next((parse_stamp_pairs(v[key]) for v in last.values() if key in v), [])
+        out.append({step(s): step(o) for s, o in pairs})
+    return out
 
 
 def _ns(t, z1, tau):
@@ -206,6 +247,13 @@ def format_summary(s):
                          f"({100 * m['rel_l2_z1']:+.2f} %), max z1 {m['max_z1']:.4f} vs "
                          f"{m['lockstep_max_z1']:.4f}, L2 tau {m['l2_tau']:.4f} vs "
                          f"{m['lockstep_l2_tau']:.4f} ({100 * m['rel_l2_tau']:+.2f} %)")
+    if 'replay_first_50_s' in s:
+        rp = s['replay_first_50_s']
+        lines.append(f"first 50 s against the offline loop with its {len(s['held_steps'])} "
+                     f"held wrenches and {len(s['extrapolated_steps'])} extrapolated "
+                     f"references replayed: max |tau difference| {rp['max_tau_difference']:.3g}"
+                     f" (of {rp['tau_scale']:.3g}), max |z1 difference| "
+                     f"{rp['max_z1_difference']:.3g} over {rp['steps_compared']} steps")
     lines.append(f"/diagnostics levels: {s['diagnostic_levels']}")
     for m in s.get('controller_messages', [])[:5]:
         lines.append(f'  controller said: {m}')

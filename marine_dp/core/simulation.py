@@ -35,7 +35,7 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.core.observer import Estimator
-from marine_dp.core.reference import make_reference
+from marine_dp.core.reference import extrapolate, make_reference
 from marine_dp.core.safety import make_supervisor
 from marine_dp.core.sensors import make_sensors
 
@@ -293,10 +293,18 @@ class SampledLoop:
     supervised : bool
         Step the controller through the safety Supervisor (as ``dp_controller`` does);
         False runs the law alone (the robustness study).
+    held : dict, optional
+        ``{k: j}``: at step k the plant applies the command of step j (None: zero), not its
+        own: the late wrenches of a realtime run, as vessel_sim reports them, replayed.
+    reference_from : dict, optional
+        ``{k: j}``: step k's reference is step j's extrapolated to it
+        (:func:`~marine_dp.core.reference.extrapolate`), as ``dp_controller`` does in
+        realtime when a reference is late.
 
     """
 
-    def __init__(self, scenario, control_period=None, integration_step=None, supervised=True):
+    def __init__(self, scenario, control_period=None, integration_step=None, supervised=True,
+                 held=None, reference_from=None):
         self.scenario = scenario
         self.period = (scenario.controller_params['control_period']
                        if control_period is None else float(control_period))
@@ -308,6 +316,9 @@ class SampledLoop:
         self.controller = self.supervisor.controller
         self._step = self.supervisor.step if supervised else self.controller.step
         self.k = 0
+        self.held = dict(held or {})
+        self.reference_from = dict(reference_from or {})
+        self._commands = {}  # with held: step -> its command, for a later step to apply
         # On thrusters (vessel_sim input 'thrusters'): the allocator between the law and
         # the thrusters' dynamics, as thrust_allocator and vessel_sim run it.
         self.actuators = actuators_from_params(scenario.sim_params)
@@ -354,22 +365,32 @@ class SampledLoop:
 
     def step(self):
         """Run one control period; return ``(t, eta, nu, reference, tau)`` of its start."""
-        t = self.t
+        t, k = self.t, self.k
         eta, nu = self.plant.eta.copy(), self.plant.nu.copy()
-        ref = self.scenario.reference(t)
+        if k in self.reference_from:
+            j = self.reference_from[k]
+            ref = extrapolate(self.scenario.reference(j * self.period), (k - j) * self.period)
+        else:
+            ref = self.scenario.reference(t)
         if self.estimator is None:
             tau = self._step(self.period, eta, nu, ref)
         else:  # the controller acts on the estimate; eta, nu stay the truth (recorded)
             tau = self._step(self.period, *self._estimate(eta, nu), ref)
             self._tau = tau
         self.plant.t = t
+        applied = tau
+        if self.held:
+            self._commands[k] = tau
+            if k in self.held:
+                j = self.held[k]
+                applied = np.zeros(3) if j is None else self._commands[j]
         if self.allocator is not None:
-            a = self.allocator.allocate(tau)
+            a = self.allocator.allocate(applied)
             self.achieved = a.achieved
             if self.feedback:  # the anti-windup, as dp_controller reads wrench/achieved
                 self.supervisor.report_actuation(tau, a.achieved)
             self.actuators.set_command(a.thrust, a.angle)
-        self.plant.advance(tau, self.period, self.actuators)
+        self.plant.advance(applied, self.period, self.actuators)
         self.k += 1
         return t, eta, nu, ref, tau
 

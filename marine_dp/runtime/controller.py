@@ -21,7 +21,8 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
   same wrench again, not a second controller step.
 * realtime, ``realtime_trigger: odometry``: the law runs on each fresh odometry, with the
   reference of its stamp (or the latest before it, extrapolated to it), and the wrench
-  carries the odometry's stamp.  It waits up to ``input_timeout`` for the first reference
+  carries the odometry's stamp; the steps run on an extrapolated reference are counted
+  and the first EXTRAPOLATED_KEPT named on /diagnostics (a replay needs them).  It waits up to ``input_timeout`` for the first reference
   (then answers the odometry that waited); with none by then it holds the first pose
   (station keeping) with a WARN status.  ``realtime_trigger: timer`` runs it on the
   node's timer at ``control_period`` instead.
@@ -42,9 +43,14 @@ import numpy as np
 from marine_dp.core import safety
 from marine_dp.core.reference import ReferenceBuffer, Setpoint
 from marine_dp.runtime.inputs import (
-    ACHIEVED_TOPIC, InputCounter, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns)
+    ACHIEVED_TOPIC, format_stamp_pairs, InputCounter, ODOM_TOPIC, REFERENCE_TOPIC,
+    seconds_to_ns)
 
 _HOUR_NS = 3600 * 10 ** 9
+#: Realtime: the first this many steps without the reference of their own stamp are
+#: reported, each as ``stamp<-reference stamp`` (ns) under EXTRAPOLATED_KEY.
+EXTRAPOLATED_KEPT = 200
+EXTRAPOLATED_KEY = 'extrapolated references (stamp<-reference, ns)'
 _COMMANDS_KEPT = 64  # commands waiting for their achieved wrench (realtime: no allocator)
 
 
@@ -88,6 +94,8 @@ class ControllerRuntime:
         self.last_answer = None     # lockstep: (stamp_ns, tau)
         self.last_step_ns = None    # realtime: the stamp of the last step (for dt)
         self.last_sent_ns = None    # realtime: the stamp of the last wrench sent
+        self.extrapolated = 0       # realtime: steps without the reference of their stamp
+        self.extrapolated_from = []  # realtime: (stamp, reference stamp used) of the first
         self.status = (safety.OK, 'starting')
         self._worst = None          # the worst status since the last diagnostics report
         self._reported_drops = 0
@@ -230,7 +238,11 @@ class ControllerRuntime:
             return lost
         _, eta, nu = self.latest_odom
         if self.ever_referenced:
-            ref, _ = self.realtime_refs.at(stamp)
+            ref, used = self.realtime_refs.at(stamp)
+            if used != stamp:
+                self.extrapolated += 1
+                if len(self.extrapolated_from) < EXTRAPOLATED_KEPT:
+                    self.extrapolated_from.append((stamp, used))
             self.status = (safety.OK, 'tracking')
         else:
             ref = self.hold_reference()
@@ -290,6 +302,9 @@ class ControllerRuntime:
             ('controller steps', str(self.steps)), *self.supervisor.status_values(),
             ('harmonics', str(self.controller.gains.h)),
             ('time mode', self.params['time_mode'])]
+        if not self.lockstep:
+            values += [('references extrapolated', str(self.extrapolated)),
+                       (EXTRAPOLATED_KEY, format_stamp_pairs(self.extrapolated_from))]
         if self.controller.last is not None:
             values.append(('|z1|', f'{np.linalg.norm(self.controller.last.z1):.6g}'))
         return level, message, values

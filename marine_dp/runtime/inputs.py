@@ -97,3 +97,22 @@ class InputCounter:
 def seconds_to_ns(seconds):
     """Round seconds to integer nanoseconds."""
     return int(round(seconds * 1e9))
+
+
+def format_stamp_pairs(pairs):
+    """
+    Return ``[(stamp_ns, other_ns or None), ...]`` as a /diagnostics value.
+
+    ``'s<-o'`` per pair, comma separated, ``none`` for a missing ``other``; the inverse
+    of :func:`parse_stamp_pairs`.
+    """
+    return ','.join(f'{s}<-{"none" if o is None else o}' for s, o in pairs)
+
+
+def parse_stamp_pairs(text):
+    """Return the ``[(stamp_ns, other_ns or None)]`` that :func:`format_stamp_pairs` wrote."""
+    out = []
+    for item in filter(None, text.split(',')):
+        s, o = item.split('<-')
+        out.append((int(s), None if o == 'none' else int(o)))
+    return out

@@ -23,7 +23,8 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
   ``step_period``; the state of step k is stamped ``k * step_period`` and ``/clock``
   carries it.  The first state waits (up to FIRST_ANSWER_TIMEOUT) for its wrench, so the
   run starts as in lockstep; a later step whose wrench does not answer the previous state
-  is counted as late, with the achieved real-time factor.
+  is counted as late, with the achieved real-time factor, and the first HELD_KEPT named
+  with the stamp of the wrench they were integrated with (a replay needs them).
 * realtime without ``publish_clock``: the same tick, stamped with the node clock.
 
 Both start only once the loop is connected (the node says so from the ROS graph) and
@@ -38,10 +39,16 @@ from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import vessel_from_params, VesselSimulator
 from marine_dp.core.sensors import make_sensors
-from marine_dp.runtime.inputs import InputCounter, seconds_to_ns, WRENCH_TOPIC
+from marine_dp.runtime.inputs import (
+    format_stamp_pairs, InputCounter, seconds_to_ns, WRENCH_TOPIC)
 
 #: The documented real-time factor below which the realtime simulator reports WARN.
 MIN_REAL_TIME_FACTOR = 0.95
+
+#: Realtime: the first this many late steps are reported, each as ``stamp<-applied``
+#: (ns; the stamp of the wrench the plant held, ``none`` before the first), under HELD_KEY.
+HELD_KEPT = 200
+HELD_KEY = 'held wrenches (stamp<-applied, ns)'
 
 #: The topic kind each sensor's Measurement is published as (sensors/gnss, sensors/imu:
 #: compass and gyro, sensors/velocity), as sensors/step counts them.
@@ -96,6 +103,7 @@ class SimulatorRuntime:
         self.started = False
         self.done = False
         self.late_wrenches = 0        # realtime: steps integrated without the answer to the last
+        self.held = []                # realtime: (stamp, stamp of the wrench applied) of those
         self.overruns = 0             # realtime: ticks that came over 1.5 periods after the last
         self._last_tick_ns = None
         self.last_wrench_ns = None
@@ -261,6 +269,8 @@ class SimulatorRuntime:
                 self.wall_started_ns = wall_now
             if self.last_wrench_ns != self.stamp_ns():
                 self.late_wrenches += 1
+                if len(self.held) < HELD_KEPT:
+                    self.held.append((self.stamp_ns(), self.last_wrench_ns))
             self.sim.t = self.k * self.params['step_period']
         elif self.wall_started_ns is None:
             self.started = True
@@ -293,6 +303,7 @@ class SimulatorRuntime:
         if rtf is not None:
             values += [('real-time factor', f'{rtf:.3f}'),
                        ('late wrenches', str(self.late_wrenches)),
+                       (HELD_KEY, format_stamp_pairs(self.held)),
                        ('step overruns', str(self.overruns))]
             if rtf < MIN_REAL_TIME_FACTOR and self.sim.t >= 1.0:
                 level, message = safety.WARN, (
