@@ -18,6 +18,7 @@ JAZZY_WHEELS = [
     'ros-jazzy-trajectory-msgs',
     'ros-jazzy-diagnostic-msgs',
     'ros-jazzy-rosgraph-msgs',
+    'ros-jazzy-lifecycle-msgs',
     'ros-jazzy-rosidl-adapter',
 ]
 

@@ -174,9 +174,9 @@ def test_bad_stamps_are_dropped_and_counted_by_reason():
     rt.on_gnss(5 * S, *FIX, now=5 * S)
     rt.on_gnss(4 * S, *FIX, now=5 * S)  # backwards
     rt.on_gnss(7 * S, *FIX, now=5 * S)  # 2 s in the future
-    assert rt.inputs['gnss'].dropped == {'stamp_backwards': 1, 'future': 1}
+    assert rt.inputs['gnss'].dropped == {'stamp_backwards': 1, 'stamp_future': 1}
     level, message, values = (lambda d: d)(rt.diagnostics())
-    assert dict(values)['sensors/gnss dropped (future)'] == '1'
+    assert dict(values)['sensors/gnss dropped (stamp_future)'] == '1'
 
 
 def test_a_diverging_estimate_is_restarted_with_an_error():

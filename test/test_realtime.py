@@ -32,7 +32,7 @@ def test_two_minutes_realtime_at_100_hz_stay_bounded_and_equal_offline_with_thei
     rp = s['replay_first_50_s']
     assert rp['steps_compared'] == 5000
     assert rp['max_tau_difference'] <= 1e-9 * rp['tau_scale'], (rp, s['held_steps'])
-    assert rp['max_z1_difference'] <= 1e-9, (rp, s['extrapolated_steps'])
+    assert rp['max_eta_difference'] <= 1e-9, (rp, s['extrapolated_steps'])
     assert len(s['held_steps']) == s['late_wrenches']  # every late step replayed
     assert s['diagnostic_levels']['dp_controller']['ERROR'] == 0
     assert s['late_wrenches'] < 0.01 * s['steps']

@@ -276,12 +276,12 @@ def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ro
 
 # --- signals, kill, disk -----------------------------------------------------------------
 
-def start_recorder(bag, chunk_size=1 << 20):
+def start_recorder(bag, chunk_size=1 << 20, extra=()):
     env = dict(os.environ)
     return subprocess.Popen(
         [sys.executable, '-m', 'marine_dp.ros.recorder_node', '--ros-args', '-p',
          f'output:={bag}', '-p', f'chunk_size:={chunk_size}', '-p', 'topics:=[chatter]',
-         '-p', 'discovery_period:=0.1'], env=env, stdout=subprocess.PIPE,
+         '-p', 'discovery_period:=0.1', *extra], env=env, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
 
 
@@ -318,6 +318,20 @@ def wait_subscribed(node, pub, timeout=20.0):
     assert pub.get_subscription_count() > 0, 'recorder did not subscribe'
 
 
+def record_then_kill(chatter, bag, **recorder):
+    """Record 2 s of chatter in a recorder process, then SIGKILL it; return how many sent."""
+    node, pub = chatter
+    proc = start_recorder(bag, **recorder)
+    try:
+        wait_subscribed(node, pub)
+        sent = publish_for(node, pub, 2.0)
+        time.sleep(0.3)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+    return sent
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_sigint_and_sigterm_close_the_bag(chatter, tmp_path, sig):
     node, pub = chatter
@@ -337,16 +351,8 @@ def test_sigint_and_sigterm_close_the_bag(chatter, tmp_path, sig):
 
 
 def test_sigkill_keeps_complete_chunks_and_repair_makes_a_valid_bag(chatter, tmp_path):
-    node, pub = chatter
     bag = tmp_path / 'killed'
-    proc = start_recorder(bag, chunk_size=8192)
-    try:
-        wait_subscribed(node, pub)
-        sent = publish_for(node, pub, 2.0)
-        time.sleep(0.3)
-    finally:
-        proc.kill()
-        proc.communicate(timeout=30)
+    sent = record_then_kill(chatter, bag, chunk_size=8192)
     assert not (bag / 'metadata.yaml').exists()
     with pytest.raises(BagError, match='truncated|repair'):
         open_bag(bag)
@@ -718,3 +724,97 @@ def test_report_of_a_run_through_the_state_estimator_scores_the_true_pose(
     assert np.abs(run.estimated - run.eta).max() > 0.01  # the estimate is not the truth
     png = tmp_path / 'report' / 'fig11_estimate.png'
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+# --- split bags ----------------------------------------------------------------------------
+
+def _strings(n):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    return [serialize_message(String(data=f'message {i:06d} ' + 'y' * (i % 97)))
+            for i in range(n)]
+
+
+def _texts(bag):
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+    return [deserialize_message(m.data, String).data for m in bag.messages()]
+
+
+def _metadata(bag):
+    return yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+
+
+def _rosbags_count(bag):
+    """Count the messages as rosbags (an independent reader, of every file) reads them."""
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        return sum(1 for _ in reader.messages())
+
+
+def test_bag_split_by_size_lists_every_file_and_reads_as_one(tmp_path):
+    bag = tmp_path / 'sized'
+    w = BagWriter(str(bag), chunk_size=4096, max_bag_size=20_000)
+    w.add_topic('/chatter', 'std_msgs/msg/String', [qos_profile()])
+    data = _strings(1500)
+    for i, d in enumerate(data):
+        w.write('/chatter', d, 1_000_000_000 + i * 1_000_000)
+    w.close()
+    files = sorted(p.name for p in bag.glob('*.mcap'))
+    meta = _metadata(bag)
+    assert len(files) >= 3 and sorted(meta['relative_file_paths']) == files
+    assert meta['relative_file_paths'] == [f'sized_{i}.mcap' for i in range(len(files))]
+    assert [f['path'] for f in meta['files']] == meta['relative_file_paths']
+    assert sum(f['message_count'] for f in meta['files']) == meta['message_count'] == 1500
+    for f in meta['relative_file_paths'][:-1]:  # every file but the last reached the size
+        assert (bag / f).stat().st_size >= 20_000
+    starts = [f['starting_time']['nanoseconds_since_epoch'] for f in meta['files']]
+    assert starts == sorted(starts) and starts[0] == 1_000_000_000
+    texts = _texts(open_bag(bag))
+    assert texts == [f'message {i:06d} ' + 'y' * (i % 97) for i in range(1500)]
+    assert open_bag(bag).message_counts() == {'/chatter': 1500}
+    assert _rosbags_count(bag) == 1500  # an independent reader sees the same bag
+
+
+def test_bag_split_by_duration(tmp_path):
+    bag = tmp_path / 'timed'
+    w = BagWriter(str(bag), chunk_size=4096, max_bag_duration=2.0)
+    w.add_topic('/chatter', 'std_msgs/msg/String', [qos_profile()])
+    for i, d in enumerate(_strings(100)):  # 10 s at 10 Hz
+        w.write('/chatter', d, i * 100_000_000)
+    w.close()
+    meta = _metadata(bag)
+    assert [f['message_count'] for f in meta['files']] == [20] * 5
+    assert [f['starting_time']['nanoseconds_since_epoch'] for f in meta['files']] == [
+        k * 2_000_000_000 for k in range(5)]
+    assert all(f['duration']['nanoseconds'] == 1_900_000_000 for f in meta['files'])
+    assert len(_texts(open_bag(bag))) == 100
+
+
+def test_sigkill_in_the_middle_of_a_split_bag_repair_recovers_every_complete_file(
+        chatter, tmp_path):
+    bag = tmp_path / 'killed'
+    sent = record_then_kill(chatter, bag, chunk_size=4096,
+                            extra=['-p', 'max_bag_size:=40000', '-p', 'compression:=none'])
+    on_disk = sorted((p.name for p in bag.glob('*.mcap')),
+                     key=lambda n: int(n[:-5].rsplit('_', 1)[1]))
+    assert len(on_disk) >= 3, on_disk
+    # metadata.yaml, written at each split, lists the files closed before the kill: the
+    # bag reads as far as them at once, without a repair.
+    listed = _metadata(bag)['relative_file_paths']
+    assert listed == on_disk[:-1]
+    before = _texts(open_bag(bag))
+    assert len(before) == _metadata(bag)['message_count'] > 0
+    result = repair(str(bag))
+    assert result['files'] == on_disk and result['rebuilt'] == [on_disk[-1]]
+    assert result['unreadable'] == []
+    assert (bag / f'{on_disk[-1]}.damaged').exists()
+    after = _texts(open_bag(bag))
+    # Every complete file whole, and the readable part of the last: a gap-free prefix.
+    assert after[:len(before)] == before and len(after) >= len(before)
+    assert [int(t.split()[1]) for t in after] == list(range(len(after)))
+    assert result['messages'] == len(after) > 0.5 * sent
+    meta = _metadata(bag)
+    assert meta['relative_file_paths'] == on_disk
+    assert sum(f['message_count'] for f in meta['files']) == len(after)
+    assert _rosbags_count(bag) == len(after)

@@ -43,6 +43,7 @@ import numpy as np
 
 from marine_dp.recording.bag import default_bag_name, open_bag
 from marine_dp.core.controller import LAW_PRESETS as LAWS
+from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.simulation import DOF, metrics, SampledLoop, Scenario
 from marine_dp.runtime.controller import EXTRAPOLATED_KEY
 from marine_dp.runtime.inputs import parse_stamp_pairs
@@ -184,7 +185,8 @@ def analyse(bag, config, rate, law='default'):
         sel = t <= COMPARE
         ours = metrics(_ns(t[sel], z1[sel], r.tau[ok][sel]))
         overrides = {'dp_controller': {'control_period': 1.0 / rate, **LAWS[law]}}
-        off = metrics(SampledLoop(Scenario.from_file(config, overrides)).run(COMPARE))
+        plain = SampledLoop(Scenario.from_file(config, overrides)).run(COMPARE)
+        off = metrics(plain)
         summary['first_50_s'] = {
             d: {'l2_z1': ours[d]['l2_z1'], 'lockstep_l2_z1': off[d]['l2_z1'],
                 'rel_l2_z1': ours[d]['l2_z1'] / off[d]['l2_z1'] - 1,
@@ -195,15 +197,22 @@ def analyse(bag, config, rate, law='default'):
         # the realtime run must equal, step by step, whatever its timing was.
         replay = SampledLoop(Scenario.from_file(config, overrides), held=held,
                              reference_from=extrapolated).run(COMPARE)
+        # Compared: the wrenches and the states (the odometry). Not z1: the bag's is the
+        # error to the recorded reference of the stamp, the law's (and the replay's) at an
+        # extrapolated step is the error to the extrapolated one.
         k = np.rint(t[sel] * rate).astype(int)
         inside = k < replay.t.size
-        tau_rt, z1_rt = r.tau[ok][sel][inside], z1[sel][inside]
-        tau_off, z1_off = replay.tau[k[inside]], replay.z1[k[inside]]
+        tau_rt, eta_rt = r.tau[ok][sel][inside], r.eta[ok][sel][inside]
+        tau_off, eta_off = replay.tau[k[inside]], replay.eta[k[inside]]
+        d_eta = eta_rt - eta_off
+        d_eta[:, 2] = wrap_angle(d_eta[:, 2])  # the wire's yaw is wrapped, the plant's not
         summary['replay_first_50_s'] = {
             'steps_compared': int(inside.sum()),
             'max_tau_difference': float(np.abs(tau_rt - tau_off).max()),
             'tau_scale': float(np.abs(tau_off).max()),
-            'max_z1_difference': float(np.abs(z1_rt - z1_off).max())}
+            'max_eta_difference': float(np.abs(d_eta).max()),
+            # what the replay explains: the same against the plain lockstep loop
+            'lockstep_max_tau_difference': float(np.abs(tau_rt - plain.tau[k[inside]]).max())}
     summary['late_wrenches'], summary['real_time_factor'] = late, rtf
     return summary
 
@@ -252,8 +261,10 @@ def format_summary(s):
         lines.append(f"first 50 s against the offline loop with its {len(s['held_steps'])} "
                      f"held wrenches and {len(s['extrapolated_steps'])} extrapolated "
                      f"references replayed: max |tau difference| {rp['max_tau_difference']:.3g}"
-                     f" (of {rp['tau_scale']:.3g}), max |z1 difference| "
-                     f"{rp['max_z1_difference']:.3g} over {rp['steps_compared']} steps")
+                     f" (of {rp['tau_scale']:.3g}), max |eta difference| "
+                     f"{rp['max_eta_difference']:.3g} over {rp['steps_compared']} steps (against "
+                     f"the plain lockstep loop: max |tau difference| "
+                     f"{rp['lockstep_max_tau_difference']:.3g})")
     lines.append(f"/diagnostics levels: {s['diagnostic_levels']}")
     for m in s.get('controller_messages', [])[:5]:
         lines.append(f'  controller said: {m}')

@@ -30,6 +30,10 @@ class ConfigError(ValueError):
         return type(self), (self.name, self.problem)
 
 
+class PlantDiverged(ArithmeticError):
+    """The simulated plant's state is no longer finite: the simulator stops rather than lie."""
+
+
 class NonFiniteInput(ValueError):
     """The pose, velocity or reference given to the law holds NaN or Inf."""
 

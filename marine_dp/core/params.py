@@ -160,6 +160,14 @@ _IDENTITY = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
 _TIME_MODES = ('realtime', 'lockstep')
 _FRAMES = ('enu', 'ned')
 
+#: The managed (lifecycle) nodes' own parameter: dp_controller and thrust_allocator.
+_MANAGED = [
+    Param('autostart', True,
+          'Lifecycle: configure and activate at start, as an unmanaged node would run '
+          '(false: wait unconfigured for the lifecycle_msgs services, e.g. ros2 lifecycle '
+          'set <node> configure, then activate)', read_only=True),
+]
+
 _COMMON = [
     Param('frame_convention', 'enu',
           "Frames on the wire: 'enu' (REP-103/105: world ENU, body FLU) or 'ned' "
@@ -218,6 +226,11 @@ SCHEMAS = {
               "What drives the plant: 'wrench' (tau applied exactly, the paper's mode) or "
               "'thrusters' (thrusters/command through the thrusters' dynamics; lockstep "
               'answers are the commands)', choices=('wrench', 'thrusters'), read_only=True),
+        Param('wrench_limit', [1e8, 1e8, 1e10],
+              'With input wrench: the largest |tau| per DOF [N, N, N m] a wrench message may '
+              "ask; one beyond it is dropped ('out_of_range': no actuator gives it), so a "
+              'hostile or broken command cannot drive the plant to overflow',
+              lengths=(3,), positive=True),
         Param('thrusters.failure', '',
               "A thruster stuck at zero from thrusters.failure_time on ('': none)",
               read_only=True),
@@ -430,7 +443,7 @@ SCHEMAS = {
               "step's state comes; the controller still waits for the exact stamp",
               read_only=True),
     ],
-    'dp_controller': _COMMON + [
+    'dp_controller': _COMMON + _MANAGED + [
         Param('k1', [1.0, 1.0, 1.0], 'K1 of eq. (8), diagonal, positive (1/s)',
               lengths=(3,), positive=True, required=True),
         Param('k2', [1.0, 1.0, 1.0],
@@ -612,7 +625,7 @@ SCHEMAS['state_estimator'] = _COMMON + [
           'run is over', read_only=True),
 ]
 
-SCHEMAS['thrust_allocator'] = _COMMON + _THRUSTERS + [
+SCHEMAS['thrust_allocator'] = _COMMON + _MANAGED + _THRUSTERS + [
     Param('allocation.period', 0.1,
           'Time between wrench commands (s): the step of the rate limits', positive=True,
           high=10.0, read_only=True),
@@ -634,6 +647,13 @@ SCHEMAS['recorder'] = [
           read_only=True),
     Param('chunk_size', 1 << 20, 'Bytes per MCAP chunk (a complete chunk is on disk)',
           low=4096, high=1 << 30, read_only=True),
+    Param('max_bag_size', 0,
+          "Bytes on disk after which the bag goes on in a new file <name>_<i>.mcap, as "
+          "rosbag2's max_bag_size (0: one file); metadata.yaml lists every file", low=0,
+          read_only=True),
+    Param('max_bag_duration', 0.0,
+          "Seconds of log time (the node clock) after which the bag goes on in a new file, "
+          "as rosbag2's max_bag_duration (0: one file)", low=0.0, read_only=True),
     Param('discovery_period', 0.5, 'Wall seconds between looks for new topics',
           positive=True, read_only=True),
     Param('qos_depth', 1000, 'History depth of the recording subscriptions', low=1,

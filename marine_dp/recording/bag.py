@@ -195,7 +195,7 @@ class _DirectFile:
 
 class BagWriter:
     """
-    Write a rosbag2 MCAP bag of serialized (CDR) messages.
+    Write a rosbag2 MCAP bag of serialized (CDR) messages, split as rosbag2 splits.
 
     Parameters
     ----------
@@ -211,9 +211,19 @@ class BagWriter:
         ``open_file(path) -> binary file``; default an unbuffered file (tests pass
         another to reach a full disk).
     file_name : str, optional
-        Name of the MCAP file; default ``<directory name>_0.mcap``.
+        Name of the (first) MCAP file; default ``<directory name>_0.mcap``.
     existing : bool
         Write into an existing directory (repair); the file must not exist.
+    max_bag_size : int
+        Bytes (on disk) after which the next message starts a new file ``<name>_<i>.mcap``
+        (rosbag2's ``max_bag_size``); 0: never.
+    max_bag_duration : float
+        Seconds of log time after which the next message starts a new file (rosbag2's
+        ``max_bag_duration``); 0: never.
+
+    At every split the full file is closed (summary, rosbag2 metadata record) and
+    ``metadata.yaml`` is written listing every file so far, so a writer killed later
+    leaves every earlier file complete and listed (:func:`repair` does the last one).
 
     Raises
     ------
@@ -224,38 +234,94 @@ class BagWriter:
     """
 
     def __init__(self, directory, compression='zstd', chunk_size=1 << 20, prefixes=None,
-                 open_file=None, file_name=None, existing=False):
-        from mcap.writer import CompressionType, Writer
+                 open_file=None, file_name=None, existing=False, max_bag_size=0,
+                 max_bag_duration=0.0):
+        from mcap.writer import CompressionType
         self.directory = os.path.abspath(directory)
         self.name = os.path.basename(self.directory.rstrip(os.sep))
-        self.file_name = file_name or f'{self.name}_0.mcap'
-        self.path = os.path.join(self.directory, self.file_name)
         self.prefixes = prefixes
+        self._open = open_file or (lambda p: open(p, 'xb', buffering=0))
+        if max_bag_size < 0 or max_bag_duration < 0:
+            raise BagError(self.directory, 'max_bag_size and max_bag_duration must be >= 0')
+        self.max_bag_size = int(max_bag_size)
+        self.max_bag_duration_ns = int(round(max_bag_duration * 1e9))
+        first = file_name or f'{self.name}_0.mcap'
         if not existing and os.path.exists(self.directory):
             raise BagError(self.directory, 'already exists; choose a new bag directory')
-        if existing and os.path.exists(self.path):
-            raise BagError(self.path, 'already exists')
-        try:
-            if not existing:
-                os.makedirs(self.directory)
-            self._file = _DirectFile((open_file or (lambda p: open(p, 'xb', buffering=0)))(
-                self.path))
-        except OSError as exc:
-            raise BagError(self.directory, f'cannot be written ({exc.strerror or exc})') from None
+        if existing and os.path.exists(os.path.join(self.directory, first)):
+            raise BagError(os.path.join(self.directory, first), 'already exists')
         kinds = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                  'none': CompressionType.NONE}
         if compression not in kinds:
             raise BagError(self.directory, f'compression {compression!r} is not one of '
                                            f'{sorted(kinds)}')
+        try:
+            if not existing:
+                os.makedirs(self.directory)
+        except OSError as exc:
+            raise BagError(self.directory, f'cannot be written ({exc.strerror or exc})') from None
         self.compression = compression
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=kinds[compression])
-        self._schemas = {}
+        self._kind, self._chunk_size = kinds[compression], chunk_size
+        self._definitions = {}  # type name -> message definition text
         self.topics = {}  # name -> {'type', 'qos', 'hash', 'channel', 'count'}
+        self.files = []   # per file: {'path', 'start_ns', 'end_ns', 'count'}
         self.start_ns = None
         self.end_ns = None
         self.closed = False
+        self._open_file(first)
+
+    # --- files -------------------------------------------------------------------------
+
+    @property
+    def file_name(self):
+        """Return the name of the file being written."""
+        return self.files[-1]['path']
+
+    @property
+    def path(self):
+        """Return the path of the file being written."""
+        return os.path.join(self.directory, self.file_name)
+
+    def _open_file(self, name):
+        from mcap.writer import Writer
+        path = os.path.join(self.directory, name)
+        try:
+            self._file = _DirectFile(self._open(path))
+        except OSError as exc:
+            raise BagError(path, f'cannot be written ({exc.strerror or exc})') from None
+        self.files.append({'path': name, 'start_ns': None, 'end_ns': None, 'count': 0})
+        self._writer = Writer(self._file, chunk_size=self._chunk_size, compression=self._kind)
+        self._schemas = {}
         self._guard(lambda: self._writer.start(profile='ros2', library='marine_dp recorder'))
+        for topic in list(self.topics):  # every topic again, in the same order (same ids)
+            self._register(topic)
         self._guard(self._file.flush)
+
+    def _close_file(self):
+        meta = self.metadata()
+        try:
+            self._guard(lambda: self._writer.add_metadata(
+                'rosbag2', {'serialized_metadata': _dump(meta)}))
+            self._guard(self._writer.finish)
+        finally:
+            self._file.close()
+        return meta
+
+    def _split(self):
+        """Close the current file, list it in metadata.yaml, start the next."""
+        write_metadata_yaml(self.directory, self._close_file())
+        self._open_file(f'{self.name}_{len(self.files)}.mcap')
+
+    def _due(self, log_time_ns):
+        current = self.files[-1]
+        if not current['count']:
+            return False
+        if self.max_bag_size and self._file.tell() >= self.max_bag_size:
+            return True
+        return bool(self.max_bag_duration_ns
+                    and log_time_ns - current['start_ns'] >= self.max_bag_duration_ns)
+
+    # --- writing -----------------------------------------------------------------------
 
     def _guard(self, action):
         try:
@@ -264,38 +330,53 @@ class BagWriter:
             raise BagError(self.path, f'write failed ({exc.strerror or exc}); the bag keeps '
                                       'the chunks written before') from None
 
+    def _register(self, name):
+        t = self.topics[name]
+        type_name = t['type']
+        if type_name not in self._schemas:
+            data = self._definitions[type_name].encode('utf-8')
+            self._schemas[type_name] = self._guard(lambda: self._writer.register_schema(
+                name=type_name, encoding='ros2msg', data=data))
+        t['channel'] = self._guard(lambda: self._writer.register_channel(
+            topic=name, message_encoding='cdr', schema_id=self._schemas[type_name],
+            metadata={'offered_qos_profiles': _dump(t['qos']) if t['qos'] else '',
+                      'topic_type_hash': t['hash']}))
+
     def add_topic(self, name, type_name, offered_qos=(), topic_type_hash=None, definition=None):
         """Register a topic (once); ``offered_qos`` is a list of :func:`qos_profile` dicts."""
         if name in self.topics:
             return
-        if type_name not in self._schemas:
-            text = definition if definition is not None else message_definition(
-                type_name, self.prefixes)
-            self._schemas[type_name] = self._guard(lambda: self._writer.register_schema(
-                name=type_name, encoding='ros2msg', data=text.encode('utf-8')))
+        if type_name not in self._definitions:
+            self._definitions[type_name] = definition if definition is not None else (
+                message_definition(type_name, self.prefixes))
         tth = topic_type_hash
         if tth is None:
             tth = type_hash(type_name, self.prefixes)
-        qos = [dict(q) for q in offered_qos]
-        channel = self._guard(lambda: self._writer.register_channel(
-            topic=name, message_encoding='cdr', schema_id=self._schemas[type_name],
-            metadata={'offered_qos_profiles': _dump(qos) if qos else '',
-                      'topic_type_hash': tth}))
-        self.topics[name] = {'type': type_name, 'qos': qos, 'hash': tth, 'channel': channel,
-                             'count': 0}
+        self.topics[name] = {'type': type_name, 'qos': [dict(q) for q in offered_qos],
+                             'hash': tth, 'channel': None, 'count': 0}
+        self._register(name)
 
     def write(self, topic, data, log_time_ns, publish_time_ns=None, sequence=0):
-        """Write one serialized message of a registered topic."""
+        """Write one serialized message of a registered topic (in a new file if one is due)."""
+        log_time_ns = int(log_time_ns)
+        if self._due(log_time_ns):
+            self._split()
         info = self.topics[topic]
         self._guard(lambda: self._writer.add_message(
-            channel_id=info['channel'], log_time=int(log_time_ns), data=bytes(data),
+            channel_id=info['channel'], log_time=log_time_ns, data=bytes(data),
             publish_time=int(publish_time_ns if publish_time_ns is not None else log_time_ns),
             sequence=int(sequence or 0) & 0xFFFFFFFF))
         info['count'] += 1
+        current = self.files[-1]
+        current['count'] += 1
+        if current['start_ns'] is None or log_time_ns < current['start_ns']:
+            current['start_ns'] = log_time_ns
+        if current['end_ns'] is None or log_time_ns > current['end_ns']:
+            current['end_ns'] = log_time_ns
         if self.start_ns is None or log_time_ns < self.start_ns:
-            self.start_ns = int(log_time_ns)
+            self.start_ns = log_time_ns
         if self.end_ns is None or log_time_ns > self.end_ns:
-            self.end_ns = int(log_time_ns)
+            self.end_ns = log_time_ns
 
     def message_count(self):
         """Return the number of messages written."""
@@ -303,7 +384,7 @@ class BagWriter:
 
     def metadata(self):
         """Return the rosbag2 metadata of what was written (without the top-level key)."""
-        return bag_metadata(self.file_name, self.topics, self.start_ns, self.end_ns,
+        return bag_metadata(self.files, self.topics, self.start_ns, self.end_ns,
                             self.compression)
 
     def close(self):
@@ -311,21 +392,25 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
-        meta = self.metadata()
-        try:
-            self._guard(lambda: self._writer.add_metadata(
-                'rosbag2', {'serialized_metadata': _dump(meta)}))
-            self._guard(self._writer.finish)
-        finally:
-            self._file.close()
-        write_metadata_yaml(self.directory, meta)
+        write_metadata_yaml(self.directory, self._close_file())
 
 
-def bag_metadata(file_name, topics, start_ns, end_ns, compression='zstd'):
-    """Build rosbag2 version 9 BagMetadata from per-topic information."""
+def bag_metadata(files, topics, start_ns, end_ns, compression='zstd'):
+    """
+    Build rosbag2 version 9 BagMetadata from per-file and per-topic information.
+
+    ``files``: ``[{'path', 'start_ns', 'end_ns', 'count'}]``, in order.
+    """
     start = start_ns or 0
     duration = (end_ns - start_ns) if start_ns is not None else 0
     count = sum(t['count'] for t in topics.values())
+
+    def span(f):
+        s = f['start_ns']
+        return {'path': f['path'],
+                'starting_time': {'nanoseconds_since_epoch': int(s or 0)},
+                'duration': {'nanoseconds': int(f['end_ns'] - s) if s is not None else 0},
+                'message_count': int(f['count'])}
     return {
         'version': ROSBAG2_VERSION,
         'storage_identifier': 'mcap',
@@ -340,9 +425,8 @@ def bag_metadata(file_name, topics, start_ns, end_ns, compression='zstd'):
             for name, t in topics.items()],
         'compression_format': '',
         'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{'path': file_name, 'starting_time': {'nanoseconds_since_epoch': int(start)},
-                   'duration': {'nanoseconds': int(duration)}, 'message_count': int(count)}],
+        'relative_file_paths': [f['path'] for f in files],
+        'files': [span(f) for f in files],
         'custom_data': {'recorder': 'marine_dp', 'chunk_compression': compression},
         'ros_distro': ROS_DISTRO,
     }
@@ -372,7 +456,8 @@ class BagMessage:
         self.publish_time, self.data, self.schema = publish_time, data, schema
 
 
-def _mcap_file(path):
+def _mcap_files(path):
+    """Return ``([mcap paths, in order], metadata or None)`` of a bag directory or a file."""
     path = os.path.abspath(path)
     if os.path.isdir(path):
         meta = os.path.join(path, 'metadata.yaml')
@@ -383,19 +468,29 @@ def _mcap_file(path):
                 raise BagError(meta, 'is not rosbag2 metadata')
             if info.get('storage_identifier') != 'mcap':
                 raise BagError(meta, f'storage {info.get("storage_identifier")!r} is not mcap')
-            return os.path.join(path, info['relative_file_paths'][0]), info
-        files = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
+            return [os.path.join(path, f) for f in info['relative_file_paths']], info
+        files = _split_files(path)
         if not files:
             raise BagError(path, 'is not a bag (no metadata.yaml and no .mcap file)')
-        return os.path.join(path, files[0]), None
+        return files, None
     if not os.path.exists(path):
         raise BagError(path, 'does not exist')
-    return path, None
+    return [path], None
+
+
+def _split_files(directory):
+    """Return the directory's ``.mcap`` files in split order (``<name>_<i>.mcap`` by i)."""
+    def order(name):
+        stem = name[:-len('.mcap')]
+        index = stem.rsplit('_', 1)[-1]
+        return (0, int(index), name) if index.isdigit() else (1, 0, name)
+    names = sorted((f for f in os.listdir(directory) if f.endswith('.mcap')), key=order)
+    return [os.path.join(directory, f) for f in names]
 
 
 def open_bag(path):
     """
-    Open a bag directory (or a bare .mcap file) for reading.
+    Open a bag directory (or a bare .mcap file) for reading; a split bag as one.
 
     Returns
     -------
@@ -408,60 +503,97 @@ def open_bag(path):
         not a ``ros2msg`` definition.
 
     """
-    mcap_path, info = _mcap_file(path)
-    return Bag(mcap_path, info)
+    paths, info = _mcap_files(path)
+    return Bag(paths, info)
+
+
+def _summary(mcap_path):
+    """Return the MCAP header and summary of one file (BagError if it has none)."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    try:
+        with open(mcap_path, 'rb') as f:
+            if f.read(8) != b'\x89MCAP0\r\n':
+                raise BagError(mcap_path, 'is not an MCAP file (bad magic)')
+            f.seek(0)
+            reader = make_reader(f)
+            header = reader.get_header()
+            summary = reader.get_summary()
+    except McapError as exc:
+        raise BagError(mcap_path, f'is truncated or corrupt ({exc}); '
+                                  'run `marine_dp_bag repair` on the bag') from None
+    except OSError as exc:
+        raise BagError(mcap_path, f'cannot be read ({exc.strerror or exc})') from None
+    if summary is None:
+        raise BagError(mcap_path, 'has no summary (the writer did not close it: truncated);'
+                                  ' run `marine_dp_bag repair` on the bag')
+    if header.profile != 'ros2':
+        raise BagError(mcap_path, f'MCAP profile {header.profile!r} is not ros2')
+    return summary
 
 
 class Bag:
-    """A readable bag: its topics and types, its messages in log-time order."""
+    """
+    A readable bag, one file or split into several: topics, types, messages in log time.
 
-    def __init__(self, mcap_path, info=None):
-        from mcap.exceptions import McapError
-        from mcap.reader import make_reader
-        self.path = mcap_path
+    ``channels`` and ``schemas`` are the MCAP records (a topic's from the first file that
+    has it); ``definitions`` maps each topic to its message definition text.
+    """
+
+    def __init__(self, mcap_paths, info=None):
+        from types import SimpleNamespace
+        self.paths = [mcap_paths] if isinstance(mcap_paths, str) else list(mcap_paths)
+        self.path = self.paths[0]
         self.info = info
-        try:
-            with open(mcap_path, 'rb') as f:
-                if f.read(8) != b'\x89MCAP0\r\n':
-                    raise BagError(mcap_path, 'is not an MCAP file (bad magic)')
-                f.seek(0)
-                reader = make_reader(f)
-                header = reader.get_header()
-                summary = reader.get_summary()
-        except McapError as exc:
-            raise BagError(mcap_path, f'is truncated or corrupt ({exc}); '
-                                      'run `marine_dp_bag repair` on the bag') from None
-        except OSError as exc:
-            raise BagError(mcap_path, f'cannot be read ({exc.strerror or exc})') from None
-        if summary is None:
-            raise BagError(mcap_path, 'has no summary (the writer did not close it: truncated);'
-                                      ' run `marine_dp_bag repair` on the bag')
-        if header.profile != 'ros2':
-            raise BagError(mcap_path, f'MCAP profile {header.profile!r} is not ros2')
-        self.schemas = summary.schemas
-        self.channels = summary.channels
-        self.statistics = summary.statistics
-        self.topics = {}
-        for ch in self.channels.values():
-            schema = self.schemas.get(ch.schema_id)
-            if schema is None or schema.encoding != 'ros2msg':  # (std_msgs/Empty: no text)
-                enc = None if schema is None else schema.encoding
-                raise BagError(mcap_path, f'topic {ch.topic}: unknown schema (encoding {enc!r},'
-                                          ' expected a ros2msg definition)')
-            if ch.message_encoding != 'cdr':
-                raise BagError(mcap_path, f'topic {ch.topic}: message encoding '
-                                          f'{ch.message_encoding!r} is not cdr')
-            self.topics[ch.topic] = schema.name
+        self.schemas, self.channels, self.topics, self.definitions = {}, {}, {}, {}
+        self._counts = {}
+        start = end = None
+        total = 0
+        for path in self.paths:
+            summary = _summary(path)
+            for cid, ch in summary.channels.items():
+                schema = summary.schemas.get(ch.schema_id)
+                if schema is None or schema.encoding != 'ros2msg':  # (std_msgs/Empty: no text)
+                    enc = None if schema is None else schema.encoding
+                    raise BagError(path, f'topic {ch.topic}: unknown schema (encoding {enc!r},'
+                                         ' expected a ros2msg definition)')
+                if ch.message_encoding != 'cdr':
+                    raise BagError(path, f'topic {ch.topic}: message encoding '
+                                         f'{ch.message_encoding!r} is not cdr')
+                if ch.topic not in self.topics:
+                    self.topics[ch.topic] = schema.name
+                    self.definitions[ch.topic] = schema.data.decode('utf-8')
+                    self.channels[cid] = ch
+                    self.schemas[schema.id] = schema
+            stats = summary.statistics
+            if stats is not None and stats.message_count:
+                total += stats.message_count
+                start = stats.message_start_time if start is None else min(
+                    start, stats.message_start_time)
+                end = stats.message_end_time if end is None else max(end, stats.message_end_time)
+                for cid, n in stats.channel_message_counts.items():
+                    topic = summary.channels[cid].topic
+                    self._counts[topic] = self._counts.get(topic, 0) + n
+        self.statistics = SimpleNamespace(message_count=total, message_start_time=start or 0,
+                                          message_end_time=end or 0)
 
     def message_counts(self):
-        """Return ``{topic: count}`` from the MCAP statistics."""
-        counts = self.statistics.channel_message_counts if self.statistics else {}
-        return {self.channels[cid].topic: n for cid, n in counts.items()}
+        """Return ``{topic: count}`` from the MCAP statistics of every file."""
+        return dict(self._counts)
 
     def messages(self, topics=None):
-        """Yield :class:`BagMessage` in log-time order, optionally only ``topics``."""
+        """Yield :class:`BagMessage` in log-time order across files (only ``topics``, if given)."""
+        import heapq
+        streams = [self._file_messages(p, topics) for p in self.paths]
+        if len(streams) == 1:
+            yield from streams[0]
+            return
+        yield from heapq.merge(*streams, key=lambda m: m.log_time)
+
+    @staticmethod
+    def _file_messages(path, topics):
         from mcap.reader import make_reader
-        with open(self.path, 'rb') as f:
+        with open(path, 'rb') as f:
             reader = make_reader(f)
             for schema, channel, msg in reader.iter_messages(topics=topics, log_time_order=True):
                 yield BagMessage(channel.topic, schema.name, msg.log_time, msg.publish_time,
@@ -472,22 +604,76 @@ class Bag:
 
 def repair(path, output=None):
     """
-    Rebuild a bag whose writer was killed: keep every complete chunk, close it properly.
+    Rebuild a bag whose writer was killed: every complete file kept, the last one closed.
 
-    Reads the MCAP file record by record up to the first incomplete record and writes
-    a new, closed MCAP (summary, rosbag2 metadata record) and ``metadata.yaml``.  The
-    original file is kept as ``<file>.damaged`` unless ``output`` (a new bag directory)
-    is given.
+    Each MCAP file of the bag (all ``<name>_<i>.mcap`` of a split bag, listed in
+    metadata.yaml or not) that has its summary is kept as it is; one that does not (the
+    file being written when the writer died) is read record by record up to the first
+    incomplete record and written again, closed (summary, rosbag2 metadata record), so
+    it keeps every complete chunk.  ``metadata.yaml`` is then written anew from the files.
+    In place, a rebuilt file's original is kept as ``<file>.damaged`` (and the old
+    metadata.yaml as ``metadata.yaml.damaged``); with ``output`` (a new bag directory) the
+    bag is written there and nothing is changed.
 
     Returns
     -------
     dict
-        ``{'messages': n, 'topics': k, 'path': bag directory}``.
+        ``{'messages': n, 'topics': k, 'path': bag directory, 'files': [names],
+        'rebuilt': [names], 'unreadable': [names]}``; an unreadable file (not one complete
+        record) is left out of the bag (in place: renamed ``.damaged``).
 
     """
+    import shutil
+    if os.path.isdir(path):
+        paths = _split_files(os.path.abspath(path))
+    else:
+        paths, _ = _mcap_files(path)
+    if not paths:
+        raise BagError(path, 'is not a bag (no .mcap file)')
+    directory = os.path.dirname(paths[0])
+    target = directory if output is None else os.path.abspath(output)
+    if output is not None:
+        if os.path.exists(target):
+            raise BagError(target, 'already exists; choose a new bag directory')
+        os.makedirs(target)
+    complete = {}
+    for p in paths:
+        try:
+            _summary(p)
+            complete[p] = True
+        except BagError:
+            complete[p] = False
+    meta = os.path.join(target, 'metadata.yaml')
+    if output is None and os.path.exists(meta) and not all(complete.values()):
+        os.replace(meta, meta + '.damaged')
+    kept, rebuilt, unreadable = [], [], []
+    for p in paths:
+        name = os.path.basename(p)
+        if complete[p]:
+            if output is not None:
+                shutil.copyfile(p, os.path.join(target, name))
+        else:
+            try:
+                _rebuild_file(p, target, in_place=output is None)
+            except BagError:
+                if len(paths) == 1:
+                    raise
+                unreadable.append(name)
+                if output is None:
+                    os.replace(p, p + '.damaged')
+                continue
+            rebuilt.append(name)
+        kept.append(name)
+    info = metadata_of_files(target, kept)
+    write_metadata_yaml(target, info)
+    return {'messages': info['message_count'], 'topics': len(info['topics_with_message_count']),
+            'path': target, 'files': kept, 'rebuilt': rebuilt, 'unreadable': unreadable}
+
+
+def _rebuild_file(mcap_path, directory, in_place):
+    """Write the complete records of a truncated MCAP file as a closed file in directory."""
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
-    mcap_path, _ = _mcap_file(path)
     schemas, channels, messages = {}, {}, []
     try:
         with open(mcap_path, 'rb') as f:
@@ -504,15 +690,10 @@ def repair(path, output=None):
                     raise BagError(mcap_path, f'holds no complete chunk ({exc})') from None
     except OSError as exc:
         raise BagError(mcap_path, f'cannot be read ({exc.strerror or exc})') from None
-    if output is None:
-        directory = os.path.dirname(mcap_path)
+    name = os.path.basename(mcap_path)
+    if in_place:
         os.replace(mcap_path, mcap_path + '.damaged')
-        meta = os.path.join(directory, 'metadata.yaml')
-        if os.path.exists(meta):
-            os.replace(meta, meta + '.damaged')
-        writer = BagWriter(directory, file_name=os.path.basename(mcap_path), existing=True)
-    else:
-        writer = BagWriter(output)
+    writer = BagWriter(directory, file_name=name, existing=True)
     by_channel = {}
     for cid, ch in channels.items():
         schema = schemas.get(ch.schema_id)
@@ -528,8 +709,33 @@ def repair(path, output=None):
         if m.channel_id in by_channel:
             writer.write(by_channel[m.channel_id], m.data, m.log_time, m.publish_time, m.sequence)
     writer.close()
-    return {'messages': writer.message_count(), 'topics': len(writer.topics),
-            'path': writer.directory}
+
+
+def metadata_of_files(directory, names):
+    """Return the rosbag2 metadata of the closed MCAP files ``names`` of a bag directory."""
+    files, topics = [], {}
+    start = end = None
+    compression = 'none'
+    for name in names:
+        summary = _summary(os.path.join(directory, name))
+        stats = summary.statistics
+        count = stats.message_count if stats else 0
+        f_start = stats.message_start_time if count else None
+        f_end = stats.message_end_time if count else None
+        files.append({'path': name, 'start_ns': f_start, 'end_ns': f_end, 'count': count})
+        if count:
+            start = f_start if start is None else min(start, f_start)
+            end = f_end if end is None else max(end, f_end)
+        for index in summary.chunk_indexes:
+            compression = index.compression or compression
+        counts = stats.channel_message_counts if stats else {}
+        for cid, ch in summary.channels.items():
+            t = topics.setdefault(ch.topic, {
+                'type': summary.schemas[ch.schema_id].name,
+                'qos': _profiles(ch.metadata.get('offered_qos_profiles')),
+                'hash': ch.metadata.get('topic_type_hash', ''), 'count': 0})
+            t['count'] += counts.get(cid, 0)
+    return bag_metadata(files, topics, start, end, compression)
 
 
 def _size_text(n):

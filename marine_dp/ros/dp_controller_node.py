@@ -30,18 +30,22 @@ returns.  A message with NaN or Inf, a quaternion that is not of unit length, a 
 goes backwards or a wrong frame id is dropped and counted.  With
 ``exit_on_simulation_done`` (the default) the node exits with code 0 when the simulator
 says on ``simulation_done`` that its run is over.
+
+A lifecycle node (:mod:`marine_dp.ros.lifecycle`): with ``autostart`` (the default) it
+configures and activates itself; inactive, it publishes no wrench (one zero wrench on
+deactivate in realtime) and drops its inputs, counted under 'inactive'.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
 from marine_dp.ros import io as ros_io
+from marine_dp.ros.lifecycle import ManagedNode
 from marine_dp.runtime.controller import ControllerRuntime
 
 
@@ -54,7 +58,7 @@ def weights_row_label(h):
     return f'row: E(3) D_1..D_{h}(3 each) F_1..F_{h}(3 each)'
 
 
-class DpControllerNode(Node):
+class DpControllerNode(ManagedNode):
     """Run the controller; see the module docstring."""
 
     NAME = 'dp_controller'
@@ -62,31 +66,44 @@ class DpControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
         self.params = ros_io.declare_schema(self, 'dp_controller')
-        p = self.params
-        self.runtime = ControllerRuntime(p, ros_io.drop_warner(self))
-        self.frames = ros_io.Frames(p)
+        self.frames = ros_io.Frames(self.params)
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)
         self._wrench_out = WrenchStamped()  # filled again each step (publish copies it)
-        qos = ros_io.STREAM_QOS
-        self.wrench_pub = self.create_publisher(WrenchStamped, ros_io.WRENCH_TOPIC, qos)
-        self.z1_pub = self.create_publisher(Vector3Stamped, '~/z1', qos)
-        self.z2_pub = self.create_publisher(Vector3Stamped, '~/z2', qos)
-        self.dhat_pub = self.create_publisher(WrenchStamped, '~/disturbance_estimate', qos)
-        self.theta_pub = self.create_publisher(Float64MultiArray, '~/theta_hat', qos)
-        self.weights_pub = self.create_publisher(Float64MultiArray, '~/fourier_weights', qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Odometry, ros_io.ODOM_TOPIC, self.on_odom, qos)
-        self.create_subscription(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
-                                 self.on_reference, qos)
-        if p['actuation_feedback']:
-            self.create_subscription(WrenchStamped, ros_io.ACHIEVED_TOPIC, self.on_achieved,
-                                     qos)
-        if not self.runtime.lockstep:
-            self.create_timer(p['control_period'], self.on_timer)
-            self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
         ros_io.ParameterGuard(self, 'dp_controller', self.params, safety.make_supervisor,
                               self._use_gains)
+        self.autostart()
+
+    def configure(self):
+        """Build the runtime from the parameters; subscribe, advertise, start the timers."""
+        p = self.params
+        self.runtime = ControllerRuntime(p, ros_io.drop_warner(self))
+        self.frames = ros_io.Frames(p)
+        qos = ros_io.STREAM_QOS
+        pubs = [('wrench_pub', WrenchStamped, ros_io.WRENCH_TOPIC),
+                ('z1_pub', Vector3Stamped, '~/z1'), ('z2_pub', Vector3Stamped, '~/z2'),
+                ('dhat_pub', WrenchStamped, '~/disturbance_estimate'),
+                ('theta_pub', Float64MultiArray, '~/theta_hat'),
+                ('weights_pub', Float64MultiArray, '~/fourier_weights')]
+        for attr, msg_type, topic in pubs:
+            setattr(self, attr, self.made('publisher', self.create_lifecycle_publisher(
+                msg_type, topic, qos)))
+        subs = [(Odometry, ros_io.ODOM_TOPIC, self.on_odom),
+                (MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC, self.on_reference)]
+        if p['actuation_feedback']:
+            subs.append((WrenchStamped, ros_io.ACHIEVED_TOPIC, self.on_achieved))
+        for msg_type, topic, callback in subs:
+            self.made('subscription', self.create_subscription(msg_type, topic, callback, qos))
+        if not self.runtime.lockstep:
+            self.made('timer', self.create_timer(p['control_period'], self.on_timer))
+            self.made('timer', self.create_timer(p['diagnostics_period'],
+                                                 self.on_diagnostics_timer))
+
+    def safe_command(self):
+        """Realtime: one zero wrench (stamped monotonically); lockstep: nothing."""
+        if self.runtime is not None:
+            self.emit(self.runtime.stop(self.now_ns()))
 
     # The runtime's parts that tests and tools read.
     supervisor = property(lambda self: self.runtime.supervisor)
@@ -96,7 +113,8 @@ class DpControllerNode(Node):
 
     def _use_gains(self, merged, built):
         """Apply accepted gains and limits; the adaptive estimates carry on."""
-        self.runtime.use(built)
+        if self.runtime is not None:  # unconfigured: configure builds from the new values
+            self.runtime.use(built)
         self.get_logger().info('gains updated')
 
     def now_ns(self):
@@ -107,6 +125,8 @@ class DpControllerNode(Node):
 
     def on_odom(self, msg):
         """Decode odometry and hand it to the runtime."""
+        if self.drop_inactive(self.runtime.odom):
+            return
         state = self.runtime.odom.decode(ros_io.state_from_odometry, msg, self.frames)
         if state is not None:
             self.emit(self.runtime.on_odom(ros_io.stamp_to_ns(msg.header.stamp), *state,
@@ -114,6 +134,8 @@ class DpControllerNode(Node):
 
     def on_reference(self, msg):
         """Decode a reference and hand it to the runtime."""
+        if self.drop_inactive(self.runtime.ref):
+            return
         ref = self.runtime.ref.decode(ros_io.reference_from_msg, msg, self.frames)
         if ref is not None:
             self.emit(self.runtime.on_reference(ros_io.stamp_to_ns(msg.header.stamp), ref,
@@ -121,14 +143,17 @@ class DpControllerNode(Node):
 
     def on_achieved(self, msg):
         """Decode the allocator's achieved wrench and hand it to the runtime."""
+        if self.drop_inactive(self.runtime.achieved):
+            return
         tau = self.runtime.achieved.decode(ros_io.tau_from_wrench, msg, self.frames)
         if tau is not None:
             self.emit(self.runtime.on_achieved(ros_io.stamp_to_ns(msg.header.stamp), tau,
                                                self.now_ns()))
 
     def on_timer(self):
-        """Realtime: the runtime's step or watchdog."""
-        self.emit(self.runtime.on_timer(self.now_ns()))
+        """Realtime: the runtime's step or watchdog (only while active)."""
+        if self.active:
+            self.emit(self.runtime.on_timer(self.now_ns()))
 
     def on_diagnostics_timer(self):
         """Realtime: publish diagnostics."""
@@ -181,8 +206,11 @@ class DpControllerNode(Node):
         self.weights_pub.publish(weights)
 
     def publish_diagnostics(self, stamp):
-        """Publish the runtime's status on /diagnostics."""
+        """Publish the runtime's status on /diagnostics (inactive: OK, saying so)."""
         level, message, values = self.runtime.diagnostics()
+        if not self.active:
+            level, message = safety.OK, 'inactive (lifecycle): no wrench published'
+        values = values + [('lifecycle', 'active' if self.active else 'inactive')]
         self.diag_pub.publish(ros_io.diagnostic_array(self, stamp, level, message, values))
 
 

@@ -73,6 +73,19 @@ def ns_to_stamp(ns):
     return Time(sec=sec, nanosec=nanosec)
 
 
+def check_stamp(stamp, what):
+    """
+    Return builtin_interfaces/Time ``stamp`` as integer ns if it is a valid stamp.
+
+    Raises InputError('stamp_invalid') for a negative ``sec`` (before the epoch, or before
+    the simulator's t = 0) or a ``nanosec`` of a second or more (not normalised).
+    """
+    if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
+        raise InputError('stamp_invalid', f'{what} stamp is sec {stamp.sec}, nanosec '
+                                          f'{stamp.nanosec}')
+    return stamp_to_ns(stamp)
+
+
 def set_stamp(stamp, ns):
     """Write integer nanoseconds into an existing builtin_interfaces/Time."""
     stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
@@ -163,10 +176,11 @@ def state_from_odometry(msg, frames):
     Raises
     ------
     InputError
-        'frame' (wrong frame id), 'non_finite' (NaN or Inf anywhere used), or
-        'quaternion' (orientation not of unit length).
+        'stamp_invalid' (:func:`check_stamp`), 'frame' (wrong frame id), 'non_finite' (NaN
+        or Inf anywhere used), or 'quaternion' (orientation not of unit length).
 
     """
+    check_stamp(msg.header.stamp, 'odometry')
     frames.check('odometry header.frame_id', msg.header.frame_id, frames.world)
     frames.check('odometry child_frame_id', msg.child_frame_id, frames.body)
     p, t = msg.pose.pose, msg.twist.twist
@@ -223,6 +237,7 @@ def reference_from_msg(msg, frames):
         a velocity and an acceleration).
 
     """
+    check_stamp(msg.header.stamp, 'reference')
     frames.check('reference header.frame_id', msg.header.frame_id, frames.world)
     if (len(msg.points) != 1 or len(msg.points[0].transforms) != 1
             or len(msg.points[0].velocities) != 1 or len(msg.points[0].accelerations) != 1):
@@ -265,6 +280,7 @@ def tau_from_wrench(msg, frames):
         'frame' or 'non_finite'.
 
     """
+    check_stamp(msg.header.stamp, 'wrench')
     frames.check('wrench header.frame_id', msg.header.frame_id, frames.body)
     f, t = msg.wrench.force, msg.wrench.torque
     _finite((f.x, f.y, f.z, t.x, t.y, t.z), 'wrench')
@@ -365,6 +381,7 @@ def gnss_from_msg(msg, frames):
         'frame', 'non_finite', or 'covariance' (the x-y block not positive definite).
 
     """
+    check_stamp(msg.header.stamp, 'GNSS')
     frames.check('GNSS header.frame_id', msg.header.frame_id, frames.world)
     p = msg.pose.pose.position
     _finite((p.x, p.y), 'GNSS position')
@@ -383,6 +400,7 @@ def imu_from_msg(msg, frames):
     None)``.  Raises InputError 'frame', 'non_finite', 'quaternion', 'covariance' (the yaw
     variance not positive; an orientation covariance of -1, "no orientation", included).
     """
+    check_stamp(msg.header.stamp, 'IMU')
     frames.check('IMU header.frame_id', msg.header.frame_id, frames.body)
     yaw = _yaw(msg.orientation, 'IMU orientation')
     var = msg.orientation_covariance[8]
@@ -402,6 +420,7 @@ def imu_from_msg(msg, frames):
 
 def velocity_from_msg(msg, frames):
     """Unpack TwistWithCovarianceStamped into ``([u, v] m/s FRD, variances)``."""
+    check_stamp(msg.header.stamp, 'velocity')
     frames.check('velocity header.frame_id', msg.header.frame_id, frames.body)
     t = msg.twist.twist.linear
     _finite((t.x, t.y), 'velocity')
@@ -430,6 +449,7 @@ def sensor_step_msg(node, stamp_ns, counts):
 
 def sensor_step_from_msg(msg):
     """Unpack a sensors/step message into ``{kind: count}``; InputError 'shape' if bad."""
+    check_stamp(msg.header.stamp, 'sensors/step')
     try:
         return {kv.key: int(kv.value) for kv in msg.status[0].values}
     except (IndexError, ValueError) as exc:
@@ -476,6 +496,7 @@ def thrusters_from_msg(msg, names, frames):
         'non_finite'.
 
     """
+    check_stamp(msg.header.stamp, 'thruster command')
     if list(msg.name) != list(names):
         raise InputError('names', f'thrusters {list(msg.name)}, expected {list(names)}')
     if len(msg.effort) != len(names) or len(msg.position) != len(names):

@@ -105,9 +105,8 @@ class PlayerNode(Node):
             trigger = self.resolve_topic_name(trigger, only_expand=True)
             if trigger not in selected:
                 raise BagError(bag_path, f'lockstep trigger {trigger} is not played')
-            schemas = {ch.topic: self.bag.schemas[ch.schema_id].data.decode()
-                       for ch in self.bag.channels.values()}
-            self.stamped = {t for t in selected if starts_with_header(schemas[t])}
+            definitions = self.bag.definitions
+            self.stamped = {t for t in selected if starts_with_header(definitions[t])}
             if trigger not in self.stamped:
                 raise BagError(bag_path, f'lockstep trigger {trigger} '
                                          f'({self.bag.topics[trigger]}) has no header stamp')

@@ -21,7 +21,9 @@ controller's tuning topics), ``/clock`` and ``/diagnostics`` are subscribed at s
 step; other topics (``topics`` or ``all_topics``) are found by discovery.  The log
 time of a message is its receive time on the node clock (simulation time under
 ``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
-close the bag; a write error (full disk) stops the node with the reason.
+close the bag; a write error (full disk) stops the node with the reason.  With
+``max_bag_size`` or ``max_bag_duration`` the bag is split into ``<name>_<i>.mcap`` files as
+rosbag2 splits, metadata.yaml rewritten at every split.
 """
 
 import importlib
@@ -101,7 +103,8 @@ class RecorderNode(Node):
         p = self.params
         output = p['output'] or os.path.join('runs', default_bag_name())
         self.writer = BagWriter(output, compression=p['compression'],
-                                chunk_size=p['chunk_size'])
+                                chunk_size=p['chunk_size'], max_bag_size=p['max_bag_size'],
+                                max_bag_duration=p['max_bag_duration'])
         self.bag_path = self.writer.directory
         self.received = {}
         self.subscriptions_by_topic = {}

@@ -22,18 +22,21 @@ bow towards port, as REP-103 turns), ``effort`` its thrust (N)), ``wrench/achiev
 wrench those thrusts produce) and ``/diagnostics``, each stamped with the wrench's stamp.
 The protocol is :class:`~marine_dp.runtime.allocator.AllocatorRuntime`, ROS-free; the
 thruster layout is the ``thrusters.*`` parameters (e.g. config/vessels/supply_vessel.yaml).
+A lifecycle node (:mod:`marine_dp.ros.lifecycle`): inactive, it publishes no command (one of
+zero thrust on deactivate in realtime) and drops its wrenches, counted under 'inactive'.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from marine_dp.core import safety
 from marine_dp.ros import io as ros_io
+from marine_dp.ros.lifecycle import ManagedNode
 from marine_dp.runtime.allocator import AllocatorRuntime
 
 
-class ThrustAllocatorNode(Node):
+class ThrustAllocatorNode(ManagedNode):
     """Allocate each wrench command; see the module docstring."""
 
     NAME = 'thrust_allocator'
@@ -42,17 +45,37 @@ class ThrustAllocatorNode(Node):
         super().__init__(self.NAME, **kwargs)
         self.params = ros_io.declare_schema(self, 'thrust_allocator')
         self.frames = ros_io.Frames(self.params)
-        self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self))
         self.finished = ros_io.Finished()
-        qos = ros_io.STREAM_QOS
-        self.command_pub = self.create_publisher(JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos)
-        self.achieved_pub = self.create_publisher(WrenchStamped, ros_io.ACHIEVED_TOPIC, qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
-        self.create_timer(self.params['diagnostics_period'], self.on_diagnostics)
+        self.autostart()
+
+    def configure(self):
+        """Build the allocator from the parameters; subscribe, advertise, start the timer."""
+        self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self))
+        qos = ros_io.STREAM_QOS
+        self.command_pub = self.made('publisher', self.create_lifecycle_publisher(
+            JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos))
+        self.achieved_pub = self.made('publisher', self.create_lifecycle_publisher(
+            WrenchStamped, ros_io.ACHIEVED_TOPIC, qos))
+        self.made('subscription', self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC,
+                                                           self.on_wrench, qos))
+        self.made('timer', self.create_timer(self.params['diagnostics_period'],
+                                             self.on_diagnostics))
+
+    def safe_command(self):
+        """Realtime: zero thrust on every thruster (angles kept); lockstep: nothing."""
+        rt = self.runtime
+        if rt is None or self.params['time_mode'] == 'lockstep':
+            return
+        angles = rt.last.angle if rt.last is not None else [0.0] * len(rt.names)
+        stamp = rt.wrench.last_stamp_ns or 0
+        self.command_pub.publish(ros_io.thrusters_msg(rt.names, [0.0] * len(rt.names),
+                                                      angles, stamp, self.frames))
 
     def on_wrench(self, msg):
         """Decode a wrench command and hand it to the runtime."""
+        if self.drop_inactive(self.runtime.wrench):
+            return
         tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
         if tau is None:
             return
@@ -73,6 +96,9 @@ class ThrustAllocatorNode(Node):
     def on_diagnostics(self, stamp=None):
         """Publish the runtime's status on /diagnostics (stamped ``stamp``, or now)."""
         level, message, values = self.runtime.diagnostics()
+        if not self.active:
+            level, message = safety.OK, 'inactive (lifecycle): no thrust command published'
+        values = values + [('lifecycle', 'active' if self.active else 'inactive')]
         if stamp is None:
             stamp = self.get_clock().now().nanoseconds
         self.diag_pub.publish(ros_io.diagnostic_array(self, stamp, level, message, values))

@@ -24,6 +24,7 @@ acceleration, stamped with the time it holds at).  Which stamps go out, and when
 says on ``simulation_done`` that its run is over.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -44,10 +45,10 @@ class TrajectoryNode(Node):
         self.frames = ros_io.Frames(self.params)
         self.reference = make_reference(self.params)
         self.runtime = TrajectoryRuntime(self.params, self.get_parameter('use_sim_time').value,
-                                         self.get_clock().now().nanoseconds)
+                                         self.get_clock().now().nanoseconds,
+                                         ros_io.drop_warner(self))
         self.pub = self.create_publisher(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
                                          ros_io.STREAM_QOS)
-        self.published = 0
         self._out = None  # the outgoing message, filled again each time
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)
@@ -55,6 +56,8 @@ class TrajectoryNode(Node):
             self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS)
         else:
             self.create_timer(self.params['publish_period'], self.on_timer)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(self.params['diagnostics_period'], self.on_diagnostics)
         ros_io.ParameterGuard(self, 'trajectory', self.params, make_reference,
                               self._use_reference)
 
@@ -68,11 +71,21 @@ class TrajectoryNode(Node):
             self._out = ros_io.reference_msg(self.reference(t), stamp_ns, self.frames,
                                              out=self._out)
             self.pub.publish(self._out)
-            self.published += 1
+            self.runtime.published += 1
+
+    published = property(lambda self: self.runtime.published)
 
     def on_clock(self, msg):
         """Publish the references the runtime names for this /clock message."""
-        self.publish(self.runtime.on_clock(ros_io.stamp_to_ns(msg.clock)))
+        stamp = self.runtime.clock.decode(ros_io.check_stamp, msg.clock, '/clock')
+        if stamp is not None:
+            self.publish(self.runtime.on_clock(stamp))
+
+    def on_diagnostics(self):
+        """Publish the runtime's status on /diagnostics."""
+        level, message, values = self.runtime.diagnostics()
+        self.diag_pub.publish(ros_io.diagnostic_array(
+            self, self.get_clock().now().nanoseconds, level, message, values))
 
     def on_timer(self):
         """Realtime on the wall clock: the reference at now."""

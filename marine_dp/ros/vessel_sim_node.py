@@ -38,7 +38,7 @@ from std_msgs.msg import Empty
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, PlantDiverged
 from marine_dp.ros import io as ros_io
 from marine_dp.runtime.simulator import SimulatorRuntime
 
@@ -252,7 +252,7 @@ class VesselSimNode(Node):
 
 def main(args=None):
     """Run the vessel_sim node."""
-    return ros_io.run_node(VesselSimNode, args)
+    return ros_io.run_node(VesselSimNode, args, stop_errors=(PlantDiverged,))
 
 
 if __name__ == '__main__':

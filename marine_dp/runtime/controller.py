@@ -22,12 +22,14 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
 * realtime, ``realtime_trigger: odometry``: the law runs on each fresh odometry, with the
   reference of its stamp (or the latest before it, extrapolated to it), and the wrench
   carries the odometry's stamp; the steps run on an extrapolated reference are counted
-  and the first EXTRAPOLATED_KEPT named on /diagnostics (a replay needs them).  It waits up to ``input_timeout`` for the first reference
-  (then answers the odometry that waited); with none by then it holds the first pose
-  (station keeping) with a WARN status.  ``realtime_trigger: timer`` runs it on the
-  node's timer at ``control_period`` instead.
+  and the first EXTRAPOLATED_KEPT named on /diagnostics (a replay needs them).  It waits
+  up to ``input_timeout`` for the first reference (then answers the odometry that waited);
+  with none by then it holds the first pose (station keeping) with a WARN status.
+  ``realtime_trigger: timer`` runs it on the node's timer at ``control_period`` instead.
 * realtime watchdog: odometry or a reference older than ``input_timeout`` on the node
-  clock is lost: a zero wrench and an ERROR status until it returns.
+  clock is lost: a zero wrench and an ERROR status until it returns.  One stamped more
+  than ``input_timeout`` ahead of the node clock is dropped ('stamp_future'), so one bogus
+  stamp cannot make every later input look old.
 * wrench stamps never go backwards: the watchdog's zero wrench carries the node clock, a
   step the odometry's stamp, which can be older; a stamp is raised to the last one sent
   (:meth:`_stamp`), so the simulator never drops a wrench as out of order.
@@ -120,7 +122,7 @@ class ControllerRuntime:
         """Take a decoded odometry (NED pose, FRD velocity) stamped ``stamp`` at ``now``."""
         if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
             return [('wrench', stamp, self.last_answer[1])]  # the simulator resent this step
-        if not self.odom.accept_stamp(stamp):
+        if not self.odom.accept_stamp(stamp, latest_ns=self._latest(now)):
             return []
         if self.first_pose is None:
             self.first_pose = eta.copy()
@@ -140,7 +142,7 @@ class ControllerRuntime:
         """Take a decoded reference ``(eta_d, eta_d_dot, eta_d_ddot)`` stamped ``stamp``."""
         if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
             return []  # the repeat of a step already answered
-        if not self.ref.accept_stamp(stamp):
+        if not self.ref.accept_stamp(stamp, latest_ns=self._latest(now)):
             return []
         self.ever_referenced = True
         self.latest_ref_ns = stamp
@@ -178,6 +180,23 @@ class ControllerRuntime:
         if self.params['realtime_trigger'] == 'timer':
             return self._realtime_step(now, now)
         return self._lost(now) or []
+
+    def _latest(self, now):
+        """Realtime: the latest plausible input stamp at node-clock ``now`` (lockstep: None)."""
+        return None if self.lockstep else now + self._timeout_ns
+
+    def stop(self, now):
+        """
+        Return the events of stopping (lifecycle deactivate): a zero wrench in realtime.
+
+        Stamped as every realtime wrench (never before the last one sent); in lockstep
+        nothing (the simulator waits for the answer of its step).  The next step after a
+        restart counts its dt afresh.
+        """
+        self.last_step_ns = None
+        if self.lockstep:
+            return []
+        return [('wrench', self._stamp(now), np.zeros(3))]
 
     def hold_reference(self):
         """Return a reference that holds the first pose received."""

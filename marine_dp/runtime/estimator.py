@@ -84,11 +84,8 @@ class EstimatorRuntime:
     def _take(self, kind, stamp, now, value):
         """Count one decoded measurement of ``kind``; keep it if its stamp is good."""
         counter = self.inputs[kind]
-        if not self.lockstep and now is not None and stamp > now + self._future_ns:
-            counter.drop('future', f'stamp {stamp} ns is {(stamp - now) * 1e-9:.3g} s after '
-                                   'the node clock')
-            return
-        if counter.accept_stamp(stamp, allow_equal=True):
+        latest = None if self.lockstep or now is None else now + self._future_ns
+        if counter.accept_stamp(stamp, allow_equal=True, latest_ns=latest):
             self.pending[kind].append((stamp, value))
 
     def dropped(self, kind):

@@ -72,8 +72,18 @@ class InputCounter:
             self.drop(exc.reason, exc.detail)
             return None
 
-    def accept_stamp(self, stamp_ns, allow_equal=False):
-        """Return True if the stamp does not go backwards; else count a drop."""
+    def accept_stamp(self, stamp_ns, allow_equal=False, latest_ns=None):
+        """
+        Return True if the stamp does not go backwards; else count a drop.
+
+        ``latest_ns``: the latest plausible stamp now (the receiver's clock plus a margin);
+        a later one is dropped as 'stamp_future', so one bogus stamp cannot make every
+        later message look old.
+        """
+        if latest_ns is not None and stamp_ns > latest_ns:
+            self.drop('stamp_future', f'stamp {stamp_ns} ns after the latest plausible '
+                                      f'{latest_ns} ns')
+            return False
         last = self.last_stamp_ns
         if last is not None and (stamp_ns < last or (stamp_ns == last and not allow_equal)):
             self.drop('stamp_backwards', f'stamp {stamp_ns} ns after {last} ns')

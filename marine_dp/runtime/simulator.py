@@ -36,7 +36,7 @@ import numpy as np
 from marine_dp.core import safety
 from marine_dp.core.allocation import actuators_from_params
 from marine_dp.core.environment import make_sea
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, PlantDiverged
 from marine_dp.core.model import vessel_from_params, VesselSimulator
 from marine_dp.core.sensors import make_sensors
 from marine_dp.runtime.inputs import (
@@ -127,8 +127,11 @@ class SimulatorRuntime:
         ``fresh``: a new step (not a lockstep resend): the sensors sample it and the
         environment is reported; a resend repeats the clock and the odometry only.
         """
-        events = [('clock', stamp)] if self.params['publish_clock'] else []
         sim = self.sim
+        if not np.all(np.isfinite(sim.x)):
+            raise PlantDiverged(f'the plant state at t = {sim.t} s is not finite '
+                                f'({sim.x.tolist()}): stopping, no state published')
+        events = [('clock', stamp)] if self.params['publish_clock'] else []
         if fresh and self.k % self.params['disturbance_decimation'] == 0:
             events.append(('disturbance', stamp, sim.lumped_disturbance()))
             if self.actuators is not None:
@@ -189,7 +192,17 @@ class SimulatorRuntime:
     # --- inputs ------------------------------------------------------------------------
 
     def on_wrench(self, stamp, tau, wall_now):
-        """Take a decoded wrench (body FRD); in lockstep, the answer that advances a step."""
+        """
+        Take a decoded wrench (body FRD); in lockstep, the answer that advances a step.
+
+        A wrench beyond ``wrench_limit`` in any DOF is dropped ('out_of_range').
+        """
+        limit = self.params['wrench_limit']
+        for i, (v, lim) in enumerate(zip(tau, limit)):
+            if abs(v) > lim:
+                self.wrench.drop('out_of_range', f'tau[{i}] = {v:.6g}, beyond wrench_limit '
+                                                 f'{lim:.6g}')
+                return []
         return self._on_answer(stamp, wall_now, lambda: setattr(self, 'tau', tau))
 
     def on_thrusters(self, stamp, thrusts, angles, wall_now):
@@ -204,7 +217,10 @@ class SimulatorRuntime:
             self.wrench.accept_stamp(stamp)
             take()
             return self._advance(wall_now)
-        if self.wrench.accept_stamp(stamp, allow_equal=True):
+        # On the simulator's clock no answer can be stamped after the current step (plus a
+        # period of slack): a later one is bogus ('stamp_future').
+        latest = self.stamp_ns() + self.period_ns if self.sim_clock and self.started else None
+        if self.wrench.accept_stamp(stamp, allow_equal=True, latest_ns=latest):
             take()
             self.last_wrench_ns = stamp
         return []

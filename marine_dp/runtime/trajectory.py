@@ -28,7 +28,10 @@ The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
 * realtime on the wall clock: eta_d at the timer's now, t counted from the start.
 """
 
-from marine_dp.runtime.inputs import seconds_to_ns
+from marine_dp.core import safety
+from marine_dp.runtime.inputs import InputCounter, seconds_to_ns
+
+CLOCK_TOPIC = '/clock'
 
 
 class TrajectoryRuntime:
@@ -46,10 +49,12 @@ class TrajectoryRuntime:
         The node runs on the simulator's ``/clock`` (realtime).
     start_ns : int, optional
         The node clock at start (realtime on the wall clock: t = 0 there).
+    warn : callable, optional
+        ``warn(text)`` for every dropped ``/clock`` (see :class:`InputCounter`).
 
     """
 
-    def __init__(self, params, sim_time, start_ns=0):
+    def __init__(self, params, sim_time, start_ns=0, warn=None):
         self.lockstep = params['time_mode'] == 'lockstep'
         self.sim_time = sim_time
         self.period_ns = seconds_to_ns(params['publish_period'])
@@ -58,6 +63,17 @@ class TrajectoryRuntime:
         self.lookahead = params['lockstep_lookahead']
         self._last_clock_ns = None  # lockstep: the last clock stamp, and the last sent
         self._sent_ns = None
+        self.clock = InputCounter(CLOCK_TOPIC, warn)  # what came on /clock, drops by reason
+        self.published = 0
+
+    def diagnostics(self):
+        """Return ``(level, message, [(key, value)])``: WARN once a /clock was dropped."""
+        level, message = safety.OK, 'publishing'
+        if self.clock.total_dropped():
+            level, message = safety.WARN, 'dropped bad /clock messages'
+        return level, message, self.clock.status_values() + [
+            ('references published', str(self.published)),
+            ('time mode', 'lockstep' if self.lockstep else 'realtime')]
 
     @property
     def on_clock_messages(self):
@@ -65,7 +81,8 @@ class TrajectoryRuntime:
         return self.lockstep or self.sim_time
 
     def on_clock(self, stamp):
-        """Answer a ``/clock`` message stamped ``stamp``."""
+        """Answer a ``/clock`` message stamped ``stamp`` (decoded and valid)."""
+        self.clock.received += 1
         if self.lockstep:
             return self._lockstep(stamp)
         period = self.period_ns
