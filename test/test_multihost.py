@@ -50,7 +50,7 @@ def hosts():
         reason = f'network namespaces cannot be made here: {exc}'
         print(reason)
         pytest.skip(reason)
-    yield {'sim': a, 'ctl': b, 'veth': f've{tag}c'}
+    yield {'sim': a, 'ctl': b, 'veth': f've{tag}c', 'veth_sim': f've{tag}s'}
     for ns in (a, b):
         _ip('netns', 'del', ns)  # the veth pair goes with them
 
@@ -71,10 +71,15 @@ def _env(**more):
             'PYTHONUNBUFFERED': '1', **more}
 
 
-def _run(hosts, tmp_path, args, duration, env=None):
-    """Run the four processes, ``args`` per node; return (bag, bytes over the veth, codes)."""
+def _run(hosts, tmp_path, args, duration, env=None, during=None):
+    """
+    Run the four processes, ``args`` per node; return (bag, bytes over the veth, codes).
+
+    ``during(sim)``, if given, is called once the simulator's process is started (with its
+    :class:`Process`: its ``lines`` grow as it logs), while the run goes on.
+    """
     env, bag = env or _env(), str(tmp_path / 'bag')
-    on = {name: ['ip', 'netns', 'exec', ns] for name, ns in hosts.items() if name != 'veth'}
+    on = {name: ['ip', 'netns', 'exec', hosts[name]] for name in ('sim', 'ctl')}
     before = _rx_bytes(hosts['ctl'], hosts['veth'])
     rec = Process('marine_dp.ros.recorder_node',
                   ['--ros-args', '-p', f'output:={bag}', '-p', 'use_sim_time:=true'], env,
@@ -85,9 +90,13 @@ def _run(hosts, tmp_path, args, duration, env=None):
     sim = Process('marine_dp.ros.vessel_sim_node',
                   args['vessel_sim'] + ['-p', f'duration:={duration}',
                                         '-p', 'wait_for_subscribers:=2'], env, on['sim'])
-    done = sim.done.wait(120.0)
-    time.sleep(0.5)
-    codes = {p.module: (p.stop(), p.lines[-5:]) for p in (sim, traj, ctl, rec)}
+    try:
+        if during is not None:
+            during(sim)
+        done = sim.done.wait(120.0)
+        time.sleep(0.5)
+    finally:  # a skip or a failure inside ``during`` must not leave the nodes running
+        codes = {p.module: (p.stop(), p.lines[-30:]) for p in (sim, traj, ctl, rec)}
     assert done, codes
     assert all(c == 0 for c, _ in codes.values()), codes
     carried = _rx_bytes(hosts['ctl'], hosts['veth']) - before
@@ -142,10 +151,10 @@ def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_pat
 
 def _drop(ns, percent):
     """Drop ``percent`` % of the UDP packets a namespace receives; return a problem or None."""
+    share = '' if percent >= 100 else f'numgen random mod 100 < {percent} '
     rules = ['add table inet mdp_loss',
              'add chain inet mdp_loss input { type filter hook input priority 0 ; }',
-             f'add rule inet mdp_loss input meta l4proto udp numgen random mod 100 < {percent} '
-             'drop']
+             f'add rule inet mdp_loss input meta l4proto udp {share}drop']
     for rule in rules:
         try:
             res = subprocess.run(['ip', 'netns', 'exec', ns, 'nft', *rule.split()],
@@ -200,3 +209,146 @@ def test_realtime_over_a_lossy_link_stays_closed(hosts, tmp_path, percent):
     done = [line for line in codes['marine_dp.ros.vessel_sim_node'][1] if ': done' in line]
     print(f'realtime, {percent} % loss: {len(got)} of 300 wrenches recorded; '
           f'{done[-1] if done else "?"}')
+
+
+def _restore(hosts):
+    """Remove the loss rules of both namespaces."""
+    for ns in (hosts['sim'], hosts['ctl']):
+        subprocess.run(['ip', 'netns', 'exec', ns, 'nft', 'delete', 'table', 'inet', 'mdp_loss'],
+                       capture_output=True, text=True, timeout=20)
+
+
+def _latency_ms(bag):
+    """
+    Return the p50 and p99 (ms) of odometry publish to wrench publish, per stamp.
+
+    From the DDS source timestamps the recorder keeps (one machine: one clock): the
+    odometry's trip over the link plus the controller's step.
+    """
+    from marine_dp.recording.bag import open_bag
+    from marine_dp.recording.replay import header_stamp_ns
+    sent = {}
+    lat = []
+    for m in open_bag(bag).messages(topics=['/odom', '/wrench']):
+        stamp = header_stamp_ns(m.data)
+        if m.topic == '/odom':
+            sent.setdefault(stamp, m.publish_time)
+        elif stamp in sent:
+            lat.append((m.publish_time - sent.pop(stamp)) * 1e-6)
+    return (float(np.percentile(lat, 50)), float(np.percentile(lat, 99))) if lat else (None,
+                                                                                       None)
+
+
+def _sim_diagnostics(bag):
+    """Return the simulator's /diagnostics ``[(level, message, {key: value})]`` in a bag."""
+    from marine_dp.cli.realtime_run import diagnostics
+    return [(level, message, values) for _, name, level, message, values in diagnostics(bag)
+            if name.endswith('vessel_sim')]
+
+
+def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts, tmp_path):
+    # 100 Hz on the simulator's clock, 8 s; 2 wall s after the run starts every UDP packet
+    # is dropped both ways for 1.5 s. The controller's clock (the simulator's /clock) stops
+    # with the link, so the watchdog that acts is the actuators' own (vessel_sim
+    # wrench_timeout, 0.5 s): zero wrench, an ERROR, then the loop closes again.
+    from marine_dp.runtime.simulator import STARTED
+    outage = {}
+
+    def cut_the_link(sim):
+        end = time.monotonic() + 60.0
+        while not any(STARTED in line for line in sim.lines) and time.monotonic() < end:
+            time.sleep(0.05)
+        time.sleep(2.0)
+        _lose_each_way(hosts, 100)
+        outage['cut'] = time.monotonic()
+        time.sleep(1.5)
+        _restore(hosts)
+        outage['restored'] = time.monotonic()
+        outage['sim'] = sim
+    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
+    bag, carried, codes = _run(hosts, tmp_path, _realtime_args(), 8.0, env, cut_the_link)
+    lines = outage['sim'].lines
+    lost = [line for line in lines if 'zero wrench until one comes' in line]
+    back = [line for line in lines if 'wrench back after' in line]
+    assert len(lost) == 1 and 'wrench_timeout 0.5 s' in lost[0], lines[-10:]
+    assert len(back) == 1, lines[-10:]
+    at_zero = float(back[0].split('wrench back after ')[1].split(' s')[0])
+    assert 0.5 < at_zero < 5.0, back  # about the outage less the timeout, plus catching up
+    # /diagnostics carries the fault with its reason (live, or in the first report after it).
+    diag = _sim_diagnostics(bag)
+    faults = [m for level, m, _ in diag if level == 2 and 'wrench_timeout' in m]
+    assert faults, [m for _, m, _ in diag]
+    last = diag[-1][2]
+    assert last['wrench timeouts'] == '1' and int(last['steps at zero wrench (wrench_timeout)'])
+    # The loop closed again: wrenches for the last second of the run, all finite, small.
+    got = bag_wrenches(bag)
+    values = np.array([got[s] for s in sorted(got)])
+    assert np.all(np.isfinite(values))
+    assert max(got) >= 7_000_000_000, max(got)
+    from marine_dp.recording.report import Run
+    r = Run(bag)
+    tail = r.t >= 7.0
+    assert tail.any() and np.abs(r.z1[tail]).max() < 0.05, np.abs(r.z1[tail]).max()
+    print(f'link outage 1.5 s: {at_zero:.2f} s at zero wrench '
+          f"({last['steps at zero wrench (wrench_timeout)']} steps), "
+          f"{last['late wrenches']} late wrenches; after it max |z1| "
+          f'{np.abs(r.z1[tail]).max():.4f} over the last second; {len(got)} wrenches recorded')
+
+
+def _cap(hosts, rate):
+    """Cap each end of the veth at ``rate`` (tc tbf), or skip with the reason."""
+    for ns, dev in ((hosts['sim'], hosts['veth_sim']), (hosts['ctl'], hosts['veth'])):
+        cmd = ['ip', 'netns', 'exec', ns, 'tc', 'qdisc', 'add', 'dev', dev, 'root', 'tbf',
+               'rate', rate, 'burst', '32kb', 'latency', '200ms']
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=20)
+        except OSError as exc:
+            pytest.skip(f'tc cannot run here: {exc}')
+        if res.returncode != 0:
+            reason = f'{" ".join(cmd[4:])}: {res.stderr.strip()}'
+            print(reason)
+            pytest.skip(reason)
+
+
+@pytest.mark.parametrize('rate', ['8mbit', '2mbit'])
+def test_lockstep_over_a_narrow_link_is_only_slower(hosts, tmp_path, rate):
+    _cap(hosts, rate)
+    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
+    t0 = time.monotonic()
+    bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
+    wall = time.monotonic() - t0
+    got = bag_wrenches(bag)
+    assert sorted(got) == [1_000_000 * k for k in range(500)]  # the recorder lost nothing
+    _assert_offline(got, 0.5)
+    sim = codes['marine_dp.ros.vessel_sim_node'][1]
+    steps = [line for line in sim if 'lockstep steps' in line]
+    print(f'lockstep at {rate}: {steps[-1] if steps else "?"}; {carried / 1e6:.2f} MB to the '
+          f'controller host; {wall:.1f} s wall in all')
+
+
+@pytest.mark.parametrize('rate', ['8mbit', '2mbit'])
+def test_realtime_over_a_narrow_link(hosts, tmp_path, rate):
+    # 100 Hz on the simulator's clock for 3 s through a token bucket each way. The loop
+    # needs about 3 Mbit/s towards the controller: at 8 Mbit/s it stays closed;
+    # at 2 Mbit/s it cannot, and the actuators' watchdog (wrench_timeout) takes it to zero
+    # wrench, named on /diagnostics, until wrenches come again. Never a non-finite wrench.
+    _cap(hosts, rate)
+    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
+    bag, carried, codes = _run(hosts, tmp_path, _realtime_args(), 3.0, env)
+    got = bag_wrenches(bag)
+    assert np.all(np.isfinite(np.array(list(got.values()))))
+    diag = _sim_diagnostics(bag)
+    last = diag[-1][2]
+    faults = [m for level, m, _ in diag if level == 2 and 'wrench_timeout' in m]
+    assert bool(faults) == (last['wrench timeouts'] != '0'), [m for _, m, _ in diag]
+    if rate == '8mbit':
+        assert len(got) >= 250, (len(got), codes)
+    sim = codes['marine_dp.ros.vessel_sim_node'][1]
+    assert not any('Traceback' in line or 'FATAL' in line for line in sim), sim
+    p50, p99 = _latency_ms(bag)
+    done = [line.split(': done ')[-1] for line in sim if ': done' in line]
+    print(f'realtime at {rate}: {len(got)} of 300 wrenches recorded, {last["late wrenches"]} '
+          f'late, {last["wrench timeouts"]} wrench timeouts '
+          f'({last["steps at zero wrench (wrench_timeout)"]} steps at zero); odometry to '
+          f'wrench p50 {p50:.2f} ms, p99 {p99:.2f} ms; {carried / 1e6:.2f} MB to the '
+          f'controller host in the whole run; {done[-1] if done else "?"}')

@@ -8,7 +8,7 @@ from marine_dp.core import safety
 from marine_dp.core.reference import extrapolate
 from marine_dp.runtime.controller import ControllerRuntime, EXTRAPOLATED_KEY
 from marine_dp.runtime.inputs import InputCounter, InputError, parse_stamp_pairs
-from marine_dp.runtime.simulator import HELD_KEY, SimulatorRuntime
+from marine_dp.runtime.simulator import build_simulator, HELD_KEY, SimulatorRuntime, STARTED
 from marine_dp.runtime.trajectory import TrajectoryRuntime
 import numpy as np
 import pytest
@@ -256,7 +256,8 @@ def test_lockstep_start_gate_holds_until_connected_for_the_settle_time(paper):
     assert rt.tick(20 * MS, connected=False) == []  # a lost match restarts the settle time
     assert rt.tick(30 * MS + settle, connected=True) == []
     events = rt.tick(30 * MS + 2 * settle, connected=True)
-    assert kinds(events) == ['clock', 'disturbance', 'odom', 'diagnostics']
+    assert kinds(events) == ['log', 'clock', 'disturbance', 'odom', 'diagnostics']
+    assert events[0][2].startswith(STARTED)  # the start is logged
     assert all(e[1] == 0 for e in events)
 
 
@@ -299,7 +300,7 @@ def test_realtime_first_state_waits_for_its_answer_and_repeats_the_clock(paper):
     rt = sim_runtime(paper)  # realtime, publish_clock
     rt.tick(0, True)
     start = rt.tick(S, True)
-    assert kinds(start)[:3] == ['clock', 'disturbance', 'odom']
+    assert kinds(start)[:4] == ['log', 'clock', 'disturbance', 'odom']
     assert rt.tick(S + MS, True) == []  # waiting for the answer to state 0
     assert rt.tick(S + 101 * MS, True) == [('clock', 0)]  # /clock(0) again for late joiners
     rt.on_wrench(0, np.ones(3), S + 102 * MS)
@@ -334,7 +335,8 @@ def test_realtime_counts_late_wrenches_and_overruns(paper):
 
 
 def test_realtime_below_the_real_time_factor_threshold_is_a_warning(paper):
-    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
+    # (no wrench after the first: the actuators' watchdog, whose ERROR would win, is off)
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01, wrench_timeout=0.0)
     rt.tick(0, True), rt.tick(S, True)
     rt.on_wrench(0, np.zeros(3), S)
     wall = S
@@ -344,6 +346,39 @@ def test_realtime_below_the_real_time_factor_threshold_is_a_warning(paper):
     level, message, values = rt.diagnostics(wall)
     assert level == safety.WARN and 'real-time factor 0.5' in message
     assert float(dict(values)['real-time factor']) == pytest.approx(0.5, abs=0.01)
+
+
+def test_realtime_watchdog_zero_wrench_after_the_timeout_then_recovers(paper):
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01, wrench_timeout=0.05)
+    rt.tick(0, True), rt.tick(S, True)
+    tau = np.array([40.0, -30.0, 10.0])
+    rt.on_wrench(0, tau, S)
+    wall = S
+    ref = build_simulator(rt.params)
+    logs = []
+    for k in range(12):  # the answer to state 0 only: steps 1.. are late, 6.. beyond 0.05 s
+        wall += 10 * MS
+        logs += [e for e in rt.tick(wall, True) if e[0] == 'log']
+        ref.advance(tau if k <= 5 else np.zeros(3), 0.01)
+    np.testing.assert_allclose(rt.sim.x, ref.x, rtol=0, atol=1e-12)  # zero from step 6 on
+    assert rt.timeouts == 1 and rt.timed_out == 6
+    assert [lv for lv, _ in [e[1:] for e in logs]] == [safety.ERROR]
+    assert 'no wrench for 0.060 s (wrench_timeout 0.05 s)' in logs[0][2]
+    level, message, values = rt.diagnostics(wall)
+    assert level == safety.ERROR and 'zero wrench until one comes' in message
+    values = dict(values)
+    assert values['wrench timeouts'] == '1'
+    assert values['steps at zero wrench (wrench_timeout)'] == '6'
+    # Replayable: the zero steps are named as held with no wrench.
+    held = dict(parse_stamp_pairs(values[HELD_KEY]))
+    assert all(held[k * 10 * MS] is None for k in range(6, 12))
+    assert all(held[k * 10 * MS] == 0 for k in range(1, 6))
+    rt.on_wrench(12 * 10 * MS, tau, wall)  # a fresh one: used again, the recovery logged
+    events = rt.tick(wall + 10 * MS, True)
+    assert [e[1] for e in events if e[0] == 'log'] == [safety.WARN]
+    level, message, _ = rt.diagnostics(wall)
+    assert level == safety.ERROR and 'recovered' in message  # once, after it is over
+    assert rt.diagnostics(wall)[0] == safety.OK
 
 
 def test_realtime_without_publish_clock_stamps_with_the_node_clock(paper):

@@ -405,6 +405,11 @@ SCHEMAS = {
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
               read_only=True),
+        Param('wrench_timeout', 0.5,
+              'Realtime: the actuators\' own watchdog. A step whose last wrench (or thruster '
+              'command) is older than this (s, on the stamps) is integrated with zero wrench '
+              '(zero thrust), with an ERROR on /diagnostics, until a fresh one comes '
+              '(0: hold the last one for ever). Lockstep waits instead', low=0.0),
     ],
     'trajectory': _COMMON + [
         Param('reference.type', 'setpoint',

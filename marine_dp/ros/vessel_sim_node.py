@@ -31,7 +31,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Empty
@@ -238,8 +237,8 @@ class VesselSimNode(Node):
         self.get_logger().info(message)
         self.done_pub.publish(Empty())
         if self.params['exit_when_done']:
-            # Reliable: the subscribers (the other nodes, a recorder) have it before we go.
-            self.done_pub.wait_for_all_acked(Duration(seconds=2.0))
+            # Reliable: run_nodes waits for its subscribers' acknowledgments before the
+            # process goes (not here, in a callback, where SIGINT would break the wait).
             self.finished.set()
 
     def publish_diagnostics(self, stamp_ns):

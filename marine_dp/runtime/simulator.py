@@ -25,6 +25,9 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
   run starts as in lockstep; a later step whose wrench does not answer the previous state
   is counted as late, with the achieved real-time factor, and the first HELD_KEPT named
   with the stamp of the wrench they were integrated with (a replay needs them).
+* realtime watchdog (``wrench_timeout``, the actuators' own): a step whose last wrench is
+  older than that is integrated with zero wrench (zero thrust, angles held), ERROR on
+  /diagnostics and in the log, until a fresh one comes; the next report after it says so.
 * realtime without ``publish_clock``: the same tick, stamped with the node clock.
 
 Both start only once the loop is connected (the node says so from the ROS graph) and
@@ -44,6 +47,9 @@ from marine_dp.runtime.inputs import (
 
 #: The documented real-time factor below which the realtime simulator reports WARN.
 MIN_REAL_TIME_FACTOR = 0.95
+
+#: The first words of the simulator's log line when its run starts (the loop is connected).
+STARTED = 'loop connected, run started'
 
 #: Realtime: the first this many late steps are reported, each as ``stamp<-applied``
 #: (ns; the stamp of the wrench the plant held, ``none`` before the first), under HELD_KEY.
@@ -104,6 +110,11 @@ class SimulatorRuntime:
         self.done = False
         self.late_wrenches = 0        # realtime: steps integrated without the answer to the last
         self.held = []                # realtime: (stamp, stamp of the wrench applied) of those
+        self.timed_out = 0            # realtime: steps integrated at zero (wrench_timeout)
+        self.timeouts = 0             # realtime: times the watchdog acted
+        self._lost_since_ns = None    # realtime: the stamp at which the watchdog acted
+        self._timeout_report = None   # the last timeout, for the next diagnostics
+        self._watch_start_ns = None   # the first stamp the watchdog saw
         self.overruns = 0             # realtime: ticks that came over 1.5 periods after the last
         self._last_tick_ns = None
         self.last_wrench_ns = None
@@ -187,7 +198,9 @@ class SimulatorRuntime:
     def _start(self, wall_now, clock_now):
         self.started = True
         self.wall_started_ns = self.sent_wall_ns = self._clock_sent_ns = wall_now
-        return self._state(self.stamp_ns(clock_now))
+        mode = 'lockstep' if self.lockstep else 'realtime'
+        return [('log', safety.OK, f'{STARTED}: {mode}, step {self.params["step_period"]} s'),
+                *self._state(self.stamp_ns(clock_now))]
 
     # --- inputs ------------------------------------------------------------------------
 
@@ -209,6 +222,40 @@ class SimulatorRuntime:
         """Take a decoded thruster command (N; rad, FRD), with ``input: thrusters``."""
         return self._on_answer(stamp, wall_now,
                                lambda: self.actuators.set_command(thrusts, angles))
+
+    def _watchdog(self, stamp, events):
+        """
+        Realtime: return True if this step's last answer is older than ``wrench_timeout``.
+
+        Entering and leaving the safe state (zero wrench, zero thrust) are logged; the next
+        diagnostics report the timeout even if it is over by then.
+        """
+        timeout = seconds_to_ns(self.params['wrench_timeout'])
+        if self._watch_start_ns is None:
+            self._watch_start_ns = stamp  # before the first wrench: counted from the start
+        last = self.last_wrench_ns if self.last_wrench_ns is not None else self._watch_start_ns
+        if not timeout or stamp - last <= timeout:
+            if self._lost_since_ns is not None:
+                events.append(('log', safety.WARN, f'wrench back after '
+                                                   f'{(stamp - self._lost_since_ns) * 1e-9:.3f} s '
+                                                   'at zero: using it again'))
+                self._lost_since_ns = None
+            return False
+        if self._lost_since_ns is None:
+            self._lost_since_ns = stamp
+            self.timeouts += 1
+            message = (f'no wrench for {(stamp - last) * 1e-9:.3f} s (wrench_timeout '
+                       f"{self.params['wrench_timeout']} s): zero wrench until one comes")
+            self._timeout_report = message
+            events.append(('log', safety.ERROR, message))
+        return True
+
+    def _idle_actuators(self):
+        """Return the actuators commanded to zero thrust (angles held), or None."""
+        a = self.actuators
+        if a is not None:
+            a.set_command([0.0] * len(a.thrusters), [angle for _, angle in a.command])
+        return a
 
     def _on_answer(self, stamp, wall_now, take):
         if self.lockstep:
@@ -283,15 +330,23 @@ class SimulatorRuntime:
                                                    f'{waited:.1f} s: starting with zero wrench'))
             if self.k == 0:
                 self.wall_started_ns = wall_now
+            zero = self._watchdog(self.stamp_ns(), events)
             if self.last_wrench_ns != self.stamp_ns():
                 self.late_wrenches += 1
                 if len(self.held) < HELD_KEPT:
-                    self.held.append((self.stamp_ns(), self.last_wrench_ns))
+                    self.held.append((self.stamp_ns(), None if zero else self.last_wrench_ns))
             self.sim.t = self.k * self.params['step_period']
         elif self.wall_started_ns is None:
             self.started = True
             self.wall_started_ns = wall_now
-        self.sim.advance(self.tau, self.params['step_period'], self.actuators)
+            zero = False
+        else:
+            zero = self._watchdog(self.stamp_ns(clock_now), events)
+        if zero:
+            self.timed_out += 1
+            self.sim.advance(np.zeros(3), self.params['step_period'], self._idle_actuators())
+        else:
+            self.sim.advance(self.tau, self.params['step_period'], self.actuators)
         self.k += 1
         if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
             return events + self._finish(wall_now)
@@ -327,4 +382,12 @@ class SimulatorRuntime:
                     f'(below {MIN_REAL_TIME_FACTOR})')
         if self.wrench.total_dropped():
             level, message = safety.WARN, 'dropped wrench messages'
+        if not self.lockstep:
+            values += [('wrench timeouts', str(self.timeouts)),
+                       ('steps at zero wrench (wrench_timeout)', str(self.timed_out))]
+        if self._lost_since_ns is not None or self._timeout_report is not None:
+            level = safety.ERROR
+            message = self._timeout_report + ('' if self._lost_since_ns is not None
+                                              else ' (since the last report; recovered)')
+            self._timeout_report = None if self._lost_since_ns is None else message
         return level, message, values
