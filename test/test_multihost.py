@@ -206,9 +206,17 @@ def test_realtime_over_a_lossy_link_stays_closed(hosts, tmp_path, percent):
     values = np.array(list(got.values()))
     assert np.all(np.isfinite(values))
     assert len(got) >= 250, (len(got), codes)
-    done = [line for line in codes['marine_dp.ros.vessel_sim_node'][1] if ': done' in line]
-    print(f'realtime, {percent} % loss: {len(got)} of 300 wrenches recorded; '
-          f'{done[-1] if done else "?"}')
+    # Any safe state the actuators' watchdog entered is on /diagnostics with its reason.
+    diag = _sim_diagnostics(bag)
+    last = diag[-1][2]
+    faults = [m for level, m, _ in diag if level == 2 and 'wrench_timeout' in m]
+    assert bool(faults) == (last['wrench timeouts'] != '0'), [m for _, m, _ in diag]
+    p50, p99 = _latency_ms(bag)
+    done = [line.split(': done ')[-1] for line in codes['marine_dp.ros.vessel_sim_node'][1]
+            if ': done' in line]
+    print(f'realtime, {percent} % loss: {len(got)} of 300 wrenches recorded, '
+          f'{last["wrench timeouts"]} wrench timeouts; odometry to wrench p50 {p50:.2f} ms, '
+          f'p99 {p99:.2f} ms; {done[-1] if done else "?"}')
 
 
 def _restore(hosts):
