@@ -66,9 +66,10 @@ LOSSY_LINK_PROFILE = os.path.join(os.path.dirname(CONFIG), 'middleware',
 
 
 def _env(**more):
+    # The nodes' log lines unbuffered (rcutils), so a test can act on them as they come.
     return {**os.environ, 'ROS_DOMAIN_ID': str(1 + (os.getpid() + 91) % 200),
             'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
-            'PYTHONUNBUFFERED': '1', **more}
+            'PYTHONUNBUFFERED': '1', 'RCUTILS_LOGGING_BUFFERED_STREAM': '0', **more}
 
 
 def _run(hosts, tmp_path, args, duration, env=None, during=None):
@@ -255,8 +256,9 @@ def _sim_diagnostics(bag):
 
 
 def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts, tmp_path):
-    # 100 Hz on the simulator's clock, 8 s; 2 wall s after the run starts every UDP packet
-    # is dropped both ways for 1.5 s. The controller's clock (the simulator's /clock) stops
+    # 100 Hz on the simulator's clock, 12 s; 6 wall s after the run starts (past the first
+    # state's wait for its answer, at most 5 s) every UDP packet is dropped both ways for
+    # 1.5 s. The controller's clock (the simulator's /clock) stops
     # with the link, so the watchdog that acts is the actuators' own (vessel_sim
     # wrench_timeout, 0.5 s): zero wrench, an ERROR, then the loop closes again.
     from marine_dp.runtime.simulator import STARTED
@@ -266,7 +268,8 @@ def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts
         end = time.monotonic() + 60.0
         while not any(STARTED in line for line in sim.lines) and time.monotonic() < end:
             time.sleep(0.05)
-        time.sleep(2.0)
+        assert any(STARTED in line for line in sim.lines), sim.lines  # (not too late to cut)
+        time.sleep(6.0)
         _lose_each_way(hosts, 100)
         outage['cut'] = time.monotonic()
         time.sleep(1.5)
@@ -274,7 +277,7 @@ def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts
         outage['restored'] = time.monotonic()
         outage['sim'] = sim
     env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
-    bag, carried, codes = _run(hosts, tmp_path, _realtime_args(), 8.0, env, cut_the_link)
+    bag, carried, codes = _run(hosts, tmp_path, _realtime_args(), 12.0, env, cut_the_link)
     lines = outage['sim'].lines
     lost = [line for line in lines if 'zero wrench until one comes' in line]
     back = [line for line in lines if 'wrench back after' in line]
@@ -292,10 +295,10 @@ def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts
     got = bag_wrenches(bag)
     values = np.array([got[s] for s in sorted(got)])
     assert np.all(np.isfinite(values))
-    assert max(got) >= 7_000_000_000, max(got)
+    assert max(got) >= 11_000_000_000, max(got)
     from marine_dp.recording.report import Run
     r = Run(bag)
-    tail = r.t >= 7.0
+    tail = r.t >= 11.0
     assert tail.any() and np.abs(r.z1[tail]).max() < 0.05, np.abs(r.z1[tail]).max()
     print(f'link outage 1.5 s: {at_zero:.2f} s at zero wrench '
           f"({last['steps at zero wrench (wrench_timeout)']} steps), "

@@ -806,8 +806,11 @@ def test_sigkill_in_the_middle_of_a_split_bag_repair_recovers_every_complete_fil
     before = _texts(open_bag(bag))
     assert len(before) == _metadata(bag)['message_count'] > 0
     result = repair(str(bag))
-    assert result['files'] == on_disk and result['rebuilt'] == [on_disk[-1]]
-    assert result['unreadable'] == []
+    # The file being written when the kill came is rebuilt from its complete chunks; if it
+    # had none yet (a file's schemas and channels go out with its first chunk), nothing of
+    # it is readable: it is left out, kept aside as .damaged.
+    assert result['rebuilt'] + result['unreadable'] == [on_disk[-1]], result
+    assert result['files'] == on_disk[:-1] + result['rebuilt']
     assert (bag / f'{on_disk[-1]}.damaged').exists()
     after = _texts(open_bag(bag))
     # Every complete file whole, and the readable part of the last: a gap-free prefix.
@@ -815,6 +818,6 @@ def test_sigkill_in_the_middle_of_a_split_bag_repair_recovers_every_complete_fil
     assert [int(t.split()[1]) for t in after] == list(range(len(after)))
     assert result['messages'] == len(after) > 0.5 * sent
     meta = _metadata(bag)
-    assert meta['relative_file_paths'] == on_disk
+    assert meta['relative_file_paths'] == result['files']
     assert sum(f['message_count'] for f in meta['files']) == len(after)
     assert _rosbags_count(bag) == len(after)
