@@ -2,8 +2,6 @@
 
 import json
 import math
-import subprocess
-import sys
 
 from marine_dp.cli import evaluate
 from marine_dp.core.evaluation import (dp_metrics, load_suite, seeded_sections,
@@ -101,22 +99,14 @@ def test_evaluate_refuses_an_unknown_scenario(capsys):
 
 @pytest.mark.slow
 def test_a_dask_cluster_of_two_workers_gives_the_local_numbers(tmp_path):
+    from distributed import LocalCluster
     args = ['--scenarios', 'paper_section5', '--runs', '2', '--duration', '2',
             '--no-progress', '--no-figures']
     assert evaluate.main(args + ['--workers', '1', '--output', str(tmp_path / 'local')]) == 0
-    # The cluster and its client in a process of their own: this one has run DDS tests, and
-    # starting the workers from it hung twice in CI on a loaded machine (a child process of
-    # pytest blocked on a futex for minutes); not reproduced from a fresh interpreter.
-    script = (
-        'import sys\n'
-        'from distributed import LocalCluster\n'
-        'from marine_dp.cli import evaluate\n'
-        "with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,\n"
-        "                  dashboard_address=None) as cluster:\n"
-        "    sys.exit(evaluate.main(sys.argv[1:] + ['--scheduler', cluster.scheduler_address]))\n")
-    res = subprocess.run([sys.executable, '-c', script, *args, '--output', str(tmp_path / 'dask')],
-                         capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stderr[-2000:]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        assert evaluate.main(args + ['--scheduler', cluster.scheduler_address,
+                                     '--output', str(tmp_path / 'dask')]) == 0
     local = json.loads((tmp_path / 'local' / 'results.json').read_text())
     dask = json.loads((tmp_path / 'dask' / 'results.json').read_text())
     assert local == dask and len(local) == 2 * 4  # runs x controllers of paper_section5

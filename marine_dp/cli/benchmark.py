@@ -550,7 +550,7 @@ def _batch_runs(config, overrides, duration):
 
 def batch_figures(config, runs, duration, workers):
     """Print (and return) the batch engine's throughput against the process pool's."""
-    from concurrent.futures import ProcessPoolExecutor
+    from marine_dp.cli import process_pool
     overrides = batch_overrides(runs)
     # Both split the runs into the same contiguous shares, one per worker.
     shares = [overrides[i::workers] for i in range(workers)]
@@ -560,7 +560,7 @@ def batch_figures(config, runs, duration, workers):
           f'{workers} workers each')
     for name, fn in (('batch', _batch_runs), ('pool', _single_runs)):
         t0 = time.perf_counter()
-        with ProcessPoolExecutor(workers) as pool:
+        with process_pool(workers) as pool:
             parts = list(pool.map(fn, [config] * workers, shares, [duration] * workers))
         wall = time.perf_counter() - t0
         finals = [None] * runs

@@ -89,8 +89,8 @@ def run_all(jobs, workers, progress=True, scheduler=None):
             results.append(_trial(job))
             bar.update()
     else:
-        from concurrent.futures import ProcessPoolExecutor
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        from marine_dp.cli import process_pool
+        with process_pool(workers) as pool:
             for r in pool.map(_trial, jobs, chunksize=1):
                 results.append(r)
                 bar.update()

@@ -124,12 +124,10 @@ def main(argv=None):
                 for b, h in zip(bags, args.harmonics)]
         runs, _ = write_report(bags, report_dir)
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+        from marine_dp.cli import process_pool
         from marine_dp.recording.report import write_summary
         domains = _domains(len(bags))
-        with ProcessPoolExecutor(min(args.jobs, len(bags)),
-                                 mp_context=multiprocessing.get_context('spawn')) as pool:
+        with process_pool(min(args.jobs, len(bags))) as pool:
             futures = [pool.submit(_record_and_read, config, b, h, args.duration, args.law,
                                    d, i, report_dir, len(bags))
                        for i, (b, h, d) in enumerate(zip(bags, args.harmonics, domains))]

@@ -189,9 +189,9 @@ def study(config, laws, rates, starts, references, horizon, final_window=50.0, j
              for law in laws for ref in references for s in starts for rate in rates]
     rows = []
     if jobs > 1:
-        from multiprocessing import Pool
-        with Pool(jobs) as pool:
-            for row in pool.imap(run_case, cases):
+        from marine_dp.cli import process_pool
+        with process_pool(jobs) as pool:
+            for row in pool.map(run_case, cases):
                 rows.append(row)
                 log(_line(row))
     else:
