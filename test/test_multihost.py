@@ -182,6 +182,11 @@ def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
     # with the package's Fast DDS profile for lossy links (heartbeats every 20 ms): reliable
     # QoS repairs every loss, so the run is the offline loop's to 1e-9, only slower.
     _lose_each_way(hosts, percent)
+    _lockstep_only_slower(hosts, tmp_path, f'{percent} % loss')
+
+
+def _lockstep_only_slower(hosts, tmp_path, condition):
+    """Run 500 lockstep steps over the link as it is; check them; print the throughput."""
     env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
     t0 = time.monotonic()
     bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
@@ -191,7 +196,8 @@ def test_lockstep_over_a_lossy_link_is_only_slower(hosts, tmp_path, percent):
     _assert_offline(got, 0.5)
     sim = codes['marine_dp.ros.vessel_sim_node'][1]
     steps = [line for line in sim if 'lockstep steps' in line]
-    print(f'{percent} % loss: {steps[-1] if steps else "?"}; {wall:.1f} s wall in all')
+    print(f'lockstep, {condition}: {steps[-1] if steps else "?"}; {carried / 1e6:.2f} MB to '
+          f'the controller host; {wall:.1f} s wall in all')
 
 
 @pytest.mark.parametrize('percent', [5, 20])
@@ -323,18 +329,10 @@ def _cap(hosts, rate):
 
 @pytest.mark.parametrize('rate', ['8mbit', '2mbit'])
 def test_lockstep_over_a_narrow_link_is_only_slower(hosts, tmp_path, rate):
+    # A token bucket each way: reliable QoS delivers everything, the run is the offline
+    # loop's to 1e-9, only slower.
     _cap(hosts, rate)
-    env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
-    t0 = time.monotonic()
-    bag, carried, codes = _run(hosts, tmp_path, _args(['-p', 'time_mode:=lockstep']), 0.5, env)
-    wall = time.monotonic() - t0
-    got = bag_wrenches(bag)
-    assert sorted(got) == [1_000_000 * k for k in range(500)]  # the recorder lost nothing
-    _assert_offline(got, 0.5)
-    sim = codes['marine_dp.ros.vessel_sim_node'][1]
-    steps = [line for line in sim if 'lockstep steps' in line]
-    print(f'lockstep at {rate}: {steps[-1] if steps else "?"}; {carried / 1e6:.2f} MB to the '
-          f'controller host; {wall:.1f} s wall in all')
+    _lockstep_only_slower(hosts, tmp_path, f'at {rate}')
 
 
 @pytest.mark.parametrize('rate', ['8mbit', '2mbit'])
