@@ -29,14 +29,13 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- mcap and mcap-ros2-support (recording, report) have no rosdep key: pip installs them
-       with the package (setup.py install_requires). -->
+  <!-- mcap, mcap-ros2-support and rosbags (recording; the report decodes with rosbags) have
+       no rosdep key: pip installs them with the package (setup.py install_requires). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <!-- rosbags (an independent bag reader for the tests) comes from pip: the 'test' extra. -->
 
   <export>
     <build_type>ament_python</build_type>

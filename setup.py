@@ -26,7 +26,6 @@ JAZZY_WHEELS = [
 TEST_TOOLS = [
     'pytest',
     'distributed',  # marine_dp_evaluate --scheduler: the LocalCluster test
-    'rosbags',
     'hypothesis',
     'flake8',
     'pydocstyle',
@@ -53,7 +52,7 @@ setup(
     python_requires='>=3.10',
     # Only what a sourced ROS 2 install does not bring.
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support',
-                      'matplotlib', 'tqdm', 'daqp'],
+                      'rosbags', 'matplotlib', 'tqdm', 'daqp'],
     extras_require={
         'ros': JAZZY_WHEELS,
         'cluster': ['distributed'],  # marine_dp_evaluate --scheduler ADDRESS

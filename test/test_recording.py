@@ -175,6 +175,63 @@ def test_independent_readers_decode_every_message(lockstep_bag):
     assert [sec * 10**9 + ns for sec, ns, _, _ in mcap_wrench] == [k * 10**6 for k in range(2000)]
 
 
+def _plain(value):
+    """Return a decoded message (either reader's) as nested lists, dicts, numbers, strings."""
+    import dataclasses
+    if isinstance(value, (bytes, bytearray)):  # mcap_ros2's byte (rosbags: an int), uint8[]
+        return value[0] if len(value) == 1 else list(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (str, bool, int, float, np.integer, np.floating)):
+        return value.item() if isinstance(value, np.generic) else value
+    if dataclasses.is_dataclass(value):  # rosbags
+        names = [f.name for f in dataclasses.fields(value)]
+    else:
+        names = value.__slots__
+    # Not message data: constants (UPPER_CASE in ROS IDL; rosbags has them as fields) and
+    # the placeholder member rosidl gives an empty message (rosbags shows it).
+    return {f: _plain(getattr(value, f)) for f in names
+            if not (f.startswith('_') or f.isupper()
+                    or f == 'structure_needs_at_least_one_member')}
+
+
+def _mcap_ros2_messages(bag):
+    from mcap_ros2.decoder import DecoderFactory
+    factory, decoders = DecoderFactory(), {}
+    for m in bag.messages():
+        dec = decoders.setdefault(m.topic, factory.decoder_for('cdr', m.schema))
+        yield m, dec(m.data)
+
+
+@pytest.mark.parametrize('fallback', [False, True], ids=['rosbags', 'mcap_ros2_fallback'])
+def test_bag_decoded_gives_every_field_as_mcap_ros2_decodes_it(lockstep_bag, monkeypatch,
+                                                               fallback):
+    # Bag.decoded (what the report reads with): rosbags' decoder on a type store built from
+    # the bag's own definitions; with a definition rosbags cannot parse, mcap_ros2's.  Every
+    # field of every message (every type the loop records, /diagnostics' strings and byte
+    # level included) against mcap_ros2 reading the same bag.
+    path, _ = lockstep_bag
+    if fallback:
+        import rosbags.typesys
+
+        def refuse(text, name):
+            raise rosbags.typesys.TypesysError(f'refused {name}')
+        monkeypatch.setattr(rosbags.typesys, 'get_types_from_msg', refuse)
+    bag = open_bag(path)
+    ours = list(bag.decoded())
+    theirs = list(_mcap_ros2_messages(bag))
+    assert len(ours) == len(theirs) == bag.statistics.message_count
+    assert {type(msg).__module__.split('.')[0] for _, msg in ours} == (
+        {'mcap_ros2'} if fallback else {'rosbags'})
+    for (m, msg), (m2, msg2) in zip(ours, theirs):
+        assert (m.topic, m.log_time) == (m2.topic, m2.log_time)
+        assert _plain(msg) == _plain(msg2), m.topic
+    topics = {m.topic for m, _ in ours}
+    assert {'/odom', '/wrench', '/reference', '/clock', '/diagnostics'} <= topics
+    # Only the topics asked for are decoded.
+    assert {m.topic for m, _ in bag.decoded(['/wrench'])} == {'/wrench'}
+
+
 FOXGLOVE = Path(__file__).resolve().parent / 'foxglove'
 
 

@@ -203,13 +203,16 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     The simulator runs on the wall clock here (``publish_clock: false``), so that stamps are
     publish times; with the default (the simulator is the clock) the messages are the same.
 
-    Returns ``(delays_ms, {node: cpu share}, {node: resident MiB})``; a delay is the
-    wrench's reception time by the middleware here minus its stamp, the publish time of the
-    odometry it answers.  Each node spins its default executor (``executor: events``).
+    Returns ``(delays_ms, sim_ms, {node: cpu share}, {node: resident MiB})``; a delay is
+    the wrench's reception time by the middleware here minus the DDS source timestamp (the
+    publish time) of the odometry it answers, which this node also receives; ``sim_ms`` is
+    each odometry's publish time minus its stamp, the simulator's own work between the two
+    (its plant step).  Each node spins its default executor (``executor: events``).
     """
     import subprocess
     import rclpy
     from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
     from marine_dp.ros import io as ros_io
     from marine_dp.ros.bringup import spin_until
     from rclpy.executors import SingleThreadedExecutor
@@ -225,15 +228,17 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
         for name, extra in mods.items()}
     ctx = _fresh_context()
     node = rclpy.create_node('bench_latency', context=ctx)
-    delays, measuring = [], [False]
+    delays, sim_ms, measuring = [], [], [False]
+    published = _published_times(node, Odometry, 'odom', sim_ms, measuring)
 
     def on_wrench(msg, info):
         # The middleware's reception time, not this callback's: the measuring side's own
         # executor latency stays out of the figure (a callback with message info needs the
         # SingleThreadedExecutor; rclpy's EventsExecutor does not pass it).
-        if measuring[0] and (msg.wrench.force.x or msg.wrench.force.y or msg.wrench.torque.z):
-            delays.append((info['received_timestamp'] - ros_io.stamp_to_ns(msg.header.stamp))
-                          * 1e-6)
+        sent = published.pop(ros_io.stamp_to_ns(msg.header.stamp), None)
+        if measuring[0] and sent is not None and (msg.wrench.force.x or msg.wrench.force.y
+                                                  or msg.wrench.torque.z):
+            delays.append((info['received_timestamp'] - sent) * 1e-6)
 
     node.create_subscription(WrenchStamped, 'wrench', on_wrench, ros_io.STREAM_QOS)
     ex = SingleThreadedExecutor(context=ctx)
@@ -254,7 +259,30 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     ex.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)
-    return delays, share, rss
+    return delays, sim_ms, share, rss
+
+
+def _published_times(node, msg_type, topic, stamp_lag_ms, measuring, keep=1000):
+    """
+    Subscribe to ``topic``; return ``{header stamp ns: DDS source timestamp ns}``.
+
+    The publish time of each message, as the middleware stamps it at the writer (the
+    latency's start); ``stamp_lag_ms`` gets each one's publish time minus its header stamp
+    while ``measuring[0]``.  Only the last ``keep`` are kept.
+    """
+    from marine_dp.ros import io as ros_io
+    sent = {}
+
+    def on_message(msg, info):
+        stamp = ros_io.stamp_to_ns(msg.header.stamp)
+        sent[stamp] = info['source_timestamp']
+        if measuring[0]:
+            stamp_lag_ms.append((info['source_timestamp'] - stamp) * 1e-6)
+        if len(sent) > keep:
+            del sent[next(iter(sent))]
+
+    node.create_subscription(msg_type, topic, on_message, ros_io.STREAM_QOS)
+    return sent
 
 
 def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
@@ -264,7 +292,9 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     Odometry stamped with the wall time of its publish, at ``rate_hz``, to
     ``marine_dp.cli.pong`` (its own process, the EventsExecutor), which sends each back as a
     WrenchStamped; the delay is the answer's reception time by the middleware here minus
-    the stamp, as :func:`realtime_latency` measures ``dp_controller``.
+    the odometry's publish time (its DDS source timestamp, this node subscribing to its own
+    odometry as :func:`realtime_latency` does to the simulator's), as that measures
+    ``dp_controller``.
     """
     import subprocess
     import rclpy
@@ -279,16 +309,17 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     ctx = _fresh_context()
     node = rclpy.create_node('bench_ping', context=ctx)
     pub = node.create_publisher(Odometry, 'bench_odom', ros_io.STREAM_QOS)
-    out, delays, measuring = Odometry(), [], [False]
+    out, delays, lag, measuring = Odometry(), [], [], [False]
+    published = _published_times(node, Odometry, 'bench_odom', lag, measuring)
 
     def tick():
         out.header.stamp = ros_io.ns_to_stamp(time.time_ns())
         pub.publish(out)
 
     def on_wrench(msg, info):
-        if measuring[0]:
-            delays.append((info['received_timestamp'] - ros_io.stamp_to_ns(msg.header.stamp))
-                          * 1e-6)
+        sent = published.pop(ros_io.stamp_to_ns(msg.header.stamp), None)
+        if measuring[0] and sent is not None:
+            delays.append((info['received_timestamp'] - sent) * 1e-6)
 
     node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
     ex = SingleThreadedExecutor(context=ctx)
@@ -492,13 +523,18 @@ def ros_figures(config, duration):
           f'wall, {duration / wall:.2f}x real time (target > 1: {verdict(duration / wall > 1)})')
     figure('lockstep.section5_realtime_factor', duration / wall, 'x real time', target=1.0,
            better='higher')
-    delays, share, rss = realtime_latency(config)
+    delays, sim_ms, share, rss = realtime_latency(config)
     if delays:
         p50, p99 = np.percentile(delays, [50, 99])
         print(f'\nRealtime, 100 Hz, one process per node: {len(delays)} wrenches, odometry '
               f'publish to wrench arrival p50 {p50:.3f} ms, p99 {p99:.3f} ms '
               f'(targets p50 < 0.25 ms: {verdict(p50 < 0.25)}, p99 < 0.5 ms: '
               f'{verdict(p99 < 0.5)})')
+        s50, s99 = np.percentile(sim_ms, [50, 99])
+        print(f'  before that, the simulator from the step\'s stamp to its odometry\'s publish '
+              f'(its plant step): p50 {s50:.3f} ms, p99 {s99:.3f} ms')
+        figure('realtime.sim_stamp_to_publish_p50_ms', s50, 'ms')
+        figure('realtime.sim_stamp_to_publish_p99_ms', s99, 'ms')
         base = cross_process_ping_pong()
         b50, b99 = np.percentile(base, [50, 99]) if base else (float('nan'),) * 2
         print(f'  baseline, a bare answerer in its own process measured alike: {len(base)} '

@@ -133,13 +133,8 @@ def run(config, rate, duration, law='default', output=None, env=None, log=print)
 
 def diagnostics(bag):
     """Return ``[(stamp s, node name, level, message, {key: value})]`` from /diagnostics."""
-    from mcap_ros2.decoder import DecoderFactory
-    factory, decoders, out = DecoderFactory(), {}, []
-    for m in open_bag(bag).messages():
-        if m.topic != '/diagnostics':
-            continue
-        dec = decoders.setdefault(m.schema.id, factory.decoder_for('cdr', m.schema))
-        msg = dec(m.data)
+    out = []
+    for _, msg in open_bag(bag).decoded(['/diagnostics']):
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         for s in msg.status:
             level = s.level if isinstance(s.level, int) else s.level[0]

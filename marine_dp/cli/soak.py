@@ -149,14 +149,10 @@ def run(config_dir, duration, sea='moderate', law='default', output=None, env=No
 
 def _arrays(bag):
     """Return ``{topic: (stamps s, rows)}`` of the tuning topics and the true pose."""
-    from mcap_ros2.decoder import DecoderFactory
-    factory, decoders = DecoderFactory(), {}
     out = {'theta': ([], []), 'weights': ([], []), 'pose': ([], [])}
-    for m in open_bag(bag).messages(topics=['/dp_controller/theta_hat',
-                                            '/dp_controller/fourier_weights',
-                                            '/ground_truth/odom']):
-        dec = decoders.setdefault(m.schema.id, factory.decoder_for('cdr', m.schema))
-        msg = dec(m.data)
+    for m, msg in open_bag(bag).decoded(['/dp_controller/theta_hat',
+                                         '/dp_controller/fourier_weights',
+                                         '/ground_truth/odom']):
         t = m.log_time * 1e-9
         if m.topic.endswith('theta_hat'):
             key, row = 'theta', list(msg.data)

@@ -215,6 +215,7 @@ class Workspace:
         self.scaled_column = self.scaled[:, None]
         self.W_rate = np.empty((rows, 3))
         self.dW = np.empty((rows, 3))
+        self.leak_column = np.empty((rows, 1))
 
 
 def fourier_basis(z2, ell, work=None):
@@ -342,14 +343,8 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     d0, d1, d2 = _floats(eta_d)
     v0, v1, v2 = _floats(eta_d_dot)
     w = _floats(eta_d_ddot)
-    if np.ndim(eta) == 2:  # a batch: a component per column, one entry per run
-        e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
-        n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
-        cos, sin = np.cos, np.sin
-
-        def stack(parts):
-            return np.array(parts).T  # (N, k): a view of the (k, N) rows
-    else:
+    one = not (isinstance(eta, np.ndarray) and eta.ndim == 2)
+    if one:
         # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step else.
         e0, e1, psi = _floats(eta)
         n0, n1, n2 = _floats(nu)
@@ -357,6 +352,13 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
                              + w[0] + w[1] + w[2]):
             raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
         cos, sin, stack = math.cos, math.sin, np.array
+    else:  # a batch: a component per column, one entry per run
+        e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
+        n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
+        cos, sin = np.cos, np.sin
+
+        def stack(parts):
+            return np.array(parts).T  # (N, k): a view of the (k, N) rows
     c, s = cos(psi), sin(psi)
     z1x, z1y = e0 - d0, e1 - d1
     z1r = kin.wrap_angle(psi - d2)
@@ -377,35 +379,40 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r])
     parts = _desired_body(d2, (v0, v1, v2), w)
     b1, b2, b3, a1, a2, a3 = parts
-    if stack is np.array:  # one run: into the workspace
+    out.yd_parts, out._Yd = parts, None
+    if one:  # into the workspace
         work = work or Workspace(gains.h)
         phi = fourier_basis(z2, gains.ell, work)
     else:
         phi = fourier_basis(z2, gains.ell)
     g = gains.gamma_rows
-    # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out
-    theta_rate = stack([
-        -g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
-        -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]), -g[6] * (b3 * z[1]),
-        -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])])
+    # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out; a float (or a batch's
+    # column) each, so that the robustness terms below cost no array of their own.
+    rates = [-g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
+             -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]),
+             -g[6] * (b3 * z[1]), -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])]
     # (-psi phi) z2^T
-    if stack is np.array:
+    if one:
         np.multiply(gains.neg_psi_all, phi, out=work.scaled)
         W_rate = np.multiply(work.scaled_column, z2, out=work.W_rate)
     else:
         W_rate = (gains.neg_psi_all * phi)[:, :, None] * z2[:, None, :]
-    out.yd_parts, out._Yd = parts, None
     if normalisation > 0.0:
-        theta_rate /= 1.0 + normalisation * float(np.sum(out.Yd * out.Yd))
+        scale = 1.0 + normalisation * float(np.sum(out.Yd * out.Yd))
+        rates = [r / scale for r in rates]
         W_rate /= (1.0 + normalisation * np.einsum('...i,...i->...', phi, phi))[..., None, None]
     if leakage > 0.0 or e_modification > 0.0:
-        if stack is np.array:  # one run: a float
-            leak = leakage + e_modification * math.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
-        else:  # a batch: one per run, as a column
-            leak = (leakage + e_modification * np.sqrt(z[0] * z[0] + z[1] * z[1]
-                                                       + z[2] * z[2]))[:, None]
-        theta_rate -= leak * gains.gamma * (theta_hat - theta0)
-        W_rate -= (leak if stack is np.array else leak[:, :, None]) * gains.psi_column * W
+        # leak = sigma + nu |z2|: a float, or one per run
+        leak = leakage + e_modification * (math.sqrt if one else np.sqrt)(
+            z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+        th, t0 = (theta_hat.tolist(), theta0.tolist()) if one else (theta_hat.T, theta0)
+        rates = [r - (leak * gi) * (a - b) for r, gi, a, b in zip(rates, g, th, t0)]
+        if one:  # W_rate -= (leak psi) W, in the workspace
+            np.multiply(gains.psi_column, leak, out=work.leak_column)
+            W_rate -= np.multiply(work.leak_column, W, out=work.dW)
+        else:
+            W_rate -= leak[:, None, None] * gains.psi_column * W
+    theta_rate = stack(rates)
     out.phi, out.theta_rate, out.W_rate = phi, theta_rate, W_rate
     return out
 
@@ -416,7 +423,11 @@ def control_from(law, theta_hat, W):
     if theta_hat.ndim == 1:
         if parts is None:
             return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
-        return law.tau_feedback + _yd_times(parts, theta_hat.tolist()) + W.T @ law.phi
+        # On floats, the same sums in the same order as the batch's arrays below.
+        f0, f1, f2 = law.tau_feedback.tolist()
+        y0, y1, y2 = _yd_times(parts, theta_hat.tolist())
+        d0, d1, d2 = (W.T @ law.phi).tolist()
+        return np.array([f0 + y0 + d0, f1 + y1 + d1, f2 + y2 + d2])
     # A batch: Y_d theta per run from the same products, W^T phi by numpy's stacked matmul
     # (the same matrix-vector product per run), so a batch of one is the single run to the
     # last bit.
@@ -510,8 +521,10 @@ class AdaptiveController:
         """
         # The workspace holds this sample's phi and W_rate; trapezoidal integration keeps
         # the rates of the sample before, so it evaluates into fresh arrays.
-        work = None if self.integration == 'trapezoidal' or np.ndim(eta) == 2 else self._work
-        if work is not None and work.h != self.gains.h:
+        work = self._work
+        if self.integration == 'trapezoidal' or (isinstance(eta, np.ndarray) and eta.ndim == 2):
+            work = None
+        elif work.h != self.gains.h:
             work = self._work = Workspace(self.gains.h)
         law = evaluate_law(eta, nu, *reference, self.theta_hat, self.W, self.gains,
                            self.theta0, self.normalisation, self.leakage, self.e_modification,

@@ -50,16 +50,36 @@ UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
 TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
 
 
+#: Topics the report reads, by their last parts (a namespace before them is allowed), in
+#: the order they are matched, and what each is kept as.
+TOPIC_KINDS = (('ground_truth/odom', 'truth'), ('sensors/gnss', 'gnss'),
+               ('environment/wind', 'wind'), ('environment/wave_drift', 'drift'),
+               ('environment/wave_elevation', 'elevation'), ('wrench/achieved', 'achieved'),
+               ('wrench/applied', 'applied'), ('thrusters/command', 'thr_cmd'),
+               ('thrusters/state', 'thr_state'), ('odom', 'odom'), ('reference', 'ref'),
+               ('wrench', 'wrench'), ('disturbance', 'dist'),
+               ('dp_controller/disturbance_estimate', 'dhat'), ('dp_controller/z2', 'z2'),
+               ('dp_controller/theta_hat', 'theta'))
+SEA_KINDS = ('truth', 'gnss', 'wind', 'drift', 'elevation', 'achieved', 'applied')
+
+
+def _kind(topic):
+    """Return what the report keeps of ``topic`` (a key of TOPIC_KINDS), or None."""
+    if topic == '/diagnostics':
+        return 'diagnostics'
+    for suffix, key in TOPIC_KINDS:
+        if topic == suffix or topic.endswith('/' + suffix):
+            return key
+    return None
+
+
 class Run:
     """The signals of one recorded run, in the model's frames (NED world, FRD body)."""
 
     def __init__(self, path):
-        from mcap_ros2.decoder import DecoderFactory
         self.path = os.path.abspath(path)
         self.name = os.path.basename(self.path.rstrip(os.sep))
         bag = open_bag(path)
-        factory = DecoderFactory()
-        decoders = {}
         rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist',
                                 'truth', 'gnss', 'wind', 'drift', 'elevation',
                                 'achieved', 'applied', 'thr_cmd', 'thr_state')}
@@ -68,35 +88,24 @@ class Run:
         self.thruster_limits = {}  # name -> (lowest, highest) thrust (N), from /diagnostics
         self.sea = {}  # the simulator's wave parameters, from /diagnostics
         self.convention = None
-        for m in bag.messages():
-            key = m.schema.id
-            if key not in decoders:
-                decoders[key] = factory.decoder_for('cdr', m.schema)
-            msg = decoders[key](m.data)
-            self._take(m.topic, m.log_time, msg, rows)
+        # Only the topics the report reads are decoded (/clock, the Fourier weights ... not).
+        kinds = {t: _kind(t) for t in bag.topics}
+        for m, msg in bag.decoded([t for t, k in kinds.items() if k]):
+            self._take(kinds[m.topic], m.log_time, msg, rows)
         if not rows['odom'] or not rows['wrench']:
             raise BagError(path, 'has no odom or wrench messages: not a marine_dp run')
         self.convention = self.convention or 'enu'
         self._arrays(rows)
 
-    def _take(self, topic, log_time, msg, rows):
-        """Keep what the report needs of one message (topics matched by their last part)."""
-        def is_(suffix):
-            return topic == suffix or topic.endswith('/' + suffix.lstrip('/'))
-        for suffix, key in (('ground_truth/odom', 'truth'), ('sensors/gnss', 'gnss'),
-                            ('environment/wind', 'wind'), ('environment/wave_drift', 'drift'),
-                            ('environment/wave_elevation', 'elevation'),
-                            ('wrench/achieved', 'achieved'), ('wrench/applied', 'applied')):
-            if is_(suffix):
-                self._take_sea(key, msg, rows)
-                return
-        for suffix, key in (('thrusters/command', 'thr_cmd'), ('thrusters/state', 'thr_state')):
-            if is_(suffix):
-                self.thruster_names = self.thruster_names or list(msg.name)
-                if list(msg.name) == self.thruster_names:
-                    rows[key].append((stamp_to_ns(msg.header.stamp), *msg.effort))
-                return
-        if is_('odom'):
+    def _take(self, key, log_time, msg, rows):
+        """Keep what the report needs of one message of kind ``key`` (:func:`_kind`)."""
+        if key in SEA_KINDS:
+            self._take_sea(key, msg, rows)
+        elif key in ('thr_cmd', 'thr_state'):
+            self.thruster_names = self.thruster_names or list(msg.name)
+            if list(msg.name) == self.thruster_names:
+                rows[key].append((stamp_to_ns(msg.header.stamp), *msg.effort))
+        elif key == 'odom':
             if self.convention is None:
                 self.convention = 'ned' if 'ned' in msg.header.frame_id else 'enu'
             p, t = msg.pose.pose, msg.twist.twist
@@ -104,21 +113,20 @@ class Run:
             yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
             rows['odom'].append((stamp_to_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
                                  t.linear.x, t.linear.y, t.angular.z))
-        elif is_('reference'):
+        elif key == 'ref':
             tf = msg.points[0].transforms[0]
             r = tf.rotation
             rows['ref'].append((stamp_to_ns(msg.header.stamp), tf.translation.x, tf.translation.y,
                                 kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
-        elif is_('wrench') or is_('disturbance') or is_('dp_controller/disturbance_estimate'):
-            key = 'wrench' if is_('wrench') else ('dist' if is_('disturbance') else 'dhat')
+        elif key in ('wrench', 'dist', 'dhat'):
             w = msg.wrench
             rows[key].append((stamp_to_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
-        elif is_('dp_controller/z2'):
+        elif key == 'z2':
             v = msg.vector
             rows['z2'].append((stamp_to_ns(msg.header.stamp), v.x, v.y, v.z))
-        elif is_('dp_controller/theta_hat'):
+        elif key == 'theta':
             rows['theta'].append((log_time, *msg.data))
-        elif topic == '/diagnostics':
+        elif key == 'diagnostics':
             for status in msg.status:
                 if status.name.endswith('dp_controller'):
                     for kv in status.values:
