@@ -196,7 +196,7 @@ def _cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def realtime_latency(config, seconds=10.0, warmup=2.0):
+def realtime_latency(config, seconds=10.0, warmup=2.0, priority=0):
     """
     Realtime at 100 Hz, each node its own process: odometry-to-wrench delay, CPU, memory.
 
@@ -208,6 +208,8 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     publish time) of the odometry it answers, which this node also receives; ``sim_ms`` is
     each odometry's publish time minus its stamp, the simulator's own work between the two
     (its plant step).  Each node spins its default executor (``executor: events``).
+    ``priority`` > 0: every node with ``realtime_priority`` at it, and this process too
+    while it measures (SCHED_FIFO; it must be permitted).
     """
     import subprocess
     import rclpy
@@ -222,6 +224,8 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     mods = {'vessel_sim': ['-p', 'step_period:=0.01', '-p', 'publish_clock:=false'],
             'trajectory': ['-p', 'publish_period:=0.01'],
             'dp_controller': ['-p', 'control_period:=0.01']}
+    for extra in mods.values():
+        extra += ['-p', f'realtime_priority:={priority}']
     procs = {name: subprocess.Popen(
         [sys.executable, '-m', f'marine_dp.ros.{name}_node', '--ros-args', '--params-file',
          config, *extra], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -230,6 +234,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     node = rclpy.create_node('bench_latency', context=ctx)
     delays, sim_ms, measuring = [], [], [False]
     published = _published_times(node, Odometry, 'odom', sim_ms, measuring)
+    _measure_at(priority)
 
     def on_wrench(msg, info):
         # The middleware's reception time, not this callback's: the measuring side's own
@@ -252,6 +257,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     wall = time.monotonic() - t0
     share = {n: (_cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
     rss = {n: _rss_mib(p.pid) for n, p in procs.items()}
+    _measure_at(0)
     for p in procs.values():
         p.send_signal(2)
     for p in procs.values():
@@ -260,6 +266,24 @@ def realtime_latency(config, seconds=10.0, warmup=2.0):
     node.destroy_node()
     rclpy.try_shutdown(context=ctx)
     return delays, sim_ms, share, rss
+
+
+def _measure_at(priority):
+    """Run this process's threads under SCHED_FIFO at ``priority`` (0: back to normal)."""
+    from marine_dp.runtime.process import set_normal_scheduling, set_realtime_priority
+    if priority:
+        set_realtime_priority(priority)
+    else:
+        set_normal_scheduling()
+
+
+def realtime_priority_permitted(priority):
+    """Return '' if this process may use SCHED_FIFO at ``priority``, else the reason."""
+    import subprocess
+    out = subprocess.run([sys.executable, '-c', 'import sys; from marine_dp.runtime.process '
+                          'import set_realtime_priority as s; s(int(sys.argv[1]))',
+                          str(priority)], capture_output=True, text=True, timeout=60)
+    return '' if out.returncode == 0 else (out.stderr.strip().splitlines() or ['?'])[-1]
 
 
 def _published_times(node, msg_type, topic, stamp_lag_ms, measuring, keep=1000):
@@ -285,7 +309,7 @@ def _published_times(node, msg_type, topic, stamp_lag_ms, measuring, keep=1000):
     return sent
 
 
-def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
+def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0, priority=0):
     """
     Return the realtime latency's baseline: a bare answerer in another process (ms).
 
@@ -294,7 +318,7 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     WrenchStamped; the delay is the answer's reception time by the middleware here minus
     the odometry's publish time (its DDS source timestamp, this node subscribing to its own
     odometry as :func:`realtime_latency` does to the simulator's), as that measures
-    ``dp_controller``.
+    ``dp_controller``.  ``priority`` > 0: both processes under SCHED_FIFO at it.
     """
     import subprocess
     import rclpy
@@ -304,13 +328,14 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     from marine_dp.ros.bringup import spin_until
     from rclpy.executors import SingleThreadedExecutor
     proc = subprocess.Popen([sys.executable, '-m', 'marine_dp.cli.pong',
-                             str(warmup + seconds + 5.0)], env=dict(os.environ),
+                             str(warmup + seconds + 5.0), str(priority)], env=dict(os.environ),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = _fresh_context()
     node = rclpy.create_node('bench_ping', context=ctx)
     pub = node.create_publisher(Odometry, 'bench_odom', ros_io.STREAM_QOS)
     out, delays, lag, measuring = Odometry(), [], [], [False]
     published = _published_times(node, Odometry, 'bench_odom', lag, measuring)
+    _measure_at(priority)
 
     def tick():
         out.header.stamp = ros_io.ns_to_stamp(time.time_ns())
@@ -330,6 +355,7 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0):
     measuring[0] = True
     spin_until(ex, lambda: False, seconds, 0.01)
     measuring[0] = False
+    _measure_at(0)
     _end_ping(proc, ex, node, ctx)
     return delays
 
@@ -544,12 +570,36 @@ def ros_figures(config, duration):
         figure('realtime.latency_p99_ms', p99, 'ms', baseline=b99, target=0.5)
     else:
         print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
+    realtime_priority_figures(config, 50)
     print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))
     print('  resident memory: ' + ', '.join(f'{n} {m:.1f} MiB' for n, m in rss.items()))
     for n in share:
         figure(f'realtime.cpu_share.{n}', share[n], 'share of one core')
         figure(f'realtime.rss_mib.{n}', rss[n], 'MiB')
     recording_figures(config)
+
+
+def realtime_priority_figures(config, priority):
+    """Print the realtime latency with every process under SCHED_FIFO at ``priority``."""
+    why = realtime_priority_permitted(priority)
+    if why:
+        print(f'  with realtime_priority {priority}: not measured, SCHED_FIFO is not '
+              f'permitted here ({why})')
+        return
+    delays, _, _, _ = realtime_latency(config, priority=priority)
+    base = cross_process_ping_pong(priority=priority)
+    if not delays or not base:
+        print(f'  with realtime_priority {priority}: no wrench arrived')
+        return
+    p50, p99 = np.percentile(delays, [50, 99])
+    b50, b99 = np.percentile(base, [50, 99])
+    print(f'  with realtime_priority {priority} (every node, and the measuring side, '
+          f'SCHED_FIFO): p50 {p50:.3f} ms, p99 {p99:.3f} ms; the bare answerer alike p50 '
+          f'{b50:.3f} ms, p99 {b99:.3f} ms')
+    key = f'realtime.fifo{priority}'
+    figure(f'{key}.latency_p50_ms', p50, 'ms', baseline=b50, target=0.25,
+           note='baseline: the bare answerer, both processes under SCHED_FIFO')
+    figure(f'{key}.latency_p99_ms', p99, 'ms', baseline=b99, target=0.5)
 
 
 def batch_overrides(runs, seed=0):

@@ -15,18 +15,19 @@
 """
 The benchmark's bare answerer: each Odometry on ``bench_odom`` back as a WrenchStamped.
 
-``python -m marine_dp.cli.pong SECONDS`` answers every ``bench_odom`` message with a
-WrenchStamped of the same header on ``bench_wrench``, on rclpy's EventsExecutor, for
-SECONDS, in its own process: the cross-process baseline of the realtime latency (the path
-a wrench takes from ``dp_controller``, without its work).
+``python -m marine_dp.cli.pong SECONDS [PRIORITY]`` answers every ``bench_odom`` message
+with a WrenchStamped of the same header on ``bench_wrench``, on rclpy's EventsExecutor, for
+SECONDS, in its own process (under SCHED_FIFO at PRIORITY, if given and > 0): the
+cross-process baseline of the realtime latency (the path a wrench takes from
+``dp_controller``, without its work).
 """
 
 import sys
 import time
 
 
-def pong(seconds):
-    """Answer for ``seconds``; return how many were answered."""
+def pong(seconds, priority=0):
+    """Answer for ``seconds`` (SCHED_FIFO at ``priority`` if > 0); return how many."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
@@ -45,6 +46,9 @@ def pong(seconds):
         count[0] += 1
 
     node.create_subscription(Odometry, 'bench_odom', on_odom, ros_io.STREAM_QOS)
+    if priority:
+        from marine_dp.runtime.process import set_realtime_priority
+        set_realtime_priority(priority)
     ex = EventsExecutor()
     ex.add_node(node)
     end = time.monotonic() + seconds
@@ -57,4 +61,4 @@ def pong(seconds):
 
 
 if __name__ == '__main__':
-    print(pong(float(sys.argv[1])), flush=True)
+    print(pong(float(sys.argv[1]), int(sys.argv[2]) if len(sys.argv) > 2 else 0), flush=True)

@@ -190,6 +190,11 @@ _COMMON = [
           "The executor of the node's own process (ros2 run): 'events' (rclpy's "
           "EventsExecutor, the fastest) or 'single' (the SingleThreadedExecutor)",
           choices=('events', 'single'), read_only=True),
+    Param('realtime_priority', 0,
+          "SCHED_FIFO priority (1-99) of every thread of the node's own process (ros2 run; "
+          "the middleware's threads too); 0 leaves the scheduling as it is. Linux, with "
+          'CAP_SYS_NICE (root, or an rtprio limit); refused at start without',
+          low=0, high=99, read_only=True),
 ]
 
 #: A vessel's thrusters, one entry per thruster in every list (the allocator and the

@@ -732,6 +732,7 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
         context = rclpy.get_default_context()
         try:
             nodes = list(build())
+            _set_priority(nodes)
         except (ConfigError, *start_errors) as exc:
             print(f'[{name}] refusing to start: {exc}', flush=True)
             return 2
@@ -779,6 +780,16 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
                     raise
         rclpy.try_shutdown()
     return code
+
+
+def _set_priority(nodes):
+    """Apply the first node's ``realtime_priority`` to the whole process (0: nothing)."""
+    from marine_dp.runtime.process import set_realtime_priority
+    priority = getattr(nodes[0], 'params', {}).get('realtime_priority', 0) if nodes else 0
+    threads = set_realtime_priority(priority)
+    if threads:
+        nodes[0].get_logger().info(f'realtime_priority {priority}: SCHED_FIFO on every '
+                                   f'thread of the process ({threads} now)')
 
 
 #: How long a node that ends by itself waits for its reliable subscribers' acknowledgments.
