@@ -586,8 +586,14 @@ def realtime_priority_figures(config, priority):
         print(f'  with realtime_priority {priority}: not measured, SCHED_FIFO is not '
               f'permitted here ({why})')
         return
-    delays, _, _, _ = realtime_latency(config, priority=priority)
-    base = cross_process_ping_pong(priority=priority)
+    from marine_dp.cli import process_pool
+    # Measured from a fresh process: every thread of the measuring side goes SCHED_FIFO
+    # while it measures, and this one has threads of its own by now (earlier figures').
+    # Measured from here once, the bare answerer's p99 came out 235 ms; from fresh
+    # processes 0.64-3.6 ms (5 runs).
+    with process_pool(1) as pool:
+        delays, base = pool.submit(_fifo_latency, config, priority,
+                                   os.environ.get('ROS_DOMAIN_ID')).result()
     if not delays or not base:
         print(f'  with realtime_priority {priority}: no wrench arrived')
         return
@@ -600,6 +606,15 @@ def realtime_priority_figures(config, priority):
     figure(f'{key}.latency_p50_ms', p50, 'ms', baseline=b50, target=0.25,
            note='baseline: the bare answerer, both processes under SCHED_FIFO')
     figure(f'{key}.latency_p99_ms', p99, 'ms', baseline=b99, target=0.5)
+
+
+def _fifo_latency(config, priority, domain):
+    """Return the loop's and the bare answerer's delays (ms) at ``priority`` (a worker)."""
+    if domain:
+        os.environ['ROS_DOMAIN_ID'] = domain
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    delays = realtime_latency(config, priority=priority)[0]
+    return delays, cross_process_ping_pong(priority=priority)
 
 
 def batch_overrides(runs, seed=0):

@@ -597,8 +597,8 @@ class Bag:
         The decoder is rosbags' (a type store built from the bag's own definitions, so a
         type this package does not know is read as it was recorded); about three times
         faster than mcap_ros2's, which is what a definition rosbags cannot parse falls
-        back to.  Messages are read-only views of their fields (numpy arrays for arrays of
-        numbers, ``int`` for ``byte``).
+        back to.  A message is then rosbags' dataclass of the type: the fields of the
+        definition, numpy arrays for arrays of numbers, ``int`` for ``byte``.
         """
         decoders = {}
         for m in self.messages(topics):
@@ -617,8 +617,6 @@ class Bag:
                                  msg.data, schema)
 
 
-# --- repair ------------------------------------------------------------------------------
-
 def _decoder(type_name, definition, schema):
     """Return ``decode(cdr bytes) -> message`` for ``type_name`` as ``definition`` has it."""
     from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
@@ -630,6 +628,8 @@ def _decoder(type_name, definition, schema):
         return DecoderFactory().decoder_for('cdr', schema)
     return lambda data: store.deserialize_cdr(data, type_name)
 
+
+# --- repair ------------------------------------------------------------------------------
 
 def repair(path, output=None):
     """
