@@ -145,3 +145,19 @@ def test_a_priority_out_of_range_stops_the_node_at_start_with_the_reason():
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert 'refusing to start: realtime_priority' in out and 'out of range' in out, out
+
+
+def test_dp_demo_takes_the_highest_priority_its_nodes_ask_for():
+    # Three nodes, one process, one scheduling: dp_controller's 21 (the others 0) applies.
+    out = subprocess.run([sys.executable, '-m', 'marine_dp.ros.bringup', '--ros-args',
+                          '--params-file', os.path.join(ROOT, 'config', 'paper.yaml'),
+                          '-p', 'time_mode:=lockstep', '-p', 'vessel_sim:duration:=0.2',
+                          '-p', 'dp_controller:realtime_priority:=21'],
+                         capture_output=True, text=True, timeout=120, env=dict(os.environ))
+    text = out.stdout + out.stderr
+    if 'not permitted' in text:
+        assert out.returncode == 2 and 'refusing to start: realtime_priority' in text
+        pytest.skip('not permitted to use SCHED_FIFO here')
+    assert out.returncode == 0, text
+    assert '[dp_controller]: realtime_priority 21: SCHED_FIFO on every thread' in text, text
+    assert 'simulated 0.2 s: done' in text, text

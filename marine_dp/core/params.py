@@ -191,9 +191,10 @@ _COMMON = [
           "EventsExecutor, the fastest) or 'single' (the SingleThreadedExecutor)",
           choices=('events', 'single'), read_only=True),
     Param('realtime_priority', 0,
-          "SCHED_FIFO priority (1-99) of every thread of the node's own process (ros2 run; "
-          "the middleware's threads too); 0 leaves the scheduling as it is. Linux, with "
-          'CAP_SYS_NICE (root, or an rtprio limit); refused at start without',
+          "SCHED_FIFO priority (1-99) of every thread of the node's process (ros2 run; the "
+          "middleware's threads too; dp_demo: the highest its nodes ask for); 0 leaves the "
+          'scheduling as it is. Linux, with CAP_SYS_NICE (root, or an rtprio limit); refused '
+          'at start without',
           low=0, high=99, read_only=True),
 ]
 

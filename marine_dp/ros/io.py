@@ -783,13 +783,20 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
 
 
 def _set_priority(nodes):
-    """Apply the first node's ``realtime_priority`` to the whole process (0: nothing)."""
+    """
+    Apply ``realtime_priority`` to the whole process (0: nothing).
+
+    Several nodes in one process (dp_demo): the highest any of them asks for, since the
+    process has one scheduling.
+    """
     from marine_dp.runtime.process import set_realtime_priority
-    priority = getattr(nodes[0], 'params', {}).get('realtime_priority', 0) if nodes else 0
+    asked = [(getattr(n, 'params', None) or {}).get('realtime_priority', 0) for n in nodes]
+    priority = max(asked, default=0)
     threads = set_realtime_priority(priority)
     if threads:
-        nodes[0].get_logger().info(f'realtime_priority {priority}: SCHED_FIFO on every '
-                                   f'thread of the process ({threads} now)')
+        nodes[asked.index(priority)].get_logger().info(
+            f'realtime_priority {priority}: SCHED_FIFO on every thread of the process '
+            f'({threads} now)')
 
 
 #: How long a node that ends by itself waits for its reliable subscribers' acknowledgments.
