@@ -257,7 +257,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0, priority=0):
     wall = time.monotonic() - t0
     share = {n: (_cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
     rss = {n: _rss_mib(p.pid) for n, p in procs.items()}
-    _measure_at(0)
+    _measure_at(priority, done=True)
     for p in procs.values():
         p.send_signal(2)
     for p in procs.values():
@@ -268,13 +268,17 @@ def realtime_latency(config, seconds=10.0, warmup=2.0, priority=0):
     return delays, sim_ms, share, rss
 
 
-def _measure_at(priority):
-    """Run this process's threads under SCHED_FIFO at ``priority`` (0: back to normal)."""
+def _measure_at(priority, done=False):
+    """
+    Put this process's threads under SCHED_FIFO at ``priority`` (``done``: back to normal).
+
+    With ``priority`` 0 nothing changes (a benchmark run under ``chrt`` keeps its policy).
+    """
     from marine_dp.runtime.process import set_normal_scheduling, set_realtime_priority
-    if priority:
-        set_realtime_priority(priority)
-    else:
+    if priority and done:
         set_normal_scheduling()
+    elif priority:
+        set_realtime_priority(priority)
 
 
 def realtime_priority_permitted(priority):
@@ -355,7 +359,7 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0, priority=0)
     measuring[0] = True
     spin_until(ex, lambda: False, seconds, 0.01)
     measuring[0] = False
-    _measure_at(0)
+    _measure_at(priority, done=True)
     _end_ping(proc, ex, node, ctx)
     return delays
 
