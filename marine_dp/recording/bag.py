@@ -600,11 +600,11 @@ class Bag:
         back to.  A message is then rosbags' dataclass of the type: the fields of the
         definition, numpy arrays for arrays of numbers, ``int`` for ``byte``.
         """
-        decoders = {}
+        decoders = {}  # one per schema: topics of one type share it
         for m in self.messages(topics):
-            dec = decoders.get(m.topic)
+            dec = decoders.get(m.schema.id)
             if dec is None:
-                dec = decoders[m.topic] = _decoder(m.type, self.definitions[m.topic], m.schema)
+                dec = decoders[m.schema.id] = _decoder(m.schema)
             yield m, dec(m.data)
 
     @staticmethod
@@ -617,12 +617,13 @@ class Bag:
                                  msg.data, schema)
 
 
-def _decoder(type_name, definition, schema):
-    """Return ``decode(cdr bytes) -> message`` for ``type_name`` as ``definition`` has it."""
+def _decoder(schema):
+    """Return ``decode(cdr bytes) -> message`` for an MCAP ros2msg ``schema``."""
     from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
+    type_name = schema.name
     store = get_typestore(Stores.EMPTY)
     try:
-        store.register(get_types_from_msg(definition, type_name))
+        store.register(get_types_from_msg(schema.data.decode('utf-8'), type_name))
     except TypesysError:  # a definition rosbags cannot parse: mcap_ros2's reader
         from mcap_ros2.decoder import DecoderFactory
         return DecoderFactory().decoder_for('cdr', schema)
