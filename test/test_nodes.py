@@ -296,6 +296,79 @@ def test_controller_drops_and_counts_every_kind_of_bad_input(lockstep_controller
     assert st.level == DiagnosticStatus.WARN and 'dropped' in st.message
 
 
+def test_controller_drops_and_counts_bytes_that_are_not_its_message_type(
+        lockstep_controller, paper):
+    from rclpy.serialization import serialize_message
+    ctl, h, odom, ref = lockstep_controller
+    eta, nu = np.array([1.0, -1.0, 1.0]), np.zeros(3)
+    whole = serialize_message(ros_io.odometry_msg(eta, nu, 0, ENU))
+    for data in (whole[:40], whole[:-8], b'\x00\x01\x00\x00' + b'\xff' * 64):
+        odom.publish(data)  # rclpy publishes bytes as they are: a broken publisher's
+    whole_ref = serialize_message(ros_io.reference_msg(paper.reference(0.0), 0, ENU))
+    ref.publish(whole_ref[:60])
+    assert h.spin_until(lambda: ctl.odom_monitor.total_dropped() == 3
+                        and ctl.ref_monitor.total_dropped() == 1)
+    assert ctl.odom_monitor.dropped == {'malformed': 3}
+    assert ctl.ref_monitor.dropped == {'malformed': 1}
+    assert h.heard['wrench'] == []
+    # The stream goes on: the whole messages of stamp 0 are answered.
+    odom.publish(whole)
+    ref.publish(whole_ref)
+    assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
+    want = paper.controller().step(0.001, eta, nu, paper.reference(0.0))
+    np.testing.assert_allclose(ros_io.tau_from_wrench(h.heard['wrench'][0], ENU), want,
+                               atol=1e-9)
+
+
+def test_serialized_input_decodes_every_field_as_rclpy_does(paper):
+    """The raw subscriptions' decoder against rclpy's own, on every hot message type."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    def fields(m):
+        if hasattr(m, 'get_fields_and_field_types'):  # rclpy: the slots of the message
+            return {k: fields(getattr(m, k)) for k in m.get_fields_and_field_types()}
+        if hasattr(m, '__dataclass_fields__'):  # rosbags: the same without its constants
+            return {k: fields(getattr(m, k)) for k in m.__dataclass_fields__
+                    if not (k.isupper() or k.startswith('__')
+                            or k == 'structure_needs_at_least_one_member')}
+        if isinstance(m, (list, tuple)) or hasattr(m, 'tolist'):
+            return [fields(v) for v in (m.tolist() if hasattr(m, 'tolist') else m)]
+        return m
+    odom = ros_io.odometry_msg([1.5, -2.25, 0.3], [0.1, -0.2, 0.05], 1_234_567_890, NED,
+                               covariances=(np.diag([1.0, 2.0, 3.0]),
+                                            np.diag([4.0, 5.0, 6.0])))
+    odom.twist.twist.linear.z = float('nan')  # kept as it is: the conversion refuses it
+    messages = [odom,
+                ros_io.reference_msg(paper.reference(3.7), 3_700_000_000, ENU),
+                ros_io.wrench_msg([1e6, -2.5, 1e-9], 42, 'base_link', 'enu'),
+                ros_io.thrusters_msg(['bow', 'az'], [10.0, -20.0], [0.5, 0.3], 7, ENU),
+                Clock(clock=ros_io.ns_to_stamp(2**31 * 10**9 - 1))]
+    for m in messages:
+        data = serialize_message(m)
+        got = ros_io.SerializedInput(type(m))(data)
+        # rosbags' unless rosbags refuses: rclpy's serialize_message leaves 8 bytes after a
+        # JointState with an empty array of doubles (velocity), which rclpy then decodes.
+        assert type(got).__module__.startswith('rosbags') != isinstance(m, JointState)
+        want = deserialize_message(data, type(m))
+        assert str(fields(got)) == str(fields(want))  # NaN compares equal as text
+    assert ros_io.SerializedInput(JointState).type_name == 'sensor_msgs/msg/JointState'
+    # What the nodes make of them is the same to the last bit.
+    for m, convert in ((messages[1], ros_io.reference_from_msg),
+                       (messages[2], ros_io.tau_from_wrench)):
+        data = serialize_message(m)
+        ours = convert(ros_io.SerializedInput(type(m))(data), ENU)
+        theirs = convert(deserialize_message(data, type(m)), ENU)
+        for a, b in zip(ours if isinstance(ours, tuple) else [ours],
+                        theirs if isinstance(theirs, tuple) else [theirs]):
+            np.testing.assert_array_equal(a, b)
+    data = serialize_message(ros_io.odometry_msg([1.5, -2.25, 0.3], [0.1, -0.2, 0.05], 0, NED))
+    ours = ros_io.state_from_odometry(ros_io.SerializedInput(Odometry)(data), NED)
+    theirs = ros_io.state_from_odometry(deserialize_message(data, Odometry), NED)
+    np.testing.assert_array_equal(np.concatenate(ours), np.concatenate(theirs))
+
+
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, paper):
     ctl, h, odom, ref = lockstep_controller

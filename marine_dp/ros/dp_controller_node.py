@@ -93,8 +93,12 @@ class DpControllerNode(ManagedNode):
                 (MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC, self.on_reference)]
         if p['actuation_feedback']:
             subs.append((WrenchStamped, ros_io.ACHIEVED_TOPIC, self.on_achieved))
+        # Taken serialized, decoded by ros_io.SerializedInput (faster than rclpy's own).
+        self._inputs = {}
         for msg_type, topic, callback in subs:
-            self.made('subscription', self.create_subscription(msg_type, topic, callback, qos))
+            self._inputs[msg_type] = ros_io.SerializedInput(msg_type)
+            self.made('subscription', self.create_subscription(msg_type, topic, callback, qos,
+                                                               raw=True))
         if not self.runtime.lockstep:
             self.made('timer', self.create_timer(p['control_period'], self.on_timer))
             self.made('timer', self.create_timer(p['diagnostics_period'],
@@ -123,32 +127,32 @@ class DpControllerNode(ManagedNode):
 
     # --- wiring ------------------------------------------------------------------------
 
-    def on_odom(self, msg):
+    def _take(self, monitor, msg_type, data, convert):
+        """Return ``(stamp ns, convert(message))`` of serialized ``data``, or None if dropped."""
+        if self.drop_inactive(monitor):
+            return None
+        msg = monitor.decode(self._inputs[msg_type], data)
+        value = None if msg is None else monitor.decode(convert, msg, self.frames)
+        return None if value is None else (ros_io.stamp_to_ns(msg.header.stamp), value)
+
+    def on_odom(self, data):
         """Decode odometry and hand it to the runtime."""
-        if self.drop_inactive(self.runtime.odom):
-            return
-        state = self.runtime.odom.decode(ros_io.state_from_odometry, msg, self.frames)
-        if state is not None:
-            self.emit(self.runtime.on_odom(ros_io.stamp_to_ns(msg.header.stamp), *state,
-                                           self.now_ns()))
+        got = self._take(self.runtime.odom, Odometry, data, ros_io.state_from_odometry)
+        if got is not None:
+            self.emit(self.runtime.on_odom(got[0], *got[1], self.now_ns()))
 
-    def on_reference(self, msg):
+    def on_reference(self, data):
         """Decode a reference and hand it to the runtime."""
-        if self.drop_inactive(self.runtime.ref):
-            return
-        ref = self.runtime.ref.decode(ros_io.reference_from_msg, msg, self.frames)
-        if ref is not None:
-            self.emit(self.runtime.on_reference(ros_io.stamp_to_ns(msg.header.stamp), ref,
-                                                self.now_ns()))
+        got = self._take(self.runtime.ref, MultiDOFJointTrajectory, data,
+                         ros_io.reference_from_msg)
+        if got is not None:
+            self.emit(self.runtime.on_reference(got[0], got[1], self.now_ns()))
 
-    def on_achieved(self, msg):
+    def on_achieved(self, data):
         """Decode the allocator's achieved wrench and hand it to the runtime."""
-        if self.drop_inactive(self.runtime.achieved):
-            return
-        tau = self.runtime.achieved.decode(ros_io.tau_from_wrench, msg, self.frames)
-        if tau is not None:
-            self.emit(self.runtime.on_achieved(ros_io.stamp_to_ns(msg.header.stamp), tau,
-                                               self.now_ns()))
+        got = self._take(self.runtime.achieved, WrenchStamped, data, ros_io.tau_from_wrench)
+        if got is not None:
+            self.emit(self.runtime.on_achieved(got[0], got[1], self.now_ns()))
 
     def on_timer(self):
         """Realtime: the runtime's step or watchdog (only while active)."""

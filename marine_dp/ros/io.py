@@ -20,6 +20,7 @@ through :mod:`marine_dp.core.kinematics`; this module only packs and unpacks mes
 Times are integer nanoseconds, so that lockstep stamps are exact.
 """
 
+import functools
 import math
 import signal
 import time
@@ -63,6 +64,78 @@ SIMULATION_DONE_TOPIC = 'simulation_done'
 
 #: How far a quaternion's norm may be from 1 before the message is refused.
 QUATERNION_TOLERANCE = 1e-3
+
+
+# --- taking messages serialized ----------------------------------------------------------
+
+def type_name_of(msg_type):
+    """Return ``pkg/msg/Type`` of an rclpy message class."""
+    package, sub = msg_type.__module__.split('.')[:2]
+    return f'{package}/{sub}/{msg_type.__name__}'
+
+
+@functools.lru_cache(maxsize=None)
+def _cdr_decoder(msg_type):
+    """Return rosbags' decoder of ``msg_type`` from its installed definition, or None."""
+    from marine_dp.recording.bag import BagError, cdr_decoder, message_definition
+    name = type_name_of(msg_type)
+    try:
+        return cdr_decoder(name, message_definition(name))
+    except BagError:  # its .msg files are not installed
+        return None
+
+
+@functools.lru_cache(maxsize=None)
+def _default_cdr(msg_type):
+    """Return a default ``msg_type`` message serialized by rclpy."""
+    from rclpy.serialization import serialize_message
+    return serialize_message(msg_type())
+
+
+class SerializedInput:
+    """
+    Decode the CDR bytes of one message type, for a subscription that takes them raw.
+
+    The nodes' per-step subscriptions (odometry, reference, wrench, thruster command,
+    /clock) take their messages serialized (``raw=True``) and decode them here: rosbags'
+    generated deserializer, built from the type's installed ``.msg`` definition (what the
+    publisher serialized by), is three to four times faster than rclpy's conversion
+    (README, Speed).  The message has the type's field names (rosbags' dataclass: float,
+    int and str values, numpy arrays for arrays of numbers).  Bytes rosbags refuses go to
+    rclpy's ``deserialize_message``, so what is accepted is what rclpy accepts (rosbags
+    refuses more than 3 bytes after the message, which rclpy's own ``serialize_message``
+    leaves after an empty array of doubles); so does everything where rosbags cannot read
+    the definition.
+
+    Raises
+    ------
+    InputError
+        'malformed', if the bytes do not decode as the type (the message is dropped and
+        counted by the input's monitor, as any other bad message).
+
+    """
+
+    def __init__(self, msg_type):
+        self.msg_type = msg_type
+        self.type_name = type_name_of(msg_type)
+        self._decode = _cdr_decoder(msg_type)
+        # rosbags generates the type's decoder on first use (about 20 ms): now, at start,
+        # not on the first message.
+        self(_default_cdr(msg_type))
+
+    def __call__(self, data):
+        """Return the message ``data`` holds."""
+        if self._decode is not None:
+            try:
+                return self._decode(data)
+            except Exception:  # noqa: B902 - rclpy's decoder has the last word
+                pass
+        from rclpy.serialization import deserialize_message
+        try:
+            return deserialize_message(data, self.msg_type)
+        except Exception as exc:  # noqa: B902 - whatever the bytes make it raise: bad input
+            raise InputError('malformed', f'not a {self.type_name} '
+                                          f'({type(exc).__name__}: {exc})') from None
 
 
 # --- time --------------------------------------------------------------------------------

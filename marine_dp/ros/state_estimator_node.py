@@ -60,18 +60,24 @@ class StateEstimatorNode(Node):
         self.wave_pub = self.create_publisher(Vector3Stamped, '~/wave_motion', qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         rt = self.runtime
+        # Every input is taken serialized and decoded by ros_io.SerializedInput.
+        self._inputs = {t: ros_io.SerializedInput(t) for t in (
+            PoseWithCovarianceStamped, Imu, TwistWithCovarianceStamped, WrenchStamped,
+            DiagnosticArray)}
         for msg_type, topic, decode, take, kind in (
                 (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, ros_io.gnss_from_msg,
                  rt.on_gnss, 'gnss'),
                 (Imu, ros_io.IMU_TOPIC, ros_io.imu_from_msg, rt.on_imu, 'imu'),
                 (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, ros_io.velocity_from_msg,
                  rt.on_velocity, 'velocity')):
-            self.create_subscription(msg_type, topic, self._measurement(decode, take, kind),
-                                     qos)
-        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos)
+            self.create_subscription(msg_type, topic,
+                                     self._measurement(msg_type, decode, take, kind), qos,
+                                     raw=True)
+        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos,
+                                 raw=True)
         if rt.lockstep:
             self.create_subscription(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC, self.on_step,
-                                     qos)
+                                     qos, raw=True)
         else:
             self.create_timer(p['control_period'], self.on_timer)
             self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)
@@ -80,26 +86,35 @@ class StateEstimatorNode(Node):
         """Return the node clock in integer nanoseconds."""
         return self.get_clock().now().nanoseconds
 
-    def _measurement(self, decode, take, kind):
-        def callback(msg):
+    def _message(self, counter, msg_type, data):
+        """Return the message serialized ``data`` holds, or None once counted as malformed."""
+        return counter.decode(self._inputs[msg_type], data)
+
+    def _measurement(self, msg_type, decode, take, kind):
+        def callback(data):
             counter = self.runtime.inputs[kind]
-            value = counter.decode(decode, msg, self.frames)
+            msg = self._message(counter, msg_type, data)
+            value = None if msg is None else counter.decode(decode, msg, self.frames)
             if value is None:
                 self.emit(self.runtime.dropped(kind))
                 return
             self.emit(take(ros_io.stamp_to_ns(msg.header.stamp), *value, now=self.now_ns()))
         return callback
 
-    def on_wrench(self, msg):
-        """Decode the commanded wrench and hand it to the runtime."""
-        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
+    def on_wrench(self, data):
+        """Decode the (serialized) commanded wrench and hand it to the runtime."""
+        counter = self.runtime.wrench
+        msg = self._message(counter, WrenchStamped, data)
+        tau = None if msg is None else counter.decode(ros_io.tau_from_wrench, msg, self.frames)
         if tau is not None:
             self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
                                              self.now_ns()))
 
-    def on_step(self, msg):
-        """Lockstep: the simulator's step."""
-        counts = self.runtime.step_input.decode(ros_io.sensor_step_from_msg, msg)
+    def on_step(self, data):
+        """Lockstep: the simulator's (serialized) step."""
+        counter = self.runtime.step_input
+        msg = self._message(counter, DiagnosticArray, data)
+        counts = None if msg is None else counter.decode(ros_io.sensor_step_from_msg, msg)
         if counts is not None:
             self.emit(self.runtime.on_step(ros_io.stamp_to_ns(msg.header.stamp), counts))
 

@@ -57,8 +57,9 @@ class ThrustAllocatorNode(ManagedNode):
             JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos))
         self.achieved_pub = self.made('publisher', self.create_lifecycle_publisher(
             WrenchStamped, ros_io.ACHIEVED_TOPIC, qos))
+        self._wrench_in = ros_io.SerializedInput(WrenchStamped)  # taken serialized
         self.made('subscription', self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC,
-                                                           self.on_wrench, qos))
+                                                           self.on_wrench, qos, raw=True))
         self.made('timer', self.create_timer(self.params['diagnostics_period'],
                                              self.on_diagnostics))
 
@@ -72,11 +73,13 @@ class ThrustAllocatorNode(ManagedNode):
         self.command_pub.publish(ros_io.thrusters_msg(rt.names, [0.0] * len(rt.names),
                                                       angles, stamp, self.frames))
 
-    def on_wrench(self, msg):
-        """Decode a wrench command and hand it to the runtime."""
-        if self.drop_inactive(self.runtime.wrench):
+    def on_wrench(self, data):
+        """Decode a (serialized) wrench command and hand it to the runtime."""
+        monitor = self.runtime.wrench
+        if self.drop_inactive(monitor):
             return
-        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
+        msg = monitor.decode(self._wrench_in, data)
+        tau = None if msg is None else monitor.decode(ros_io.tau_from_wrench, msg, self.frames)
         if tau is None:
             return
         f = self.frames

@@ -53,7 +53,9 @@ class TrajectoryNode(Node):
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)
         if self.runtime.on_clock_messages:
-            self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS)
+            self._clock_in = ros_io.SerializedInput(ClockMsg)  # taken serialized
+            self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS,
+                                     raw=True)
         else:
             self.create_timer(self.params['publish_period'], self.on_timer)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -75,9 +77,11 @@ class TrajectoryNode(Node):
 
     published = property(lambda self: self.runtime.published)
 
-    def on_clock(self, msg):
-        """Publish the references the runtime names for this /clock message."""
-        stamp = self.runtime.clock.decode(ros_io.check_stamp, msg.clock, '/clock')
+    def on_clock(self, data):
+        """Publish the references the runtime names for this (serialized) /clock message."""
+        monitor = self.runtime.clock
+        msg = monitor.decode(self._clock_in, data)
+        stamp = None if msg is None else monitor.decode(ros_io.check_stamp, msg.clock, '/clock')
         if stamp is not None:
             self.publish(self.runtime.on_clock(stamp))
 

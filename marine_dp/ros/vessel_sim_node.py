@@ -100,16 +100,18 @@ class VesselSimNode(Node):
         if self.runtime.actuators is not None:
             from sensor_msgs.msg import JointState
             self.answer_topic = ros_io.THRUSTER_COMMAND_TOPIC
+            self._answer_in = ros_io.SerializedInput(JointState)
             self.create_subscription(JointState, self.answer_topic, self.on_thrusters,
-                                     ros_io.STREAM_QOS)
+                                     ros_io.STREAM_QOS, raw=True)
             self.thruster_names = [t.name for t in self.runtime.actuators.thrusters]
             self.thruster_pubs = (
                 self.create_publisher(JointState, 'thrusters/state', ros_io.STREAM_QOS),
                 self.create_publisher(WrenchStamped, 'wrench/applied', ros_io.STREAM_QOS))
         else:
             self.answer_topic = ros_io.WRENCH_TOPIC
+            self._answer_in = ros_io.SerializedInput(WrenchStamped)
             self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
-                                     ros_io.STREAM_QOS)
+                                     ros_io.STREAM_QOS, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.runtime.lockstep:
             self.create_timer(0.01, self.on_tick, clock=self._wall)
@@ -162,20 +164,24 @@ class VesselSimNode(Node):
         clock_now = None if rt.sim_clock else self.get_clock().now().nanoseconds
         self.emit(rt.tick(self.wall_ns(), connected, clock_now))
 
-    def on_wrench(self, msg):
-        """Decode a wrench command and hand it to the runtime."""
-        tau = self.runtime.wrench.decode(ros_io.tau_from_wrench, msg, self.frames)
-        if tau is not None:
-            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
-                                             self.wall_ns()))
+    def _take(self, data, convert, *args):
+        """Return ``(stamp ns, convert(message, *args))`` of serialized ``data``, or None."""
+        monitor = self.runtime.wrench
+        msg = monitor.decode(self._answer_in, data)
+        value = None if msg is None else monitor.decode(convert, msg, *args)
+        return None if value is None else (ros_io.stamp_to_ns(msg.header.stamp), value)
 
-    def on_thrusters(self, msg):
-        """Decode a thruster command and hand it to the runtime."""
-        command = self.runtime.wrench.decode(ros_io.thrusters_from_msg, msg,
-                                             self.thruster_names, self.frames)
-        if command is not None:
-            self.emit(self.runtime.on_thrusters(ros_io.stamp_to_ns(msg.header.stamp),
-                                                *command, self.wall_ns()))
+    def on_wrench(self, data):
+        """Decode a (serialized) wrench command and hand it to the runtime."""
+        got = self._take(data, ros_io.tau_from_wrench, self.frames)
+        if got is not None:
+            self.emit(self.runtime.on_wrench(got[0], got[1], self.wall_ns()))
+
+    def on_thrusters(self, data):
+        """Decode a (serialized) thruster command and hand it to the runtime."""
+        got = self._take(data, ros_io.thrusters_from_msg, self.thruster_names, self.frames)
+        if got is not None:
+            self.emit(self.runtime.on_thrusters(got[0], *got[1], self.wall_ns()))
 
     def emit(self, events):
         """Publish the runtime's events."""
