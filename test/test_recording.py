@@ -232,6 +232,52 @@ def test_bag_decoded_gives_every_field_as_mcap_ros2_decodes_it(lockstep_bag, mon
     assert {m.topic for m, _ in bag.decoded(['/wrench'])} == {'/wrench'}
 
 
+def test_bag_decoded_reads_a_message_with_bytes_after_its_end(tmp_path):
+    # rclpy's serialize_message leaves 8 bytes after a JointState with an empty array of
+    # doubles; rosbags refuses more than 3, so that message is mcap_ros2's to decode.
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=['bow', 'az'], position=[-0.5, -0.3], effort=[10.0, -20.0])
+    data = serialize_message(msg)
+    w = BagWriter(str(tmp_path / 'bag'))
+    w.add_topic('/thrusters', 'sensor_msgs/msg/JointState')
+    w.write('/thrusters', data, 1)
+    w.write('/thrusters', data[:-8], 2)  # what DDS delivers: the message's own length
+    w.close()
+    got = [m for _, m in open_bag(str(tmp_path / 'bag')).decoded()]
+    assert [type(m).__module__.split('.')[0] for m in got] == ['mcap_ros2', 'rosbags']
+    for m in got:
+        assert (list(m.name), list(m.position), list(m.velocity), list(m.effort)) == (
+            ['bow', 'az'], [-0.5, -0.3], [], [10.0, -20.0])
+
+
+@pytest.mark.parametrize('chunk_size', [1 << 20, 2000, 64])
+def test_bag_messages_come_in_mcaps_log_time_order(tmp_path, chunk_size):
+    # Bag.messages reads chunk by chunk with its own heap; any order a writer left (here
+    # times going back within and across chunks, overlapping chunks and ties) must come
+    # out as mcap's log_time_order reader gives it, for all topics and for some.
+    from mcap.reader import make_reader
+    rng = np.random.default_rng(7)
+    w = BagWriter(str(tmp_path / 'bag'), chunk_size=chunk_size)
+    for t in ('/a', '/b', '/c'):
+        w.add_topic(t, 'std_msgs/msg/Empty')
+    times = np.concatenate([np.arange(300), rng.integers(0, 300, 300), np.full(50, 150)])
+    for i, t in enumerate(times):
+        w.write(('/a', '/b', '/c')[i % 3], i.to_bytes(4, 'little'), int(t))
+    w.close()
+    bag = open_bag(str(tmp_path / 'bag'))
+    with open(bag.paths[0], 'rb') as f:
+        assert len(make_reader(f).get_summary().chunk_indexes) > (1 if chunk_size < 1e6 else 0)
+    for topics in (None, ['/b'], ['/a', '/c']):
+        ours = [(m.topic, m.log_time, m.data) for m in bag.messages(topics)]
+        with open(bag.paths[0], 'rb') as f:
+            theirs = [(c.topic, m.log_time, m.data) for _, c, m in
+                      make_reader(f).iter_messages(topics=topics, log_time_order=True)]
+        assert ours == theirs and len(ours) == (len(times) if topics is None else
+                                                sum(1 for i in range(len(times))
+                                                    if ('/a', '/b', '/c')[i % 3] in topics))
+
+
 FOXGLOVE = Path(__file__).resolve().parent / 'foxglove'
 
 

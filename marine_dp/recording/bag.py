@@ -323,12 +323,16 @@ class BagWriter:
 
     # --- writing -----------------------------------------------------------------------
 
+    def _failed(self, exc):
+        """Return the BagError of a failed write (OSError ``exc``)."""
+        return BagError(self.path, f'write failed ({exc.strerror or exc}); the bag keeps '
+                                   'the chunks written before')
+
     def _guard(self, action):
         try:
             return action()
         except OSError as exc:
-            raise BagError(self.path, f'write failed ({exc.strerror or exc}); the bag keeps '
-                                      'the chunks written before') from None
+            raise self._failed(exc) from None
 
     def _register(self, name):
         t = self.topics[name]
@@ -362,20 +366,27 @@ class BagWriter:
         if self._due(log_time_ns):
             self._split()
         info = self.topics[topic]
-        self._guard(lambda: self._writer.add_message(
-            channel_id=info['channel'], log_time=log_time_ns, data=bytes(data),
-            publish_time=int(publish_time_ns if publish_time_ns is not None else log_time_ns),
-            sequence=int(sequence or 0) & 0xFFFFFFFF))
+        publish = int(publish_time_ns) if publish_time_ns is not None else log_time_ns
+        try:  # not through _guard: no closure per message
+            self._writer.add_message(channel_id=info['channel'], log_time=log_time_ns,
+                                     data=bytes(data), publish_time=publish,
+                                     sequence=int(sequence or 0) & 0xFFFFFFFF)
+        except OSError as exc:
+            raise self._failed(exc) from None
         info['count'] += 1
         current = self.files[-1]
         current['count'] += 1
-        if current['start_ns'] is None or log_time_ns < current['start_ns']:
+        if current['start_ns'] is None:
+            current['start_ns'] = current['end_ns'] = log_time_ns
+        elif log_time_ns < current['start_ns']:
             current['start_ns'] = log_time_ns
-        if current['end_ns'] is None or log_time_ns > current['end_ns']:
+        elif log_time_ns > current['end_ns']:
             current['end_ns'] = log_time_ns
-        if self.start_ns is None or log_time_ns < self.start_ns:
+        if self.start_ns is None:
+            self.start_ns = self.end_ns = log_time_ns
+        elif log_time_ns < self.start_ns:
             self.start_ns = log_time_ns
-        if self.end_ns is None or log_time_ns > self.end_ns:
+        elif log_time_ns > self.end_ns:
             self.end_ns = log_time_ns
 
     def message_count(self):
@@ -609,25 +620,94 @@ class Bag:
 
     @staticmethod
     def _file_messages(path, topics):
+        """
+        Yield one file's messages in log-time order, ties in file order (mcap's order).
+
+        Chunk by chunk in file order: a message waits in a heap keyed ``(log time, place in
+        the file)`` only until no later chunk can hold an earlier one (the chunk indexes'
+        start times), so a file written in log-time order streams through, chunk by chunk,
+        and any other comes out as mcap's ``log_time_order`` reader gives it (its heap
+        compares in Python and is most of a read's time).  A file without chunk indexes is
+        mcap's reader's.
+        """
+        import heapq
+        from mcap.data_stream import ReadDataStream
         from mcap.reader import make_reader
+        from mcap.records import Chunk, Message
+        from mcap.stream_reader import breakup_chunk
         with open(path, 'rb') as f:
             reader = make_reader(f)
-            for schema, channel, msg in reader.iter_messages(topics=topics, log_time_order=True):
-                yield BagMessage(channel.topic, schema.name, msg.log_time, msg.publish_time,
-                                 msg.data, schema)
+            summary = reader.get_summary()
+            if summary is None or not summary.chunk_indexes:
+                for schema, channel, msg in reader.iter_messages(topics=topics):
+                    yield BagMessage(channel.topic, schema.name, msg.log_time,
+                                     msg.publish_time, msg.data, schema)
+                return
+            wanted = {cid: (ch.topic, summary.schemas.get(ch.schema_id))
+                      for cid, ch in summary.channels.items()
+                      if topics is None or ch.topic in topics}
+            chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            later = [None] * len(chunks)  # the earliest start time of the chunks after each
+            for i in range(len(chunks) - 2, -1, -1):
+                start = chunks[i + 1].message_start_time
+                later[i] = start if later[i + 1] is None else min(start, later[i + 1])
+            waiting, n = [], 0
+            for chunk_index, bound in zip(chunks, later):
+                offsets = chunk_index.message_index_offsets
+                if not offsets or any(cid in wanted for cid in offsets):  # else none wanted
+                    f.seek(chunk_index.chunk_start_offset + 1 + 8)
+                    for record in breakup_chunk(Chunk.read(ReadDataStream(f))):
+                        if isinstance(record, Message) and record.channel_id in wanted:
+                            heapq.heappush(waiting, (record.log_time, n, record))
+                            n += 1
+                while waiting and (bound is None or waiting[0][0] <= bound):
+                    _, _, msg = heapq.heappop(waiting)
+                    topic, schema = wanted[msg.channel_id]
+                    yield BagMessage(topic, schema.name, msg.log_time, msg.publish_time,
+                                     msg.data, schema)
+
+
+def cdr_decoder(type_name, definition):
+    """
+    Return ``decode(cdr bytes) -> message`` of ``type_name`` by rosbags, or None.
+
+    ``definition``: the type's full ``ros2msg`` text (:func:`message_definition`, or an
+    MCAP schema's).  The decoder is rosbags' generated deserializer of a type store built
+    from that text alone; None if rosbags cannot parse it.  A message is rosbags'
+    dataclass of the type: the fields of the definition, ``float``/``int``/``str`` for
+    single values, numpy arrays for arrays of numbers, ``int`` for ``byte``.
+    """
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
+    store = get_typestore(Stores.EMPTY)
+    try:
+        store.register(get_types_from_msg(definition, type_name))
+    except TypesysError:
+        return None
+    return lambda data: store.deserialize_cdr(data, type_name)
 
 
 def _decoder(schema):
-    """Return ``decode(cdr bytes) -> message`` for an MCAP ros2msg ``schema``."""
-    from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
-    type_name = schema.name
-    store = get_typestore(Stores.EMPTY)
-    try:
-        store.register(get_types_from_msg(schema.data.decode('utf-8'), type_name))
-    except TypesysError:  # a definition rosbags cannot parse: mcap_ros2's reader
-        from mcap_ros2.decoder import DecoderFactory
+    """
+    Return ``decode(cdr bytes) -> message`` for an MCAP ros2msg ``schema``.
+
+    rosbags' (:func:`cdr_decoder`); mcap_ros2's where rosbags cannot parse the definition,
+    and for a message rosbags refuses (rosbags allows at most 3 bytes after a message's
+    end, where rclpy's ``serialize_message`` can leave 8).
+    """
+    from mcap_ros2.decoder import DecoderFactory
+    decode = cdr_decoder(schema.name, schema.data.decode('utf-8'))
+    if decode is None:
         return DecoderFactory().decoder_for('cdr', schema)
-    return lambda data: store.deserialize_cdr(data, type_name)
+    other = []
+
+    def decode_any(data):
+        try:
+            return decode(data)
+        except Exception:  # noqa: B902 - mcap_ros2's decoder has the last word
+            if not other:
+                other.append(DecoderFactory().decoder_for('cdr', schema))
+            return other[0](data)
+    return decode_any
 
 
 # --- repair ------------------------------------------------------------------------------
