@@ -131,6 +131,7 @@ def ping_pong_rate(kind, n=3000):
     streams: the baseline of the lockstep loop.
     """
     import rclpy
+    from rclpy.task import Future
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
     from marine_dp.ros import io as ros_io
@@ -141,7 +142,7 @@ def ping_pong_rate(kind, n=3000):
     qos = ros_io.STREAM_QOS
     odom_pub = ping.create_publisher(Odometry, 'bench_odom', qos)
     wrench_pub = pong.create_publisher(WrenchStamped, 'bench_wrench', qos)
-    count = [0]
+    count, all_back = [0], Future()
 
     def on_odom(msg):
         answer = WrenchStamped()
@@ -155,6 +156,8 @@ def ping_pong_rate(kind, n=3000):
             out = Odometry()
             out.header.stamp = ros_io.ns_to_stamp(count[0])
             odom_pub.publish(out)
+        elif not all_back.done():
+            all_back.set_result(True)
 
     pong.create_subscription(Odometry, 'bench_odom', on_odom, qos)
     ping.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, qos)
@@ -165,7 +168,8 @@ def ping_pong_rate(kind, n=3000):
                wrench_pub.get_subscription_count(), 10.0, 0.01)
     t0 = time.perf_counter()
     odom_pub.publish(Odometry())
-    spin_until(ex, lambda: count[0] >= n, 120.0, 0.01)
+    # Spun as run_loop spins the lockstep loop: no return to Python between callbacks.
+    ex.spin_until_future_complete(all_back, timeout_sec=120.0)
     rate = count[0] / (time.perf_counter() - t0)
     ex.shutdown()
     ping.destroy_node()
@@ -374,6 +378,7 @@ def cross_process_round_trips(n=3000):
     """
     import subprocess
     import rclpy
+    from rclpy.task import Future
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
     from marine_dp.ros import io as ros_io
@@ -384,13 +389,15 @@ def cross_process_round_trips(n=3000):
     ctx = _fresh_context()
     node = rclpy.create_node('bench_ping', context=ctx)
     pub = node.create_publisher(Odometry, 'bench_odom', ros_io.STREAM_QOS)
-    out, count = Odometry(), [0]
+    out, count, all_back = Odometry(), [0], Future()
 
     def on_wrench(msg):
         count[0] += 1
         if count[0] < n:
             out.header.stamp = ros_io.ns_to_stamp(count[0])
             pub.publish(out)
+        elif not all_back.done():
+            all_back.set_result(True)
 
     node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
     ex = make_executor('events', ctx)
@@ -399,7 +406,7 @@ def cross_process_round_trips(n=3000):
     spin_until(ex, lambda: False, 1.0, 0.01)  # the answerer's subscription settles
     t0 = time.perf_counter()
     pub.publish(out)
-    spin_until(ex, lambda: count[0] >= n, 60.0, 0.01)
+    ex.spin_until_future_complete(all_back, timeout_sec=60.0)
     rate = count[0] / (time.perf_counter() - t0)
     _end_ping(proc, ex, node, ctx)
     return rate

@@ -26,9 +26,11 @@ import sys
 import time
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.params import load_params_file
@@ -114,6 +116,10 @@ def lockstep_overrides(duration, overrides=None):
     return out
 
 
+#: Wall seconds between run_loop's checks of its conditions (start gate, progress, done).
+CHECK_PERIOD = 0.02
+
+
 def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
              until=None, timeout_s=600.0, drain_s=0.2, progress=None):
     """
@@ -122,7 +128,7 @@ def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
     A lockstep simulator waits for every ``extra_nodes`` member with a ``ready()``
     method (the recorder) before its first step.  After the end the executor spins
     ``drain_s`` more seconds so that messages still in flight (the last wrench) reach
-    every subscriber.  ``progress(sim)`` is called as the loop spins.
+    every subscriber.  ``progress(sim)`` is called every CHECK_PERIOD wall seconds.
 
     Returns ``(nodes, finished)``; the caller destroys the nodes.
     """
@@ -134,18 +140,27 @@ def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
     for n in list(nodes) + list(extra_nodes):
         ex.add_node(n)
     done = until or (lambda: sim.done)
+    finished = Future()
 
-    def condition():
+    def check():
         if not sim.start_allowed and all(g.ready() for g in gates):
             sim.start_allowed = True
         if progress is not None:
             progress(sim)
-        return done()
+        if done() and not finished.done():
+            finished.set_result(True)
+    # The conditions are checked on a wall-clock timer, not after every callback: the
+    # executor then runs the loop's callbacks without a return to Python between them.
+    timer = sim.create_timer(CHECK_PERIOD, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
     try:
-        finished = spin_until(ex, condition, timeout_s, step_s=0.05)
+        check()
+        if not finished.done():
+            ex.spin_until_future_complete(finished, timeout_sec=timeout_s)
+        sim.destroy_timer(timer)
         spin_until(ex, lambda: False, drain_s, step_s=0.01)
     finally:
         ex.shutdown()
+    finished = finished.done()
     return nodes, finished
 
 
