@@ -131,9 +131,8 @@ class DpControllerNode(ManagedNode):
         """Return ``(stamp ns, convert(message))`` of serialized ``data``, or None if dropped."""
         if self.drop_inactive(monitor):
             return None
-        msg = monitor.decode(self._inputs[msg_type], data)
-        value = None if msg is None else monitor.decode(convert, msg, self.frames)
-        return None if value is None else (ros_io.stamp_to_ns(msg.header.stamp), value)
+        got = self._inputs[msg_type].take(monitor, data, convert, self.frames)
+        return None if got is None else (ros_io.stamp_to_ns(got[0].header.stamp), got[1])
 
     def on_odom(self, data):
         """Decode odometry and hand it to the runtime."""

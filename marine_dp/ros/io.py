@@ -123,6 +123,17 @@ class SerializedInput:
         # not on the first message.
         self(_default_cdr(msg_type))
 
+    def take(self, monitor, data, convert, *args):
+        """
+        Return ``(message, convert(message, *args))`` of ``data``, or None once dropped.
+
+        Both steps go through ``monitor.decode`` (an InputCounter): bytes that are not the
+        type ('malformed') and an InputError of ``convert`` are dropped and counted there.
+        """
+        msg = monitor.decode(self, data)
+        value = None if msg is None else monitor.decode(convert, msg, *args)
+        return None if value is None else (msg, value)
+
     def __call__(self, data):
         """Return the message ``data`` holds."""
         if self._decode is not None:

@@ -86,37 +86,31 @@ class StateEstimatorNode(Node):
         """Return the node clock in integer nanoseconds."""
         return self.get_clock().now().nanoseconds
 
-    def _message(self, counter, msg_type, data):
-        """Return the message serialized ``data`` holds, or None once counted as malformed."""
-        return counter.decode(self._inputs[msg_type], data)
-
     def _measurement(self, msg_type, decode, take, kind):
         def callback(data):
-            counter = self.runtime.inputs[kind]
-            msg = self._message(counter, msg_type, data)
-            value = None if msg is None else counter.decode(decode, msg, self.frames)
-            if value is None:
+            got = self._inputs[msg_type].take(self.runtime.inputs[kind], data, decode,
+                                              self.frames)
+            if got is None:
                 self.emit(self.runtime.dropped(kind))
                 return
+            msg, value = got
             self.emit(take(ros_io.stamp_to_ns(msg.header.stamp), *value, now=self.now_ns()))
         return callback
 
     def on_wrench(self, data):
         """Decode the (serialized) commanded wrench and hand it to the runtime."""
-        counter = self.runtime.wrench
-        msg = self._message(counter, WrenchStamped, data)
-        tau = None if msg is None else counter.decode(ros_io.tau_from_wrench, msg, self.frames)
-        if tau is not None:
-            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau,
+        got = self._inputs[WrenchStamped].take(self.runtime.wrench, data,
+                                               ros_io.tau_from_wrench, self.frames)
+        if got is not None:
+            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(got[0].header.stamp), got[1],
                                              self.now_ns()))
 
     def on_step(self, data):
         """Lockstep: the simulator's (serialized) step."""
-        counter = self.runtime.step_input
-        msg = self._message(counter, DiagnosticArray, data)
-        counts = None if msg is None else counter.decode(ros_io.sensor_step_from_msg, msg)
-        if counts is not None:
-            self.emit(self.runtime.on_step(ros_io.stamp_to_ns(msg.header.stamp), counts))
+        got = self._inputs[DiagnosticArray].take(self.runtime.step_input, data,
+                                                 ros_io.sensor_step_from_msg)
+        if got is not None:
+            self.emit(self.runtime.on_step(ros_io.stamp_to_ns(got[0].header.stamp), got[1]))
 
     def on_timer(self):
         """Realtime: one step."""

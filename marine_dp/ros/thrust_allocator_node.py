@@ -75,13 +75,13 @@ class ThrustAllocatorNode(ManagedNode):
 
     def on_wrench(self, data):
         """Decode a (serialized) wrench command and hand it to the runtime."""
-        monitor = self.runtime.wrench
-        if self.drop_inactive(monitor):
+        if self.drop_inactive(self.runtime.wrench):
             return
-        msg = monitor.decode(self._wrench_in, data)
-        tau = None if msg is None else monitor.decode(ros_io.tau_from_wrench, msg, self.frames)
-        if tau is None:
+        got = self._wrench_in.take(self.runtime.wrench, data, ros_io.tau_from_wrench,
+                                   self.frames)
+        if got is None:
             return
+        msg, tau = got
         f = self.frames
         for event in self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau):
             if event[0] == 'command':

@@ -34,6 +34,11 @@ from marine_dp.ros import io as ros_io
 from marine_dp.runtime.trajectory import TrajectoryRuntime
 
 
+def _clock_stamp(msg):
+    """Return the stamp (ns) of a rosgraph_msgs/Clock; InputError 'stamp_invalid' if bad."""
+    return ros_io.check_stamp(msg.clock, '/clock')
+
+
 class TrajectoryNode(Node):
     """Publish the reference; see the module docstring."""
 
@@ -79,11 +84,9 @@ class TrajectoryNode(Node):
 
     def on_clock(self, data):
         """Publish the references the runtime names for this (serialized) /clock message."""
-        monitor = self.runtime.clock
-        msg = monitor.decode(self._clock_in, data)
-        stamp = None if msg is None else monitor.decode(ros_io.check_stamp, msg.clock, '/clock')
-        if stamp is not None:
-            self.publish(self.runtime.on_clock(stamp))
+        got = self._clock_in.take(self.runtime.clock, data, _clock_stamp)
+        if got is not None:
+            self.publish(self.runtime.on_clock(got[1]))
 
     def on_diagnostics(self):
         """Publish the runtime's status on /diagnostics."""

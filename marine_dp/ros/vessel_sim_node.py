@@ -166,10 +166,8 @@ class VesselSimNode(Node):
 
     def _take(self, data, convert, *args):
         """Return ``(stamp ns, convert(message, *args))`` of serialized ``data``, or None."""
-        monitor = self.runtime.wrench
-        msg = monitor.decode(self._answer_in, data)
-        value = None if msg is None else monitor.decode(convert, msg, *args)
-        return None if value is None else (ros_io.stamp_to_ns(msg.header.stamp), value)
+        got = self._answer_in.take(self.runtime.wrench, data, convert, *args)
+        return None if got is None else (ros_io.stamp_to_ns(got[0].header.stamp), got[1])
 
     def on_wrench(self, data):
         """Decode a (serialized) wrench command and hand it to the runtime."""
