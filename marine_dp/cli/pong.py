@@ -32,6 +32,7 @@ def pong(seconds, priority=0):
     from geometry_msgs.msg import WrenchStamped
     from nav_msgs.msg import Odometry
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
 
     from marine_dp.ros import io as ros_io
     rclpy.init()
@@ -52,8 +53,10 @@ def pong(seconds, priority=0):
     ex = EventsExecutor()
     ex.add_node(node)
     end = time.monotonic() + seconds
+    never = Future()  # spun as the nodes spin: callback after callback, no Python between
     while time.monotonic() < end:
-        ex.spin_once(timeout_sec=0.1)
+        left = end - time.monotonic()
+        ex.spin_until_future_complete(never, timeout_sec=max(0.0, min(0.1, left)))
     ex.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()

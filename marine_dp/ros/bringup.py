@@ -120,6 +120,20 @@ def lockstep_overrides(duration, overrides=None):
 CHECK_PERIOD = 0.02
 
 
+def watch(node, condition, future, period=CHECK_PERIOD):
+    """
+    Return a steady-clock timer on ``node`` that completes ``future`` once ``condition()``.
+
+    The conditions of a spin are checked so, every ``period`` wall seconds, rather than
+    after every callback: ``executor.spin_until_future_complete(future)`` then runs callback
+    after callback without a return to Python in between (rclpy's EventsExecutor).
+    """
+    def check():
+        if condition() and not future.done():
+            future.set_result(True)
+    return node.create_timer(period, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
              until=None, timeout_s=600.0, drain_s=0.2, progress=None):
     """
@@ -147,14 +161,12 @@ def run_loop(context, params_file, overrides, executor='events', extra_nodes=(),
             sim.start_allowed = True
         if progress is not None:
             progress(sim)
-        if done() and not finished.done():
-            finished.set_result(True)
-    # The conditions are checked on a wall-clock timer, not after every callback: the
-    # executor then runs the loop's callbacks without a return to Python between them.
-    timer = sim.create_timer(CHECK_PERIOD, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        return done()
+    timer = watch(sim, check, finished)
     try:
-        check()
-        if not finished.done():
+        if check():
+            finished.set_result(True)
+        else:
             ex.spin_until_future_complete(finished, timeout_sec=timeout_s)
         sim.destroy_timer(timer)
         spin_until(ex, lambda: False, drain_s, step_s=0.01)
@@ -173,9 +185,11 @@ def main(args=None):
     cli = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
 
     def spin(executor, nodes):
-        sim = nodes[0]
-        while rclpy.ok() and not sim.done:
-            executor.spin_once(timeout_sec=0.1)
+        sim, done = nodes[0], Future()
+        timer = watch(sim, lambda: sim.done, done)
+        while rclpy.ok() and not done.done():  # bounded waits: SIGINT does not wake it
+            executor.spin_until_future_complete(done, timeout_sec=0.1)
+        sim.destroy_timer(timer)
     return ros_io.run_nodes('dp_demo', build_nodes, argv, spin=spin,
                             make_executor=lambda: make_executor(cli.executor))
 

@@ -751,10 +751,17 @@ class Finished:
 
     def __init__(self):
         self._set = False
+        self._callbacks = []
 
     def set(self):
-        """Mark the node's work as done (``run_node`` checks after every callback)."""
+        """Mark the node's work as done (and tell whoever asked with :meth:`on_set`)."""
         self._set = True
+        for callback in self._callbacks:
+            callback()
+
+    def on_set(self, callback):
+        """Call ``callback()`` when :meth:`set` is (``run_nodes`` stops spinning then)."""
+        self._callbacks.append(callback)
 
     def is_set(self):
         """Return True once set."""
@@ -807,6 +814,7 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     global RCLPY_RUNNING
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.task import Future
     context = None
     nodes = []
     code = 0
@@ -833,10 +841,19 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
             spin(executor, nodes)
         else:
             flags = [f for f in (getattr(n, 'finished', None) for n in nodes) if f is not None]
-            while context.ok() and not (flags and all(f.is_set() for f in flags)):
-                # A bounded wait: rclpy's EventsExecutor does not wake when SIGINT shuts the
-                # context down (events are handled as they come either way).
-                executor.spin_once(timeout_sec=0.2)
+            all_done = Future()
+
+            def check():
+                if flags and all(f.is_set() for f in flags) and not all_done.done():
+                    all_done.set_result(True)
+            for f in flags:
+                f.on_set(check)
+            check()
+            while context.ok() and not all_done.done():
+                # Callback after callback without a return to Python in between (the
+                # EventsExecutor), in bounded waits: it does not wake when SIGINT shuts
+                # the context down.
+                executor.spin_until_future_complete(all_done, timeout_sec=0.2)
             if context.ok():
                 _wait_for_acks(nodes, ACK_WAIT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
