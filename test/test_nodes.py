@@ -369,6 +369,22 @@ def test_serialized_input_decodes_every_field_as_rclpy_does(paper):
     np.testing.assert_array_equal(np.concatenate(ours), np.concatenate(theirs))
 
 
+def test_serialized_input_decodes_with_rclpy_without_rosbags(monkeypatch):
+    from rclpy.serialization import serialize_message
+    import marine_dp.recording.bag as bag
+
+    def missing(*_):
+        raise ImportError('No module named rosbags')
+    monkeypatch.setattr(bag, 'cdr_decoder', missing)
+    ros_io._cdr_decoder.cache_clear()
+    try:
+        msg = ros_io.odometry_msg([1.5, -2.25, 0.3], [0.1, -0.2, 0.05], 7, NED)
+        got = ros_io.SerializedInput(Odometry)(serialize_message(msg))
+        assert type(got) is Odometry and got == msg
+    finally:
+        ros_io._cdr_decoder.cache_clear()  # the next use builds rosbags' again
+
+
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 def test_controller_never_publishes_a_non_finite_wrench(lockstep_controller, paper):
     ctl, h, odom, ref = lockstep_controller

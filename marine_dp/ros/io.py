@@ -81,7 +81,7 @@ def _cdr_decoder(msg_type):
     name = type_name_of(msg_type)
     try:
         return cdr_decoder(name, message_definition(name))
-    except BagError:  # its .msg files are not installed
+    except (BagError, ImportError):  # no .msg files installed, or no rosbags: rclpy's
         return None
 
 
@@ -101,7 +101,8 @@ class SerializedInput:
     generated deserializer, built from the type's installed ``.msg`` definition (what the
     publisher serialized by), is three to four times faster than rclpy's conversion
     (README, Speed).  The message has the type's field names (rosbags' dataclass: float,
-    int and str values, numpy arrays for arrays of numbers).  Bytes rosbags refuses go to
+    int and str values, numpy arrays for arrays of numbers).  Without rosbags installed (a
+    colcon build whose pip dependencies are missing) rclpy decodes.  Bytes rosbags refuses go to
     rclpy's ``deserialize_message``, so what is accepted is what rclpy accepts (rosbags
     refuses more than 3 bytes after the message, which rclpy's own ``serialize_message``
     leaves after an empty array of doubles); so does everything where rosbags cannot read
