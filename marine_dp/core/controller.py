@@ -69,12 +69,15 @@ def _desired_body(psi_d, eta_d_dot, eta_d_ddot):
     ``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J^T eta_d_ddot - S(r_d) nu_d`` with
     ``r_d = psi_d_dot``: the body-frame velocity and acceleration in eq. (5).
     """
+    return _body_from_floats(float(psi_d), *(float(v) for v in eta_d_dot),
+                             *(float(v) for v in eta_d_ddot))
+
+
+def _body_from_floats(psi_d, xd, yd, rd, xdd, ydd, rdd):
+    """:func:`_desired_body` of the reference's nine floats."""
     c, s = math.cos(psi_d), math.sin(psi_d)
-    xd, yd, rd = float(eta_d_dot[0]), float(eta_d_dot[1]), float(eta_d_dot[2])
-    xdd, ydd = float(eta_d_ddot[0]), float(eta_d_ddot[1])
     ud, vd = c * xd + s * yd, -s * xd + c * yd
-    return (ud, vd, rd,
-            c * xdd + s * ydd + rd * vd, -s * xdd + c * ydd - rd * ud, float(eta_d_ddot[2]))
+    return ud, vd, rd, c * xdd + s * ydd + rd * vd, -s * xdd + c * ydd - rd * ud, rdd
 
 
 def regressor(eta_d, eta_d_dot, eta_d_ddot):
@@ -178,10 +181,12 @@ class Gains:
         self.psi_all = np.concatenate([self.psi, self.psi_l.ravel(), self.psi_l.ravel()])
         self.neg_psi_all = -self.psi_all
         self.psi_column = self.psi_all[:, None]
+        self.psi_full = np.repeat(self.psi_column, 3, axis=1)  # psi_all in every column
         # Plain-float copies for the per-sample scalar arithmetic of evaluate_law.
         self.k1_rows = tuple(float(v) for v in self.k1)
         self.K2_rows = tuple(float(v) for v in self.K2.ravel())
         self.gamma_rows = tuple(float(v) for v in self.gamma)
+        self.neg_gamma_rows = tuple(-v for v in self.gamma_rows)
         self.ell = np.arange(1, self.h + 1, dtype=float)[:, None]
 
 
@@ -215,7 +220,7 @@ class Workspace:
         self.scaled_column = self.scaled[:, None]
         self.W_rate = np.empty((rows, 3))
         self.dW = np.empty((rows, 3))
-        self.leak_column = np.empty((rows, 1))
+        self.leak_full = np.empty((rows, 3))
 
 
 def fourier_basis(z2, ell, work=None):
@@ -267,7 +272,8 @@ class LawOutput:
 
     """
 
-    __slots__ = ('z1', 'z2', 'tau_feedback', 'yd_parts', '_Yd', 'phi', 'theta_rate', 'W_rate')
+    __slots__ = ('z1', 'z2', 'tau_feedback', '_feedback', 'yd_parts', '_Yd', 'phi', 'theta_rate',
+                 'W_rate')
 
     @property
     def Yd(self):
@@ -372,12 +378,12 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     out = LawOutput()
     out.z1 = stack([z1x, z1y, z1r])
     out.z2 = z2
-    # -K2 z2 - J^T z1
-    out.tau_feedback = stack([
-        -(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
-        -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
-        -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r])
-    parts = _desired_body(d2, (v0, v1, v2), w)
+    # -K2 z2 - J^T z1 (its parts kept as they are for eq. 24, in control_from)
+    out._feedback = (-(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
+                     -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
+                     -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r)
+    out.tau_feedback = stack(out._feedback)
+    parts = _body_from_floats(d2, v0, v1, v2, w[0], w[1], w[2])
     b1, b2, b3, a1, a2, a3 = parts
     out.yd_parts, out._Yd = parts, None
     if one:  # into the workspace
@@ -385,12 +391,12 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         phi = fourier_basis(z2, gains.ell, work)
     else:
         phi = fourier_basis(z2, gains.ell)
-    g = gains.gamma_rows
+    g, ng = gains.gamma_rows, gains.neg_gamma_rows
     # -Gamma Y_d^T z2, eq. (25), with the zeros of Y_d left out; a float (or a batch's
     # column) each, so that the robustness terms below cost no array of their own.
-    rates = [-g[0] * (a1 * z[0]), -g[1] * (a2 * z[1]), -g[2] * (a3 * z[1] + a2 * z[2]),
-             -g[3] * (a3 * z[2]), -g[4] * (b1 * z[0]), -g[5] * (b2 * z[1]),
-             -g[6] * (b3 * z[1]), -g[7] * (b2 * z[2]), -g[8] * (b3 * z[2])]
+    rates = [ng[0] * (a1 * z[0]), ng[1] * (a2 * z[1]), ng[2] * (a3 * z[1] + a2 * z[2]),
+             ng[3] * (a3 * z[2]), ng[4] * (b1 * z[0]), ng[5] * (b2 * z[1]),
+             ng[6] * (b3 * z[1]), ng[7] * (b2 * z[2]), ng[8] * (b3 * z[2])]
     # (-psi phi) z2^T
     if one:
         np.multiply(gains.neg_psi_all, phi, out=work.scaled)
@@ -407,9 +413,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
             z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
         th, t0 = (theta_hat.tolist(), theta0.tolist()) if one else (theta_hat.T, theta0)
         rates = [r - (leak * gi) * (a - b) for r, gi, a, b in zip(rates, g, th, t0)]
-        if one:  # W_rate -= (leak psi) W, in the workspace
-            np.multiply(gains.psi_column, leak, out=work.leak_column)
-            W_rate -= np.multiply(work.leak_column, W, out=work.dW)
+        if one:  # W_rate -= (leak psi) W, in the workspace (same-shape arrays: no broadcast)
+            np.multiply(gains.psi_full, leak, out=work.leak_full)
+            W_rate -= np.multiply(work.leak_full, W, out=work.dW)
         else:
             W_rate -= leak[:, None, None] * gains.psi_column * W
     theta_rate = stack(rates)
@@ -424,7 +430,7 @@ def control_from(law, theta_hat, W):
         if parts is None:
             return law.tau_feedback + law.Yd @ theta_hat + W.T @ law.phi
         # On floats, the same sums in the same order as the batch's arrays below.
-        f0, f1, f2 = law.tau_feedback.tolist()
+        f0, f1, f2 = law._feedback
         y0, y1, y2 = _yd_times(parts, theta_hat.tolist())
         d0, d1, d2 = (W.T @ law.phi).tolist()
         return np.array([f0 + y0 + d0, f1 + y1 + d1, f2 + y2 + d2])
