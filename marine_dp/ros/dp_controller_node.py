@@ -131,8 +131,7 @@ class DpControllerNode(ManagedNode):
         """Return ``(stamp ns, convert(message))`` of serialized ``data``, or None if dropped."""
         if self.drop_inactive(monitor):
             return None
-        got = self._inputs[msg_type].take(monitor, data, convert, self.frames)
-        return None if got is None else (ros_io.stamp_to_ns(got[0].header.stamp), got[1])
+        return self._inputs[msg_type].take_stamped(monitor, data, convert, self.frames)
 
     def on_odom(self, data):
         """Decode odometry and hand it to the runtime."""

@@ -101,12 +101,12 @@ class SerializedInput:
     generated deserializer, built from the type's installed ``.msg`` definition (what the
     publisher serialized by), is three to four times faster than rclpy's conversion
     (README, Speed).  The message has the type's field names (rosbags' dataclass: float,
-    int and str values, numpy arrays for arrays of numbers).  Without rosbags installed (a
-    colcon build whose pip dependencies are missing) rclpy decodes.  Bytes rosbags refuses go to
+    int and str values, numpy arrays for arrays of numbers).  Bytes rosbags refuses go to
     rclpy's ``deserialize_message``, so what is accepted is what rclpy accepts (rosbags
     refuses more than 3 bytes after the message, which rclpy's own ``serialize_message``
-    leaves after an empty array of doubles); so does everything where rosbags cannot read
-    the definition.
+    leaves after an empty array of doubles).  rclpy decodes everything where rosbags is not
+    installed (a colcon build whose pip dependencies are missing) or cannot read the
+    definition.
 
     Raises
     ------
@@ -134,6 +134,11 @@ class SerializedInput:
         msg = monitor.decode(self, data)
         value = None if msg is None else monitor.decode(convert, msg, *args)
         return None if value is None else (msg, value)
+
+    def take_stamped(self, monitor, data, convert, *args):
+        """Return ``(header stamp ns, convert(message, *args))``, or None (:meth:`take`)."""
+        got = self.take(monitor, data, convert, *args)
+        return None if got is None else (stamp_to_ns(got[0].header.stamp), got[1])
 
     def __call__(self, data):
         """Return the message ``data`` holds."""

@@ -88,29 +88,27 @@ class StateEstimatorNode(Node):
 
     def _measurement(self, msg_type, decode, take, kind):
         def callback(data):
-            got = self._inputs[msg_type].take(self.runtime.inputs[kind], data, decode,
-                                              self.frames)
+            got = self._inputs[msg_type].take_stamped(self.runtime.inputs[kind], data, decode,
+                                                      self.frames)
             if got is None:
                 self.emit(self.runtime.dropped(kind))
                 return
-            msg, value = got
-            self.emit(take(ros_io.stamp_to_ns(msg.header.stamp), *value, now=self.now_ns()))
+            self.emit(take(got[0], *got[1], now=self.now_ns()))
         return callback
 
     def on_wrench(self, data):
         """Decode the (serialized) commanded wrench and hand it to the runtime."""
-        got = self._inputs[WrenchStamped].take(self.runtime.wrench, data,
-                                               ros_io.tau_from_wrench, self.frames)
+        got = self._inputs[WrenchStamped].take_stamped(self.runtime.wrench, data,
+                                                       ros_io.tau_from_wrench, self.frames)
         if got is not None:
-            self.emit(self.runtime.on_wrench(ros_io.stamp_to_ns(got[0].header.stamp), got[1],
-                                             self.now_ns()))
+            self.emit(self.runtime.on_wrench(*got, self.now_ns()))
 
     def on_step(self, data):
         """Lockstep: the simulator's (serialized) step."""
-        got = self._inputs[DiagnosticArray].take(self.runtime.step_input, data,
-                                                 ros_io.sensor_step_from_msg)
+        got = self._inputs[DiagnosticArray].take_stamped(self.runtime.step_input, data,
+                                                         ros_io.sensor_step_from_msg)
         if got is not None:
-            self.emit(self.runtime.on_step(ros_io.stamp_to_ns(got[0].header.stamp), got[1]))
+            self.emit(self.runtime.on_step(*got))
 
     def on_timer(self):
         """Realtime: one step."""

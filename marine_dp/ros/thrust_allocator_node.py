@@ -77,13 +77,12 @@ class ThrustAllocatorNode(ManagedNode):
         """Decode a (serialized) wrench command and hand it to the runtime."""
         if self.drop_inactive(self.runtime.wrench):
             return
-        got = self._wrench_in.take(self.runtime.wrench, data, ros_io.tau_from_wrench,
-                                   self.frames)
+        got = self._wrench_in.take_stamped(self.runtime.wrench, data, ros_io.tau_from_wrench,
+                                           self.frames)
         if got is None:
             return
-        msg, tau = got
         f = self.frames
-        for event in self.runtime.on_wrench(ros_io.stamp_to_ns(msg.header.stamp), tau):
+        for event in self.runtime.on_wrench(*got):
             if event[0] == 'command':
                 a = event[2]
                 self.command_pub.publish(ros_io.thrusters_msg(self.runtime.names, a.thrust,

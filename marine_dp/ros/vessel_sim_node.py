@@ -164,20 +164,17 @@ class VesselSimNode(Node):
         clock_now = None if rt.sim_clock else self.get_clock().now().nanoseconds
         self.emit(rt.tick(self.wall_ns(), connected, clock_now))
 
-    def _take(self, data, convert, *args):
-        """Return ``(stamp ns, convert(message, *args))`` of serialized ``data``, or None."""
-        got = self._answer_in.take(self.runtime.wrench, data, convert, *args)
-        return None if got is None else (ros_io.stamp_to_ns(got[0].header.stamp), got[1])
-
     def on_wrench(self, data):
         """Decode a (serialized) wrench command and hand it to the runtime."""
-        got = self._take(data, ros_io.tau_from_wrench, self.frames)
+        got = self._answer_in.take_stamped(self.runtime.wrench, data, ros_io.tau_from_wrench,
+                                           self.frames)
         if got is not None:
             self.emit(self.runtime.on_wrench(got[0], got[1], self.wall_ns()))
 
     def on_thrusters(self, data):
         """Decode a (serialized) thruster command and hand it to the runtime."""
-        got = self._take(data, ros_io.thrusters_from_msg, self.thruster_names, self.frames)
+        got = self._answer_in.take_stamped(self.runtime.wrench, data, ros_io.thrusters_from_msg,
+                                           self.thruster_names, self.frames)
         if got is not None:
             self.emit(self.runtime.on_thrusters(got[0], *got[1], self.wall_ns()))
 
