@@ -1,5 +1,6 @@
 """Each node on its own, against a test node that publishes and listens, over real DDS."""
 
+import functools
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -14,8 +15,10 @@ from marine_dp.ros.dp_controller_node import DpControllerNode
 from marine_dp.core.simulation import Scenario
 from marine_dp.ros.trajectory_node import TrajectoryNode
 from marine_dp.ros.vessel_sim_node import VesselSimNode
+from marine_dp.runtime.inputs import InputError
 from marine_dp.runtime.simulator import build_simulator
 from nav_msgs.msg import Odometry
+from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 import rclpy
@@ -171,28 +174,35 @@ def test_vessel_sim_realtime_is_the_clock_and_starts_when_step_0_is_answered(
 
 # --- trajectory ----------------------------------------------------------------------------
 
+@pytest.mark.parametrize('batch, sent', [
+    # Each clock's own stamp and (lockstep_lookahead, from the second clock on) the next
+    # steps' (the stamp plus the last step between two clocks, and its multiples), sent
+    # when the next step's is not out yet: lockstep_batch of them in one message.
+    (1, [[0], [1_500_000_000], [3_000_000_000], [7_250_000_000], [13_000_000_000]]),
+    (3, [[0], [1_500_000_000], [3_000_000_000, 4_500_000_000, 6_000_000_000],
+         [7_250_000_000], [13_000_000_000, 18_750_000_000, 24_500_000_000]])])
 def test_trajectory_lockstep_answers_the_clock_with_analytic_derivatives(
-        ros_context, paper_config, harness_factory, paper):
+        ros_context, paper_config, harness_factory, paper, batch, sent):
     traj = TrajectoryNode(context=ros_context, parameter_overrides=node_overrides(
-        paper_config, 'trajectory', time_mode='lockstep'))
+        paper_config, 'trajectory', time_mode='lockstep', lockstep_batch=batch))
     h = harness_factory(traj)
     h.listen(MultiDOFJointTrajectory, 'reference')
     clock = h.publisher(ClockMsg, '/clock')
     h.wait_matched(clock)
     for ns in (0, 1_500_000_000, 7_250_000_000):
         clock.publish(ClockMsg(clock=ros_io.ns_to_stamp(ns)))
-    # Each clock's own stamp and (lockstep_lookahead, from the second clock on) the next
-    # step's: the stamp plus the last step between two clocks.
-    sent = (0, 1_500_000_000, 3_000_000_000, 7_250_000_000, 13_000_000_000)
     assert h.spin_until(lambda: len(h.heard['reference']) == len(sent))
-    for msg, ns in zip(h.heard['reference'], sent):
-        assert ros_io.stamp_to_ns(msg.header.stamp) == ns
-        got = ros_io.reference_from_msg(msg, ENU)
+    got = [ros_io.reference_points(msg, ENU) for msg in h.heard['reference']]
+    assert [[ns for ns, _ in points] for points in got] == sent
+    for msg, stamps in zip(h.heard['reference'], sent):
+        assert ros_io.stamp_to_ns(msg.header.stamp) == stamps[0]  # the first point's
+    assert traj.published == sum(map(len, sent))
+    for ns, ref in (point for points in got for point in points):
         want = paper.reference(ns * 1e-9)
-        np.testing.assert_allclose(got[0][:2], want[0][:2], atol=1e-12)
-        assert abs(kin.wrap_angle(got[0][2] - want[0][2])) < 1e-12
-        np.testing.assert_allclose(got[1], want[1], atol=1e-12)
-        np.testing.assert_allclose(got[2], want[2], atol=1e-12)
+        np.testing.assert_allclose(ref[0][:2], want[0][:2], atol=1e-12)
+        assert abs(kin.wrap_angle(ref[0][2] - want[0][2])) < 1e-12
+        np.testing.assert_allclose(ref[1], want[1], atol=1e-12)
+        np.testing.assert_allclose(ref[2], want[2], atol=1e-12)
 
 
 def test_trajectory_parameters_change_at_run_time_or_are_refused(ros_context, paper_config):
@@ -383,6 +393,111 @@ def test_serialized_input_decodes_with_rclpy_without_rosbags(monkeypatch):
         assert type(got) is Odometry and got == msg
     finally:
         ros_io._cdr_decoder.cache_clear()  # the next use builds rosbags' again
+
+
+# --- publishing serialized ----------------------------------------------------------------
+
+FRAMES = [ENU, NED, ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': 'w',
+                                   'body_frame_id': 'hull_frame_long_name'})]
+floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+triples = st.lists(floats, min_size=3, max_size=3).map(np.array)
+poses = st.lists(finite, min_size=3, max_size=3).map(np.array)  # yaw: sin and cos of it
+stamps = st.integers(min_value=0, max_value=2**31 * 10**9 - 1)
+
+
+@functools.lru_cache(maxsize=None)
+def _outputs(frames):
+    """(SerializedOutput, strategy of its arguments, the same message built field by field)."""
+    conv, world, body = frames.convention, frames.world, frames.body
+    refs = st.tuples(poses, triples, triples)
+    offsets = (0, 1_000_000, 2_000_000, 3_500_000_000)
+    return [
+        (ros_io.odometry_output(frames), st.tuples(poses, triples),
+         lambda ns, a: ros_io.odometry_msg(*a, ns, frames)),
+        (ros_io.wrench_output(body, conv), st.tuples(triples),
+         lambda ns, a: ros_io.wrench_msg(a[0], ns, body, conv)),
+        (ros_io.reference_output(frames), st.tuples(st.lists(refs, min_size=1, max_size=1)),
+         lambda ns, a: ros_io.reference_msg(a[0][0], ns, frames)),
+        (ros_io.reference_output(frames, offsets),
+         st.tuples(st.lists(refs, min_size=4, max_size=4)),
+         lambda ns, a: ros_io.references_msg(a[0], ns, offsets, frames)),
+        (ros_io.vector_output(world), st.tuples(triples), lambda ns, a: _vector(ns, world, a[0])),
+        (ros_io.clock_output(), st.tuples(), lambda ns, a: ClockMsg(clock=ros_io.ns_to_stamp(ns))),
+        (ros_io.array_output((('rows', 7, 21), ('columns', 3, 3))),
+         st.tuples(st.lists(floats, min_size=21, max_size=21)), lambda ns, a: _array(a[0]))]
+
+
+def _vector(ns, frame, xyz):
+    from geometry_msgs.msg import Vector3Stamped
+    m = Vector3Stamped()
+    m.header.stamp, m.header.frame_id = ros_io.ns_to_stamp(ns), frame
+    m.vector.x, m.vector.y, m.vector.z = (float(v) for v in xyz)
+    return m
+
+
+def _array(values):
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    m = Float64MultiArray()
+    m.layout.dim = [MultiArrayDimension(label='rows', size=7, stride=21),
+                    MultiArrayDimension(label='columns', size=3, stride=3)]
+    m.data = [float(v) for v in values]
+    return m
+
+
+def _same(a, b):
+    """Equal messages, NaN equal to NaN (rclpy's == says NaN != NaN)."""
+    return a == b or repr(a) == repr(b)
+
+
+@pytest.mark.parametrize('frames', FRAMES, ids=['enu', 'ned', 'own_ids'])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_serialized_output_is_the_message_built_field_by_field(frames, data):
+    """The bytes a node publishes decode, by rclpy and by rosbags, to the slow path's message."""
+    from rclpy.serialization import deserialize_message
+    for out, args, slow in _outputs(frames):
+        assert out.serialized, type(out.template).__name__
+        ns, a = data.draw(stamps), data.draw(args)
+        packed = out(None if type(out.template).__name__ == 'Float64MultiArray' else ns, *a)
+        assert isinstance(packed, bytes)
+        want = slow(ns, a)
+        assert _same(deserialize_message(packed, type(want)), want)
+        # rosbags (the nodes' decoder) reads it itself, not through rclpy's fallback
+        assert type(_decoder(type(want))(packed)).__module__.startswith('rosbags')
+
+
+@functools.lru_cache(maxsize=None)
+def _decoder(msg_type):
+    return ros_io.SerializedInput(msg_type)
+
+
+def test_serialized_output_falls_back_to_the_message_where_it_cannot_place_a_field():
+    from std_msgs.msg import ColorRGBA  # float32 fields: no float64 marker to find
+    out = ros_io.SerializedOutput(ColorRGBA(), None, ('r', 'g'), list)
+    assert not out.serialized
+    got = out(None, [0.5, 0.25])
+    assert isinstance(got, ColorRGBA) and (got.r, got.g) == (0.5, 0.25)
+
+
+def test_reference_points_reads_a_batch_and_refuses_bad_time_from_start(paper):
+    refs = [paper.reference(t) for t in (1.0, 1.001, 1.002)]
+    msg = ros_io.references_msg(refs, 1_000_000_000, (0, 1_000_000, 2_000_000), ENU)
+    got = ros_io.reference_points(msg, ENU)
+    assert [ns for ns, _ in got] == [1_000_000_000, 1_001_000_000, 1_002_000_000]
+    for (_, ref), want in zip(got, refs):
+        for a, b in zip(ref, want):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    with pytest.raises(InputError, match='one expected|expected one'):
+        ros_io.reference_from_msg(msg, ENU)
+    msg.points[2].time_from_start = msg.points[1].time_from_start  # not increasing
+    with pytest.raises(InputError, match='time_from_start') as info:
+        ros_io.reference_points(msg, ENU)
+    assert info.value.reason == 'shape'
+    msg.points[2].time_from_start.nanosec = 1_000_000_000  # not normalised
+    with pytest.raises(InputError) as info:
+        ros_io.reference_points(msg, ENU)
+    assert info.value.reason == 'stamp_invalid'
 
 
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose

@@ -130,7 +130,9 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
             t, moved = odom_log[header_stamp_ns(m.data) + 1_000_000] + 1, moved + 1
         w.write(m.topic, m.data, t)
     w.close()
-    assert moved == 1999
+    # Every reference message moved: the own stamps of the first two clocks, then one
+    # message of lockstep_batch (20) steps ahead every 20 steps.
+    assert moved == len(list(src.messages(topics=['/reference']))) == 2 + 2000 // 20
 
     def replay(bag, out):
         # As a user would: the recorder first, then the controller, then the player.

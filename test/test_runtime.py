@@ -390,39 +390,56 @@ def test_realtime_without_publish_clock_stamps_with_the_node_clock(paper):
 
 # --- the trajectory ------------------------------------------------------------------------
 
+def _stamps(messages):
+    """Return the stamps of each message's points."""
+    return [[s for s, _ in points] for points in messages]
+
+
 def test_trajectory_lockstep_answers_every_clock_with_its_stamp(paper):
     rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep',
                             'lockstep_lookahead': False}, False)
-    assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]
-    assert rt.on_clock(7 * MS) == [(7 * MS, 0.007)]  # a resend is answered again
-    assert rt.on_clock(8 * MS) == [(8 * MS, 0.008)]
+    assert rt.on_clock(7 * MS) == [[(7 * MS, 0.007)]]
+    assert rt.on_clock(7 * MS) == [[(7 * MS, 0.007)]]  # a resend is answered again
+    assert rt.on_clock(8 * MS) == [[(8 * MS, 0.008)]]
 
 
 def test_trajectory_lockstep_sends_the_next_steps_reference_ahead(paper):
-    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep'}, False)
-    stamps = lambda events: [s for s, _ in events]  # noqa: E731
-    assert stamps(rt.on_clock(0)) == [0]             # the step is not known yet
-    assert stamps(rt.on_clock(MS)) == [MS, 2 * MS]   # now it is: one step ahead
-    assert stamps(rt.on_clock(2 * MS)) == [3 * MS]   # 2 ms went ahead: only the next
-    assert stamps(rt.on_clock(2 * MS)) == [2 * MS]   # a resent clock is answered again
-    assert stamps(rt.on_clock(3 * MS)) == [4 * MS]
-    assert all(t == s * 1e-9 for s, t in rt.on_clock(4 * MS))
+    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep',
+                            'lockstep_batch': 1}, False)
+    assert _stamps(rt.on_clock(0)) == [[0]]                # the step is not known yet
+    assert _stamps(rt.on_clock(MS)) == [[MS], [2 * MS]]    # now it is: one step ahead
+    assert _stamps(rt.on_clock(2 * MS)) == [[3 * MS]]      # 2 ms went ahead: only the next
+    assert _stamps(rt.on_clock(2 * MS)) == [[2 * MS]]      # a resent clock is answered again
+    assert _stamps(rt.on_clock(3 * MS)) == [[4 * MS]]
+    assert all(t == s * 1e-9 for m in rt.on_clock(4 * MS) for s, t in m)
+
+
+def test_trajectory_lockstep_sends_a_batch_ahead_when_the_next_step_has_none(paper):
+    rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep',
+                            'lockstep_batch': 3}, False)
+    assert _stamps(rt.on_clock(0)) == [[0]]
+    assert _stamps(rt.on_clock(MS)) == [[MS], [2 * MS, 3 * MS, 4 * MS]]  # one message
+    assert rt.on_clock(2 * MS) == [] and rt.on_clock(3 * MS) == []
+    assert _stamps(rt.on_clock(4 * MS)) == [[5 * MS, 6 * MS, 7 * MS]]
+    assert _stamps(rt.on_clock(4 * MS)) == [[4 * MS]]      # a resent clock is answered again
+    assert rt.on_clock(5 * MS) == []
+    assert all(t == s * 1e-9 for m in rt.on_clock(7 * MS) for s, t in m)
 
 
 def test_trajectory_on_sim_time_publishes_one_period_ahead_without_repeats(paper):
     params = {**paper.trajectory_params, 'publish_period': 0.01}
     rt = TrajectoryRuntime(params, sim_time=True)
-    assert [s for s, _ in rt.on_clock(0)] == [0, 10 * MS]
+    assert _stamps(rt.on_clock(0)) == [[0], [10 * MS]]
     assert rt.on_clock(5 * MS) == []
-    assert [s for s, _ in rt.on_clock(10 * MS)] == [20 * MS]
-    assert [s for s, _ in rt.on_clock(95 * MS)] == [90 * MS, 100 * MS]  # no backlog
-    assert all(t == s * 1e-9 for s, t in rt.on_clock(200 * MS))
+    assert _stamps(rt.on_clock(10 * MS)) == [[20 * MS]]
+    assert _stamps(rt.on_clock(95 * MS)) == [[90 * MS], [100 * MS]]  # no backlog
+    assert all(t == s * 1e-9 for m in rt.on_clock(200 * MS) for s, t in m)
 
 
 def test_trajectory_on_the_wall_clock_counts_from_its_start(paper):
     rt = TrajectoryRuntime(paper.trajectory_params, sim_time=False, start_ns=5 * S)
     assert not rt.on_clock_messages
-    assert rt.on_timer(7 * S) == [(7 * S, 2.0)]
+    assert rt.on_timer(7 * S) == [[(7 * S, 2.0)]]
 
 
 # --- inputs --------------------------------------------------------------------------------

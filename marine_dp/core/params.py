@@ -449,10 +449,14 @@ SCHEMAS = {
               'Wall-clock publish period in realtime mode (s)', positive=True, high=10.0,
               read_only=True),
         Param('lockstep_lookahead', True,
-              'Lockstep: with each /clock also publish the reference of the next step (this '
-              'stamp plus the last step), so that it waits at the controller before that '
-              "step's state comes; the controller still waits for the exact stamp",
+              'Lockstep: publish the references of the next steps (this stamp plus the last '
+              'step, and its multiples) ahead, so that they wait at the controller before '
+              "their steps' states come; the controller still waits for the exact stamp",
               read_only=True),
+        Param('lockstep_batch', 20,
+              'Lockstep with lockstep_lookahead: how many steps ahead one reference message '
+              'carries (its points), sent whenever the next step has none yet; 1 sends one '
+              'a step', low=1, high=1000, read_only=True),
     ],
     'dp_controller': _COMMON + _MANAGED + [
         Param('k1', [1.0, 1.0, 1.0], 'K1 of eq. (8), diagonal, positive (1/s)',

@@ -113,11 +113,13 @@ class Run:
             yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
             rows['odom'].append((stamp_to_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
                                  t.linear.x, t.linear.y, t.angular.z))
-        elif key == 'ref':
-            tf = msg.points[0].transforms[0]
-            r = tf.rotation
-            rows['ref'].append((stamp_to_ns(msg.header.stamp), tf.translation.x, tf.translation.y,
-                                kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
+        elif key == 'ref':  # a point per stamp: the header's plus its time_from_start
+            for point in msg.points:
+                tf, d = point.transforms[0], point.time_from_start
+                r = tf.rotation
+                rows['ref'].append((stamp_to_ns(msg.header.stamp) + d.sec * 1_000_000_000
+                                    + d.nanosec, tf.translation.x, tf.translation.y,
+                                    kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
         elif key in ('wrench', 'dist', 'dhat'):
             w = msg.wrench
             rows[key].append((stamp_to_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))

@@ -39,7 +39,7 @@ deactivate in realtime) and drops its inputs, counted under 'inactive'.
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp.core import kinematics as kin
@@ -69,7 +69,6 @@ class DpControllerNode(ManagedNode):
         self.frames = ros_io.Frames(self.params)
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)
-        self._wrench_out = WrenchStamped()  # filled again each step (publish copies it)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         ros_io.ParameterGuard(self, 'dp_controller', self.params, safety.make_supervisor,
                               self._use_gains)
@@ -80,6 +79,13 @@ class DpControllerNode(ManagedNode):
         p = self.params
         self.runtime = ControllerRuntime(p, ros_io.drop_warner(self))
         self.frames = ros_io.Frames(p)
+        # The wrench and the tuning topics are published serialized, their changing fields
+        # written into fixed bytes (ros_io.SerializedOutput).
+        f = self.frames
+        self._wrench_out = ros_io.wrench_output(f.body, f.convention)
+        self._dhat_out = ros_io.wrench_output(f.body, f.convention)
+        self._z1_out, self._z2_out = ros_io.vector_output(f.world), ros_io.vector_output(f.body)
+        self._arrays = {}
         qos = ros_io.STREAM_QOS
         pubs = [('wrench_pub', WrenchStamped, ros_io.WRENCH_TOPIC),
                 ('z1_pub', Vector3Stamped, '~/z1'), ('z2_pub', Vector3Stamped, '~/z2'),
@@ -140,11 +146,15 @@ class DpControllerNode(ManagedNode):
             self.emit(self.runtime.on_odom(got[0], *got[1], self.now_ns()))
 
     def on_reference(self, data):
-        """Decode a reference and hand it to the runtime."""
-        got = self._take(self.runtime.ref, MultiDOFJointTrajectory, data,
-                         ros_io.reference_from_msg)
+        """Decode a reference and hand its points to the runtime, in order."""
+        if self.drop_inactive(self.runtime.ref):
+            return
+        got = self._inputs[MultiDOFJointTrajectory].take(self.runtime.ref, data,
+                                                         ros_io.reference_points, self.frames)
         if got is not None:
-            self.emit(self.runtime.on_reference(got[0], got[1], self.now_ns()))
+            now = self.now_ns()
+            for stamp, reference in got[1]:
+                self.emit(self.runtime.on_reference(stamp, reference, now))
 
     def on_achieved(self, data):
         """Decode the allocator's achieved wrench and hand it to the runtime."""
@@ -166,9 +176,7 @@ class DpControllerNode(ManagedNode):
         for event in events:
             kind = event[0]
             if kind == 'wrench':
-                self.wrench_pub.publish(ros_io.wrench_msg(
-                    event[2], event[1], self.frames.body, self.frames.convention,
-                    self._wrench_out))
+                self.wrench_pub.publish(self._wrench_out(event[1], event[2]))
             elif kind == 'tuning':
                 self.publish_tuning(event[1])
             elif kind == 'diagnostics':
@@ -179,33 +187,28 @@ class DpControllerNode(ManagedNode):
     # --- output ------------------------------------------------------------------------
 
     def publish_tuning(self, stamp):
-        """Publish z1, z2, d_hat, theta_hat and the Fourier weights."""
+        """Publish z1, z2, d_hat, theta_hat and the Fourier weights (serialized)."""
         c, conv = self.controller, self.frames.convention
         law = c.last
-        for pub, vec, frame in ((self.z1_pub, kin.rate_to_wire(law.z1, conv), self.frames.world),
-                                (self.z2_pub, kin.body_to_wire(law.z2, conv), self.frames.body)):
-            m = Vector3Stamped()
-            m.header.stamp = ros_io.ns_to_stamp(stamp)
-            m.header.frame_id = frame
-            m.vector.x, m.vector.y, m.vector.z = (float(v) for v in vec)
-            pub.publish(m)
-        self.dhat_pub.publish(ros_io.wrench_msg(c.disturbance_estimate(), stamp,
-                                                self.frames.body, conv))
-        theta = Float64MultiArray()
+        self.z1_pub.publish(self._z1_out(stamp, kin.rate_to_wire(law.z1, conv)))
+        self.z2_pub.publish(self._z2_out(stamp, kin.body_to_wire(law.z2, conv)))
+        self.dhat_pub.publish(self._dhat_out(stamp, c.disturbance_estimate()))
         names = c.theta_names
-        theta.layout.dim = [MultiArrayDimension(label='theta: ' + ' '.join(names),
-                                                size=len(names), stride=len(names))]
-        theta.data = [float(v) for v in c.theta_hat]
-        self.theta_pub.publish(theta)
+        self.theta_pub.publish(self._array((('theta: ' + ' '.join(names), len(names),
+                                             len(names)),), c.theta_hat))
         rows = c.W.shape[0]
-        weights = Float64MultiArray()
-        weights.layout.dim = [
-            MultiArrayDimension(label=getattr(c, 'weights_label', None)
-                                or weights_row_label(c.gains.h), size=rows, stride=rows * 3),
-            MultiArrayDimension(label='column: surge sway yaw (model frame FRD)', size=3,
-                                stride=3)]
-        weights.data = [float(v) for v in c.W.ravel()]
-        self.weights_pub.publish(weights)
+        self.weights_pub.publish(self._array((
+            (getattr(c, 'weights_label', None) or weights_row_label(c.gains.h), rows, rows * 3),
+            ('column: surge sway yaw (model frame FRD)', 3, 3)), c.W.ravel()))
+
+    def _array(self, dims, values):
+        """Return the Float64MultiArray of ``values`` with layout ``dims``, serialized."""
+        out = self._arrays.get(dims)
+        if out is None:
+            if len(self._arrays) > 4:  # the harmonics changed: start again
+                self._arrays.clear()
+            out = self._arrays[dims] = ros_io.array_output(dims)
+        return out(None, values)
 
     def publish_diagnostics(self, stamp):
         """Publish the runtime's status on /diagnostics (inactive: OK, saying so)."""

@@ -23,20 +23,22 @@ Times are integer nanoseconds, so that lockstep stamps are exact.
 import functools
 import math
 import signal
+import struct
 import time
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration as DurationMsg, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
-                               TwistWithCovarianceStamped, WrenchStamped)
+                               TwistWithCovarianceStamped, Vector3Stamped, WrenchStamped)
 from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Empty
+from std_msgs.msg import Empty, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from marine_dp.core import kinematics as kin
@@ -155,6 +157,143 @@ class SerializedInput:
                                           f'({type(exc).__name__}: {exc})') from None
 
 
+# --- publishing serialized ---------------------------------------------------------------
+
+def _field_path(path):
+    """Return ``(steps to the parent, field name)`` of ``'a.b[0].c'`` (indexes as ints)."""
+    steps = []
+    for part in path.split('.'):
+        name, _, index = part.partition('[')
+        steps.append(name)
+        if index:
+            steps.append(int(index[:-1]))
+    return tuple(steps[:-1]), steps[-1]
+
+
+def _resolve(msg, steps):
+    for step in steps:
+        msg = msg[step] if isinstance(step, int) else getattr(msg, step)
+    return msg
+
+
+def _assign(msg, paths, values):
+    """Write ``values`` into the fields of ``msg`` at ``paths`` (from :func:`_field_path`)."""
+    for (steps, name), value in zip(paths, values):
+        if isinstance(name, int):  # an entry of an array field
+            _resolve(msg, steps)[name] = value
+        else:
+            setattr(_resolve(msg, steps), name, value)
+
+
+class _NotLocated(Exception):
+    pass
+
+
+class SerializedOutput:
+    """
+    The CDR bytes of a per-step message, made by writing its changing fields into fixed bytes.
+
+    ``template`` holds what does not change (frame ids, joint names, unused zeros, the
+    length of an array); ``stamp`` is the path of its builtin_interfaces/Time (None: it has
+    none), ``fields`` the paths of its float64 fields that change (``'pose.pose.position.x'``,
+    ``'points[0].transforms[0].rotation.w'``, ``'data[3]'``), and ``values(*args)`` their
+    values, a sequence in that order.  Fields next to each other in the bytes are written
+    in one go.  At construction
+    rclpy serializes the template, and each field's place is found by serializing it with
+    a marker value in that field alone.  Then it is checked: the bytes made here for test
+    values must decode (rclpy) to the message holding them.  (They are rclpy's bytes of
+    that message but for the alignment padding, which rclpy's serializer leaves as it
+    finds it: not the same from one call to the next.)
+    Publishing bytes skips rclpy's conversion of a Python message (README, Speed).  If a
+    place is not found or the check fails, a call fills the template and returns it as a
+    message instead: the same message, by rclpy's slower path (``serialized`` says which).
+
+    Parameters
+    ----------
+    template : rclpy message
+        Owned by this object from now on (the slower path fills it again each call).
+    stamp : str or None
+    fields : sequence of str
+    values : callable
+        ``values(*args)`` -> a float per field.
+
+    """
+
+    _MARK_SEC, _MARK_NANOSEC = 0x1234ABCD, 987654321
+
+    def __init__(self, template, stamp, fields, values):
+        self.template = template
+        self.values = values
+        self._stamp = None if stamp is None else _field_path(stamp)
+        self._paths = [_field_path(f) for f in fields]
+        try:
+            self._locate()
+        except _NotLocated:
+            self._buffer = None
+
+    @property
+    def serialized(self):
+        """Return True if calls return bytes (False: the rclpy message, filled)."""
+        return self._buffer is not None
+
+    def _fill(self, stamp_ns, values):
+        if self._stamp is not None:
+            set_stamp(_resolve(self.template, self._stamp[0] + (self._stamp[1],)), stamp_ns)
+        _assign(self.template, self._paths, values)
+        return self.template
+
+    def _locate(self):
+        from rclpy.serialization import deserialize_message, serialize_message
+        n = len(self._paths)
+        base = serialize_message(self._fill(0, [0.0] * n))
+        order = '<' if base[1] == 1 else '>'  # encapsulation: CDR little or big endian
+        time_s, double = struct.Struct(order + 'iI'), struct.Struct(order + 'd')
+
+        def place(data, packed):
+            at = data.find(packed)
+            if at < 0 or data.find(packed, at + 1) >= 0:
+                raise _NotLocated
+            return at
+        stamp_at = None
+        if self._stamp is not None:
+            mark = self._MARK_SEC * 1_000_000_000 + self._MARK_NANOSEC
+            stamp_at = place(serialize_message(self._fill(mark, [0.0] * n)),
+                             time_s.pack(self._MARK_SEC, self._MARK_NANOSEC))
+            self._fill(0, [0.0] * n)
+        runs = []  # [offset, first field, end]: fields back to back in the bytes
+        for i, path in enumerate(self._paths):
+            value = -1234.5678125 - i
+            _assign(self.template, [path], [value])
+            at = place(serialize_message(self.template), double.pack(value))
+            _assign(self.template, [path], [0.0])
+            if runs and runs[-1][2] == i and at == runs[-1][0] + 8 * (i - runs[-1][1]):
+                runs[-1][2] = i + 1
+            else:
+                runs.append([at, i, i + 1])
+        self._buffer, self._time, self._stamp_at = bytearray(base), time_s, stamp_at
+        self._runs = [(struct.Struct(f'{order}{end - first}d'), at, first, end)
+                      for at, first, end in runs]
+        test = [0.1 + 1.25 * i for i in range(n)]
+        made = deserialize_message(self._pack(1_234_567_890_123, test), type(self.template))
+        if made != self._fill(1_234_567_890_123, test):
+            raise _NotLocated
+
+    def _pack(self, stamp_ns, values):
+        buffer = self._buffer
+        if self._stamp_at is not None:
+            self._time.pack_into(buffer, self._stamp_at, *divmod(stamp_ns, 1_000_000_000))
+        for packer, at, first, end in self._runs:
+            packer.pack_into(buffer, at, *values[first:end])
+        return bytes(buffer)
+
+    def __call__(self, stamp_ns, *args):
+        """Return the message stamped ``stamp_ns`` (int ns; None without a stamp)."""
+        values = self.values(*args)
+        if self._buffer is None:
+            return self._fill(stamp_ns, values)
+        return self._pack(stamp_ns, values)
+
+
 # --- time --------------------------------------------------------------------------------
 
 def ns_to_stamp(ns):
@@ -218,6 +357,33 @@ def _set_quaternion(q, yaw):
 
 # --- odometry ----------------------------------------------------------------------------
 
+#: The fields of nav_msgs/Odometry a model state sets (:func:`odometry_values` fills them).
+ODOMETRY_FIELDS = ('pose.pose.position.x', 'pose.pose.position.y',
+                   'pose.pose.orientation.x', 'pose.pose.orientation.y',
+                   'pose.pose.orientation.z', 'pose.pose.orientation.w',
+                   'twist.twist.linear.x', 'twist.twist.linear.y', 'twist.twist.angular.z')
+_ODOMETRY_PATHS = [_field_path(f) for f in ODOMETRY_FIELDS]
+
+
+def odometry_values(eta, nu, convention):
+    """Return ODOMETRY_FIELDS' values (floats) of a model state (NED pose, FRD velocity)."""
+    pose = kin.pose_to_wire(eta, convention)
+    twist = kin.body_to_wire(nu, convention)
+    return (float(pose[0]), float(pose[1]), *kin.quaternion_from_yaw(float(pose[2])),
+            float(twist[0]), float(twist[1]), float(twist[2]))
+
+
+def odometry_output(frames):
+    """Return a SerializedOutput of :func:`odometry_msg` (no covariances): ``out(t, eta, nu)``."""
+    return SerializedOutput(odometry_msg(np.zeros(3), np.zeros(3), 0, frames), 'header.stamp',
+                            ODOMETRY_FIELDS, functools.partial(_values_in, odometry_values,
+                                                               frames.convention))
+
+
+def _values_in(values, convention, *args):
+    return values(*args, convention)
+
+
 def odometry_msg(eta, nu, stamp_ns, frames, out=None, covariances=None):
     """
     Pack a model state (NED pose, FRD velocity) as nav_msgs/Odometry on the wire.
@@ -232,13 +398,7 @@ def odometry_msg(eta, nu, stamp_ns, frames, out=None, covariances=None):
     set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frames.world
     msg.child_frame_id = frames.body
-    pose = kin.pose_to_wire(eta, frames.convention)
-    twist = kin.body_to_wire(nu, frames.convention)
-    p = msg.pose.pose
-    p.position.x, p.position.y = float(pose[0]), float(pose[1])
-    _set_quaternion(p.orientation, float(pose[2]))
-    t = msg.twist.twist
-    t.linear.x, t.linear.y, t.angular.z = float(twist[0]), float(twist[1]), float(twist[2])
+    _assign(msg, _ODOMETRY_PATHS, odometry_values(eta, nu, frames.convention))
     if covariances is not None:
         conv = frames.convention
         msg.pose.covariance = _six(covariance_to_wire(covariances[0], kin.rate_to_wire, conv))
@@ -285,6 +445,29 @@ def state_from_odometry(msg, frames):
 
 # --- reference ---------------------------------------------------------------------------
 
+def _point_fields(i):
+    """Return the fields of point ``i`` of a reference that eta_d and its rates set."""
+    pose = ('translation.x', 'translation.y', 'rotation.x', 'rotation.y', 'rotation.z',
+            'rotation.w')
+    return ([f'points[{i}].transforms[0].{f}' for f in pose]
+            + [f'points[{i}].{kind}[0].{f}' for kind in ('velocities', 'accelerations')
+               for f in ('linear.x', 'linear.y', 'angular.z')])
+
+
+#: The fields of a one-point reference (MultiDOFJointTrajectory) eta_d and its rates set.
+REFERENCE_FIELDS = tuple(_point_fields(0))
+
+
+@functools.lru_cache(maxsize=None)
+def _reference_fields(n):
+    return tuple(f for i in range(n) for f in _point_fields(i))
+
+
+@functools.lru_cache(maxsize=None)
+def _reference_paths(n):
+    return [_field_path(f) for f in _reference_fields(n)]
+
+
 def reference_msg(reference, stamp_ns, frames, joint='vessel', out=None):
     """
     Pack ``(eta_d, eta_d_dot, eta_d_ddot)`` (NED) as a one-point MultiDOFJointTrajectory.
@@ -294,70 +477,185 @@ def reference_msg(reference, stamp_ns, frames, joint='vessel', out=None):
     and ``angular.z``), analytic; ``time_from_start`` is zero: the point holds at the
     header stamp.  ``out``: a message made by this function before, to fill again.
     """
-    eta_d, d1, d2 = reference
+    return references_msg([reference], stamp_ns, (0,), frames, joint, out)
+
+
+def references_msg(references, stamp_ns, offsets_ns, frames, joint='vessel', out=None):
+    """
+    Pack references as a MultiDOFJointTrajectory, a point each (see :func:`reference_msg`).
+
+    Point ``i`` holds at ``stamp_ns + offsets_ns[i]``: the header stamp is ``stamp_ns``,
+    the point's ``time_from_start`` its offset (ns, increasing from 0).  ``out``: a message
+    made by this function before, with the same offsets, to fill again.
+    """
     if out is None:
         out = MultiDOFJointTrajectory()
         out.header.frame_id = frames.world
         out.joint_names = [joint]
-        point = MultiDOFJointTrajectoryPoint()
-        point.transforms = [Transform()]
-        point.velocities = [Twist()]
-        point.accelerations = [Twist()]
-        out.points = [point]
+        points = []
+        for offset in offsets_ns:
+            point = MultiDOFJointTrajectoryPoint()
+            point.transforms = [Transform()]
+            point.velocities = [Twist()]
+            point.accelerations = [Twist()]
+            sec, nanosec = divmod(int(offset), 1_000_000_000)
+            point.time_from_start = DurationMsg(sec=sec, nanosec=nanosec)
+            points.append(point)
+        out.points = points
     set_stamp(out.header.stamp, stamp_ns)
-    point = out.points[0]
-    pose = kin.pose_to_wire(eta_d, frames.convention)
-    tf = point.transforms[0]
-    tf.translation.x, tf.translation.y = float(pose[0]), float(pose[1])
-    _set_quaternion(tf.rotation, float(pose[2]))
-    for twist, rate in ((point.velocities[0], d1), (point.accelerations[0], d2)):
-        r = kin.rate_to_wire(rate, frames.convention)
-        twist.linear.x, twist.linear.y, twist.angular.z = float(r[0]), float(r[1]), float(r[2])
+    _assign(out, _reference_paths(len(references)),
+            _references_values(references, frames.convention))
+    return out
+
+
+def reference_values(reference, convention):
+    """Return REFERENCE_FIELDS' values (floats) of ``(eta_d, eta_d_dot, eta_d_ddot)``."""
+    eta_d, d1, d2 = reference
+    pose = kin.pose_to_wire(eta_d, convention)
+    r1, r2 = kin.rate_to_wire(d1, convention), kin.rate_to_wire(d2, convention)
+    return (float(pose[0]), float(pose[1]), *kin.quaternion_from_yaw(float(pose[2])),
+            float(r1[0]), float(r1[1]), float(r1[2]), float(r2[0]), float(r2[1]), float(r2[2]))
+
+
+def _references_values(references, convention):
+    return [v for reference in references for v in reference_values(reference, convention)]
+
+
+def reference_output(frames, offsets_ns=(0,), joint='vessel'):
+    """
+    Return a SerializedOutput of :func:`references_msg`: ``out(stamp, references)``.
+
+    ``references`` is a list of ``(eta_d, eta_d_dot, eta_d_ddot)``, one per offset.
+    """
+    zero = (np.zeros(3),) * 3
+    n = len(offsets_ns)
+    return SerializedOutput(references_msg([zero] * n, 0, offsets_ns, frames, joint),
+                            'header.stamp', _reference_fields(n),
+                            functools.partial(_values_in, _references_values,
+                                              frames.convention))
+
+
+def reference_points(msg, frames):
+    """
+    Unpack a MultiDOFJointTrajectory into ``[(stamp_ns, (eta_d, eta_d_dot, eta_d_ddot))]``.
+
+    A point per reference, stamped with the header stamp plus its ``time_from_start``.
+
+    Raises
+    ------
+    InputError
+        'stamp_invalid' (the header's or a ``time_from_start``), 'frame', 'non_finite',
+        'quaternion', or 'shape' (no point, a point without exactly one transform, velocity
+        and acceleration, or ``time_from_start`` not increasing).
+
+    """
+    stamp = check_stamp(msg.header.stamp, 'reference')
+    frames.check('reference header.frame_id', msg.header.frame_id, frames.world)
+    if not len(msg.points):
+        raise InputError('shape', 'reference has no point')
+    out, last = [], -1
+    for i, point in enumerate(msg.points):
+        if (len(point.transforms) != 1 or len(point.velocities) != 1
+                or len(point.accelerations) != 1):
+            raise InputError('shape', f'reference point {i} must have one transform, '
+                                      'velocity and acceleration')
+        offset = check_stamp(point.time_from_start, f'reference point {i} time_from_start')
+        if offset <= last:
+            raise InputError('shape', f'reference point {i}: time_from_start {offset} ns '
+                                      f'not after the last point\'s {last} ns')
+        last = offset
+        tf = point.transforms[0]
+        _finite((tf.translation.x, tf.translation.y, tf.translation.z),
+                'reference translation')
+        yaw = _yaw(tf.rotation, 'reference rotation')
+        eta_d = kin.pose_from_wire((tf.translation.x, tf.translation.y, yaw),
+                                   frames.convention)
+        rates = []
+        pairs = ((point.velocities[0], 'velocity'), (point.accelerations[0], 'acceleration'))
+        for twist, what in pairs:
+            values = (twist.linear.x, twist.linear.y, twist.angular.z)
+            _finite(values, f'reference {what}')
+            rates.append(kin.rate_from_wire(values, frames.convention))
+        out.append((stamp + offset, (eta_d, rates[0], rates[1])))
     return out
 
 
 def reference_from_msg(msg, frames):
     """
-    Unpack a one-point MultiDOFJointTrajectory into ``(eta_d, eta_d_dot, eta_d_ddot)``.
+    Unpack a one-point reference into ``(eta_d, eta_d_dot, eta_d_ddot)``.
 
-    Raises
-    ------
-    InputError
-        'frame', 'non_finite', 'quaternion', or 'shape' (not one point with a transform,
-        a velocity and an acceleration).
+    See :func:`reference_points`.
 
+    Raises InputError('shape') if it has more than one point.
     """
-    check_stamp(msg.header.stamp, 'reference')
-    frames.check('reference header.frame_id', msg.header.frame_id, frames.world)
-    if (len(msg.points) != 1 or len(msg.points[0].transforms) != 1
-            or len(msg.points[0].velocities) != 1 or len(msg.points[0].accelerations) != 1):
-        raise InputError('shape', 'reference must be one point with one transform, velocity '
-                                  'and acceleration')
-    point = msg.points[0]
-    tf = point.transforms[0]
-    _finite((tf.translation.x, tf.translation.y, tf.translation.z), 'reference translation')
-    yaw = _yaw(tf.rotation, 'reference rotation')
-    eta_d = kin.pose_from_wire((tf.translation.x, tf.translation.y, yaw), frames.convention)
-    rates = []
-    pairs = ((point.velocities[0], 'velocity'), (point.accelerations[0], 'acceleration'))
-    for twist, what in pairs:
-        values = (twist.linear.x, twist.linear.y, twist.angular.z)
-        _finite(values, f'reference {what}')
-        rates.append(kin.rate_from_wire(values, frames.convention))
-    return eta_d, rates[0], rates[1]
+    points = reference_points(msg, frames)
+    if len(points) != 1:
+        raise InputError('shape', f'reference has {len(points)} points, expected one')
+    return points[0][1]
 
 
 # --- wrench ------------------------------------------------------------------------------
+
+#: The fields of geometry_msgs/WrenchStamped a 3-DOF wrench sets.
+WRENCH_FIELDS = ('wrench.force.x', 'wrench.force.y', 'wrench.torque.z')
+_WRENCH_PATHS = [_field_path(f) for f in WRENCH_FIELDS]
+
+
+def wrench_values(tau, convention):
+    """Return WRENCH_FIELDS' values (floats) of a body-frame (FRD) wrench."""
+    w = kin.body_to_wire(tau, convention)
+    return float(w[0]), float(w[1]), float(w[2])
+
 
 def wrench_msg(tau, stamp_ns, frame_id, convention, out=None):
     """Pack a body-frame (FRD) wrench as geometry_msgs/WrenchStamped (``out``: to refill)."""
     msg = WrenchStamped() if out is None else out
     set_stamp(msg.header.stamp, stamp_ns)
     msg.header.frame_id = frame_id
-    w = kin.body_to_wire(tau, convention)
-    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = (float(w[0]), float(w[1]),
-                                                                   float(w[2]))
+    _assign(msg, _WRENCH_PATHS, wrench_values(tau, convention))
     return msg
+
+
+def vector_output(frame_id):
+    """Return a SerializedOutput of geometry_msgs/Vector3Stamped: ``out(stamp, xyz)``."""
+    template = Vector3Stamped()
+    template.header.frame_id = frame_id
+    return SerializedOutput(template, 'header.stamp', ('vector.x', 'vector.y', 'vector.z'),
+                            _floats)
+
+
+def array_output(dims):
+    """
+    Return a SerializedOutput of std_msgs/Float64MultiArray: ``out(None, values)``.
+
+    ``dims``: the layout, ``(label, size, stride)`` per dimension; the array has the first
+    one's stride of entries (the layout's convention), ``values`` as many numbers.
+    """
+    template = Float64MultiArray()
+    template.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                           for label, size, stride in dims]
+    n = dims[0][2]
+    template.data = [0.0] * n
+    return SerializedOutput(template, None, [f'data[{i}]' for i in range(n)], _floats)
+
+
+def _floats(values):
+    """Return numbers (a numpy array, or any sequence) as a list of Python floats."""
+    if isinstance(values, np.ndarray):
+        return values.astype(float, copy=False).ravel().tolist()
+    return [float(v) for v in values]
+
+
+def clock_output():
+    """Return a SerializedOutput of rosgraph_msgs/Clock: ``out(stamp)``."""
+    return SerializedOutput(ClockMsg(), 'clock', (), tuple)
+
+
+def wrench_output(frame_id, convention):
+    """Return a SerializedOutput of :func:`wrench_msg`: ``out(stamp, tau)``."""
+    return SerializedOutput(wrench_msg(np.zeros(3), 0, frame_id, convention), 'header.stamp',
+                            WRENCH_FIELDS, functools.partial(_values_in, wrench_values,
+                                                             convention))
 
 
 def tau_from_wrench(msg, frames):

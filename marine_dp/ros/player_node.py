@@ -41,7 +41,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from marine_dp.ros import io as ros_io
-from marine_dp.recording.bag import BagError, open_bag
+from marine_dp.recording.bag import BagError, cdr_decoder, open_bag
 from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep_steps,
                                         starts_with_header)
 from marine_dp.ros.recorder_node import message_class
@@ -140,6 +140,32 @@ class PlayerNode(Node):
         self.publishers_by_topic[m.topic].publish(m.data)
         self.published[m.topic] += 1
 
+    def _point_stamps(self, topic):
+        """
+        Return ``stamps(data)``: the stamps a message of ``topic`` holds (for what is missing).
+
+        A trajectory (the reference) holds one a point: its header stamp plus the point's
+        ``time_from_start`` (a lockstep batch ahead has many); other messages their header
+        stamp.  The steps themselves are ordered by header stamps, which puts a batch
+        before the step of its first point.
+        """
+        type_name = self.bag.topics[topic]
+        decode = None
+        if type_name in ('trajectory_msgs/msg/MultiDOFJointTrajectory',
+                         'trajectory_msgs/msg/JointTrajectory'):
+            try:
+                decode = cdr_decoder(type_name, self.bag.definitions[topic])
+            except ImportError:  # no rosbags: the header stamps alone
+                pass
+        if decode is None:
+            return lambda data: (header_stamp_ns(data),)
+
+        def stamps(data):
+            start = header_stamp_ns(data)
+            return [start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
+                    for p in decode(data).points] or [start]
+        return stamps
+
     def _play_lockstep(self, spin_once, timeout_s):
         """Publish step by step (header stamps), each answer awaited; return the count."""
         trigger, answer = self.lockstep
@@ -152,9 +178,10 @@ class PlayerNode(Node):
                 messages.append(m)
         steps, rest = lockstep_steps(messages, trigger, self.stamped)
         stamps = {t: set() for t in self.stamped if t != trigger}
+        points = {t: self._point_stamps(t) for t in stamps}
         for m in messages:
             if m.topic in stamps:
-                stamps[m.topic].add(header_stamp_ns(m.data))
+                stamps[m.topic].update(points[m.topic](m.data))
         self.answered.clear()
         count = 0
         for step in steps:

@@ -15,9 +15,10 @@
 """
 The ``trajectory`` node: eta_d with its analytic first and second derivatives.
 
-Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory, one point: the
-desired pose as its transform, the world-frame rates as its velocity and
-acceleration, stamped with the time it holds at).  Which stamps go out, and when (on
+Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory: a point per stamp, the
+desired pose as its transform, the world-frame rates as its velocity and acceleration;
+the header stamp is the first point's, ``time_from_start`` each point's offset from it;
+one point but for the lockstep's batch ahead).  Which stamps go out, and when (on
 ``/clock`` in lockstep and on sim time, on a timer on the wall clock), is
 :class:`~marine_dp.runtime.trajectory.TrajectoryRuntime`, ROS-free.  With
 ``exit_on_simulation_done`` (the default) the node exits with code 0 when the simulator
@@ -54,7 +55,8 @@ class TrajectoryNode(Node):
                                          ros_io.drop_warner(self))
         self.pub = self.create_publisher(MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC,
                                          ros_io.STREAM_QOS)
-        self._out = None  # the outgoing message, filled again each time
+        # Published serialized (the batch ahead: one output per spacing of its points).
+        self._out = {(0,): ros_io.reference_output(self.frames)}
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)
         if self.runtime.on_clock_messages:
@@ -72,13 +74,18 @@ class TrajectoryNode(Node):
         self.reference = built
         self.get_logger().info(f'reference changed: {merged["reference.type"]}')
 
-    def publish(self, stamps):
-        """Publish eta_d(t) stamped ``stamp_ns`` for each ``(stamp_ns, t)``."""
-        for stamp_ns, t in stamps:
-            self._out = ros_io.reference_msg(self.reference(t), stamp_ns, self.frames,
-                                             out=self._out)
-            self.pub.publish(self._out)
-            self.runtime.published += 1
+    def publish(self, messages):
+        """Publish each message: eta_d(t) at each of its points ``(stamp_ns, t)``."""
+        for points in messages:
+            first = points[0][0]
+            offsets = tuple(stamp - first for stamp, _ in points)
+            out = self._out.get(offsets)
+            if out is None:
+                if len(self._out) > 4:  # the lockstep's spacing changed: keep one point's
+                    self._out = {(0,): self._out[(0,)]}
+                out = self._out[offsets] = ros_io.reference_output(self.frames, offsets)
+            self.pub.publish(out(first, [self.reference(t) for _, t in points]))
+            self.runtime.published += len(points)
 
     published = property(lambda self: self.runtime.published)
 

@@ -95,7 +95,11 @@ class VesselSimNode(Node):
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
         # Outgoing messages are filled again each step (publish copies them).
-        self._clock_out, self._odom_out, self._dist_out = ClockMsg(), Odometry(), WrenchStamped()
+        # The per-step messages are published serialized, their changing fields written
+        # into fixed bytes (ros_io.SerializedOutput).
+        self._clock_out = ros_io.clock_output()
+        self._odom_out = ros_io.odometry_output(self.frames)
+        self._dist_out = ros_io.wrench_output(self.frames.body, self.frames.convention)
         self.thruster_pubs = None
         if self.runtime.actuators is not None:
             from sensor_msgs.msg import JointState
@@ -183,14 +187,11 @@ class VesselSimNode(Node):
         for event in events:
             kind = event[0]
             if kind == 'odom':
-                self.odom_pub.publish(ros_io.odometry_msg(event[2], event[3], event[1],
-                                                          self.frames, self._odom_out))
+                self.odom_pub.publish(self._odom_out(event[1], event[2], event[3]))
             elif kind == 'clock':
-                ros_io.set_stamp(self._clock_out.clock, event[1])
-                self.clock_pub.publish(self._clock_out)
+                self.clock_pub.publish(self._clock_out(event[1]))
             elif kind == 'disturbance':
-                self.dist_pub.publish(ros_io.wrench_msg(event[2], event[1], self.frames.body,
-                                                        self.frames.convention, self._dist_out))
+                self.dist_pub.publish(self._dist_out(event[1], event[2]))
             elif kind == 'diagnostics':
                 self.publish_diagnostics(event[1])
             elif kind == 'done':
@@ -200,8 +201,7 @@ class VesselSimNode(Node):
             elif kind == 'sensor_step':
                 self.step_pub.publish(ros_io.sensor_step_msg(self, event[1], event[2]))
             elif kind == 'ground_truth':
-                self.truth_pub.publish(ros_io.odometry_msg(event[2], event[3], event[1],
-                                                           self.frames))
+                self.truth_pub.publish(self._odom_out(event[1], event[2], event[3]))
             elif kind == 'environment':
                 self.publish_environment(*event[1:])
             elif kind == 'thrusters':

@@ -17,11 +17,13 @@ The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
 
 * lockstep: every ``/clock`` message is answered with eta_d at its stamp, so the
   controller gets the reference of exactly the step it is answering; with
-  ``lockstep_lookahead`` (the default) also with eta_d of the next step (the stamp plus
-  the last step between two clocks), which then waits at the controller before that step's
-  state comes: the reference leaves the critical path, the controller still waits for the
-  exact stamp (the run stays deterministic).  A stamp already sent ahead is not sent
-  again, but a resent clock is answered again.
+  ``lockstep_lookahead`` (the default) the references of the next ``lockstep_batch``
+  steps (the stamp plus the last step between two clocks, and its multiples) go out
+  ahead, in one message, whenever the next step's is not out yet.  They wait at the
+  controller before their steps' states come: the reference leaves the critical path, the
+  controller still waits for the exact stamp (the run stays deterministic), and one
+  message in ``lockstep_batch`` steps carries them.  A stamp already sent ahead is not
+  sent again, but a resent clock is answered again.
 * realtime on the simulator's clock (``use_sim_time``): at clock t, the references of
   the ``publish_period`` grid up to one period ahead that were not sent yet (at t = 0:
   those of 0 and of one period), so each one is there before the state of that stamp.
@@ -36,10 +38,11 @@ CLOCK_TOPIC = '/clock'
 
 class TrajectoryRuntime:
     """
-    Decide the stamps to publish; every method returns ``[(stamp_ns, t)]``.
+    Decide the stamps to publish; every method returns the messages to publish in order.
 
-    ``t`` (s) is the time at which to evaluate eta_d for the message stamped
-    ``stamp_ns``.
+    A message is a list of ``(stamp_ns, t)``, a point each: ``t`` (s) is the time at which
+    to evaluate eta_d for the point stamped ``stamp_ns``.  Only the lockstep's batch ahead
+    has more than one point.
 
     Parameters
     ----------
@@ -61,6 +64,7 @@ class TrajectoryRuntime:
         self.start_ns = start_ns
         self._next_ns = 0
         self.lookahead = params['lockstep_lookahead']
+        self.batch = params['lockstep_batch']
         self._last_clock_ns = None  # lockstep: the last clock stamp, and the last sent
         self._sent_ns = None
         self.clock = InputCounter(CLOCK_TOPIC, warn)  # what came on /clock, drops by reason
@@ -89,23 +93,24 @@ class TrajectoryRuntime:
         first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
         last = (stamp // period + 1) * period
         self._next_ns = max(self._next_ns, last + period)
-        return [(grid, grid * 1e-9) for grid in range(first, last + 1, period)]
+        return [[(grid, grid * 1e-9)] for grid in range(first, last + 1, period)]
 
     def _lockstep(self, stamp):
         last, sent = self._last_clock_ns, self._sent_ns
         out = []
         if sent is None or stamp > sent or stamp == last:  # new, or a resent clock
-            out.append(stamp)
+            out.append([stamp])
         if self.lookahead and last is not None and stamp > last:
-            ahead = stamp + (stamp - last)
-            if sent is None or ahead > sent:
-                out.append(ahead)
+            step = stamp - last
+            if sent is None or stamp + step > sent:  # the next step's is not out yet
+                out.append([stamp + j * step for j in range(1, self.batch + 1)])
         if last is None or stamp > last:
             self._last_clock_ns = stamp
         if out:
-            self._sent_ns = max(out) if sent is None else max(sent, max(out))
-        return [(s, s * 1e-9) for s in out]
+            newest = out[-1][-1]
+            self._sent_ns = newest if sent is None else max(sent, newest)
+        return [[(s, s * 1e-9) for s in message] for message in out]
 
     def on_timer(self, now):
         """Answer the realtime timer at node-clock ``now``."""
-        return [(now, (now - self.start_ns) * 1e-9)]
+        return [[(now, (now - self.start_ns) * 1e-9)]]
