@@ -593,6 +593,25 @@ def test_replay_into_a_fresh_controller_reproduces_the_wrenches_exactly(
     assert got == recorded
 
 
+def test_player_knows_every_point_of_the_reference_batches(lockstep_bag, ros_context):
+    """What a stuck lockstep replay says is missing counts the points of a batch ahead."""
+    from marine_dp.recording.replay import header_stamp_ns
+    path, _ = lockstep_bag
+    player = PlayerNode(path, topics=['odom', 'reference'], lockstep=('odom', 'wrench'),
+                        context=ros_context)
+    bag = open_bag(path)
+    stamps = player._point_stamps('/reference')
+    refs = list(bag.messages(topics=['/reference']))
+    points = [s for m in refs for s in stamps(m.data)]
+    odom = {header_stamp_ns(m.data) for m in bag.messages(topics=['/odom'])}
+    player.destroy_node()
+    assert len(points) == len(set(points))  # no stamp twice
+    assert odom <= set(points)  # every step's reference is in the bag
+    assert len(refs) < len(odom) / 10  # most of them in the batches ahead
+    # The header stamps alone would miss most of them.
+    assert not odom <= {header_stamp_ns(m.data) for m in refs}
+
+
 def test_player_selects_remaps_offsets_and_publishes_the_clock(lockstep_bag, ros_context):
     from rosgraph_msgs.msg import Clock
     n, heard, clocks = play_and_listen(

@@ -197,13 +197,12 @@ class SerializedOutput:
     length of an array); ``stamp`` is the path of its builtin_interfaces/Time (None: it has
     none), ``fields`` the paths of its float64 fields that change (``'pose.pose.position.x'``,
     ``'points[0].transforms[0].rotation.w'``, ``'data[3]'``), and ``values(*args)`` their
-    values, a sequence in that order.  Fields next to each other in the bytes are written
-    in one go.  At construction
-    rclpy serializes the template, and each field's place is found by serializing it with
-    a marker value in that field alone.  Then it is checked: the bytes made here for test
-    values must decode (rclpy) to the message holding them.  (They are rclpy's bytes of
-    that message but for the alignment padding, which rclpy's serializer leaves as it
-    finds it: not the same from one call to the next.)
+    values, a sequence in that order.  At construction rclpy serializes the template, and
+    each field's place is found by serializing it once with a marker value of its own in
+    every field; fields next to each other in the bytes are written in one go.  Then it is
+    checked: the bytes made here for test values must decode (rclpy) to the message holding
+    them.  (They are rclpy's bytes of that message but for the alignment padding, which
+    rclpy's serializer leaves as it finds it: not the same from one call to the next.)
     Publishing bytes skips rclpy's conversion of a Python message (README, Speed).  If a
     place is not found or the check fails, a call fills the template and returns it as a
     message instead: the same message, by rclpy's slower path (``serialized`` says which).
@@ -248,29 +247,27 @@ class SerializedOutput:
         base = serialize_message(self._fill(0, [0.0] * n))
         order = '<' if base[1] == 1 else '>'  # encapsulation: CDR little or big endian
         time_s, double = struct.Struct(order + 'iI'), struct.Struct(order + 'd')
+        # One serialization with a marker in every field, each its own value; a marker
+        # found other than once, and the place is not known.
+        marks = [-1234.5678125 - i for i in range(n)]
+        data = serialize_message(self._fill(
+            self._MARK_SEC * 1_000_000_000 + self._MARK_NANOSEC, marks))
 
-        def place(data, packed):
+        def place(packed):
             at = data.find(packed)
             if at < 0 or data.find(packed, at + 1) >= 0:
                 raise _NotLocated
             return at
-        stamp_at = None
-        if self._stamp is not None:
-            mark = self._MARK_SEC * 1_000_000_000 + self._MARK_NANOSEC
-            stamp_at = place(serialize_message(self._fill(mark, [0.0] * n)),
-                             time_s.pack(self._MARK_SEC, self._MARK_NANOSEC))
-            self._fill(0, [0.0] * n)
+        self._stamp_at = (None if self._stamp is None
+                          else place(time_s.pack(self._MARK_SEC, self._MARK_NANOSEC)))
         runs = []  # [offset, first field, end]: fields back to back in the bytes
-        for i, path in enumerate(self._paths):
-            value = -1234.5678125 - i
-            _assign(self.template, [path], [value])
-            at = place(serialize_message(self.template), double.pack(value))
-            _assign(self.template, [path], [0.0])
-            if runs and runs[-1][2] == i and at == runs[-1][0] + 8 * (i - runs[-1][1]):
+        for i, mark in enumerate(marks):
+            at = place(double.pack(mark))
+            if runs and at == runs[-1][0] + 8 * (i - runs[-1][1]):
                 runs[-1][2] = i + 1
             else:
                 runs.append([at, i, i + 1])
-        self._buffer, self._time, self._stamp_at = bytearray(base), time_s, stamp_at
+        self._buffer, self._time = bytearray(base), time_s
         self._runs = [(struct.Struct(f'{order}{end - first}d'), at, first, end)
                       for at, first, end in runs]
         test = [0.1 + 1.25 * i for i in range(n)]
