@@ -162,8 +162,12 @@ class PlayerNode(Node):
 
         def stamps(data):
             start = header_stamp_ns(data)
+            try:
+                points = decode(data).points
+            except Exception:  # noqa: B902 - bytes it cannot read still play; only this
+                return [start]  # account of what is there lacks their points
             return [start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
-                    for p in decode(data).points] or [start]
+                    for p in points] or [start]
         return stamps
 
     def _play_lockstep(self, spin_once, timeout_s):

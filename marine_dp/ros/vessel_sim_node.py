@@ -94,7 +94,6 @@ class VesselSimNode(Node):
         self.clock_pub = None
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
-        # Outgoing messages are filled again each step (publish copies them).
         # The per-step messages are published serialized, their changing fields written
         # into fixed bytes (ros_io.SerializedOutput).
         self._clock_out = ros_io.clock_output()
