@@ -34,6 +34,16 @@ def stamp_to_ns(stamp):
     return _ns(stamp.sec, stamp.nanosec)
 
 
+def point_stamps_ns(msg):
+    """
+    Return the stamp of each point of a trajectory message (decoded), as integer ns.
+
+    A point holds at the header stamp plus its ``time_from_start``.
+    """
+    start = stamp_to_ns(msg.header.stamp)
+    return [start + stamp_to_ns(point.time_from_start) for point in msg.points]
+
+
 def _ns(sec, nanosec):
     return sec * 1_000_000_000 + nanosec
 

@@ -44,7 +44,7 @@ from marine_dp.core import kinematics as kin
 from marine_dp.core.controller import THETA_NAMES
 from marine_dp.core.simulation import DOF, metrics
 from marine_dp.recording.bag import BagError, open_bag
-from marine_dp.recording.replay import stamp_to_ns
+from marine_dp.recording.replay import point_stamps_ns, stamp_to_ns
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
 TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
@@ -113,12 +113,11 @@ class Run:
             yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
             rows['odom'].append((stamp_to_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
                                  t.linear.x, t.linear.y, t.angular.z))
-        elif key == 'ref':  # a point per stamp: the header's plus its time_from_start
-            for point in msg.points:
-                tf, d = point.transforms[0], point.time_from_start
+        elif key == 'ref':  # a point per stamp
+            for stamp, point in zip(point_stamps_ns(msg), msg.points):
+                tf = point.transforms[0]
                 r = tf.rotation
-                rows['ref'].append((stamp_to_ns(msg.header.stamp) + d.sec * 1_000_000_000
-                                    + d.nanosec, tf.translation.x, tf.translation.y,
+                rows['ref'].append((stamp, tf.translation.x, tf.translation.y,
                                     kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
         elif key in ('wrench', 'dist', 'dhat'):
             w = msg.wrench

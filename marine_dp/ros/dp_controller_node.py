@@ -85,7 +85,13 @@ class DpControllerNode(ManagedNode):
         self._wrench_out = ros_io.wrench_output(f.body, f.convention)
         self._dhat_out = ros_io.wrench_output(f.body, f.convention)
         self._z1_out, self._z2_out = ros_io.vector_output(f.world), ros_io.vector_output(f.body)
-        self._arrays = {}
+        c = self.controller  # its shape is fixed (harmonics, controller.type: read-only)
+        names, rows = c.theta_names, c.W.shape[0]
+        self._theta_out = ros_io.array_output(
+            (('theta: ' + ' '.join(names), len(names), len(names)),))
+        self._weights_out = ros_io.array_output((
+            (getattr(c, 'weights_label', None) or weights_row_label(c.gains.h), rows, rows * 3),
+            ('column: surge sway yaw (model frame FRD)', 3, 3)))
         qos = ros_io.STREAM_QOS
         pubs = [('wrench_pub', WrenchStamped, ros_io.WRENCH_TOPIC),
                 ('z1_pub', Vector3Stamped, '~/z1'), ('z2_pub', Vector3Stamped, '~/z2'),
@@ -193,22 +199,8 @@ class DpControllerNode(ManagedNode):
         self.z1_pub.publish(self._z1_out(stamp, kin.rate_to_wire(law.z1, conv)))
         self.z2_pub.publish(self._z2_out(stamp, kin.body_to_wire(law.z2, conv)))
         self.dhat_pub.publish(self._dhat_out(stamp, c.disturbance_estimate()))
-        names = c.theta_names
-        self.theta_pub.publish(self._array((('theta: ' + ' '.join(names), len(names),
-                                             len(names)),), c.theta_hat))
-        rows = c.W.shape[0]
-        self.weights_pub.publish(self._array((
-            (getattr(c, 'weights_label', None) or weights_row_label(c.gains.h), rows, rows * 3),
-            ('column: surge sway yaw (model frame FRD)', 3, 3)), c.W.ravel()))
-
-    def _array(self, dims, values):
-        """Return the Float64MultiArray of ``values`` with layout ``dims``, serialized."""
-        out = self._arrays.get(dims)
-        if out is None:
-            if len(self._arrays) > 4:  # the harmonics changed: start again
-                self._arrays.clear()
-            out = self._arrays[dims] = ros_io.array_output(dims)
-        return out(None, values)
+        self.theta_pub.publish(self._theta_out(None, c.theta_hat))
+        self.weights_pub.publish(self._weights_out(None, c.W.ravel()))
 
     def publish_diagnostics(self, stamp):
         """Publish the runtime's status on /diagnostics (inactive: OK, saying so)."""

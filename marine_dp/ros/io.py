@@ -26,7 +26,7 @@ import signal
 import struct
 import time
 
-from builtin_interfaces.msg import Duration as DurationMsg, Time
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
                                TwistWithCovarianceStamped, Vector3Stamped, WrenchStamped)
@@ -202,7 +202,7 @@ class SerializedOutput:
     every field; fields next to each other in the bytes are written in one go.  Then it is
     checked: the bytes made here for test values must decode (rclpy) to the message holding
     them.  (They are rclpy's bytes of that message but for the alignment padding, which
-    rclpy's serializer leaves as it finds it: not the same from one call to the next.)
+    rclpy's serializer does not initialise: it holds whatever its buffer held.)
     Publishing bytes skips rclpy's conversion of a Python message (README, Speed).  If a
     place is not found or the check fails, a call fills the template and returns it as a
     message instead: the same message, by rclpy's slower path (``serialized`` says which).
@@ -223,7 +223,10 @@ class SerializedOutput:
     def __init__(self, template, stamp, fields, values):
         self.template = template
         self.values = values
-        self._stamp = None if stamp is None else _field_path(stamp)
+        self._stamp = None  # the steps to the stamp
+        if stamp is not None:
+            steps, name = _field_path(stamp)
+            self._stamp = steps + (name,)
         self._paths = [_field_path(f) for f in fields]
         try:
             self._locate()
@@ -237,7 +240,7 @@ class SerializedOutput:
 
     def _fill(self, stamp_ns, values):
         if self._stamp is not None:
-            set_stamp(_resolve(self.template, self._stamp[0] + (self._stamp[1],)), stamp_ns)
+            set_stamp(_resolve(self.template, self._stamp), stamp_ns)
         _assign(self.template, self._paths, values)
         return self.template
 
@@ -495,8 +498,7 @@ def references_msg(references, stamp_ns, offsets_ns, frames, joint='vessel', out
             point.transforms = [Transform()]
             point.velocities = [Twist()]
             point.accelerations = [Twist()]
-            sec, nanosec = divmod(int(offset), 1_000_000_000)
-            point.time_from_start = DurationMsg(sec=sec, nanosec=nanosec)
+            set_stamp(point.time_from_start, offset)
             points.append(point)
         out.points = points
     set_stamp(out.header.stamp, stamp_ns)

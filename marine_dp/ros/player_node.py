@@ -43,7 +43,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from marine_dp.ros import io as ros_io
 from marine_dp.recording.bag import BagError, cdr_decoder, open_bag
 from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep_steps,
-                                        starts_with_header)
+                                        point_stamps_ns, starts_with_header)
 from marine_dp.ros.recorder_node import message_class
 
 
@@ -161,13 +161,10 @@ class PlayerNode(Node):
             return lambda data: (header_stamp_ns(data),)
 
         def stamps(data):
-            start = header_stamp_ns(data)
             try:
-                points = decode(data).points
+                return point_stamps_ns(decode(data)) or [header_stamp_ns(data)]
             except Exception:  # noqa: B902 - bytes it cannot read still play; only this
-                return [start]  # account of what is there lacks their points
-            return [start + p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec
-                    for p in points] or [start]
+                return [header_stamp_ns(data)]  # account of what is there lacks their points
         return stamps
 
     def _play_lockstep(self, spin_once, timeout_s):
