@@ -15,7 +15,7 @@ from marine_dp.ros.dp_controller_node import DpControllerNode
 from marine_dp.core.simulation import Scenario
 from marine_dp.ros.trajectory_node import TrajectoryNode
 from marine_dp.ros.vessel_sim_node import VesselSimNode
-from marine_dp.runtime.inputs import InputError
+from marine_dp.runtime.inputs import InputCounter, InputError
 from marine_dp.runtime.simulator import build_simulator
 from nav_msgs.msg import Odometry
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -385,14 +385,14 @@ def test_serialized_input_decodes_with_rclpy_without_rosbags(monkeypatch):
 
     def missing(*_):
         raise ImportError('No module named rosbags')
-    monkeypatch.setattr(bag, 'cdr_decoder', missing)
-    ros_io._cdr_decoder.cache_clear()
+    monkeypatch.setattr(bag, 'cdr_codec', missing)
+    ros_io._cdr_codec.cache_clear()
     try:
         msg = ros_io.odometry_msg([1.5, -2.25, 0.3], [0.1, -0.2, 0.05], 7, NED)
         got = ros_io.SerializedInput(Odometry)(serialize_message(msg))
         assert type(got) is Odometry and got == msg
     finally:
-        ros_io._cdr_decoder.cache_clear()  # the next use builds rosbags' again
+        ros_io._cdr_codec.cache_clear()  # the next use builds rosbags' again
 
 
 # --- publishing serialized ----------------------------------------------------------------
@@ -478,6 +478,115 @@ def test_serialized_output_falls_back_to_the_message_where_it_cannot_place_a_fie
     assert not out.serialized
     got = out(None, [0.5, 0.25])
     assert isinstance(got, ColorRGBA) and (got.r, got.g) == (0.5, 0.25)
+
+
+# --- taking serialized: by layout ----------------------------------------------------------
+
+_ZERO = (np.zeros(3),) * 3
+#: The streams read by layout: (index in _outputs, Conversion, args of a first message).
+_READ = [(0, ros_io.state_from_odometry, (np.zeros(3), np.zeros(3))),
+         (1, ros_io.tau_from_wrench, (np.zeros(3),)),
+         (2, ros_io.reference_points, ([_ZERO],)),
+         (3, ros_io.reference_points, ([_ZERO] * 4,)),
+         (5, ros_io.clock_stamp, ())]
+
+
+def _outcome(take):
+    """Return what ``take(monitor)`` makes of a message: ('ok', repr) or ('dropped', why)."""
+    monitor = InputCounter('in')
+    got = take(monitor)
+    if got is None:
+        return 'dropped', tuple(monitor.dropped)
+    return 'ok', repr(got)  # NaN equal to NaN, -0.0 apart from 0.0
+
+
+@functools.lru_cache(maxsize=None)
+def _learned_input(frames, index):
+    """Return a SerializedInput of stream ``index`` of _READ, its layout learned."""
+    at, convert, first = _READ[index]
+    out = _outputs(frames)[at][0]
+    si = ros_io.SerializedInput(type(out.template))
+    extra = () if convert is ros_io.clock_stamp else (frames,)
+    assert si.take_stamped(InputCounter('learn'), out(5, *first), convert, *extra)[0] == 5
+    assert len(si._layouts) == 1 and si.read_fast == 0
+    return si, extra
+
+
+@pytest.mark.parametrize('frames', FRAMES, ids=['enu', 'ned', 'own_ids'])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_serialized_input_reads_by_layout_what_the_conversion_makes_of_the_message(frames,
+                                                                                   data):
+    """
+    Once learned, a stream is read by its layout, and that is the conversion to the last bit.
+
+    For random values (NaN and Inf too) and stamps, the bytes a node publishes give, read
+    by layout, what the Conversion makes of rclpy's own decoding of them: the same value
+    and stamp, or the same reason to drop it.  rclpy's serialization of the message gives
+    the same value too (by layout, or decoded whole where its padding differs).
+    """
+    from rclpy.serialization import deserialize_message, serialize_message
+    for index, (at, convert, _) in enumerate(_READ):
+        out, args, slow = _outputs(frames)[at]
+        si, extra = _learned_input(frames, index)
+        ns, a = data.draw(stamps), data.draw(args)
+        packed = out(ns, *a)
+        want = _outcome(lambda m: m.decode(lambda msg: convert.convert(msg, extra)[:2],
+                                           deserialize_message(packed, type(out.template))))
+        before = si.read_fast
+        got = _outcome(lambda m: si.take_stamped(m, packed, convert, *extra))
+        name = type(out.template).__name__
+        assert got == want, name
+        assert si.read_fast == before + (want[0] == 'ok'), name  # read by layout
+        theirs = _outcome(lambda m: si.take_stamped(m, serialize_message(slow(ns, a)), convert,
+                                                    *extra))
+        assert theirs == want, name
+
+
+@pytest.mark.parametrize('frames', FRAMES[:2], ids=['enu', 'ned'])
+def test_serialized_input_reads_by_layout_only_what_matches_it(frames):
+    """
+    Other frame ids of the same length, other point counts, a bad stamp: never by layout.
+
+    A layout holds the bytes of a message its Conversion accepted; a message that differs
+    there is decoded whole and refused or accepted as any other, and a stamp read by layout
+    is checked as a decoded one is.
+    """
+    import struct
+    odom = ros_io.odometry_output(frames)
+    si = ros_io.SerializedInput(Odometry)
+    monitor = InputCounter('odom')
+    eta, nu = np.array([1.0, 2.0, 0.5]), np.array([0.1, 0.2, 0.3])
+    first = si.take_stamped(monitor, odom(1000, eta, nu), ros_io.state_from_odometry, frames)
+    second = si.take_stamped(monitor, odom(2000, eta, nu), ros_io.state_from_odometry, frames)
+    assert si.read_fast == 1 and first[0] == 1000 and second[0] == 2000
+    np.testing.assert_array_equal(np.concatenate(first[1]), np.concatenate(second[1]))
+    # The same bytes but one letter of the world frame id: the frame check refuses it.
+    other = bytearray(odom(3000, eta, nu))
+    at = other.index(frames.world.encode())
+    other[at] ^= 1
+    assert si.take_stamped(monitor, bytes(other), ros_io.state_from_odometry, frames) is None
+    assert monitor.dropped == {'frame': 1} and si.read_fast == 1
+    # A nanosec of a second or more, read by layout: refused as a decoded one is.
+    bad = bytearray(odom(4000, eta, nu))
+    struct.pack_into('<I', bad, 8, 1_500_000_000)
+    assert si.take_stamped(monitor, bytes(bad), ros_io.state_from_odometry, frames) is None
+    assert monitor.dropped == {'frame': 1, 'stamp_invalid': 1}
+    # Another Frames object (another node's parameters): learned again, not taken as read.
+    again = ros_io.Frames({'frame_convention': frames.convention, 'world_frame_id': '',
+                           'body_frame_id': ''})
+    got = si.take_stamped(monitor, odom(5000, eta, nu), ros_io.state_from_odometry, again)
+    assert got[0] == 5000 and si.read_fast == 1
+    # A reference of another number of points is another length: decoded whole, learned.
+    refs = InputCounter('reference')
+    ri = ros_io.SerializedInput(MultiDOFJointTrajectory)
+    zero = (np.zeros(3),) * 3
+    outputs = {n: ros_io.reference_output(frames, tuple(range(0, 1000 * n, 1000)))
+               for n in (1, 3)}
+    for n in (1, 3, 3, 1):
+        points = ri.take(refs, outputs[n](7000, [zero] * n), ros_io.reference_points, frames)
+        assert [s for s, _ in points] == [7000 + 1000 * i for i in range(n)]
+    assert ri.read_fast == 2 and not refs.dropped
 
 
 def test_reference_points_reads_a_batch_and_refuses_bad_time_from_start(paper):
@@ -604,11 +713,18 @@ def test_controller_waits_for_the_first_reference_then_answers_the_waiting_odome
     odom.publish(ros_io.odometry_msg([1.0, -1.0, 1.0], np.zeros(3), stamp, ENU))
     assert h.spin_until(lambda: ctl.runtime.pending_odom == stamp)
     h.spin_until(lambda: False, timeout=0.2)
-    assert ctl.runtime.steps == 0 and h.heard['wrench'] == []  # no command without a reference yet
+    # No command without a reference yet.  A timer tick the executor ran before the
+    # odometry's callback found no odometry and sent the watchdog's zero wrench, stamped
+    # then; that is all there may be.
+    assert ctl.runtime.steps == 0
+    zeros = h.heard['wrench'][:]
+    assert all(ros_io.tau_from_wrench(m, ENU).tolist() == [0.0, 0.0, 0.0] for m in zeros)
     ref.publish(ros_io.reference_msg(paper.reference(0.0), stamp, ENU))
-    assert h.spin_until(lambda: len(h.heard['wrench']) == 1)
-    w = h.heard['wrench'][0]
-    assert ros_io.stamp_to_ns(w.header.stamp) == stamp  # the odometry that waited
+    assert h.spin_until(lambda: len(h.heard['wrench']) == len(zeros) + 1)
+    w = h.heard['wrench'][-1]
+    # The odometry that waited, stamped so (or as the last zero, if later: never backwards).
+    assert ros_io.stamp_to_ns(w.header.stamp) == max(
+        [stamp] + [ros_io.stamp_to_ns(m.header.stamp) for m in zeros])
     core = paper.supervisor()
     tau = core.step(0.01, np.array([1.0, -1.0, 1.0]), np.zeros(3), paper.reference(0.0))
     assert w.wrench.force.x == pytest.approx(kin.body_to_wire(tau, 'enu')[0], abs=1e-9)

@@ -677,13 +677,25 @@ def cdr_decoder(type_name, definition):
     dataclass of the type: the fields of the definition, ``float``/``int``/``str`` for
     single values, numpy arrays for arrays of numbers, ``int`` for ``byte``.
     """
+    codec = cdr_codec(type_name, definition)
+    return None if codec is None else codec[0]
+
+
+def cdr_codec(type_name, definition):
+    """
+    Return ``(decode, encode)`` of ``type_name`` by rosbags, or None (see :func:`cdr_decoder`).
+
+    ``encode(message) -> bytes`` is rosbags' generated serializer of the same type store
+    (little-endian CDR, zero padding).
+    """
     from rosbags.typesys import get_types_from_msg, get_typestore, Stores, TypesysError
     store = get_typestore(Stores.EMPTY)
     try:
         store.register(get_types_from_msg(definition, type_name))
     except TypesysError:
         return None
-    return lambda data: store.deserialize_cdr(data, type_name)
+    return (lambda data: store.deserialize_cdr(data, type_name),
+            lambda msg: bytes(store.serialize_cdr(msg, type_name)))
 
 
 def _decoder(schema):

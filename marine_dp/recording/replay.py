@@ -31,7 +31,7 @@ import struct
 
 def stamp_to_ns(stamp):
     """Return a builtin_interfaces/Time (anything with ``sec``, ``nanosec``) as integer ns."""
-    return _ns(stamp.sec, stamp.nanosec)
+    return time_ns(stamp.sec, stamp.nanosec)
 
 
 def point_stamps_ns(msg):
@@ -44,7 +44,8 @@ def point_stamps_ns(msg):
     return [start + stamp_to_ns(point.time_from_start) for point in msg.points]
 
 
-def _ns(sec, nanosec):
+def time_ns(sec, nanosec):
+    """Return a stamp's ``sec`` and ``nanosec`` as integer ns."""
     return sec * 1_000_000_000 + nanosec
 
 
@@ -58,7 +59,7 @@ def header_stamp_ns(data):
     if len(data) < 12:
         raise ValueError(f'a CDR message of {len(data)} bytes has no header stamp')
     order = '<' if data[1] == 1 else '>'  # encapsulation 0x0001: little endian
-    return _ns(*struct.unpack_from(order + 'iI', data, 4))
+    return time_ns(*struct.unpack_from(order + 'iI', data, 4))
 
 
 def starts_with_header(schema_text):

@@ -155,11 +155,12 @@ class DpControllerNode(ManagedNode):
         """Decode a reference and hand its points to the runtime, in order."""
         if self.drop_inactive(self.runtime.ref):
             return
-        got = self._inputs[MultiDOFJointTrajectory].take(self.runtime.ref, data,
-                                                         ros_io.reference_points, self.frames)
-        if got is not None:
+        points = self._inputs[MultiDOFJointTrajectory].take(self.runtime.ref, data,
+                                                            ros_io.reference_points,
+                                                            self.frames)
+        if points is not None:
             now = self.now_ns()
-            for stamp, reference in got[1]:
+            for stamp, reference in points:
                 self.emit(self.runtime.on_reference(stamp, reference, now))
 
     def on_achieved(self, data):

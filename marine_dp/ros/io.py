@@ -22,6 +22,7 @@ Times are integer nanoseconds, so that lockstep stamps are exact.
 
 import functools
 import math
+import operator
 import signal
 import struct
 import time
@@ -46,7 +47,7 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core import safety
 from marine_dp.core.params import (default_config, paper_section, SCHEMAS, unknown_message,
                                    validate)
-from marine_dp.recording.replay import stamp_to_ns  # noqa: F401 - ros_io.stamp_to_ns
+from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
@@ -77,12 +78,12 @@ def type_name_of(msg_type):
 
 
 @functools.lru_cache(maxsize=None)
-def _cdr_decoder(msg_type):
-    """Return rosbags' decoder of ``msg_type`` from its installed definition, or None."""
-    from marine_dp.recording.bag import BagError, cdr_decoder, message_definition
+def _cdr_codec(msg_type):
+    """Return rosbags' ``(decode, encode)`` of ``msg_type`` from its installed definition."""
+    from marine_dp.recording.bag import BagError, cdr_codec, message_definition
     name = type_name_of(msg_type)
     try:
-        return cdr_decoder(name, message_definition(name))
+        return cdr_codec(name, message_definition(name))
     except (BagError, ImportError):  # no .msg files installed, or no rosbags: rclpy's
         return None
 
@@ -92,6 +93,207 @@ def _default_cdr(msg_type):
     """Return a default ``msg_type`` message serialized by rclpy."""
     from rclpy.serialization import serialize_message
     return serialize_message(msg_type())
+
+
+class _NotLocated(Exception):
+    """A field's place in a message's bytes is not known."""
+
+
+class Conversion:
+    """
+    A message's conversion into what a runtime takes, in two parts (read from bytes too).
+
+    The parts let :class:`SerializedInput` read a message's values from its bytes.
+    ``structure(msg, *args)`` checks what stays the same from one message to the next of a
+    stream (frame ids, the number of points, their ``time_from_start``) and returns
+    ``(fields, constant)``: the paths of the float64 fields the value is made of
+    (``'pose.pose.position.x'``, ``'points[3].transforms[0].rotation.w'``) and what else the
+    value needs of the message.  ``values(stamp_ns, values, constant, *args)`` checks the
+    fields' values and returns the value.  Called on a message, a Conversion checks its
+    stamp (at ``stamp``, :func:`check_stamp`), then runs both parts; that is the whole
+    conversion, and the only one.
+
+    Raises
+    ------
+    InputError
+        As its parts do.
+
+    """
+
+    def __init__(self, what, stamp, structure, values):
+        self.what = what
+        steps, name = _field_path(stamp)
+        self._stamp = steps + (name,)
+        self.structure, self.values = structure, values
+
+    def convert(self, msg, args):
+        """Return ``(stamp ns, value, fields, constant)`` of a message (see the class)."""
+        ns = check_stamp(_resolve(msg, self._stamp), self.what)
+        fields, constant = self.structure(msg, *args)
+        values = _reader(tuple(fields))(msg)
+        return ns, self.values(ns, values, constant, *args), fields, constant
+
+    def __call__(self, msg, *args):
+        """Return the value of ``msg`` (rclpy's or rosbags' message)."""
+        return self.convert(msg, args)[1]
+
+
+@functools.lru_cache(maxsize=64)
+def _paths(fields):
+    return [_field_path(f) for f in fields]
+
+
+@functools.lru_cache(maxsize=64)
+def _reader(fields):
+    """Return ``read(msg) -> [value of each field]``: names in a row by one attrgetter."""
+    chains = []
+    for steps, name in _paths(fields):
+        chain, names = [], []
+        for step in steps + (name,):
+            if isinstance(step, int):
+                if names:
+                    chain.append(operator.attrgetter('.'.join(names)))
+                    names = []
+                chain.append(operator.itemgetter(step))
+            else:
+                names.append(step)
+        if names:
+            chain.append(operator.attrgetter('.'.join(names)))
+        chains.append(chain)
+
+    def read(msg):
+        out = []
+        for chain in chains:
+            value = msg
+            for get in chain:
+                value = get(value)
+            out.append(value)
+        return out
+    return read
+
+
+def _getter(indexes):
+    """Return ``f(sequence) -> tuple`` of the entries at ``indexes`` (a tuple, always)."""
+    if not indexes:
+        return lambda values: ()
+    if len(indexes) == 1:
+        i = indexes[0]
+        return lambda values: (values[i],)
+    return operator.itemgetter(*indexes)
+
+
+class _Layout:
+    """
+    Where the stamp and the float64 fields lie in the bytes of one stream's messages.
+
+    Learned from one message (``data``) that its Conversion accepted: rosbags serializes the
+    decoded message once with a marker in the stamp and in every float64 field, each its
+    own value, which gives each one's place (CDR places a field by the message's
+    structure alone: the lengths of its strings and arrays).  What lies between them
+    (frame ids, array lengths, joint names, ``time_from_start``, padding) is kept as the
+    bytes ``data`` holds there.  A message of the same length whose bytes there are the
+    same has the structure the Conversion accepted, and its stamp and fields are read in
+    one ``struct`` call.
+
+    Raises
+    ------
+    _NotLocated
+        If a marker is not found exactly once (a float32 field, a type rosbags writes
+        otherwise): the stream is then always decoded whole.
+
+    """
+
+    _SEC, _NANOSEC = 0x1234ABCD, 987654321
+
+    def __init__(self, data, msg, encode, convert, args, fields, constant):
+        if len(data) < 4 or data[1] != 1:  # little-endian CDR only (rosbags writes that)
+            raise _NotLocated
+        leaves = []
+        marked = _marked(msg, (), leaves)
+        stamp = _resolve(marked, convert._stamp)
+        stamp.sec, stamp.nanosec = self._SEC, self._NANOSEC
+        made = encode(marked)
+        if len(made) != len(data):
+            raise _NotLocated
+
+        def place(packed):
+            at = made.find(packed)
+            if at < 0 or made.find(packed, at + 1) >= 0:
+                raise _NotLocated
+            return at
+        items = [(place(struct.pack('<iI', self._SEC, self._NANOSEC)), 'stamp')]
+        items += [(place(struct.pack('<d', _marker(i))), i) for i in range(len(leaves))]
+        items.sort()
+        fmt, index, where, constants, end = ['<'], 0, {}, [], 0
+        for at, what in items:
+            if at < end:
+                raise _NotLocated
+            if at > end:  # the bytes in between, as they are
+                fmt.append(f'{at - end}s')
+                constants.append(index)
+                index += 1
+            where[what] = index
+            fmt.append('iI' if what == 'stamp' else 'd')
+            index += 2 if what == 'stamp' else 1
+            end = at + 8
+        if end < len(data):
+            fmt.append(f'{len(data) - end}s')
+            constants.append(index)
+        self.unpack = struct.Struct(''.join(fmt)).unpack_from
+        self.constants = _getter(constants)
+        self.expected = self.constants(self.unpack(data))
+        self.stamp = where['stamp']
+        leaf = {path: i for i, path in enumerate(leaves)}
+        try:
+            self.values = _getter([where[leaf[steps + (name,)]]
+                                   for steps, name in _paths(tuple(fields))])
+        except KeyError:  # a field that is not a float64 here
+            raise _NotLocated from None
+        self.convert, self.args, self.constant = convert, args, constant
+
+
+class _NoLayout:
+    """What a message no layout could be learned from leaves: it matches nothing."""
+
+    convert = None
+
+
+_NO_LAYOUT = _NoLayout()
+
+
+def _marker(i):
+    return -1234.5678125 - i
+
+
+def _marked(value, path, leaves):
+    """
+    Return a copy of a rosbags message with a marker in every float64, their paths in leaves.
+
+    A path is a tuple of field names and indexes; markers go in CDR order.
+    """
+    if isinstance(value, float):
+        leaves.append(path)
+        return _marker(len(leaves) - 1)
+    if isinstance(value, np.ndarray):
+        if value.dtype != np.float64:
+            return value
+        out = np.empty_like(value)
+        for i in range(value.size):
+            leaves.append(path + (i,))
+            out[i] = _marker(len(leaves) - 1)
+        return out
+    if isinstance(value, list):
+        return [_marked(v, path + (i,), leaves) for i, v in enumerate(value)]
+    if hasattr(value, '__dataclass_fields__'):
+        import copy
+        import dataclasses
+        out = copy.copy(value)
+        for field in dataclasses.fields(value):
+            name = field.name
+            if not (name.startswith('__') or name.isupper()):  # not a constant
+                setattr(out, name, _marked(getattr(value, name), path + (name,), leaves))
+        return out
+    return value
 
 
 class SerializedInput:
@@ -110,6 +312,13 @@ class SerializedInput:
     installed (a colcon build whose pip dependencies are missing) or cannot read the
     definition.
 
+    A stream converted by a :class:`Conversion` is read faster still: once a message is
+    accepted, the places of its stamp and float64 fields are learned (:class:`_Layout`; up
+    to ``LEARN`` layouts for each length of message, one for each message that matched
+    none before), and a later message whose other bytes are those of a layout is read by
+    one ``struct`` call and converted by the Conversion's ``values`` (README, Speed).  Any
+    other message is decoded whole, as above.
+
     Raises
     ------
     InputError
@@ -118,29 +327,70 @@ class SerializedInput:
 
     """
 
+    #: How many layouts are learned for each length of message.
+    LEARN = 3
+
     def __init__(self, msg_type):
         self.msg_type = msg_type
         self.type_name = type_name_of(msg_type)
-        self._decode = _cdr_decoder(msg_type)
-        # rosbags generates the type's decoder on first use (about 20 ms): now, at start,
-        # not on the first message.
-        self(_default_cdr(msg_type))
+        codec = _cdr_codec(msg_type)
+        self._decode, self._encode = (None, None) if codec is None else codec
+        self._layouts = {}  # message length -> [_Layout]
+        self.read_fast = 0  # messages read by a layout
+        # rosbags generates the type's decoder and encoder on first use (about 20 ms each):
+        # now, at start, not on the first message.
+        warm = self(_default_cdr(msg_type))
+        if self._encode is not None and hasattr(warm, '__msgtype__'):
+            self._encode(warm)
 
     def take(self, monitor, data, convert, *args):
         """
-        Return ``(message, convert(message, *args))`` of ``data``, or None once dropped.
+        Return ``convert(message of data, *args)``, or None once dropped.
 
-        Both steps go through ``monitor.decode`` (an InputCounter): bytes that are not the
-        type ('malformed') and an InputError of ``convert`` are dropped and counted there.
+        Through ``monitor.decode`` (an InputCounter): bytes that are not the type
+        ('malformed') and an InputError of ``convert`` are dropped and counted there.
         """
+        got = self.take_stamped(monitor, data, convert, *args) if isinstance(
+            convert, Conversion) else self._take(monitor, data, convert, args)
+        return None if got is None else got[1]
+
+    def take_stamped(self, monitor, data, convert, *args):
+        """Return ``(header stamp ns, convert(message, *args))``, or None (:meth:`take`)."""
+        if isinstance(convert, Conversion):
+            return monitor.decode(self._convert, data, convert, args)
+        got = self._take(monitor, data, convert, args)
+        return None if got is None else (stamp_to_ns(got[0].header.stamp), got[1])
+
+    def _take(self, monitor, data, convert, args):
         msg = monitor.decode(self, data)
         value = None if msg is None else monitor.decode(convert, msg, *args)
         return None if value is None else (msg, value)
 
-    def take_stamped(self, monitor, data, convert, *args):
-        """Return ``(header stamp ns, convert(message, *args))``, or None (:meth:`take`)."""
-        got = self.take(monitor, data, convert, *args)
-        return None if got is None else (stamp_to_ns(got[0].header.stamp), got[1])
+    def _convert(self, data, convert, args):
+        """Return ``(stamp ns, value)`` of ``data`` by ``convert``; InputError if refused."""
+        for layout in self._layouts.get(len(data), ()):
+            if layout.convert is not convert or layout.args != args:
+                continue
+            values = layout.unpack(data)
+            if layout.constants(values) == layout.expected:
+                at = layout.stamp
+                ns = _stamp_ns(values[at], values[at + 1], convert.what)
+                value = convert.values(ns, layout.values(values), layout.constant, *args)
+                self.read_fast += 1
+                return ns, value
+        msg = self(data)
+        ns, value, fields, constant = convert.convert(msg, args)
+        self._learn(data, msg, convert, args, fields, constant)
+        return ns, value
+
+    def _learn(self, data, msg, convert, args, fields, constant):
+        layouts = self._layouts.setdefault(len(data), [])
+        if self._encode is None or len(layouts) >= self.LEARN or not hasattr(msg, '__msgtype__'):
+            return  # no rosbags (or rclpy decoded it), or as many layouts as kept
+        try:
+            layouts.append(_Layout(data, msg, self._encode, convert, args, fields, constant))
+        except Exception:  # noqa: B902 - a marker not found, rosbags' writer refused: none
+            layouts.append(_NO_LAYOUT)
 
     def __call__(self, data):
         """Return the message ``data`` holds."""
@@ -183,10 +433,6 @@ def _assign(msg, paths, values):
             _resolve(msg, steps)[name] = value
         else:
             setattr(_resolve(msg, steps), name, value)
-
-
-class _NotLocated(Exception):
-    pass
 
 
 class SerializedOutput:
@@ -309,10 +555,14 @@ def check_stamp(stamp, what):
     Raises InputError('stamp_invalid') for a negative ``sec`` (before the epoch, or before
     the simulator's t = 0) or a ``nanosec`` of a second or more (not normalised).
     """
-    if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
-        raise InputError('stamp_invalid', f'{what} stamp is sec {stamp.sec}, nanosec '
-                                          f'{stamp.nanosec}')
-    return stamp_to_ns(stamp)
+    return _stamp_ns(stamp.sec, stamp.nanosec, what)
+
+
+def _stamp_ns(sec, nanosec, what):
+    """:func:`check_stamp` of a stamp's two fields."""
+    if sec < 0 or nanosec >= 1_000_000_000:
+        raise InputError('stamp_invalid', f'{what} stamp is sec {sec}, nanosec {nanosec}')
+    return time_ns(sec, nanosec)
 
 
 def set_stamp(stamp, ns):
@@ -344,11 +594,16 @@ def _finite(values, what):
 
 
 def _yaw(q, what):
-    _finite((q.x, q.y, q.z, q.w), what)
-    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    return _yaw_of(q.x, q.y, q.z, q.w, what)
+
+
+def _yaw_of(x, y, z, w, what):
+    """Return the yaw of a unit quaternion; InputError 'non_finite' or 'quaternion'."""
+    _finite((x, y, z, w), what)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
     if abs(norm - 1.0) > QUATERNION_TOLERANCE:
         raise InputError('quaternion', f'{what} has norm {norm:.6g}, not 1')
-    return kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
+    return kin.yaw_from_quaternion(x, y, z, w)
 
 
 def _set_quaternion(q, yaw):
@@ -419,36 +674,49 @@ def _six(p3):
     return cov
 
 
-def state_from_odometry(msg, frames):
-    """
-    Unpack nav_msgs/Odometry into the model's ``(eta, nu)`` (NED, FRD).
+#: The fields of nav_msgs/Odometry a model state is read from (all checked finite).
+ODOMETRY_STATE_FIELDS = ('pose.pose.position.x', 'pose.pose.position.y',
+                         'pose.pose.position.z', 'pose.pose.orientation.x',
+                         'pose.pose.orientation.y', 'pose.pose.orientation.z',
+                         'pose.pose.orientation.w', 'twist.twist.linear.x',
+                         'twist.twist.linear.y', 'twist.twist.linear.z',
+                         'twist.twist.angular.x', 'twist.twist.angular.y',
+                         'twist.twist.angular.z')
 
-    Raises
-    ------
-    InputError
-        'stamp_invalid' (:func:`check_stamp`), 'frame' (wrong frame id), 'non_finite' (NaN
-        or Inf anywhere used), or 'quaternion' (orientation not of unit length).
 
-    """
-    check_stamp(msg.header.stamp, 'odometry')
+def _odometry_structure(msg, frames):
     frames.check('odometry header.frame_id', msg.header.frame_id, frames.world)
     frames.check('odometry child_frame_id', msg.child_frame_id, frames.body)
-    p, t = msg.pose.pose, msg.twist.twist
-    _finite((p.position.x, p.position.y, p.position.z), 'odometry position')
-    _finite((t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z),
-            'odometry twist')
-    yaw = _yaw(p.orientation, 'odometry orientation')
-    eta = kin.pose_from_wire((p.position.x, p.position.y, yaw), frames.convention)
-    nu = kin.body_from_wire((t.linear.x, t.linear.y, t.angular.z), frames.convention)
+    return ODOMETRY_STATE_FIELDS, None
+
+
+def _odometry_state(stamp_ns, v, constant, frames):
+    _finite(v[0:3], 'odometry position')
+    _finite(v[7:13], 'odometry twist')
+    yaw = _yaw_of(*v[3:7], 'odometry orientation')
+    eta = kin.pose_from_wire((v[0], v[1], yaw), frames.convention)
+    nu = kin.body_from_wire((v[7], v[8], v[12]), frames.convention)
     return eta, nu
+
+
+#: ``state_from_odometry(msg, frames)``: nav_msgs/Odometry as the model's ``(eta, nu)``
+#: (NED, FRD).  InputError 'stamp_invalid' (:func:`check_stamp`), 'frame' (wrong frame id),
+#: 'non_finite' (NaN or Inf anywhere used), or 'quaternion' (orientation not of unit length).
+state_from_odometry = Conversion('odometry', 'header.stamp', _odometry_structure,
+                                 _odometry_state)
 
 
 # --- reference ---------------------------------------------------------------------------
 
-def _point_fields(i):
-    """Return the fields of point ``i`` of a reference that eta_d and its rates set."""
-    pose = ('translation.x', 'translation.y', 'rotation.x', 'rotation.y', 'rotation.z',
-            'rotation.w')
+def _point_fields(i, z=False):
+    """
+    Return the fields of point ``i`` of a reference that eta_d and its rates set.
+
+    ``z``: with the translation's z after its y (what a reference is read from: it is
+    checked finite).
+    """
+    pose = ('translation.x', 'translation.y') + (('translation.z',) if z else ()) + (
+        'rotation.x', 'rotation.y', 'rotation.z', 'rotation.w')
     return ([f'points[{i}].transforms[0].{f}' for f in pose]
             + [f'points[{i}].{kind}[0].{f}' for kind in ('velocities', 'accelerations')
                for f in ('linear.x', 'linear.y', 'angular.z')])
@@ -534,25 +802,16 @@ def reference_output(frames, offsets_ns=(0,), joint='vessel'):
                                               frames.convention))
 
 
-def reference_points(msg, frames):
-    """
-    Unpack a MultiDOFJointTrajectory into ``[(stamp_ns, (eta_d, eta_d_dot, eta_d_ddot))]``.
+@functools.lru_cache(maxsize=None)
+def _reference_state_fields(n):
+    return tuple(f for i in range(n) for f in _point_fields(i, z=True))
 
-    A point per reference, stamped with the header stamp plus its ``time_from_start``.
 
-    Raises
-    ------
-    InputError
-        'stamp_invalid' (the header's or a ``time_from_start``), 'frame', 'non_finite',
-        'quaternion', or 'shape' (no point, a point without exactly one transform, velocity
-        and acceleration, or ``time_from_start`` not increasing).
-
-    """
-    stamp = check_stamp(msg.header.stamp, 'reference')
+def _reference_structure(msg, frames):
     frames.check('reference header.frame_id', msg.header.frame_id, frames.world)
     if not len(msg.points):
         raise InputError('shape', 'reference has no point')
-    out, last = [], -1
+    offsets, last = [], -1
     for i, point in enumerate(msg.points):
         if (len(point.transforms) != 1 or len(point.velocities) != 1
                 or len(point.accelerations) != 1):
@@ -562,21 +821,33 @@ def reference_points(msg, frames):
         if offset <= last:
             raise InputError('shape', f'reference point {i}: time_from_start {offset} ns '
                                       f'not after the last point\'s {last} ns')
+        offsets.append(offset)
         last = offset
-        tf = point.transforms[0]
-        _finite((tf.translation.x, tf.translation.y, tf.translation.z),
-                'reference translation')
-        yaw = _yaw(tf.rotation, 'reference rotation')
-        eta_d = kin.pose_from_wire((tf.translation.x, tf.translation.y, yaw),
-                                   frames.convention)
-        rates = []
-        pairs = ((point.velocities[0], 'velocity'), (point.accelerations[0], 'acceleration'))
-        for twist, what in pairs:
-            values = (twist.linear.x, twist.linear.y, twist.angular.z)
-            _finite(values, f'reference {what}')
-            rates.append(kin.rate_from_wire(values, frames.convention))
-        out.append((stamp + offset, (eta_d, rates[0], rates[1])))
+    return _reference_state_fields(len(offsets)), offsets
+
+
+def _reference_states(stamp_ns, v, offsets, frames):
+    out, convention = [], frames.convention
+    for i, offset in enumerate(offsets):
+        p = v[13 * i:13 * i + 13]
+        _finite(p[0:3], 'reference translation')
+        yaw = _yaw_of(*p[3:7], 'reference rotation')
+        _finite(p[7:10], 'reference velocity')
+        _finite(p[10:13], 'reference acceleration')
+        out.append((stamp_ns + offset, (kin.pose_from_wire((p[0], p[1], yaw), convention),
+                                        kin.rate_from_wire(p[7:10], convention),
+                                        kin.rate_from_wire(p[10:13], convention))))
     return out
+
+
+#: ``reference_points(msg, frames)``: a MultiDOFJointTrajectory as
+#: ``[(stamp_ns, (eta_d, eta_d_dot, eta_d_ddot))]``, a reference per point, stamped with the
+#: header stamp plus its ``time_from_start``.  InputError 'stamp_invalid' (the header's or a
+#: ``time_from_start``), 'frame', 'non_finite', 'quaternion', or 'shape' (no point, a point
+#: without exactly one transform, velocity and acceleration, or ``time_from_start`` not
+#: increasing).
+reference_points = Conversion('reference', 'header.stamp', _reference_structure,
+                              _reference_states)
 
 
 def reference_from_msg(msg, frames):
@@ -657,21 +928,32 @@ def wrench_output(frame_id, convention):
                                                              convention))
 
 
-def tau_from_wrench(msg, frames):
-    """
-    Unpack geometry_msgs/WrenchStamped into a body-frame (FRD) tau.
+#: The fields of geometry_msgs/WrenchStamped a tau is read from (all checked finite).
+WRENCH_STATE_FIELDS = ('wrench.force.x', 'wrench.force.y', 'wrench.force.z',
+                       'wrench.torque.x', 'wrench.torque.y', 'wrench.torque.z')
 
-    Raises
-    ------
-    InputError
-        'frame' or 'non_finite'.
 
-    """
-    check_stamp(msg.header.stamp, 'wrench')
+def _wrench_structure(msg, frames):
     frames.check('wrench header.frame_id', msg.header.frame_id, frames.body)
-    f, t = msg.wrench.force, msg.wrench.torque
-    _finite((f.x, f.y, f.z, t.x, t.y, t.z), 'wrench')
-    return kin.body_from_wire((f.x, f.y, t.z), frames.convention)
+    return WRENCH_STATE_FIELDS, None
+
+
+def _wrench_tau(stamp_ns, v, constant, frames):
+    _finite(v, 'wrench')
+    return kin.body_from_wire((v[0], v[1], v[5]), frames.convention)
+
+
+#: ``tau_from_wrench(msg, frames)``: geometry_msgs/WrenchStamped as a body-frame (FRD) tau.
+#: InputError 'stamp_invalid', 'frame' or 'non_finite'.
+tau_from_wrench = Conversion('wrench', 'header.stamp', _wrench_structure, _wrench_tau)
+
+
+def _no_fields(msg):
+    return (), None
+
+
+#: ``clock_stamp(msg)``: a rosgraph_msgs/Clock's stamp (ns); InputError 'stamp_invalid'.
+clock_stamp = Conversion('/clock', 'clock', _no_fields, lambda stamp_ns, v, c: stamp_ns)
 
 
 # --- sensors and environment --------------------------------------------------------------

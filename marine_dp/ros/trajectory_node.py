@@ -35,11 +35,6 @@ from marine_dp.ros import io as ros_io
 from marine_dp.runtime.trajectory import TrajectoryRuntime
 
 
-def _clock_stamp(msg):
-    """Return the stamp (ns) of a rosgraph_msgs/Clock; InputError 'stamp_invalid' if bad."""
-    return ros_io.check_stamp(msg.clock, '/clock')
-
-
 class TrajectoryNode(Node):
     """Publish the reference; see the module docstring."""
 
@@ -91,9 +86,9 @@ class TrajectoryNode(Node):
 
     def on_clock(self, data):
         """Publish the references the runtime names for this (serialized) /clock message."""
-        got = self._clock_in.take(self.runtime.clock, data, _clock_stamp)
-        if got is not None:
-            self.publish(self.runtime.on_clock(got[1]))
+        stamp = self._clock_in.take(self.runtime.clock, data, ros_io.clock_stamp)
+        if stamp is not None:
+            self.publish(self.runtime.on_clock(stamp))
 
     def on_diagnostics(self):
         """Publish the runtime's status on /diagnostics."""
