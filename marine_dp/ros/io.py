@@ -199,7 +199,8 @@ class _Layout:
     ------
     _NotLocated
         If a marker is not found exactly once (a float32 field, a type rosbags writes
-        otherwise): the stream is then always decoded whole.
+        otherwise): messages that match no other layout of their length are then decoded
+        whole.
 
     """
 
@@ -253,7 +254,7 @@ class _Layout:
 
 
 class _NoLayout:
-    """What a message no layout could be learned from leaves: it matches nothing."""
+    """The place of a layout that could not be learned: it matches no message."""
 
     convert = None
 
@@ -316,8 +317,8 @@ class SerializedInput:
     accepted, the places of its stamp and float64 fields are learned (:class:`_Layout`; up
     to ``LEARN`` layouts for each length of message, one for each message that matched
     none before), and a later message whose other bytes are those of a layout is read by
-    one ``struct`` call and converted by the Conversion's ``values`` (README, Speed).  Any
-    other message is decoded whole, as above.
+    one ``struct`` call and converted by the Conversion's ``values`` (README, The nodes:
+    "Messages read by layout").  Any other message is decoded whole, as above.
 
     Raises
     ------
