@@ -338,8 +338,8 @@ class SerializedInput:
         self._decode, self._encode = (None, None) if codec is None else codec
         self._layouts = {}  # message length -> [_Layout]
         self.read_fast = 0  # messages read by a layout
-        # rosbags generates the type's decoder and encoder on first use (about 20 ms each):
-        # now, at start, not on the first message.
+        # rosbags generates the type's code on first use (about 20 ms for the decoder, 0.1 ms
+        # more for the encoder's first call): now, at start, not on the first message.
         warm = self(_default_cdr(msg_type))
         if self._encode is not None and hasattr(warm, '__msgtype__'):
             self._encode(warm)
