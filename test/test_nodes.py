@@ -546,7 +546,7 @@ def test_serialized_input_reads_by_layout_what_the_conversion_makes_of_the_messa
 @pytest.mark.parametrize('frames', FRAMES[:2], ids=['enu', 'ned'])
 def test_serialized_input_reads_by_layout_only_what_matches_it(frames):
     """
-    Other frame ids of the same length, other point counts, a bad stamp: never by layout.
+    Another frame id of the same length or another point count: not by layout; bad stamps.
 
     A layout holds the bytes of a message its Conversion accepted; a message that differs
     there is decoded whole and refused or accepted as any other, and a stamp read by layout
