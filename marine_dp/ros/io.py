@@ -145,31 +145,24 @@ def _paths(fields):
 
 @functools.lru_cache(maxsize=64)
 def _reader(fields):
-    """Return ``read(msg) -> [value of each field]``: names in a row by one attrgetter."""
-    chains = []
+    """
+    Return ``read(msg) -> [value of each field]``, the fields' attribute paths compiled.
+
+    ``read`` is one generated expression (``[m.pose.pose.position.x, ...]``), as fast as
+    attribute access written out; a path's steps are checked to be names and indexes.
+    """
+    terms = []
     for steps, name in _paths(fields):
-        chain, names = [], []
+        term = 'm'
         for step in steps + (name,):
             if isinstance(step, int):
-                if names:
-                    chain.append(operator.attrgetter('.'.join(names)))
-                    names = []
-                chain.append(operator.itemgetter(step))
+                term += f'[{step:d}]'
+            elif step.isidentifier():
+                term += f'.{step}'
             else:
-                names.append(step)
-        if names:
-            chain.append(operator.attrgetter('.'.join(names)))
-        chains.append(chain)
-
-    def read(msg):
-        out = []
-        for chain in chains:
-            value = msg
-            for get in chain:
-                value = get(value)
-            out.append(value)
-        return out
-    return read
+                raise ValueError(f'{step!r} is not a field name')
+        terms.append(term)
+    return eval(f'lambda m: [{", ".join(terms)}]', {})  # noqa: S307 - names checked above
 
 
 def _getter(indexes):
