@@ -53,8 +53,9 @@ from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
 
-#: Reliable, deep enough that a burst is never dropped by the history.
-STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+#: Reliable, deep enough that a burst is never dropped by the history: 1000, about 0.5 s of
+#: a lockstep loop across processes, that a recorder may fall behind by (README, Recording).
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 #: The simulator's end-of-run message: kept for late joiners, reliable.
