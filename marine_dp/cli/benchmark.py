@@ -159,8 +159,9 @@ def ping_pong_rate(kind, n=3000):
         elif not all_back.done():
             all_back.set_result(True)
 
-    pong.create_subscription(Odometry, 'bench_odom', on_odom, qos)
-    ping.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, qos)
+    # Publishers and subscriptions with the nodes' QoS (ros_io.STREAM_QOS, INPUT_QOS).
+    pong.create_subscription(Odometry, 'bench_odom', on_odom, ros_io.INPUT_QOS)
+    ping.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.INPUT_QOS)
     ex = make_executor(kind, ctx)
     ex.add_node(ping)
     ex.add_node(pong)
@@ -249,7 +250,7 @@ def realtime_latency(config, seconds=10.0, warmup=2.0, priority=0):
                                                   or msg.wrench.torque.z):
             delays.append((info['received_timestamp'] - sent) * 1e-6)
 
-    node.create_subscription(WrenchStamped, 'wrench', on_wrench, ros_io.STREAM_QOS)
+    node.create_subscription(WrenchStamped, 'wrench', on_wrench, ros_io.INPUT_QOS)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     spin_until(ex, lambda: False, warmup, 0.01)
@@ -313,7 +314,7 @@ def _published_times(node, msg_type, topic, stamp_lag_ms, measuring, keep=1000):
         if len(sent) > keep:
             del sent[next(iter(sent))]
 
-    node.create_subscription(msg_type, topic, on_message, ros_io.STREAM_QOS)
+    node.create_subscription(msg_type, topic, on_message, ros_io.INPUT_QOS)
     return sent
 
 
@@ -354,7 +355,7 @@ def cross_process_ping_pong(seconds=10.0, warmup=2.0, rate_hz=100.0, priority=0)
         if measuring[0] and sent is not None:
             delays.append((info['received_timestamp'] - sent) * 1e-6)
 
-    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
+    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.INPUT_QOS)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     spin_until(ex, lambda: pub.get_subscription_count() > 0, 20.0, 0.01)
@@ -399,7 +400,7 @@ def cross_process_round_trips(n=3000):
         elif not all_back.done():
             all_back.set_result(True)
 
-    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.STREAM_QOS)
+    node.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, ros_io.INPUT_QOS)
     ex = make_executor('events', ctx)
     ex.add_node(node)
     spin_until(ex, lambda: pub.get_subscription_count() > 0, 20.0, 0.01)

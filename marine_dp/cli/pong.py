@@ -46,7 +46,7 @@ def pong(seconds, priority=0):
         pub.publish(answer)
         count[0] += 1
 
-    node.create_subscription(Odometry, 'bench_odom', on_odom, ros_io.STREAM_QOS)
+    node.create_subscription(Odometry, 'bench_odom', on_odom, ros_io.INPUT_QOS)
     if priority:
         from marine_dp.runtime.process import set_realtime_priority
         set_realtime_priority(priority)

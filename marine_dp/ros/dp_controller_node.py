@@ -109,7 +109,8 @@ class DpControllerNode(ManagedNode):
         self._inputs = {}
         for msg_type, topic, callback in subs:
             self._inputs[msg_type] = ros_io.SerializedInput(msg_type)
-            self.made('subscription', self.create_subscription(msg_type, topic, callback, qos,
+            self.made('subscription', self.create_subscription(msg_type, topic, callback,
+                                                               ros_io.INPUT_QOS,
                                                                raw=True))
         if not self.runtime.lockstep:
             self.made('timer', self.create_timer(p['control_period'], self.on_timer))

@@ -53,10 +53,16 @@ from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
 
-#: Reliable, deep enough that a burst is never dropped by the history: 1000, about 0.5 s of
-#: a lockstep loop across processes, that a recorder may fall behind by (README, Recording).
+#: The nodes' publishers: reliable, and a writer history of 1000 samples, about 0.5 s of a
+#: lockstep loop across processes, that a recorder may fall behind by and still get every
+#: message resent (README, Recording).
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
+
+#: The nodes' per-step subscriptions: reliable, deep enough that a burst is never dropped by
+#: the history, and no deeper (a controller does not keep seconds of stale odometry).
+INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST)
 
 #: The simulator's end-of-run message: kept for late joiners, reliable.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -117,7 +117,7 @@ class PlayerNode(Node):
                 raise BagError(bag_path, f'lockstep answer {answer} ({answer_type}) has no '
                                          'header stamp')
             self.lockstep = (trigger, self.resolve_topic_name(answer))
-            self.create_subscription(answer_cls, answer, self._on_answer, ros_io.STREAM_QOS)
+            self.create_subscription(answer_cls, answer, self._on_answer, ros_io.INPUT_QOS)
         self.published = {t: 0 for t in selected}
 
     def _on_answer(self, msg):

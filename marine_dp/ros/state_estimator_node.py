@@ -71,13 +71,13 @@ class StateEstimatorNode(Node):
                 (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, ros_io.velocity_from_msg,
                  rt.on_velocity, 'velocity')):
             self.create_subscription(msg_type, topic,
-                                     self._measurement(msg_type, decode, take, kind), qos,
-                                     raw=True)
-        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench, qos,
-                                 raw=True)
+                                     self._measurement(msg_type, decode, take, kind),
+                                     ros_io.INPUT_QOS, raw=True)
+        self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
+                                 ros_io.INPUT_QOS, raw=True)
         if rt.lockstep:
             self.create_subscription(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC, self.on_step,
-                                     qos, raw=True)
+                                     ros_io.INPUT_QOS, raw=True)
         else:
             self.create_timer(p['control_period'], self.on_timer)
             self.create_timer(p['diagnostics_period'], self.on_diagnostics_timer)

@@ -59,7 +59,8 @@ class ThrustAllocatorNode(ManagedNode):
             WrenchStamped, ros_io.ACHIEVED_TOPIC, qos))
         self._wrench_in = ros_io.SerializedInput(WrenchStamped)  # taken serialized
         self.made('subscription', self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC,
-                                                           self.on_wrench, qos, raw=True))
+                                                           self.on_wrench, ros_io.INPUT_QOS,
+                                                           raw=True))
         self.made('timer', self.create_timer(self.params['diagnostics_period'],
                                              self.on_diagnostics))
 

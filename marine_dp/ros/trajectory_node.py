@@ -56,7 +56,7 @@ class TrajectoryNode(Node):
         ros_io.exit_on_simulation_done(self)
         if self.runtime.on_clock_messages:
             self._clock_in = ros_io.SerializedInput(ClockMsg)  # taken serialized
-            self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.STREAM_QOS,
+            self.create_subscription(ClockMsg, '/clock', self.on_clock, ros_io.INPUT_QOS,
                                      raw=True)
         else:
             self.create_timer(self.params['publish_period'], self.on_timer)

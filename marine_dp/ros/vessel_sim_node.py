@@ -105,7 +105,7 @@ class VesselSimNode(Node):
             self.answer_topic = ros_io.THRUSTER_COMMAND_TOPIC
             self._answer_in = ros_io.SerializedInput(JointState)
             self.create_subscription(JointState, self.answer_topic, self.on_thrusters,
-                                     ros_io.STREAM_QOS, raw=True)
+                                     ros_io.INPUT_QOS, raw=True)
             self.thruster_names = [t.name for t in self.runtime.actuators.thrusters]
             self.thruster_pubs = (
                 self.create_publisher(JointState, 'thrusters/state', ros_io.STREAM_QOS),
@@ -114,7 +114,7 @@ class VesselSimNode(Node):
             self.answer_topic = ros_io.WRENCH_TOPIC
             self._answer_in = ros_io.SerializedInput(WrenchStamped)
             self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
-                                     ros_io.STREAM_QOS, raw=True)
+                                     ros_io.INPUT_QOS, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         if self.runtime.lockstep:
             self.create_timer(0.01, self.on_tick, clock=self._wall)
