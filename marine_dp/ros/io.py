@@ -53,9 +53,9 @@ from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
 
-#: The nodes' publishers: reliable, and a writer history of 1000 samples, about 0.5 s of a
-#: lockstep loop across processes, that a recorder may fall behind by and still get every
-#: message resent (README, Recording).
+#: The nodes' publishers: reliable, and a writer history of 1000 samples (about 0.5 s of a
+#: lockstep loop across processes) to resend from to a recorder that falls behind; it does
+#: not prevent every loss (README, Recording: "Known limit").
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
