@@ -20,6 +20,8 @@ through :mod:`marine_dp.core.kinematics`; this module only packs and unpacks mes
 Times are integer nanoseconds, so that lockstep stamps are exact.
 """
 
+import copy
+import dataclasses
 import functools
 import math
 import operator
@@ -104,6 +106,23 @@ def _default_cdr(msg_type):
 
 class _NotLocated(Exception):
     """A field's place in a message's bytes is not known."""
+
+
+#: The marker stamp (sec, nanosec) that finds a stamp's place in a message's bytes.
+_MARK_SEC, _MARK_NANOSEC = 0x1234ABCD, 987654321
+
+
+def _marker(i):
+    """Return the marker value of float64 field ``i`` (exact in binary, one per field)."""
+    return -1234.5678125 - i
+
+
+def _place(data, packed):
+    """Return where ``packed`` (a marker's bytes) is in ``data``; _NotLocated unless once."""
+    at = data.find(packed)
+    if at < 0 or data.find(packed, at + 1) >= 0:
+        raise _NotLocated
+    return at
 
 
 class Conversion:
@@ -204,26 +223,18 @@ class _Layout:
 
     """
 
-    _SEC, _NANOSEC = 0x1234ABCD, 987654321
-
     def __init__(self, data, msg, encode, convert, args, fields, constant):
         if len(data) < 4 or data[1] != 1:  # little-endian CDR only (rosbags writes that)
             raise _NotLocated
         leaves = []
         marked = _marked(msg, (), leaves)
         stamp = _resolve(marked, convert._stamp)
-        stamp.sec, stamp.nanosec = self._SEC, self._NANOSEC
+        stamp.sec, stamp.nanosec = _MARK_SEC, _MARK_NANOSEC
         made = encode(marked)
         if len(made) != len(data):
             raise _NotLocated
-
-        def place(packed):
-            at = made.find(packed)
-            if at < 0 or made.find(packed, at + 1) >= 0:
-                raise _NotLocated
-            return at
-        items = [(place(struct.pack('<iI', self._SEC, self._NANOSEC)), 'stamp')]
-        items += [(place(struct.pack('<d', _marker(i))), i) for i in range(len(leaves))]
+        items = [(_place(made, struct.pack('<iI', _MARK_SEC, _MARK_NANOSEC)), 'stamp')]
+        items += [(_place(made, struct.pack('<d', _marker(i))), i) for i in range(len(leaves))]
         items.sort()
         fmt, index, where, constants, end = ['<'], 0, {}, [], 0
         for at, what in items:
@@ -262,10 +273,6 @@ class _NoLayout:
 _NO_LAYOUT = _NoLayout()
 
 
-def _marker(i):
-    return -1234.5678125 - i
-
-
 def _marked(value, path, leaves):
     """
     Return a copy of a rosbags message with a marker in every float64, their paths in leaves.
@@ -286,8 +293,6 @@ def _marked(value, path, leaves):
     if isinstance(value, list):
         return [_marked(v, path + (i,), leaves) for i, v in enumerate(value)]
     if hasattr(value, '__dataclass_fields__'):
-        import copy
-        import dataclasses
         out = copy.copy(value)
         for field in dataclasses.fields(value):
             name = field.name
@@ -465,8 +470,6 @@ class SerializedOutput:
 
     """
 
-    _MARK_SEC, _MARK_NANOSEC = 0x1234ABCD, 987654321
-
     def __init__(self, template, stamp, fields, values):
         self.template = template
         self.values = values
@@ -499,20 +502,13 @@ class SerializedOutput:
         time_s, double = struct.Struct(order + 'iI'), struct.Struct(order + 'd')
         # One serialization with a marker in every field, each its own value; a marker
         # found other than once, and the place is not known.
-        marks = [-1234.5678125 - i for i in range(n)]
-        data = serialize_message(self._fill(
-            self._MARK_SEC * 1_000_000_000 + self._MARK_NANOSEC, marks))
-
-        def place(packed):
-            at = data.find(packed)
-            if at < 0 or data.find(packed, at + 1) >= 0:
-                raise _NotLocated
-            return at
+        marks = [_marker(i) for i in range(n)]
+        data = serialize_message(self._fill(time_ns(_MARK_SEC, _MARK_NANOSEC), marks))
         self._stamp_at = (None if self._stamp is None
-                          else place(time_s.pack(self._MARK_SEC, self._MARK_NANOSEC)))
+                          else _place(data, time_s.pack(_MARK_SEC, _MARK_NANOSEC)))
         runs = []  # [offset, first field, end]: fields back to back in the bytes
         for i, mark in enumerate(marks):
-            at = place(double.pack(mark))
+            at = _place(data, double.pack(mark))
             if runs and at == runs[-1][0] + 8 * (i - runs[-1][1]):
                 runs[-1][2] = i + 1
             else:
