@@ -179,3 +179,26 @@ def bag_wrenches(bag):
         stamp = w.header.stamp.sec * 1_000_000_000 + w.header.stamp.nanosec
         out.setdefault(stamp, (w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z))
     return out
+
+
+def check_recorder_window(bag, window_ns, recorder='/recorder'):
+    """
+    Check each vessel_sim diagnostics of ``bag`` against the recorder window; return how many.
+
+    A state stamped s goes out only when the recorder has written a /clock at or after
+    s - window, and before /clock(s) itself (which goes out with that state).
+    """
+    from marine_dp.recording.bag import open_bag
+    from marine_dp.recording.replay import stamp_to_ns
+    seen = 0
+    for _, msg in open_bag(bag).decoded(topics=['/diagnostics']):
+        status = msg.status[0]
+        if status.name != 'marine_dp: vessel_sim':
+            continue
+        stamp = stamp_to_ns(msg.header.stamp)
+        value = {kv.key: kv.value for kv in status.values}['recorders']
+        name, progress = value.rsplit('@', 1)
+        assert name == recorder, value
+        assert stamp - window_ns <= int(progress) < stamp, (stamp, value)
+        seen += 1
+    return seen

@@ -330,6 +330,13 @@ def test_nothing_is_lost_in_lockstep(lockstep_bag):
         assert recorded[topic] == published[topic], topic
 
 
+def test_the_simulator_keeps_within_the_recorders_window(lockstep_bag):
+    # In one process the recorder never lags far, but every state still waited for its
+    # report: the simulator heard the recorder's progress from the first state on.
+    from conftest import check_recorder_window
+    assert check_recorder_window(lockstep_bag[0], 200 * 1_000_000) == 2  # at 0 s and 1 s
+
+
 def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):
     ctx = ros_context
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(

@@ -296,6 +296,66 @@ def test_lockstep_ends_at_the_duration(paper):
     assert rt.done and rt.tick(10 * S, True) == [] and rt.on_wrench(3 * MS, NU, S) == []
 
 
+def run_steps(rt, n, wall):
+    """Answer the current lockstep state ``n`` times; return the events of the last answer."""
+    events = []
+    for _ in range(n):
+        events = rt.on_wrench(rt.stamp_ns(), np.zeros(3), wall)
+    return events
+
+
+def test_lockstep_waits_for_a_recorder_beyond_the_window_and_at_the_end(paper):
+    rt = sim_runtime(paper, time_mode='lockstep', recorder_window=3, duration=0.010)
+    assert rt.on_recorder_progress('/recorder', -1, 0) == []  # its report at start
+    rt.tick(0, True), rt.tick(S, True)
+    assert 'odom' in kinds(run_steps(rt, 2, S))  # states 1, 2: less than 3 steps ahead
+    assert run_steps(rt, 1, S) == [] and rt.k == 3  # state 3 is held: nothing is published
+    assert rt.on_wrench(2 * MS, np.zeros(3), S) == []  # the answer to step 2 again: ignored
+    assert rt.tick(S + 3 * S, True) == []  # no resend while held (the answer was taken)
+    released = rt.on_recorder_progress('/recorder', 0, 2 * S)  # /clock(0) written
+    assert [e[1] for e in released if e[0] == 'odom'] == [3 * MS]
+    assert run_steps(rt, 1, 2 * S) == [] and rt.k == 4  # 4 - 3 steps is after /clock(0)
+    assert rt.on_recorder_progress('/recorder', 0, 2 * S) == []  # no progress: still held
+    released = rt.on_recorder_progress('/recorder', MS, 2 * S)
+    assert [e[1] for e in released if e[0] == 'odom'] == [4 * MS] and rt.recorder_holds == 2
+    rt.on_recorder_progress('/recorder', 6 * MS, 2 * S)
+    assert 'odom' in kinds(run_steps(rt, 5, 2 * S)) and rt.k == 9  # states up to 9 ms
+    # The last answer: the run is over only when the recorder has written /clock(9 ms).
+    assert run_steps(rt, 1, 2 * S) == [] and not rt.done
+    assert rt.on_recorder_progress('/recorder', 8 * MS, 3 * S) == [] and not rt.done
+    assert kinds(rt.on_recorder_progress('/recorder', 9 * MS, 3 * S)) == ['done']
+    assert rt.done and rt.recorder_holds == 3
+
+
+def test_lockstep_goes_on_without_a_stalled_recorder_after_the_timeout(paper):
+    rt = sim_runtime(paper, time_mode='lockstep', recorder_window=2, recorder_timeout=2.0)
+    rt.on_recorder_progress('/fast', -1, 0)
+    rt.on_recorder_progress('/stalled', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    assert run_steps(rt, 2, S) == [] and rt.k == 2  # state 2 is held
+    rt.on_recorder_progress('/fast', 2 * MS, S)  # only one of the two has progressed
+    assert rt.tick(3 * S, True) == []  # held for exactly the timeout: waits
+    events = rt.tick(3 * S + 1, True)
+    assert events[0][:2] == ('log', safety.ERROR) and '/stalled' in events[0][2]
+    assert [e[1] for e in events if e[0] == 'odom'] == [2 * MS]  # released
+    assert rt.recorders_left == ['/stalled'] and list(rt.recorders) == ['/fast']
+    level, message, _ = rt.diagnostics(3 * S)
+    assert level == safety.WARN and '/stalled' in message
+    # The fast one still counts; a recorder heard of again is waited for again.
+    rt.on_recorder_progress('/stalled', 3 * MS, 3 * S)
+    assert rt.recorders_left == [] and set(rt.recorders) == {'/fast', '/stalled'}
+    assert run_steps(rt, 3, 3 * S) == [] and rt.k == 5  # 5 - 2 steps > the fast one's 2 ms
+
+
+def test_no_recorder_waits_in_realtime_or_with_a_zero_window(paper):
+    rt = sim_runtime(paper, time_mode='lockstep', recorder_window=0, duration=0.005)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    assert kinds(run_steps(rt, 5, S)) == ['done'] and rt.recorder_holds == 0
+    rt = sim_runtime(paper)  # realtime: a report is not taken
+    assert rt.on_recorder_progress('/recorder', -1, 0) == [] and rt.recorders == {}
+
+
 def test_realtime_first_state_waits_for_its_answer_and_repeats_the_clock(paper):
     rt = sim_runtime(paper)  # realtime, publish_clock
     rt.tick(0, True)

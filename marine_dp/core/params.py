@@ -411,6 +411,15 @@ SCHEMAS = {
               'Lockstep: wall seconds without an answer before the current state is sent '
               'again (liveness only; the results do not depend on it)', positive=True,
               read_only=True),
+        Param('recorder_window', 200,
+              'Lockstep with publish_clock: how many steps the simulator may be ahead of the '
+              'slowest marine_dp recorder (its recorder_progress, the last /clock it wrote); '
+              'further ahead, and at the end of the run, it waits (0: never waits)', low=0,
+              high=1_000_000, read_only=True),
+        Param('recorder_timeout', 5.0,
+              'Lockstep: wall seconds the simulator waits for a recorder that makes no '
+              'progress before it goes on without it (an ERROR in the log)', positive=True,
+              read_only=True),
         Param('wrench_timeout', 0.5,
               'Realtime: the actuators\' own watchdog. A step whose last wrench (or thruster '
               'command) is older than this (s, on the stamps) is integrated with zero wrench '
@@ -673,6 +682,10 @@ SCHEMAS['recorder'] = [
           positive=True, read_only=True),
     Param('qos_depth', 1000, 'History depth of the recording subscriptions', low=1,
           high=1_000_000, read_only=True),
+    Param('publish_progress', True,
+          'When /clock is recorded: publish recorder_progress (std_msgs/Header: the stamp of '
+          'the last /clock written, frame_id this node), which a lockstep vessel_sim waits '
+          'for (its recorder_window)', read_only=True),
     Param('source_timestamps', True,
           'Take the publish time from the message info (the DDS source timestamp); false '
           "uses the receive time: rclpy 7.1's EventsExecutor fails on message-info "

@@ -55,9 +55,9 @@ from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
 
-#: The nodes' publishers: reliable, and a writer history of 1000 samples (about 0.5 s of a
-#: lockstep loop across processes) to resend from to a recorder that falls behind; it does
-#: not prevent every loss (README, Recording: "Known limit").
+#: The nodes' publishers: reliable, and a writer history of 1000 samples to resend from to a
+#: subscriber that falls behind; a lockstep vessel_sim keeps within ``recorder_window``
+#: (200) steps of a recorder (README, Recording: "A lockstep run waits for the recorder").
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
@@ -73,6 +73,17 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 #: std_msgs/Empty from vessel_sim when its run reached ``duration``.
 SIMULATION_DONE_TOPIC = 'simulation_done'
+
+#: std_msgs/Header from each recorder that records /clock: the stamp of the last /clock it
+#: has written (-1 ns before the first), frame_id the recorder's fully qualified name.  A
+#: lockstep vessel_sim waits for it (``recorder_window``).
+RECORDER_PROGRESS_TOPIC = 'recorder_progress'
+
+#: recorder_progress: reliable, the last reports kept for a simulator that joins later
+#: (several recorders may publish it).
+PROGRESS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                          history=HistoryPolicy.KEEP_LAST)
 
 #: How far a quaternion's norm may be from 1 before the message is refused.
 QUATERNION_TOLERANCE = 1e-3

@@ -21,7 +21,12 @@ controller's tuning topics), ``/clock`` and ``/diagnostics`` are subscribed at s
 step; other topics (``topics`` or ``all_topics``) are found by discovery.  The log
 time of a message is its receive time on the node clock (simulation time under
 ``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
-close the bag; a write error (full disk) stops the node with the reason.  With
+close the bag; a write error (full disk) stops the node with the reason.  While it records
+``/clock`` it publishes its progress on ``recorder_progress`` (std_msgs/Header: the stamp of
+the last ``/clock`` written, -1 ns before the first; frame_id the node's name), every
+PROGRESS_EVERY clocks and after PROGRESS_FLUSH wall seconds without one: a lockstep
+``vessel_sim`` in another process waits for it (``recorder_window``), so the recorder is
+never so far behind that its history overflows.  With
 ``max_bag_size`` or ``max_bag_duration`` the bag is split into ``<name>_<i>.mcap`` files as
 rosbag2 splits, metadata.yaml rewritten at every split.
 """
@@ -32,9 +37,16 @@ import os
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Header
 
 from marine_dp.ros import io as ros_io
 from marine_dp.recording.bag import BagError, BagWriter, default_bag_name, INFINITE, qos_profile
+from marine_dp.recording.replay import header_stamp_ns
+
+#: Progress goes out after this many /clock messages written ...
+PROGRESS_EVERY = 20
+#: ... and after this many wall seconds if a /clock was written since the last report.
+PROGRESS_FLUSH = 0.02
 
 #: What the package publishes, with types: recorded by default.
 PACKAGE_TOPICS = {
@@ -116,6 +128,14 @@ class RecorderNode(Node):
                 self.subscribe(resolved, type_name)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p['discovery_period'], self.discover, clock=self._wall)
+        self.progress_pub = None
+        self.clock_written_ns = self._progress_sent_ns = -1
+        self._clocks_unreported = 0
+        if p['publish_progress'] and '/clock' in self.subscriptions_by_topic:
+            self.progress_pub = self.create_publisher(Header, ros_io.RECORDER_PROGRESS_TOPIC,
+                                                      ros_io.PROGRESS_QOS)
+            self.publish_progress()  # -1 ns: known to a simulator before its first step
+            self.create_timer(PROGRESS_FLUSH, self.flush_progress, clock=self._wall)
         self.get_logger().info(f'recording to {self.bag_path}')
 
     def subscribe(self, topic, type_name, reliable=True, transient_local=False):
@@ -162,6 +182,23 @@ class RecorderNode(Node):
         self.writer.write(topic, data, now, info.get('source_timestamp') or now,
                           info.get('publication_sequence_number') or 0)
         self.received[topic] += 1
+        if topic == '/clock' and self.progress_pub is not None:
+            self.clock_written_ns = header_stamp_ns(data)
+            self._clocks_unreported += 1
+            if self._clocks_unreported >= PROGRESS_EVERY:
+                self.publish_progress()
+
+    def publish_progress(self):
+        """Publish the stamp of the last /clock written (recorder_progress)."""
+        ns = self.clock_written_ns
+        self.progress_pub.publish(Header(stamp=ros_io.ns_to_stamp(ns),
+                                         frame_id=self.get_fully_qualified_name()))
+        self._progress_sent_ns, self._clocks_unreported = ns, 0
+
+    def flush_progress(self):
+        """Publish the progress if a /clock was written since the last report (the timer)."""
+        if self._clocks_unreported:
+            self.publish_progress()
 
     def ready(self):
         """Return True when every subscription has matched every publisher in the graph."""

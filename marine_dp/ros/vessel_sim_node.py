@@ -18,8 +18,9 @@ The ``vessel_sim`` node: the 3-DOF model integrated with RK4, the wrench held.
 Publishes ``odom`` (nav_msgs/Odometry), ``disturbance`` (the true d(t) it applies,
 geometry_msgs/WrenchStamped, every ``disturbance_decimation`` steps), ``/clock`` (with
 ``publish_clock``, the default: the lockstep trajectory answers it) and ``/diagnostics``;
-subscribes to ``wrench``.  The protocol (lockstep answers and resends, the realtime tick on
-the steady wall clock, the start gate, the real-time factor and late wrenches) is
+subscribes to ``wrench`` and, in lockstep, ``recorder_progress``.  The protocol (lockstep
+answers, resends and recorder waits, the realtime tick on the steady wall clock, the start
+gate, the real-time factor and late wrenches) is
 :class:`~marine_dp.runtime.simulator.SimulatorRuntime`, ROS-free; this node only wires it.
 
 When the run reaches ``duration`` the node says so on ``simulation_done``
@@ -33,7 +34,7 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Empty
+from std_msgs.msg import Empty, Header
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
@@ -116,6 +117,11 @@ class VesselSimNode(Node):
             self.create_subscription(WrenchStamped, ros_io.WRENCH_TOPIC, self.on_wrench,
                                      ros_io.INPUT_QOS, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.progress_sub = None
+        if self.runtime.lockstep and p['publish_clock'] and p['recorder_window']:
+            self.progress_sub = self.create_subscription(
+                Header, ros_io.RECORDER_PROGRESS_TOPIC, self.on_recorder_progress,
+                ros_io.PROGRESS_QOS)
         if self.runtime.lockstep:
             self.create_timer(0.01, self.on_tick, clock=self._wall)
         else:
@@ -144,7 +150,8 @@ class VesselSimNode(Node):
         while a trajectory publishes ``reference``, that topic has as many subscribers as
         ``odom`` needs.  No participant can see whether two others (the
         trajectory and a recorder) have matched each other, so the simulator waits a little
-        longer than it can see: a recorder then has the first reference too.
+        longer than it can see: a recorder then has the first reference too.  In lockstep,
+        every recorder that publishes ``recorder_progress`` has been heard from.
         """
         n = self.params['wait_for_subscribers']
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
@@ -154,6 +161,9 @@ class VesselSimNode(Node):
                                    self.step_pub) if p is not None]
             if any(p.get_subscription_count() == 0 for p in sensors):
                 return False
+        if (self.progress_sub is not None
+                and self.progress_sub.get_publisher_count() > len(self.runtime.recorders)):
+            return False  # a recorder not heard from yet: it would not be waited for
         return (self.start_allowed and self.odom_pub.get_subscription_count() >= n
                 and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
                 and self.count_publishers(self.resolve_topic_name(self.answer_topic)) > 0)
@@ -173,6 +183,11 @@ class VesselSimNode(Node):
                                            self.frames)
         if got is not None:
             self.emit(self.runtime.on_wrench(got[0], got[1], self.wall_ns()))
+
+    def on_recorder_progress(self, msg):
+        """Hand a recorder's progress (the last /clock it wrote) to the runtime."""
+        self.emit(self.runtime.on_recorder_progress(msg.frame_id, ros_io.stamp_to_ns(msg.stamp),
+                                                    self.wall_ns()))
 
     def on_thrusters(self, data):
         """Decode a (serialized) thruster command and hand it to the runtime."""
@@ -234,8 +249,8 @@ class VesselSimNode(Node):
 
     def on_done(self, message):
         """Say the run is over; end the process if ``exit_when_done``."""
+        self.done_pub.publish(Empty())  # first: a SIGINT sent on the log line finds it out
         self.get_logger().info(message)
-        self.done_pub.publish(Empty())
         if self.params['exit_when_done']:
             # Reliable: run_nodes waits for its subscribers' acknowledgments before the
             # process goes (not here, in a callback, where SIGINT would break the wait).

@@ -32,6 +32,14 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
 
 Both start only once the loop is connected (the node says so from the ROS graph) and
 has stayed so for START_SETTLE wall seconds.
+
+* recorders (lockstep with ``publish_clock``): a marine_dp recorder reports the stamp of
+  the last ``/clock`` it has written (``on_recorder_progress``).  The simulator publishes
+  no state more than ``recorder_window`` steps ahead of the slowest recorder it has heard
+  of, and ends the run only once every one has written the last ``/clock``: a recorder in
+  another process cannot fall behind by more than its history holds and lose messages.
+  One that makes no progress for ``recorder_timeout`` wall seconds is left behind with an
+  ERROR.
 """
 
 import numpy as np
@@ -124,6 +132,12 @@ class SimulatorRuntime:
         self._connected_since = None  # wall ns since when the start gate has held
         self._diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
         self._resend_ns = seconds_to_ns(p['lockstep_resend_timeout'])
+        self.recorders = {}           # lockstep: recorder name -> the last /clock it wrote (ns)
+        self.recorder_holds = 0       # lockstep: times a step waited for a recorder
+        self.recorders_left = []      # lockstep: recorders given up on (recorder_timeout)
+        self._window_ns = (p['recorder_window'] * self.period_ns
+                           if self.lockstep and p['publish_clock'] else None)
+        self._held = None             # lockstep: (needed progress ns, make events, since)
 
     def stamp_ns(self, clock_now=None):
         """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
@@ -183,7 +197,10 @@ class SimulatorRuntime:
         elif (self.lockstep and self.wall_started_ns is not None
               and wall_now > self.wall_started_ns):
             steps_per_s = self.k / ((wall_now - self.wall_started_ns) * 1e-9)
-            message += f' ({self.k} lockstep steps, {steps_per_s:.0f} steps per wall second)'
+            message += f' ({self.k} lockstep steps, {steps_per_s:.0f} steps per wall second'
+            if self.recorder_holds:
+                message += f', {self.recorder_holds} waits for a recorder'
+            message += ')'
         return [('done', message)]
 
     def _settled(self, connected, wall_now):
@@ -259,7 +276,8 @@ class SimulatorRuntime:
 
     def _on_answer(self, stamp, wall_now, take):
         if self.lockstep:
-            if not self.started or self.done or stamp != self.stamp_ns():
+            if (not self.started or self.done or self._held is not None
+                    or stamp != self.stamp_ns()):
                 return []  # an answer to a step already taken (after a resend): ignore
             self.wrench.accept_stamp(stamp)
             take()
@@ -278,9 +296,67 @@ class SimulatorRuntime:
         self.k += 1
         stamp = self.stamp_ns()
         if self.end_ns is not None and stamp >= self.end_ns:
-            return self._finish(wall_now)
+            # Every recorder has written the last /clock before the run is said to be over.
+            return self._after_recorders(stamp - self.period_ns, self._finish, wall_now)
+        return self._after_recorders(stamp - (self._window_ns or 0), self._publish_state,
+                                     wall_now)
+
+    def _publish_state(self, wall_now):
         self.sent_wall_ns = wall_now
-        return self._state(stamp)
+        return self._state(self.stamp_ns())
+
+    # --- recorders (lockstep) ------------------------------------------------------------
+
+    def _behind(self, need_ns):
+        """Return the names of the recorders whose progress is before ``need_ns``."""
+        if self._window_ns is None or not self.params['recorder_window']:
+            return []
+        return [name for name, ns in self.recorders.items() if ns < need_ns]
+
+    def _after_recorders(self, need_ns, make, wall_now):
+        """Return ``make(wall_now)`` now if no recorder is behind ``need_ns``, else hold it."""
+        if not self._behind(need_ns):
+            return make(wall_now)
+        self._held = (need_ns, make, wall_now)
+        self.recorder_holds += 1
+        return []
+
+    def _release(self, wall_now):
+        need_ns, make, _ = self._held
+        if self._behind(need_ns):
+            return []
+        self._held = None
+        return make(wall_now)
+
+    def on_recorder_progress(self, name, stamp_ns, wall_now):
+        """
+        Take a recorder's progress: the stamp (ns) of the last ``/clock`` it has written.
+
+        A recorder is waited for from its first report (a marine_dp recorder sends one,
+        stamped -1 ns, when it starts).  Returns the events of a step it held, if this
+        releases it.
+        """
+        if self._window_ns is None:
+            return []
+        self.recorders[name] = stamp_ns
+        if name in self.recorders_left:
+            self.recorders_left.remove(name)
+        return self._release(wall_now) if self._held is not None else []
+
+    def _recorder_timeout(self, wall_now):
+        """Give up on the recorders that hold a step for over ``recorder_timeout`` s."""
+        need_ns, _, since = self._held
+        if wall_now - since <= seconds_to_ns(self.params['recorder_timeout']):
+            return []
+        late = self._behind(need_ns)
+        for name in late:
+            del self.recorders[name]
+            self.recorders_left.append(name)
+        message = (f'recorder {", ".join(late)} wrote no /clock at or after '
+                   f'{need_ns * 1e-9:.6f} s within recorder_timeout '
+                   f"{self.params['recorder_timeout']} s: going on without it (its bag "
+                   'may miss messages)')
+        return [('log', safety.ERROR, message), *self._release(wall_now)]
 
     def tick(self, wall_now, connected, clock_now=None):
         """
@@ -298,6 +374,8 @@ class SimulatorRuntime:
     def _lockstep_tick(self, wall_now, connected):
         if not self.started:
             return self._start(wall_now, None) if self._settled(connected, wall_now) else []
+        if self._held is not None:  # the answer was taken: nothing to resend
+            return self._recorder_timeout(wall_now)
         if wall_now - self.sent_wall_ns <= self._resend_ns:
             return []
         self.sent_wall_ns = wall_now
@@ -382,6 +460,13 @@ class SimulatorRuntime:
                     f'(below {MIN_REAL_TIME_FACTOR})')
         if self.wrench.total_dropped():
             level, message = safety.WARN, 'dropped wrench messages'
+        if self._window_ns is not None:
+            values += [('recorders', ', '.join(f'{n}@{ns}' for n, ns in self.recorders.items())),
+                       ('recorder waits', str(self.recorder_holds))]
+            if self.recorders_left:
+                level, message = safety.WARN, (f'went on without recorder '
+                                               f'{", ".join(self.recorders_left)} '
+                                               '(recorder_timeout): its bag may miss messages')
         if not self.lockstep:
             values += [('wrench timeouts', str(self.timeouts)),
                        ('steps at zero wrench (wrench_timeout)', str(self.timed_out))]
