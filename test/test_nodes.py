@@ -219,6 +219,42 @@ def test_trajectory_parameters_change_at_run_time_or_are_refused(ros_context, pa
         traj.destroy_node()
 
 
+# --- endpoints: no event handlers, the graph checked ---------------------------------------
+
+def test_incompatible_peers_are_named_once_from_the_graph(ros_contexts, paper_config):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Empty
+    ctl = controller_node(ros_contexts(), paper_config, control_period=0.01)
+    h = Harness(ctl.context, ctl)
+    # Another type on a topic needs another participant (Fast DDS refuses it in one).
+    other = rclpy.create_node('other', context=ros_contexts())
+    try:
+        # rclpy's default QoS event handlers (their only work a warning) are not made.
+        assert not [e for e in (*ctl.publishers, *ctl.subscriptions) if e.event_handlers]
+        best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        h.node.create_publisher(Odometry, 'odom', best_effort)  # offers less than odom needs
+        other.create_subscription(Empty, 'wrench', lambda m: None, 10)  # another type
+        h.listen(WrenchStamped, 'wrench')  # a good one
+        assert h.spin_until(lambda: ctl.count_publishers('/odom') == 1
+                            and ctl.count_subscribers('/wrench') == 2)
+        found = []
+        assert h.spin_until(lambda: found.extend(ctl.check_endpoints()) or len(found) == 2)
+        odom, = [f for f in found if "'/odom'" in f]
+        assert odom == ("subscription on '/odom' and the publisher of /harness: incompatible "
+                        'QoS (Best effort publisher and reliable subscription); no messages '
+                        'pass between them')
+        wrench, = [f for f in found if "'/wrench'" in f]
+        assert wrench == ("publisher on '/wrench' and the subscription of /other: another "
+                          'type (std_msgs/msg/Empty, this publisher '
+                          'geometry_msgs/msg/WrenchStamped); no messages pass between them')
+        h.spin_until(lambda: False, timeout=0.3)
+        assert ctl.check_endpoints() == []  # each named once
+        assert ctl.endpoint_problems == found
+    finally:
+        other.destroy_node()
+        h.close()
+
+
 # --- dp_controller -------------------------------------------------------------------------
 
 def controller_node(ctx, paper_config, **changes):

@@ -39,6 +39,7 @@ it at start with the reason (exit code 2).
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from marine_dp.core.errors import ConfigError
+from marine_dp.ros.endpoints import CheckedEndpoints
 
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
@@ -46,7 +47,7 @@ SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FA
 INACTIVE = 'inactive'
 
 
-class ManagedNode(LifecycleNode):
+class ManagedNode(CheckedEndpoints, LifecycleNode):
     """
     A lifecycle node built on configure and commanding only while active.
 

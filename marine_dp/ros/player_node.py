@@ -44,6 +44,7 @@ from marine_dp.ros import io as ros_io
 from marine_dp.recording.bag import BagError, cdr_decoder, open_bag
 from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep_steps,
                                         point_stamps_ns, starts_with_header)
+from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.ros.recorder_node import message_class
 
 
@@ -67,7 +68,7 @@ def schedule(log_time_ns, begin_ns, rate):
     return (log_time_ns - begin_ns) * 1e-9 / rate
 
 
-class PlayerNode(Node):
+class PlayerNode(CheckedEndpoints, Node):
     """Publish a bag; see the module docstring."""
 
     NAME = 'player'

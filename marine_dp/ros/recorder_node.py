@@ -42,6 +42,7 @@ from std_msgs.msg import Header
 from marine_dp.ros import io as ros_io
 from marine_dp.recording.bag import BagError, BagWriter, default_bag_name, INFINITE, qos_profile
 from marine_dp.recording.replay import header_stamp_ns
+from marine_dp.ros.endpoints import CheckedEndpoints
 
 #: Progress goes out after this many /clock messages written ...
 PROGRESS_EVERY = 20
@@ -104,7 +105,7 @@ def offered_profile(qos):
                        avoid_ros_namespace_conventions=qos.avoid_ros_namespace_conventions)
 
 
-class RecorderNode(Node):
+class RecorderNode(CheckedEndpoints, Node):
     """Record topics into a bag; see the module docstring."""
 
     NAME = 'recorder'

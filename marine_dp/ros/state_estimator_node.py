@@ -37,10 +37,11 @@ from sensor_msgs.msg import Imu
 
 from marine_dp.core import kinematics as kin
 from marine_dp.ros import io as ros_io
+from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.runtime.estimator import EstimatorRuntime
 
 
-class StateEstimatorNode(Node):
+class StateEstimatorNode(CheckedEndpoints, Node):
     """Estimate the state; see the module docstring."""
 
     NAME = 'state_estimator'

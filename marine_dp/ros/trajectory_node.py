@@ -32,10 +32,11 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp.core.reference import make_reference
 from marine_dp.ros import io as ros_io
+from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.runtime.trajectory import TrajectoryRuntime
 
 
-class TrajectoryNode(Node):
+class TrajectoryNode(CheckedEndpoints, Node):
     """Publish the reference; see the module docstring."""
 
     NAME = 'trajectory'

@@ -40,10 +40,11 @@ from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
 from marine_dp.core.errors import ConfigError, PlantDiverged
 from marine_dp.ros import io as ros_io
+from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.runtime.simulator import SimulatorRuntime
 
 
-class VesselSimNode(Node):
+class VesselSimNode(CheckedEndpoints, Node):
     """Simulate the vessel and publish its state; see the module docstring."""
 
     NAME = 'vessel_sim'
