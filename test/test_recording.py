@@ -331,8 +331,8 @@ def test_nothing_is_lost_in_lockstep(lockstep_bag):
 
 
 def test_the_simulator_keeps_within_the_recorders_window(lockstep_bag):
-    # In one process the recorder never lags far, but every state still waited for its
-    # report: the simulator heard the recorder's progress from the first state on.
+    # In one process the recorder never lags far; still the simulator had heard its progress
+    # from the first state on, and every diagnostics shows it within the window.
     from conftest import check_recorder_window
     assert check_recorder_window(lockstep_bag[0], 200 * 1_000_000) == 2  # at 0 s and 1 s
 

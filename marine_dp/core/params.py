@@ -417,8 +417,9 @@ SCHEMAS = {
               'further ahead, and at the end of the run, it waits (0: never waits)', low=0,
               high=1_000_000, read_only=True),
         Param('recorder_timeout', 5.0,
-              'Lockstep: wall seconds the simulator waits for a recorder that makes no '
-              'progress before it goes on without it (an ERROR in the log)', positive=True,
+              'Lockstep: wall seconds the simulator holds a step for a recorder that has not '
+              'written the /clock it needs, before it goes on without that recorder (an '
+              'ERROR in the log)', positive=True,
               read_only=True),
         Param('wrench_timeout', 0.5,
               'Realtime: the actuators\' own watchdog. A step whose last wrench (or thruster '

@@ -130,7 +130,7 @@ class RecorderNode(CheckedEndpoints, Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p['discovery_period'], self.discover, clock=self._wall)
         self.progress_pub = None
-        self.clock_written_ns = self._progress_sent_ns = -1
+        self.clock_written_ns = -1
         self._clocks_unreported = 0
         if p['publish_progress'] and '/clock' in self.subscriptions_by_topic:
             self.progress_pub = self.create_publisher(Header, ros_io.RECORDER_PROGRESS_TOPIC,
@@ -184,7 +184,7 @@ class RecorderNode(CheckedEndpoints, Node):
                           info.get('publication_sequence_number') or 0)
         self.received[topic] += 1
         if topic == '/clock' and self.progress_pub is not None:
-            self.clock_written_ns = header_stamp_ns(data)
+            self.clock_written_ns = header_stamp_ns(data)  # Clock starts as a Header does
             self._clocks_unreported += 1
             if self._clocks_unreported >= PROGRESS_EVERY:
                 self.publish_progress()
@@ -194,7 +194,7 @@ class RecorderNode(CheckedEndpoints, Node):
         ns = self.clock_written_ns
         self.progress_pub.publish(Header(stamp=ros_io.ns_to_stamp(ns),
                                          frame_id=self.get_fully_qualified_name()))
-        self._progress_sent_ns, self._clocks_unreported = ns, 0
+        self._clocks_unreported = 0
 
     def flush_progress(self):
         """Publish the progress if a /clock was written since the last report (the timer)."""

@@ -38,8 +38,8 @@ has stayed so for START_SETTLE wall seconds.
   no state more than ``recorder_window`` steps ahead of the slowest recorder it has heard
   of, and ends the run only once every one has written the last ``/clock``: a recorder in
   another process cannot fall behind by more than its history holds and lose messages.
-  One that makes no progress for ``recorder_timeout`` wall seconds is left behind with an
-  ERROR.
+  One that holds a step for over ``recorder_timeout`` wall seconds is left behind with an
+  ERROR (and waited for again from its next report).
 """
 
 import numpy as np
