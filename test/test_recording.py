@@ -337,6 +337,28 @@ def test_the_simulator_keeps_within_the_recorders_window(lockstep_bag):
     assert check_recorder_window(lockstep_bag[0], 200 * 1_000_000) == 2  # at 0 s and 1 s
 
 
+def test_a_peer_that_can_never_match_does_not_hold_the_start(paper_config, tmp_path,
+                                                             ros_contexts):
+    # A best-effort odom publisher (a bridge, a stray node) never matches the recorder's
+    # reliable subscription; the run's start waited for it until its timeout, once counted.
+    from nav_msgs.msg import Odometry
+    stray = rclpy.create_node('stray', context=ros_contexts())
+    stray.create_publisher(Odometry, 'odom',
+                           QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    ctx = ros_contexts()
+    probe = rclpy.create_node('probe', context=ctx)  # the run's participant sees the stray
+    try:
+        end = time.monotonic() + 20.0
+        while probe.count_publishers('/odom') < 1 and time.monotonic() < end:
+            time.sleep(0.05)
+        assert probe.count_publishers('/odom') == 1
+        bag, _ = recorded_lockstep(ctx, paper_config, tmp_path / 'stray', 0.2)
+    finally:
+        probe.destroy_node()
+        stray.destroy_node()
+    assert open_bag(bag).message_counts()['/odom'] == 200
+
+
 def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):
     ctx = ros_context
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(

@@ -97,21 +97,36 @@ class CheckedEndpoints:
         self._endpoints.append(('subscription', sub, next(self._serials)))
         return sub
 
+    def _graph(self, kind, topic):
+        """Return (this node's endpoints of ``kind`` on ``topic``, the other kind's), as infos."""
+        pubs = self.get_publishers_info_by_topic(topic)
+        subs = self.get_subscriptions_info_by_topic(topic)
+        mine, others = (pubs, subs) if kind == 'publisher' else (subs, pubs)
+        me = (self.get_name(), self.get_namespace())
+        return [i for i in mine if (i.node_name, i.node_namespace) == me], others
+
+    def compatible_peers(self, kind, topic):
+        """
+        Return how many peers on ``topic`` this node's endpoint of ``kind`` can talk to.
+
+        None while that endpoint is not in the graph yet.  A peer with an incompatible QoS
+        or type never matches: a count of the graph's peers would wait for it for ever.
+        """
+        local, remote = self._graph(kind, topic)
+        if not local:
+            return None
+        return sum(endpoint_problem(kind, local[0], info) is None for info in remote)
+
     def check_endpoints(self):
         """Warn once of each remote endpoint that cannot talk to one of this node's."""
         live = {id(e) for e in (*self.publishers, *self.subscriptions)}
         self._endpoints = [e for e in self._endpoints if id(e[1]) in live]
         found = []
-        me = (self.get_name(), self.get_namespace())
         for kind, entity, serial in self._endpoints:
             topic = entity.topic_name
-            mine = (self.get_publishers_info_by_topic(topic) if kind == 'publisher'
-                    else self.get_subscriptions_info_by_topic(topic))
-            local = [i for i in mine if (i.node_name, i.node_namespace) == me]
+            local, remote = self._graph(kind, topic)
             if not local:
                 continue  # not in the graph yet
-            remote = (self.get_subscriptions_info_by_topic(topic) if kind == 'publisher'
-                      else self.get_publishers_info_by_topic(topic))
             for info in remote:
                 key = (serial, bytes(info.endpoint_gid))
                 if key in self._checked or info.node_name == UNKNOWN_NODE:

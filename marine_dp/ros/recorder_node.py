@@ -202,9 +202,12 @@ class RecorderNode(CheckedEndpoints, Node):
             self.publish_progress()
 
     def ready(self):
-        """Return True when every subscription has matched every publisher in the graph."""
-        return all(s.get_publisher_count() >= self.count_publishers(topic)
-                   for topic, s in self.subscriptions_by_topic.items())
+        """Return True when every subscription has matched every publisher it can match."""
+        for topic, s in self.subscriptions_by_topic.items():
+            peers = self.compatible_peers('subscription', topic)
+            if peers is None or s.get_publisher_count() < peers:
+                return False
+        return True
 
     def close(self):
         """Close the bag (metadata record, summary, metadata.yaml)."""
