@@ -23,7 +23,8 @@ halved their single-executor rate.  :class:`CheckedEndpoints` creates the nodes'
 without them and finds the same two problems from the ROS graph instead, every
 CHECK_PERIOD wall seconds: each remote endpoint on one of the node's topics that requests
 or offers an incompatible QoS (rclpy's ``qos_check_compatible``, the rmw's own rules) or has
-another type is named once in a warning.
+another type is named once in a warning.  :meth:`CheckedEndpoints.compatible_peers` counts
+the peers an endpoint can match (a start gate must not wait for one it never can).
 """
 
 import itertools
