@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -153,9 +154,17 @@ def run_processes(ws, commands):
         try:
             outs[exe] = proc.communicate(timeout=90)[0]
         except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGUSR1)  # run_nodes: every thread's stack to the output
+            time.sleep(1.0)
             for p in procs.values():
                 p.send_signal(signal.SIGINT)
-            raise AssertionError(f'{exe} did not end by itself')
+            try:
+                stuck = proc.communicate(timeout=20)[0]
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                stuck = proc.communicate()[0]
+            raise AssertionError(f'{exe} did not end by itself; its output and stacks:\n'
+                                 f'{stuck[-20000:]}')
         assert proc.returncode == 0, (exe, outs[exe])
         assert 'Traceback' not in outs[exe], outs[exe]
     return outs

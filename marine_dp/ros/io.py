@@ -1408,6 +1408,10 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.task import Future
+    import faulthandler
+    # SIGUSR1 prints every thread's stack to stderr: what a process that does not end is
+    # doing (a test sends it before giving up on one).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     context = None
     nodes = []
     code = 0
