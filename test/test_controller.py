@@ -40,6 +40,26 @@ def test_regressor_times_theta_is_eq_5(vessel, eta_d, eta_d_dot, eta_d_ddot):
                                rtol=1e-10, atol=1e-10)
 
 
+@settings(max_examples=200)
+@given(v3, v3, v3, v3, v3, st.lists(st.floats(0.1, 30.0), min_size=3, max_size=3))
+def test_alpha_dot_is_the_time_derivative_of_alpha(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
+    # alpha = J^T (eta_d_dot - K1 z1) (eq. 8) = nu - z2 of the law; along eta_dot = J nu
+    # (nu held) and a reference of constant eta_d_ddot, its central difference is eq. (15).
+    gains = Gains(k1, np.ones(3), np.ones(9), np.ones(3), np.ones(3), 0)
+    eta_d[2] = eta[2] + 0.5 * (eta_d[2] / 5.0)  # the yaw error away from the wrap at pi
+
+    def alpha(t):
+        pose = eta + t * (kin.rotation(eta[2] + t * nu[2] / 2) @ nu)  # J nu, second order
+        pose[2] = eta[2] + t * nu[2]
+        ref = (eta_d + t * eta_d_dot + t * t / 2 * eta_d_ddot, eta_d_dot + t * eta_d_ddot,
+               eta_d_ddot)
+        return nu - evaluate_law(pose, nu, *ref, np.zeros(9), np.zeros((3, 3)), gains).z2
+    h = 1e-5
+    numeric = (alpha(h) - alpha(-h)) / (2 * h)
+    np.testing.assert_allclose(alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1), numeric,
+                               rtol=1e-6, atol=1e-5)
+
+
 def test_reference_derivatives_are_those_of_eq_48():
     ref = RampedSinusoid([10.0, 10.0, 5.0], 0.2, [0.0, math.pi / 2, 0.0], 0.3)
     h = 1e-5

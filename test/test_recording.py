@@ -359,6 +359,61 @@ def test_a_peer_that_can_never_match_does_not_hold_the_start(paper_config, tmp_p
     assert open_bag(bag).message_counts()['/odom'] == 200
 
 
+def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
+        tmp_path, ros_contexts, monkeypatch):
+    # Its first report (-1 ns) starts a lockstep vessel_sim in another process: before it,
+    # a publisher of the loop not yet matched (a lossy link's late discovery) would lose the
+    # recorder its first messages (test_multihost, 20 % loss: the first 152 wrenches).
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Header
+    from marine_dp.ros import recorder_node
+    monkeypatch.setattr(recorder_node, 'CONNECT_WARN', 0.5)
+    ctx, other = ros_contexts(), ros_contexts()
+    rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(tmp_path / 'bag'), 'use_sim_time': True, 'source_timestamps': False}))
+    loop = rclpy.create_node('loop', context=other)
+    reports, warned = [], []
+    wrench_sub = rec.subscriptions_by_topic['/wrench']
+    loop.create_subscription(Header, ros_io.RECORDER_PROGRESS_TOPIC, lambda m: reports.append(
+        (ros_io.stamp_to_ns(m.stamp), m.frame_id, wrench_sub.get_publisher_count())),
+        ros_io.PROGRESS_QOS)
+    real_warn = rec.get_logger().warn
+    monkeypatch.setattr(rec.get_logger(), 'warn',
+                        lambda text, **kw: (warned.append(text), real_warn(text))[1])
+    loop.create_publisher(Odometry, 'odom', ros_io.STREAM_QOS)
+    loop.create_publisher(Clock, '/clock', ros_io.STREAM_QOS)
+    executors = [make_executor('single', ctx), make_executor('single', other)]
+    executors[0].add_node(rec)
+    executors[1].add_node(loop)
+
+    def spin(seconds, until=lambda: False):
+        end = time.monotonic() + seconds
+        while not until() and time.monotonic() < end:
+            for ex in executors:
+                ex.spin_once(timeout_sec=0.01)
+    try:
+        assert rec.waits_for == ['/clock', '/odom', '/wrench']
+        spin(20.0, lambda: warned)
+        # Odometry and /clock are matched; with no wrench publisher nothing is reported.
+        assert rec.unmatched(rec.waits_for) == ['/wrench: no publisher']
+        assert reports == [] and not rec.connected
+        assert len(warned) == 1 and warned[0].startswith(
+            'not connected after 0.5 s, so a lockstep vessel_sim waits: /wrench: no publisher')
+        loop.create_publisher(WrenchStamped, 'wrench', ros_io.STREAM_QOS)
+        spin(20.0, lambda: reports)
+        assert reports == [(-1, '/recorder', 1)]  # the wrench publisher matched first
+        assert rec.connected and rec.ready()
+        spin(0.2)
+        assert len(reports) == 1 and len(warned) == 1  # said once; reported once
+    finally:
+        for ex in executors:
+            ex.shutdown()
+        loop.destroy_node()
+        rec.close()
+        rec.destroy_node()
+
+
 def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):
     ctx = ros_context
     rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(

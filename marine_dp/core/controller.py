@@ -110,16 +110,26 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     Return the time derivative of alpha, eq. (15), shape (3,).
 
     ``alpha_dot = -S J^T eta_d_dot + S J^T K1 z1 + J^T eta_d_ddot - J^T K1 eta_dot
-    + J^T K1 eta_d_dot`` with ``S = S(r)``, ``J = J(psi)``.  Used for diagnostics
-    (chi of eq. 34) and tests; the control law does not need it.
+    + J^T K1 eta_d_dot`` with ``S = S(r)``, ``J = J(psi)``, computed on floats as
+    ``S J^T (K1 z1 - eta_d_dot) + J^T (eta_d_ddot + K1 (eta_d_dot - eta_dot))``.  The
+    regressor of the Du et al. (2018) reconstruction, chi of eq. (34) in tests; the paper's
+    control law does not need it.
     """
-    J, S = kin.rotation(float(eta[2])), kin.skew(float(nu[2]))
-    K1 = np.diag(k1)
-    z1 = np.asarray(eta, dtype=float) - eta_d
-    z1[2] = kin.wrap_angle(float(z1[2]))
-    eta_dot = J @ nu
-    return (-S @ J.T @ eta_d_dot + S @ J.T @ K1 @ z1 + J.T @ eta_d_ddot
-            - J.T @ K1 @ eta_dot + J.T @ K1 @ eta_d_dot)
+    e0, e1, psi = _floats(eta)
+    n0, n1, r = _floats(nu)
+    d0, d1, _ = _floats(eta_d)
+    v0, v1, v2 = _floats(eta_d_dot)
+    w0, w1, w2 = _floats(eta_d_ddot)
+    k0, k1_, k2 = _floats(k1)
+    c, s = math.cos(psi), math.sin(psi)
+    # K1 z1 - eta_d_dot; its yaw entry is not needed: S has a zero third row and column.
+    u0, u1 = k0 * (e0 - d0) - v0, k1_ * (e1 - d1) - v1
+    q0 = w0 + k0 * (v0 - (c * n0 - s * n1))      # eta_dot = J nu
+    q1 = w1 + k1_ * (v1 - (s * n0 + c * n1))
+    q2 = w2 + k2 * (v2 - r)
+    return np.array([-r * (-s * u0 + c * u1) + (c * q0 + s * q1),
+                     r * (c * u0 + s * u1) + (-s * q0 + c * q1),
+                     q2])
 
 
 class Gains:

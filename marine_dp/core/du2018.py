@@ -65,7 +65,8 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import AdaptiveController, alpha_dot, evaluate_law, Gains, P
+from marine_dp.core.controller import (AdaptiveController, alpha_dot, evaluate_law, Gains, P,
+                                       Workspace)
 from marine_dp.core.errors import ConfigError, require_finite
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -143,8 +144,11 @@ def project(estimate, rate, bound):
     or beyond the sphere and its rate points outward, the outward part is removed.
     """
     norm2 = np.einsum('ij,ij->j', estimate, estimate)
+    on = norm2 >= bound * bound
+    if not on.any():  # inside the ball (nearly always): nothing to remove
+        return rate
     outward = np.einsum('ij,ij->j', estimate, rate)
-    active = (norm2 >= bound * bound) & (outward > 0.0)
+    active = on & (outward > 0.0)
     if not active.any():
         return rate
     out = rate.copy()
@@ -186,6 +190,10 @@ class Du2018:
         a0[0, 0], a0[1, 1], a0[1, 2], a0[2, 1], a0[2, 2] = m11, m22, m23, m23, m33
         a0[0, 3], a0[1, 4], a0[1, 5], a0[2, 4], a0[2, 5] = d11, d22, d23, d32, d33
         self.theta0 = a0.ravel()
+        # evaluate_law's inputs for the errors and feedback alone (no estimate, h = 0) and
+        # its workspace, made once: read, never written, by every evaluation.
+        self._theta_zero, self._w_zero = np.zeros(P), np.zeros((3, 3))
+        self._work = Workspace(0)
         self.reset()
 
     def reset(self):
@@ -213,13 +221,17 @@ class Du2018:
 
         """
         g = self.gains
-        law = evaluate_law(eta, nu, *reference, np.zeros(P), np.zeros((3, 3)), g.law)
+        law = evaluate_law(eta, nu, *reference, self._theta_zero, self._w_zero, g.law,
+                           work=self._work)
         nu = np.asarray(nu, dtype=float)
         out = _Sample()
         out.z1, out.z2, out.tau_feedback = law.z1, law.z2, law.tau_feedback
-        out.Y = np.concatenate([alpha_dot(eta, nu, *reference, g.k1), nu])
-        out.Yd = np.kron(np.eye(3), out.Y)           # Yd @ theta_hat = [Y^T alpha_hat_i]
-        out.KL = np.kron(g.L, nu)                    # column 3 j + k: L e_j nu_k (12 x 9)
+        out.Y = Y = np.concatenate([alpha_dot(eta, nu, *reference, g.k1), nu])
+        # Yd = blockdiag(Y^T, Y^T, Y^T), so Yd @ theta_hat = [Y^T alpha_hat_i] (np.kron's
+        # matrix, built without its per-call cost: this runs four times per RK4 step).
+        out.Yd = Yd = np.zeros((3, 18))
+        Yd[0, 0:6], Yd[1, 6:12], Yd[2, 12:18] = Y, Y, Y
+        out.KL = (g.L[:, :, None] * nu).reshape(3 * ORDER, 9)  # column 3 j + k: L e_j nu_k
         xi = filters.copy()
         xi[:, 1:10] -= out.KL                        # Xi = [p, q_jk - L e_j nu_k, r_jk]
         out.phi = xi.ravel()

@@ -687,6 +687,11 @@ SCHEMAS['recorder'] = [
           'When /clock is recorded: publish recorder_progress (std_msgs/Header: the stamp of '
           'the last /clock written, frame_id this node), which a lockstep vessel_sim waits '
           'for (its recorder_window)', read_only=True),
+    Param('wait_for_publishers', ['odom', 'wrench', '/clock'],
+          'With publish_progress: the first report (-1 ns, which a lockstep vessel_sim waits '
+          'for before its first step) goes out only once each of these recorded topics has a '
+          'matched publisher and every publisher the graph shows on a recorded topic is '
+          "matched; [''] waits for the second alone", read_only=True),
     Param('source_timestamps', True,
           'Take the publish time from the message info (the DDS source timestamp); false '
           "uses the receive time: rclpy 7.1's EventsExecutor fails on message-info "

@@ -26,7 +26,10 @@ close the bag; a write error (full disk) stops the node with the reason.  While 
 the last ``/clock`` written, -1 ns before the first; frame_id the node's name), every
 PROGRESS_EVERY clocks and after PROGRESS_FLUSH wall seconds without one: a lockstep
 ``vessel_sim`` in another process waits for it (``recorder_window``), so the recorder is
-never so far behind that its history overflows.  With
+never so far behind that its history overflows.  The first report (-1 ns) goes out once the
+recorder is connected: each recorded topic of ``wait_for_publishers`` has a matched publisher
+and every publisher the graph shows on a recorded topic is matched, so a simulator that waits
+for it does not start while a message of the loop could still pass the recorder by.  With
 ``max_bag_size`` or ``max_bag_duration`` the bag is split into ``<name>_<i>.mcap`` files as
 rosbag2 splits, metadata.yaml rewritten at every split.
 """
@@ -48,6 +51,8 @@ from marine_dp.ros.endpoints import CheckedEndpoints
 PROGRESS_EVERY = 20
 #: ... and after this many wall seconds if a /clock was written since the last report.
 PROGRESS_FLUSH = 0.02
+#: Wall seconds without being connected after which the recorder says what it waits for.
+CONNECT_WARN = 5.0
 
 #: What the package publishes, with types: recorded by default.
 PACKAGE_TOPICS = {
@@ -132,10 +137,16 @@ class RecorderNode(CheckedEndpoints, Node):
         self.progress_pub = None
         self.clock_written_ns = -1
         self._clocks_unreported = 0
+        # The topics whose publishers the first report waits for: those recorded.
+        listed = {self.resolve_topic_name(t) for t in p['wait_for_publishers'] if t}
+        self.waits_for = sorted(t for t in listed
+                                if t in self.wanted or p['all_topics'])
+        self.connected = False   # the first report has gone out
+        self._waiting_since = self._wall.now().nanoseconds
+        self._said_waiting = False
         if p['publish_progress'] and '/clock' in self.subscriptions_by_topic:
             self.progress_pub = self.create_publisher(Header, ros_io.RECORDER_PROGRESS_TOPIC,
                                                       ros_io.PROGRESS_QOS)
-            self.publish_progress()  # -1 ns: known to a simulator before its first step
             self.create_timer(PROGRESS_FLUSH, self.flush_progress, clock=self._wall)
         self.get_logger().info(f'recording to {self.bag_path}')
 
@@ -185,6 +196,7 @@ class RecorderNode(CheckedEndpoints, Node):
         self.received[topic] += 1
         if topic == '/clock' and self.progress_pub is not None:
             self.clock_written_ns = header_stamp_ns(data)  # Clock starts as a Header does
+            self.connected = True  # the run has started: its simulator waits for reports
             self._clocks_unreported += 1
             if self._clocks_unreported >= PROGRESS_EVERY:
                 self.publish_progress()
@@ -197,17 +209,53 @@ class RecorderNode(CheckedEndpoints, Node):
         self._clocks_unreported = 0
 
     def flush_progress(self):
-        """Publish the progress if a /clock was written since the last report (the timer)."""
+        """
+        Publish the progress if a /clock was written since the last report (the timer).
+
+        Before the first report: publish it (-1 ns) once :meth:`unmatched` finds nothing,
+        and say what is missing after CONNECT_WARN s.
+        """
+        if not self.connected:
+            missing = self.unmatched(self.waits_for)
+            if not missing:
+                self.connected = True
+                self.get_logger().info('connected (every publisher of a recorded topic '
+                                       'matched): a lockstep vessel_sim may start')
+                self.publish_progress()
+            elif (not self._said_waiting
+                  and self._wall.now().nanoseconds - self._waiting_since > CONNECT_WARN * 1e9):
+                self._said_waiting = True
+                self.get_logger().warn(
+                    f'not connected after {CONNECT_WARN:g} s, so a lockstep vessel_sim waits: '
+                    f'{"; ".join(missing)} (wait_for_publishers: {self.waits_for})')
+            return
         if self._clocks_unreported:
             self.publish_progress()
 
-    def ready(self):
-        """Return True when every subscription has matched every publisher it can match."""
+    def unmatched(self, required=()):
+        """
+        Return what the recorder still waits for before it can record the loop, as text.
+
+        Every subscription has matched every publisher the graph shows that it can match,
+        and each topic of ``required`` (resolved names) has matched at least one.
+        """
+        missing = []
         for topic, s in self.subscriptions_by_topic.items():
             peers = self.compatible_peers('subscription', topic)
-            if peers is None or s.get_publisher_count() < peers:
-                return False
-        return True
+            matched = s.get_publisher_count()
+            if peers is None:
+                missing.append(f'{topic}: the subscription is not in the graph yet')
+            elif matched < peers:
+                missing.append(f'{topic}: {matched} of {peers} publishers matched')
+            elif topic in required and matched == 0:
+                missing.append(f'{topic}: no publisher')
+        missing += [f'{t}: no publisher' for t in required
+                    if t not in self.subscriptions_by_topic]
+        return missing
+
+    def ready(self):
+        """Return True when every subscription has matched every publisher it can match."""
+        return not self.unmatched()
 
     def close(self):
         """Close the bag (metadata record, summary, metadata.yaml)."""
