@@ -308,23 +308,60 @@ def test_lockstep_waits_for_a_recorder_beyond_the_window_and_at_the_end(paper):
     rt = sim_runtime(paper, time_mode='lockstep', recorder_window=3, duration=0.010)
     assert rt.on_recorder_progress('/recorder', -1, 0) == []  # its report at start
     rt.tick(0, True), rt.tick(S, True)
-    assert 'odom' in kinds(run_steps(rt, 2, S))  # states 1, 2: less than 3 steps ahead
-    assert run_steps(rt, 1, S) == [] and rt.k == 3  # state 3 is held: nothing is published
-    assert rt.on_wrench(2 * MS, np.zeros(3), S) == []  # the answer to step 2 again: ignored
+    # State 1 waits until the recorder has the whole first step (its progress is 0 then).
+    assert run_steps(rt, 1, S) == [] and rt.k == 1 and rt.recorder_holds == 1
+    released = rt.on_recorder_progress('/recorder', 0, S)
+    assert [e[1] for e in released if e[0] == 'odom'] == [MS]
+    assert 'odom' in kinds(run_steps(rt, 2, S))  # states 2, 3: 3 steps after /clock(0)
+    assert run_steps(rt, 1, S) == [] and rt.k == 4  # state 4 is held: nothing is published
+    assert rt.on_wrench(3 * MS, np.zeros(3), S) == []  # the answer to step 3 again: ignored
     assert rt.tick(S + 3 * S, True) == []  # no resend while held (the answer was taken)
-    released = rt.on_recorder_progress('/recorder', 0, 2 * S)  # /clock(0) written
-    assert [e[1] for e in released if e[0] == 'odom'] == [3 * MS]
-    assert run_steps(rt, 1, 2 * S) == [] and rt.k == 4  # 4 - 3 steps is after /clock(0)
-    assert rt.on_recorder_progress('/recorder', 0, 2 * S) == []  # no progress: still held
-    released = rt.on_recorder_progress('/recorder', MS, 2 * S)
-    assert [e[1] for e in released if e[0] == 'odom'] == [4 * MS] and rt.recorder_holds == 2
+    released = rt.on_recorder_progress('/recorder', MS, 2 * S)  # /clock(1 ms) written
+    assert [e[1] for e in released if e[0] == 'odom'] == [4 * MS]
+    assert run_steps(rt, 1, 2 * S) == [] and rt.k == 5  # 5 - 3 steps is after /clock(1 ms)
+    assert rt.on_recorder_progress('/recorder', MS, 2 * S) == []  # no progress: still held
+    released = rt.on_recorder_progress('/recorder', 2 * MS, 2 * S)
+    assert [e[1] for e in released if e[0] == 'odom'] == [5 * MS] and rt.recorder_holds == 3
     rt.on_recorder_progress('/recorder', 6 * MS, 2 * S)
-    assert 'odom' in kinds(run_steps(rt, 5, 2 * S)) and rt.k == 9  # states up to 9 ms
+    assert 'odom' in kinds(run_steps(rt, 4, 2 * S)) and rt.k == 9  # states up to 9 ms
     # The last answer: the run is over only when the recorder has written /clock(9 ms).
     assert run_steps(rt, 1, 2 * S) == [] and not rt.done
     assert rt.on_recorder_progress('/recorder', 8 * MS, 3 * S) == [] and not rt.done
     assert kinds(rt.on_recorder_progress('/recorder', 9 * MS, 3 * S)) == ['done']
-    assert rt.done and rt.recorder_holds == 3
+    assert rt.done and rt.recorder_holds == 4
+
+
+def test_lockstep_sends_the_first_step_again_until_every_recorder_has_it(paper):
+    # A publisher that matched the recorder only after its first message (the recorder sees
+    # its own side of a match alone) answers the first step again, which the bag then has.
+    rt = sim_runtime(paper, time_mode='lockstep', recorder_window=200, recorder_timeout=5.0)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    first = {e[0]: e for e in rt.tick(0, True) + rt.tick(S, True)}
+    assert run_steps(rt, 1, S) == [] and rt.k == 1  # answered; state 1 is held
+    assert not np.array_equal(rt.sim.eta, first['odom'][2])  # the plant has moved on
+    assert rt.tick(2 * S, True) == []  # held for exactly lockstep_resend_timeout (1 s)
+    again = rt.tick(2 * S + 1, True)
+    assert again[0] == ('log', safety.WARN, 'recorder /recorder has not written the first step '
+                                            'within lockstep_resend_timeout: sending it again')
+    resent = {e[0]: e for e in again[1:]}
+    assert sorted(resent) == ['clock', 'odom'] and resent['clock'] == ('clock', 0)
+    assert resent['odom'][1] == 0  # the first state as it went out, not the plant's now
+    np.testing.assert_array_equal(resent['odom'][2], first['odom'][2])
+    np.testing.assert_array_equal(resent['odom'][3], first['odom'][3])
+    assert rt.on_wrench(0, np.zeros(3), 2 * S) == []  # its answer again: ignored
+    assert rt.tick(3 * S + 1, True) == []  # a second after the last resend, not before
+    assert [e[1] for e in rt.tick(3 * S + 2, True) if e[0] == 'odom'] == [0]
+    released = rt.on_recorder_progress('/recorder', 0, 3 * S + 3)  # the bag has it now
+    assert [e[1] for e in released if e[0] == 'odom'] == [MS] and rt.k == 1
+    # A recorder that never has it is left behind after recorder_timeout, as for any step.
+    rt = sim_runtime(paper, time_mode='lockstep', recorder_window=200, recorder_timeout=5.0)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    run_steps(rt, 1, S)
+    events = rt.tick(6 * S + 1, True)
+    assert events[0][:2] == ('log', safety.ERROR) and '/recorder' in events[0][2]
+    assert [e[1] for e in events if e[0] == 'odom'] == [MS]
+    assert rt.recorders_left == ['/recorder']
 
 
 def test_lockstep_goes_on_without_a_stalled_recorder_after_the_timeout(paper):
@@ -332,12 +369,15 @@ def test_lockstep_goes_on_without_a_stalled_recorder_after_the_timeout(paper):
     rt.on_recorder_progress('/fast', -1, 0)
     rt.on_recorder_progress('/stalled', -1, 0)
     rt.tick(0, True), rt.tick(S, True)
-    assert run_steps(rt, 2, S) == [] and rt.k == 2  # state 2 is held
+    assert run_steps(rt, 1, S) == [] and rt.k == 1  # neither has the first step yet
+    rt.on_recorder_progress('/fast', 0, S)
+    assert 'odom' in kinds(rt.on_recorder_progress('/stalled', 0, S))
+    assert run_steps(rt, 2, S) == [] and rt.k == 3  # state 3 is held
     rt.on_recorder_progress('/fast', 2 * MS, S)  # only one of the two has progressed
     assert rt.tick(3 * S, True) == []  # held for exactly the timeout: waits
     events = rt.tick(3 * S + 1, True)
     assert events[0][:2] == ('log', safety.ERROR) and '/stalled' in events[0][2]
-    assert [e[1] for e in events if e[0] == 'odom'] == [2 * MS]  # released
+    assert [e[1] for e in events if e[0] == 'odom'] == [3 * MS]  # released
     assert rt.recorders_left == ['/stalled'] and list(rt.recorders) == ['/fast']
     level, message, _ = rt.diagnostics(3 * S)
     assert level == safety.WARN and '/stalled' in message

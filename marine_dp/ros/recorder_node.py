@@ -29,7 +29,10 @@ PROGRESS_EVERY clocks and after PROGRESS_FLUSH wall seconds without one: a locks
 never so far behind that its history overflows.  The first report (-1 ns) goes out once the
 recorder is connected: each recorded topic of ``wait_for_publishers`` has a matched publisher
 and every publisher the graph shows on a recorded topic is matched, so a simulator that waits
-for it does not start while a message of the loop could still pass the recorder by.  With
+for it does not start while a message of the loop could still pass the recorder by.  The
+progress stays -1 until a message of each of those topics is written: the simulator holds
+its second step, and sends the first again, until the recorder has the whole first step
+(a publisher's side of a match is not in the recorder's graph).  With
 ``max_bag_size`` or ``max_bag_duration`` the bag is split into ``<name>_<i>.mcap`` files as
 rosbag2 splits, metadata.yaml rewritten at every split.
 """
@@ -142,6 +145,7 @@ class RecorderNode(CheckedEndpoints, Node):
         self.waits_for = sorted(t for t in listed
                                 if t in self.wanted or p['all_topics'])
         self.connected = False   # the first report has gone out
+        self.unwritten = set(self.waits_for)  # no message written yet: progress stays -1
         self._waiting_since = self._wall.now().nanoseconds
         self._said_waiting = False
         if p['publish_progress'] and '/clock' in self.subscriptions_by_topic:
@@ -194,16 +198,23 @@ class RecorderNode(CheckedEndpoints, Node):
         self.writer.write(topic, data, now, info.get('source_timestamp') or now,
                           info.get('publication_sequence_number') or 0)
         self.received[topic] += 1
-        if topic == '/clock' and self.progress_pub is not None:
+        if self.progress_pub is None:
+            return
+        if topic == '/clock':
             self.clock_written_ns = header_stamp_ns(data)  # Clock starts as a Header does
             self.connected = True  # the run has started: its simulator waits for reports
             self._clocks_unreported += 1
-            if self._clocks_unreported >= PROGRESS_EVERY:
+        if self.unwritten and topic in self.unwritten:
+            self.unwritten.discard(topic)
+            if not self.unwritten:  # the first step is whole: say so at once
                 self.publish_progress()
+                return
+        if self._clocks_unreported >= PROGRESS_EVERY:
+            self.publish_progress()
 
     def publish_progress(self):
-        """Publish the stamp of the last /clock written (recorder_progress)."""
-        ns = self.clock_written_ns
+        """Publish the stamp of the last /clock written (recorder_progress), or -1 ns."""
+        ns = -1 if self.unwritten else self.clock_written_ns
         self.progress_pub.publish(Header(stamp=ros_io.ns_to_stamp(ns),
                                          frame_id=self.get_fully_qualified_name()))
         self._clocks_unreported = 0

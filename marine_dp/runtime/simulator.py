@@ -39,7 +39,11 @@ has stayed so for START_SETTLE wall seconds.
   of, and ends the run only once every one has written the last ``/clock``: a recorder in
   another process cannot fall behind by more than its history holds and lose messages.
   One that holds a step for over ``recorder_timeout`` wall seconds is left behind with an
-  ERROR (and waited for again from its next report).
+  ERROR (and waited for again from its next report).  No state after the first goes out
+  before every recorder has written the first step (a recorder reports no progress before
+  it has a message on each topic it waits for): while one has not, the first step is sent
+  again every ``lockstep_resend_timeout``, so that the answer of a publisher that matched
+  the recorder only after its first message reaches the bag.
 """
 
 import numpy as np
@@ -138,6 +142,8 @@ class SimulatorRuntime:
         self._window_ns = (p['recorder_window'] * self.period_ns
                            if self.lockstep and p['publish_clock'] else None)
         self._held = None             # lockstep: (needed progress ns, make events, since)
+        self._first_step = None       # lockstep: the events that send the first step again
+        self._first_sent_ns = None    # lockstep: when the first step last went out again
 
     def stamp_ns(self, clock_now=None):
         """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
@@ -216,8 +222,14 @@ class SimulatorRuntime:
         self.started = True
         self.wall_started_ns = self.sent_wall_ns = self._clock_sent_ns = wall_now
         mode = 'lockstep' if self.lockstep else 'realtime'
+        events = self._state(self.stamp_ns(clock_now))
+        if self._window_ns is not None:  # a resend of the first step, kept (copies)
+            self._first_step = [tuple(v.copy() if isinstance(v, (np.ndarray, dict)) else v
+                                      for v in e)
+                                for e in self._state(self.stamp_ns(), fresh=False)
+                                if e[0] != 'diagnostics']
         return [('log', safety.OK, f'{STARTED}: {mode}, step {self.params["step_period"]} s'),
-                *self._state(self.stamp_ns(clock_now))]
+                *events]
 
     # --- inputs ------------------------------------------------------------------------
 
@@ -298,8 +310,9 @@ class SimulatorRuntime:
         if self.end_ns is not None and stamp >= self.end_ns:
             # Every recorder has written the last /clock before the run is said to be over.
             return self._after_recorders(stamp - self.period_ns, self._finish, wall_now)
-        return self._after_recorders(stamp - (self._window_ns or 0), self._publish_state,
-                                     wall_now)
+        # Within the window, and never before every recorder has the first step (stamp 0).
+        return self._after_recorders(max(stamp - (self._window_ns or 0), 0),
+                                     self._publish_state, wall_now)
 
     def _publish_state(self, wall_now):
         self.sent_wall_ns = wall_now
@@ -343,11 +356,30 @@ class SimulatorRuntime:
             self.recorders_left.remove(name)
         return self._release(wall_now) if self._held is not None else []
 
+    def _first_step_again(self, wall_now):
+        """
+        Send the first step again if it is held for a recorder that has not written it.
+
+        Every ``lockstep_resend_timeout`` wall seconds: the controller answers a repeated
+        stamp with the same wrench, and a publisher that matched the recorder after its
+        first message (the recorder cannot see the publisher's side) thus reaches it.
+        """
+        need_ns, _, since = self._held
+        if self.k != 1 or need_ns > 0 or self._first_step is None:
+            return []
+        if wall_now - (self._first_sent_ns or since) <= self._resend_ns:
+            return []
+        self._first_sent_ns = wall_now
+        late = ', '.join(self._behind(need_ns))
+        return [('log', safety.WARN, f'recorder {late} has not written the first step within '
+                                     'lockstep_resend_timeout: sending it again'),
+                *self._first_step]
+
     def _recorder_timeout(self, wall_now):
         """Give up on the recorders that hold a step for over ``recorder_timeout`` s."""
         need_ns, _, since = self._held
         if wall_now - since <= seconds_to_ns(self.params['recorder_timeout']):
-            return []
+            return self._first_step_again(wall_now)
         late = self._behind(need_ns)
         for name in late:
             del self.recorders[name]
