@@ -90,7 +90,8 @@ def _run(hosts, tmp_path, args, duration, env=None, during=None):
     time.sleep(1.0)
     sim = Process('marine_dp.ros.vessel_sim_node',
                   args['vessel_sim'] + ['-p', f'duration:={duration}',
-                                        '-p', 'wait_for_subscribers:=2'], env, on['sim'])
+                                        '-p', 'wait_for_subscribers:=2',
+                                        '-p', 'wait_for_recorders:=1'], env, on['sim'])
     try:
         if during is not None:
             during(sim)

@@ -24,6 +24,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 ENU = ros_io.Frames({'frame_convention': 'enu', 'world_frame_id': '', 'body_frame_id': ''})
@@ -111,6 +112,26 @@ def test_vessel_sim_lockstep_waits_for_the_answer_and_integrates_like_the_core(
     eta2, nu2 = ros_io.state_from_odometry(second, ENU)
     np.testing.assert_allclose(eta2, core.eta, atol=1e-12)
     np.testing.assert_allclose(nu2, core.nu, atol=1e-12)
+
+
+def test_vessel_sim_lockstep_waits_for_wait_for_recorders_recorders(
+        ros_context, paper_config, harness_factory):
+    sim = VesselSimNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'vessel_sim', time_mode='lockstep', wait_for_recorders=1))
+    h = harness_factory(sim)
+    h.listen(Odometry, 'odom')
+    wrench = h.publisher(WrenchStamped, 'wrench')
+    h.wait_matched(wrench)
+    # The loop is connected but no recorder has reported: no first state.
+    h.spin_until(lambda: False, timeout=0.5)
+    assert h.heard['odom'] == []
+    assert sim.start_missing() == ['0 of wait_for_recorders 1 recorders heard from']
+    progress = h.node.create_publisher(Header, ros_io.RECORDER_PROGRESS_TOPIC,
+                                       ros_io.PROGRESS_QOS)
+    progress.publish(Header(stamp=ros_io.ns_to_stamp(-1), frame_id='/recorder'))
+    assert h.spin_until(lambda: len(h.heard['odom']) == 1)
+    assert ros_io.stamp_to_ns(h.heard['odom'][0].header.stamp) == 0
+    assert sim.start_missing() == []
 
 
 def test_vessel_sim_drops_bad_wrenches(ros_context, paper_config, harness_factory):

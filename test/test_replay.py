@@ -108,7 +108,8 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     others = [Process('marine_dp.ros.trajectory_node', ros, env),
               Process('marine_dp.ros.dp_controller_node', ros, env)]
     sim = Process('marine_dp.ros.vessel_sim_node',
-                  ros + ['-p', 'duration:=2.0', '-p', 'wait_for_subscribers:=2'], env)
+                  ros + ['-p', 'duration:=2.0', '-p', 'wait_for_subscribers:=2',
+                         '-p', 'wait_for_recorders:=1'], env)
     done = sim.done.wait(120.0)
     codes = stop([sim] + others + [rec])
     assert done, codes

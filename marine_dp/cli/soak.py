@@ -131,7 +131,8 @@ def run(config_dir, duration, sea='moderate', law='default', output=None, env=No
     time.sleep(1.0)
     sim = Process('marine_dp.ros.vessel_sim_node', _args(files, {
         **common, 'environment.sea_state': sea, 'duration': float(duration),
-        'wait_for_subscribers': 1}), env)  # odom, reference: the controller (not recorded)
+        'wait_for_subscribers': 1,  # odom, reference: the controller (not recorded)
+        'wait_for_recorders': 1}), env)
     procs.append(sim)
     log(f'soak: {duration:g} simulated s in lockstep, sea {sea}, law {law!r}, domain '
         f"{env['ROS_DOMAIN_ID']}; bag {bag}")

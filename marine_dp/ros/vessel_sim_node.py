@@ -44,6 +44,10 @@ from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.runtime.simulator import SimulatorRuntime
 
 
+#: Wall seconds without a start after which the simulator says what it waits for.
+START_WARN = 5.0
+
+
 class VesselSimNode(CheckedEndpoints, Node):
     """Simulate the vessel and publish its state; see the module docstring."""
 
@@ -123,6 +127,7 @@ class VesselSimNode(CheckedEndpoints, Node):
             self.progress_sub = self.create_subscription(
                 Header, ros_io.RECORDER_PROGRESS_TOPIC, self.on_recorder_progress,
                 ros_io.PROGRESS_QOS)
+        self._up_ns, self._said_waiting = self.wall_ns(), False
         if self.runtime.lockstep:
             self.create_timer(0.01, self.on_tick, clock=self._wall)
         else:
@@ -142,39 +147,59 @@ class VesselSimNode(CheckedEndpoints, Node):
 
     # --- wiring ------------------------------------------------------------------------
 
-    def loop_connected(self):
+    def start_missing(self):
         """
-        Return True if the ROS graph has the loop connected (the runtime adds the settle).
+        Return what the ROS graph still lacks before the loop is connected, as text.
 
-        Connected: ``odom`` has ``wait_for_subscribers`` subscribers, ``wrench`` a
-        publisher, every sensor topic a subscriber when a state estimator makes odom, and,
-        while a trajectory publishes ``reference``, that topic has as many subscribers as
-        ``odom`` needs.  No participant can see whether two others (the
-        trajectory and a recorder) have matched each other, so the simulator waits a little
-        longer than it can see: a recorder then has the first reference too.  In lockstep,
-        every recorder that publishes ``recorder_progress`` has been heard from.
+        Connected (the runtime adds the settle): ``odom`` has ``wait_for_subscribers``
+        subscribers, ``wrench`` a publisher, every sensor topic a subscriber when a state
+        estimator makes odom, and, while a trajectory publishes ``reference``, that topic
+        has as many subscribers as ``odom`` needs.  No participant can see whether two
+        others (the trajectory and a recorder) have matched each other, so the simulator
+        waits a little longer than it can see: a recorder then has the first reference
+        too.  In lockstep, every recorder that publishes ``recorder_progress`` has been
+        heard from, and at least ``wait_for_recorders``.
         """
-        n = self.params['wait_for_subscribers']
+        n, missing = self.params['wait_for_subscribers'], []
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)
         if not self.params['publish_odom'] and self.gnss_pub is not None:
             # A state estimator makes odom: it must have the sensors from the first step.
-            sensors = [p for p in (self.gnss_pub, self.imu_pub, self.velocity_pub,
-                                   self.step_pub) if p is not None]
-            if any(p.get_subscription_count() == 0 for p in sensors):
-                return False
-        if (self.progress_sub is not None
-                and self.progress_sub.get_publisher_count() > len(self.runtime.recorders)):
-            return False  # a recorder not heard from yet: it would not be waited for
-        return (self.start_allowed and self.odom_pub.get_subscription_count() >= n
-                and (self.count_publishers(ref) == 0 or self.count_subscribers(ref) >= n)
-                and self.count_publishers(self.resolve_topic_name(self.answer_topic)) > 0)
+            missing += [f'{p.topic_name}: no subscriber'
+                        for p in (self.gnss_pub, self.imu_pub, self.velocity_pub, self.step_pub)
+                        if p is not None and p.get_subscription_count() == 0]
+        if self.progress_sub is not None:
+            seen, heard = self.progress_sub.get_publisher_count(), len(self.runtime.recorders)
+            if seen > heard:  # a recorder not heard from yet would not be waited for
+                missing.append(f'{self.progress_sub.topic_name}: {heard} of {seen} '
+                               'recorders heard from')
+            if heard < self.params['wait_for_recorders']:
+                missing.append(f'{heard} of wait_for_recorders '
+                               f"{self.params['wait_for_recorders']} recorders heard from")
+        if not self.start_allowed:
+            missing.append('the bringup holds the start')
+        subscribers = self.odom_pub.get_subscription_count()
+        if subscribers < n:
+            missing.append(f'{self.odom_pub.topic_name}: {subscribers} of '
+                           f'wait_for_subscribers {n} subscribers')
+        if self.count_publishers(ref) and self.count_subscribers(ref) < n:
+            missing.append(f'{ref}: {self.count_subscribers(ref)} of {n} subscribers')
+        answer = self.resolve_topic_name(self.answer_topic)
+        if not self.count_publishers(answer):
+            missing.append(f'{answer}: no publisher')
+        return missing
 
     def on_tick(self):
         """Run the runtime's lockstep watchdog or realtime step (the timer)."""
         rt = self.runtime
         if rt.done:
             return
-        connected = rt.started or self.loop_connected()
+        connected = rt.started or not self.start_missing()
+        if not connected and not self._said_waiting:
+            waited = (self.wall_ns() - self._up_ns) * 1e-9
+            if waited > START_WARN:
+                self._said_waiting = True
+                self.get_logger().warn(f'not started after {START_WARN:g} s, waiting for: '
+                                       f'{"; ".join(self.start_missing())}')
         clock_now = None if rt.sim_clock else self.get_clock().now().nanoseconds
         self.emit(rt.tick(self.wall_ns(), connected, clock_now))
 

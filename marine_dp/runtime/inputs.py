@@ -86,7 +86,8 @@ class InputCounter:
             return False
         last = self.last_stamp_ns
         if last is not None and (stamp_ns < last or (stamp_ns == last and not allow_equal)):
-            self.drop('stamp_backwards', f'stamp {stamp_ns} ns after {last} ns')
+            self.drop('stamp_backwards', f'stamp {stamp_ns} ns again' if stamp_ns == last
+                      else f'stamp {stamp_ns} ns after {last} ns')
             return False
         self.last_stamp_ns = stamp_ns
         self.received += 1
