@@ -20,7 +20,8 @@ def test_ten_minutes_in_a_moderate_sea_keep_the_estimates_bounded_and_the_vessel
     env = {**os.environ, 'ROS_DOMAIN_ID': str(150 + os.getpid() % 50)}
     bag, results, sampler, wall = soak.run(os.path.dirname(CONFIG), 600.0,
                                            output=str(tmp_path / 'soak'), env=env,
-                                           log=lambda *_: None)
+                                           log=lambda *_: None,
+                                           timeout=600.0)  # a hang fails, it does not block CI
     for module, (code, lines) in results.items():
         assert code == 0, (module, lines[-10:])
     s = soak.analyse(bag, 600.0, sampler, wall)

@@ -112,8 +112,13 @@ class RssSampler:
 
 
 def run(config_dir, duration, sea='moderate', law='default', output=None, env=None,
-        rss_period=5.0, log=print):
-    """Run the soak; return ``(bag, {module: (exit code, lines)}, RssSampler, wall s)``."""
+        rss_period=5.0, log=print, timeout=None):
+    """
+    Run the soak; return ``(bag, {module: (exit code, lines)}, RssSampler, wall s)``.
+
+    ``timeout``: wall seconds to wait for vessel_sim's end (None: as long as it takes);
+    a run that has not ended by then raises RuntimeError with vessel_sim's last lines.
+    """
     env = dict(os.environ if env is None else env)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
@@ -131,14 +136,13 @@ def run(config_dir, duration, sea='moderate', law='default', output=None, env=No
     time.sleep(1.0)
     sim = Process('marine_dp.ros.vessel_sim_node', _args(files, {
         **common, 'environment.sea_state': sea, 'duration': float(duration),
-        'wait_for_subscribers': 1,  # odom, reference: the controller (not recorded)
-        'wait_for_recorders': 1}), env)
+        'wait_for_subscribers': 1}), env)  # odom, reference: the controller (not recorded)
     procs.append(sim)
     log(f'soak: {duration:g} simulated s in lockstep, sea {sea}, law {law!r}, domain '
         f"{env['ROS_DOMAIN_ID']}; bag {bag}")
     sampler = RssSampler(procs, rss_period)
     t0 = time.monotonic()
-    finished = sim.done.wait(timeout=None)
+    finished = sim.done.wait(timeout=timeout)
     wall = time.monotonic() - t0
     time.sleep(1.0)
     sampler.stop()

@@ -425,8 +425,8 @@ SCHEMAS = {
               'Lockstep with publish_clock and recorder_window: start only once this many '
               'marine_dp recorders have reported on recorder_progress (one its graph does '
               'not show yet at the start is not waited for: over a lossy link its progress '
-              'publisher can be discovered seconds after its subscriptions); ignored '
-              'otherwise', low=0, high=1000, read_only=True),
+              'publisher can be discovered seconds after its subscriptions; only a recorder '
+              'of /clock reports); ignored otherwise', low=0, high=1000, read_only=True),
         Param('wrench_timeout', 0.5,
               'Realtime: the actuators\' own watchdog. A step whose last wrench (or thruster '
               'command) is older than this (s, on the stamps) is integrated with zero wrench '
