@@ -13,6 +13,8 @@ from marine_dp.core.simulation import metrics, run_continuous, SampledLoop, Scen
 import numpy as np
 import pytest
 
+from conftest import CONFIG
+
 small = st.floats(-5.0, 5.0, allow_nan=False)
 v3 = st.lists(small, min_size=3, max_size=3).map(np.array)
 
@@ -161,16 +163,23 @@ def test_errors_converge_with_a_disturbance_of_the_assumed_form(paper):
     assert np.linalg.norm(tr.z2[late], axis=1).max() < 1e-3 * np.abs(tr.z2).max()
 
 
-def test_paper_scenario_tracks_and_l2_falls_as_h_rises(paper):
-    l2 = {}
-    for h in (0, 1, 3, 5):
-        sc = Scenario({**paper.sections,
-                       'dp_controller': {**paper.controller_params, 'harmonics': h}})
-        tr = run_continuous(sc, duration=50.0, dt=0.004)
-        m = metrics(tr)
-        l2[h] = np.array([m[d]['l2_z1'] for d in ('x', 'y', 'psi')])
+def _continuous_l2_and_final_error(h):
+    """Run Section 5's continuous law at ``h`` for 50 s; return (L2 of z1, final |z1|)."""
+    paper = Scenario.from_file(CONFIG)
+    sc = Scenario({**paper.sections, 'dp_controller': {**paper.controller_params, 'harmonics': h}})
+    tr = run_continuous(sc, duration=50.0, dt=0.004)
+    m = metrics(tr)
+    return np.array([m[d]['l2_z1'] for d in ('x', 'y', 'psi')]), np.abs(tr.z1[-1]).max()
+
+
+def test_paper_scenario_tracks_and_l2_falls_as_h_rises():
+    from marine_dp.cli import process_pool
+    with process_pool(2) as pool:  # the four runs two at a time (the suite's time)
+        runs = dict(zip((0, 1, 3, 5), pool.map(_continuous_l2_and_final_error, (0, 1, 3, 5))))
+    l2 = {h: v for h, (v, _) in runs.items()}
+    for h, (_, final) in runs.items():
         # The tracking objective is met: the error ends far below its start.
-        assert np.abs(tr.z1[-1]).max() < 0.05
+        assert final < 0.05, (h, final)
     for lo, hi in ((0, 1), (1, 3), (3, 5)):
         assert np.all(l2[hi] < l2[lo]), (lo, hi, l2[lo], l2[hi])
 

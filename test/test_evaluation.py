@@ -155,10 +155,16 @@ def test_a_current_step_changes_the_current_at_its_time():
 
 @pytest.mark.slow
 def test_every_trial_of_the_suite_runs_and_scores_finite():
-    # Each scenario with each of its controllers, the first 70 s (past every score_from).
+    # Each scenario with each of its controllers, the first 70 s (past every score_from),
+    # on two spawned workers (the suite's time: the trials are independent).
+    from marine_dp.cli import process_pool
     from marine_dp.core.evaluation import run_trial
-    for name, sc in load_suite().items():
-        for cname, ctrl in sc['controllers'].items():
-            m, _ = run_trial(sc, ctrl, 1, duration=min(sc['duration'], 70.0))
+    with process_pool(2) as pool:
+        runs = {(name, cname): pool.submit(run_trial, sc, ctrl, 1,
+                                           duration=min(sc['duration'], 70.0))
+                for name, sc in load_suite().items()
+                for cname, ctrl in sc['controllers'].items()}
+        for (name, cname), run in runs.items():
+            m, _ = run.result()
             for key in ('iae_x', 'iae_y', 'iae_psi', 'footprint_p95', 'l2_tau_x'):
                 assert math.isfinite(m[key]), (name, cname, key)

@@ -133,7 +133,9 @@ def closed_loop_metrics(observer, duration=600.0):
 
 @pytest.mark.slow
 def test_the_paper_law_on_the_estimate_holds_the_vessel_like_on_the_truth():
-    truth, estimate = closed_loop_metrics(False), closed_loop_metrics(True)
+    from marine_dp.cli import process_pool
+    with process_pool(2) as pool:  # the two runs side by side (the suite's time)
+        truth, estimate = pool.map(closed_loop_metrics, (False, True))
     for d in ('x', 'y', 'psi'):
         print(f'{d}: truth max {abs(truth[d]["max_z1"]):.3f} RMS {truth[d]["rms_z1"]:.3f} '
               f'L2 tau {truth[d]["l2_tau"]:.4g}; estimate max {abs(estimate[d]["max_z1"]):.3f} '

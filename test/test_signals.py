@@ -67,3 +67,37 @@ def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
     assert not failures, '\n'.join(failures)
+
+
+#: A process whose nodes are built when SIGTERM comes: the context goes down before
+#: run_nodes builds its executor, the moment test_signals once hit by chance.
+_SIGNAL_BEFORE_THE_EXECUTOR = '''
+import os, signal, sys, time
+from marine_dp.ros import io
+import rclpy
+from rclpy.node import Node
+
+
+def build():
+    node = Node('signalled_before_the_executor')
+    os.kill(os.getpid(), signal.SIGTERM)
+    end = time.monotonic() + 10.0
+    while rclpy.ok() and time.monotonic() < end:  # until rclpy's handler shuts it down
+        time.sleep(0.01)
+    print('context ok' if rclpy.ok() else 'context down', flush=True)
+    return [node]
+
+
+sys.exit(io.run_nodes('signalled', build))
+'''
+
+
+def test_a_signal_just_before_the_executor_is_built_ends_quietly():
+    # rclpy's Executor.__init__ raises on a context that is down, before it sets what its
+    # __del__ reads: without run_nodes' class default, stderr got 'Exception ignored in:
+    # <function Executor.__del__ ...> ... AttributeError'.
+    res = subprocess.run([sys.executable, '-c', _SIGNAL_BEFORE_THE_EXECUTOR],
+                         capture_output=True, text=True, timeout=60)
+    assert res.stdout.strip() == 'context down', (res.stdout, res.stderr)
+    assert res.returncode == 0, res.stderr
+    assert 'Traceback' not in res.stderr and 'Exception ignored' not in res.stderr, res.stderr

@@ -1385,6 +1385,23 @@ def _ignore_signals():
             pass
 
 
+def _tolerate_half_built_executors():
+    """
+    Give rclpy's ``Executor._sigint_gc`` a class default of None.
+
+    A signal after ``rclpy.init`` shuts the context down; an executor built in that moment
+    raises in ``Executor.__init__`` (its guard conditions need a valid context) before it
+    sets ``_sigint_gc``, and ``Executor.__del__``, which reads it, then printed 'Exception
+    ignored ... AttributeError' on stderr (seen once in test_signals; rclpy PR
+    #1178 proposed a hasattr there and was closed).  An executor whose ``__init__`` ended
+    has its own attribute; only a half-built one sees the default, which tells ``__del__``
+    that there is nothing to destroy.
+    """
+    from rclpy.executors import Executor
+    if not hasattr(Executor, '_sigint_gc'):
+        Executor._sigint_gc = None
+
+
 def run_nodes(name, build, args=None, spin=None, make_executor=None, start_errors=(),
               stop_errors=(), close=None):
     """
@@ -1412,6 +1429,7 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     # SIGUSR1 prints every thread's stack to stderr: what a process that does not end is
     # doing (a test sends it before giving up on one).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    _tolerate_half_built_executors()
     context = None
     nodes = []
     code = 0
