@@ -92,6 +92,7 @@ sys.exit(io.run_nodes('signalled', build))
 '''
 
 
+@pytest.mark.ros
 def test_a_signal_just_before_the_executor_is_built_ends_quietly():
     # rclpy's Executor.__init__ raises on a context that is down, before it sets what its
     # __del__ reads: without run_nodes' class default, stderr got 'Exception ignored in:
