@@ -15,11 +15,12 @@
 """
 Reproduce Tables 1 and 2 of the paper offline (no ROS) and compare with its numbers.
 
-``reproduce_paper [--config config/paper.yaml] [--output paper_tables.json]``
+``reproduce_paper [--config config/paper.yaml] [--output paper_tables.json] [--jobs N]``
 runs the Section 5 setup for every harmonic limit of ``offline_run.harmonics_sweep``
 and prints each metric beside the paper's and the relative difference; then Table 2's
 comparison controller, Du et al. (2018), as OUR RECONSTRUCTION of it (core/du2018.py;
-``--no-du2018`` skips it), beside the paper's rows for it.
+``--no-du2018`` skips it), beside the paper's rows for it.  The cases run ``--jobs`` at a
+time (default: the CPU count), each in its own process.
 """
 
 import argparse
@@ -56,16 +57,40 @@ def run_case(scenario, changes):
     return metrics(trace, sc.offline['l2_norm']), time.perf_counter() - t0
 
 
-def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False):
-    """Run the sweep; return ``(table1, table2, setup)`` (and Du's rows if ``du2018``)."""
+def _run_case_of(config, overrides, changes):
+    """:func:`run_case` of the scenario ``config`` and ``overrides`` name (a worker's job)."""
+    return run_case(Scenario.from_file(config, overrides), changes)
+
+
+def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False, jobs=1):
+    """
+    Run the sweep; return ``(table1, table2, setup)`` (and Du's rows if ``du2018``).
+
+    ``jobs`` > 1 runs the cases (each harmonic limit, Du's reconstruction) that many at a
+    time, each in its own spawned process; every case is the same computation either way.
+    """
     scenario = Scenario.from_file(config, overrides)
     sweep = harmonics if harmonics is not None else [
         int(h) for h in scenario.offline['harmonics_sweep']] or [
         scenario.controller_params['harmonics']]
-    results = {}
-    for h in sweep:
-        results[h], seconds = run_case(scenario, {'harmonics': h})
-        log(f'h = {h}: {seconds:.1f} s wall')
+    # Table 2's comparison controller: its gains are du2018.* (Section 5's, in paper.yaml).
+    cases = [(f'h = {h}', {'harmonics': h}) for h in sweep]
+    if du2018:
+        cases.append(('Du et al. (2018), our reconstruction', {'controller.type': 'du2018'}))
+    if jobs > 1 and len(cases) > 1:
+        from marine_dp.cli import process_pool
+        with process_pool(min(jobs, len(cases))) as pool:
+            # The longest first (Du's reconstruction, about three harmonic limits' time),
+            # so that it does not start last on a worker of its own.
+            order = list(range(len(cases)))[::-1] if du2018 else range(len(cases))
+            futures = {i: pool.submit(_run_case_of, config, overrides, cases[i][1])
+                       for i in order}
+            outcomes = [futures[i].result() for i in range(len(cases))]
+    else:
+        outcomes = [run_case(scenario, changes) for _, changes in cases]
+    for (label, _), (_, seconds) in zip(cases, outcomes):
+        log(f'{label}: {seconds:.1f} s wall')
+    results = {h: m for h, (m, _) in zip(sweep, outcomes)}
     setup = {'config': os.path.abspath(config), 'offline_run': scenario.offline,
              'yaw_unit': scenario.trajectory_params['reference.yaw_unit'],
              'initial_yaw_unit': scenario.sim_params['initial_yaw_unit'],
@@ -73,10 +98,7 @@ def reproduce(config, overrides=None, harmonics=None, log=print, du2018=False):
     table1, table2 = compare(results)
     if not du2018:
         return table1, table2, setup
-    # Table 2's comparison controller: its gains are du2018.* (Section 5's, in paper.yaml).
-    m, seconds = run_case(scenario, {'controller.type': 'du2018'})
-    log(f'Du et al. (2018), our reconstruction: {seconds:.1f} s wall')
-    return table1, table2, setup, compare_du2018(m)
+    return table1, table2, setup, compare_du2018(outcomes[-1][0])
 
 
 def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None, log=print):
@@ -143,9 +165,13 @@ def main(argv=None):
                         help='horizon in s (default: offline_run.duration, 50 s)')
     parser.add_argument('--no-du2018', action='store_true',
                         help="skip Table 2's comparison controller (our reconstruction)")
+    parser.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+                        help='cases at a time, each its own process (default: the CPU count)')
     parser.add_argument('--sampling-study', action='store_true',
                         help='instead: L2 of z1 against the continuous law at 50..2000 Hz')
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f'--jobs must be >= 1, got {args.jobs}')
     config = args.config or default_config()
     if args.sampling_study:
         print('L2 of z1 relative to the continuous-time law (h = 5, 50 s)')
@@ -162,7 +188,8 @@ def main(argv=None):
         overrides['offline_run']['control'] = args.control
     if args.duration:
         overrides['offline_run']['duration'] = args.duration
-    out = reproduce(config, overrides, args.harmonics, du2018=not args.no_du2018)
+    out = reproduce(config, overrides, args.harmonics, du2018=not args.no_du2018,
+                    jobs=args.jobs)
     table1, table2, setup = out[:3]
     du = out[3] if len(out) > 3 else None
     print(format_tables(table1, table2, du))
