@@ -201,19 +201,27 @@ def _lockstep_only_slower(hosts, tmp_path, condition):
           f'the controller host; {wall:.1f} s wall in all')
 
 
+def _lossy_realtime_args():
+    """The realtime arguments, the first state waiting up to 30 s for discovery's repairs."""
+    args = _realtime_args()
+    args['vessel_sim'] += ['-p', 'first_answer_timeout:=30.0']
+    return args
+
+
 @pytest.mark.parametrize('percent', [5, 20])
 def test_realtime_over_a_lossy_link_stays_closed(hosts, tmp_path, percent):
     # UDP packets dropped each way, 100 Hz on the simulator's clock, the lossy-link profile:
     # late wrenches are counted by the simulator (it holds the last one), none is
-    # non-finite, the recorder gets them all, and every process ends by itself with 0.
+    # non-finite, the recorder gets every one from the first state to the last (the run
+    # starts once the loop and the recorder have the first state, and ends once the last
+    # has its answer), and every process ends by itself with 0.
     _lose_each_way(hosts, percent)
-    args = _realtime_args()
     env = _env(FASTRTPS_DEFAULT_PROFILES_FILE=LOSSY_LINK_PROFILE)
-    bag, carried, codes = _run(hosts, tmp_path, args, 3.0, env)
+    bag, carried, codes = _run(hosts, tmp_path, _lossy_realtime_args(), 3.0, env)
     got = bag_wrenches(bag)
     values = np.array(list(got.values()))
     assert np.all(np.isfinite(values))
-    assert len(got) >= 250, (len(got), codes)
+    assert sorted(got) == [10_000_000 * k for k in range(300)], (len(got), codes)
     # Any safe state the actuators' watchdog entered is on /diagnostics with its reason.
     diag = _sim_diagnostics(bag)
     last = diag[-1][2]

@@ -67,6 +67,38 @@ def test_lockstep_resend_gets_the_same_wrench_not_a_second_step(paper):
     assert rt.ref.total_dropped() == 0
 
 
+def test_realtime_repeat_of_the_last_odometry_answered_gets_the_same_wrench(paper):
+    # The realtime simulator sends its first state again for a recorder that has not
+    # written it: the answer is the wrench already sent, not a second step.
+    rt = controller(paper)  # realtime, odometry trigger
+    rt.on_reference(0, paper.reference(0.0), 0)
+    (_, _, tau), = wrenches(rt.on_odom(0, ETA, NU, 0))
+    tau = tau.copy()
+    again = rt.on_odom(0, ETA + 5.0, NU, 200 * MS)
+    assert kinds(again) == ['wrench'] and again[0][1] == 0
+    np.testing.assert_array_equal(again[0][2], tau)
+    assert rt.steps == 1 and rt.odom.total_dropped() == 0
+    # A repeat of the odometry still waiting for the first reference is ignored (not a
+    # drop), and the references the trajectory sends again (it answers the resent clock)
+    # are ignored as long as they are held; the odometry that waited is answered once.
+    rt = controller(paper)
+    assert rt.on_odom(0, ETA, NU, 0) == [] and rt.on_odom(0, ETA, NU, MS) == []
+    assert rt.odom.total_dropped() == 0 and rt.steps == 0
+    assert [e[1] for e in wrenches(rt.on_reference(0, paper.reference(0.0), 2 * MS))] == [0]
+    rt.on_reference(10 * MS, paper.reference(0.01), 2 * MS)
+    assert rt.on_reference(0, paper.reference(0.0), 3 * MS) == []
+    assert rt.on_reference(10 * MS, paper.reference(0.01), 3 * MS) == []
+    assert rt.ref.total_dropped() == 0 and rt.steps == 1
+    assert [e[1] for e in wrenches(rt.on_odom(0, ETA, NU, 4 * MS))] == [0]  # answered again
+    assert rt.steps == 1
+    # With the timer trigger, no answer is kept: a repeated stamp is dropped as before.
+    rt = controller(paper, realtime_trigger='timer')
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    rt.on_timer(now=0)
+    assert rt.on_odom(0, ETA, NU, MS) == [] and rt.odom.total_dropped() == 1
+
+
 def test_stamps_going_backwards_are_dropped_and_counted(paper):
     rt = controller(paper, time_mode='lockstep')
     for k in (0, 2):
@@ -387,13 +419,89 @@ def test_lockstep_goes_on_without_a_stalled_recorder_after_the_timeout(paper):
     assert run_steps(rt, 3, 3 * S) == [] and rt.k == 5  # 5 - 2 steps > the fast one's 2 ms
 
 
-def test_no_recorder_waits_in_realtime_or_with_a_zero_window(paper):
+def test_no_recorder_waits_with_a_zero_window_or_without_publish_clock(paper):
     rt = sim_runtime(paper, time_mode='lockstep', recorder_window=0, duration=0.005)
     rt.on_recorder_progress('/recorder', -1, 0)
     rt.tick(0, True), rt.tick(S, True)
     assert kinds(run_steps(rt, 5, S)) == ['done'] and rt.recorder_holds == 0
-    rt = sim_runtime(paper)  # realtime: a report is not taken
+    rt = sim_runtime(paper, recorder_window=0)  # realtime: nor at the first state
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    rt.on_wrench(0, np.zeros(3), S)
+    assert 'odom' in kinds(rt.tick(S + MS, True)) and rt.k == 1
+    rt = sim_runtime(paper, publish_clock=False)  # realtime on the node clock: no report taken
     assert rt.on_recorder_progress('/recorder', -1, 0) == [] and rt.recorders == {}
+
+
+def _realtime_answered(paper, **changes):
+    """A realtime runtime whose first state (sent at wall 1 s) has its answer; and that state."""
+    rt = sim_runtime(paper, **changes)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True)
+    first = {e[0]: e for e in rt.tick(S, True)}
+    assert rt.on_wrench(0, np.ones(3), S + MS) == []
+    return rt, first
+
+
+def test_realtime_first_state_waits_until_every_recorder_has_written_it(paper):
+    # Realtime cannot hold a later step, so the first is held, as in lockstep, until the
+    # recorder has the whole first step: a publisher that matched the recorder after its
+    # first message is heard when the first state goes out again.
+    rt, first = _realtime_answered(paper, recorder_timeout=5.0)
+    assert rt.tick(2 * S, True) == [] and rt.k == 0  # held for exactly the resend timeout
+    again = rt.tick(2 * S + 1, True)
+    assert again[0] == ('log', safety.WARN, 'recorder /recorder has not written the first '
+                                            'state within lockstep_resend_timeout: sending it '
+                                            'again')
+    resent = {e[0]: e for e in again[1:]}
+    assert sorted(resent) == ['clock', 'odom'] and resent['clock'] == ('clock', 0)
+    assert resent['odom'][1] == 0 and rt.k == 0
+    np.testing.assert_array_equal(resent['odom'][2], first['odom'][2])
+    np.testing.assert_array_equal(resent['odom'][3], first['odom'][3])
+    assert rt.on_wrench(0, np.ones(3), 2 * S + 2) == []  # its answer again: taken, equal
+    assert rt.wrench.total_dropped() == 0
+    assert rt.tick(3 * S + 1, True) == []  # a second after the last resend, not before
+    assert [e[1] for e in rt.tick(3 * S + 2, True) if e[0] == 'odom'] == [0]
+    assert rt.on_recorder_progress('/recorder', 0, 3 * S + 3) == []  # the bag has it now
+    events = rt.tick(3 * S + 4, True)
+    assert [e[1] for e in events if e[0] == 'odom'] == [MS] and rt.k == 1
+    assert rt.late_wrenches == 0 and rt.recorders_left == []
+    # Later steps never wait for a recorder in realtime.
+    assert rt.on_recorder_progress('/recorder', 0, 3 * S + 5) == []
+    assert 'odom' in kinds(rt.tick(3 * S + 4 + 10 * MS, True)) and rt.k == 2
+    _, _, values = rt.diagnostics(3 * S + 6)
+    assert ('recorders', '/recorder@0') in values
+    assert 'recorder waits' not in dict(values)  # a lockstep count
+
+
+def test_realtime_first_state_goes_on_without_a_recorder_after_the_timeout(paper):
+    rt, _ = _realtime_answered(paper, recorder_timeout=2.0)
+    rt.tick(2 * S + 1, True)  # a resend
+    assert rt.tick(3 * S, True) == [] and rt.k == 0  # 2 s after the start: still waits
+    events = rt.tick(3 * S + 1, True)
+    assert events[0][:2] == ('log', safety.ERROR) and '/recorder' in events[0][2]
+    assert 'recorder_timeout' in events[0][2]
+    assert [e[1] for e in events if e[0] == 'odom'] == [MS] and rt.k == 1
+    assert rt.recorders_left == ['/recorder']
+    level, message, _ = rt.diagnostics(3 * S + 2)
+    assert level == safety.WARN and '/recorder' in message
+    # A recorder that has the first state when the answer comes does not hold the start.
+    rt = sim_runtime(paper)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    rt.on_recorder_progress('/recorder', 0, S + MS)
+    rt.on_wrench(0, np.ones(3), S + 2 * MS)
+    assert [e[1] for e in rt.tick(S + 3 * MS, True) if e[0] == 'odom'] == [MS]
+
+
+def test_realtime_first_state_without_an_answer_does_not_wait_for_a_recorder(paper):
+    # Without the controller's wrench no recorder can have the first step: after
+    # first_answer_timeout the run starts at zero wrench as before, the recorder not waited for.
+    rt = sim_runtime(paper, recorder_timeout=30.0)
+    rt.on_recorder_progress('/recorder', -1, 0)
+    rt.tick(0, True), rt.tick(S, True)
+    events = rt.tick(S + int(rt.params['first_answer_timeout'] * S), True)
+    assert events[0][:2] == ('log', safety.WARN) and rt.k == 1 and rt.late_wrenches == 1
 
 
 def test_realtime_first_state_waits_for_its_answer_and_repeats_the_clock(paper):
@@ -407,14 +515,33 @@ def test_realtime_first_state_waits_for_its_answer_and_repeats_the_clock(paper):
     events = rt.tick(S + 103 * MS, True)
     assert rt.k == 1 and [e[1] for e in events if e[0] == 'odom'] == [MS]
     assert rt.late_wrenches == 0
+    # No answer within lockstep_resend_timeout: the whole first state goes out again (a
+    # writer that matched its reader late: the wrench's, the reference's, the odometry's).
+    rt = sim_runtime(paper)
+    rt.tick(0, True)
+    first = {e[0]: e for e in rt.tick(S, True)}
+    assert [e for e in rt.tick(2 * S, True) if e[0] != 'clock'] == []  # exactly 1 s: not yet
+    again = rt.tick(2 * S + 1, True)
+    assert again[0] == ('log', safety.WARN, 'no wrench for the first state within '
+                                            'lockstep_resend_timeout: sending it again')
+    resent = {e[0]: e for e in again[1:]}
+    assert sorted(resent) == ['clock', 'odom'] and resent['clock'] == ('clock', 0)
+    assert resent['odom'][1] == 0 and rt.k == 0
+    np.testing.assert_array_equal(resent['odom'][2], first['odom'][2])
+    assert rt.tick(2 * S + 2, True) == []  # the clock repeat counts from the resend
+    rt.on_wrench(0, np.ones(3), 2 * S + 3)
+    assert [e[1] for e in rt.tick(2 * S + 4, True) if e[0] == 'odom'] == [MS]
 
 
 def test_realtime_first_answer_timeout_starts_with_zero_wrench(paper):
-    rt = sim_runtime(paper)
+    rt = sim_runtime(paper, first_answer_timeout=12.0)  # (5 s by default)
     rt.tick(0, True), rt.tick(S, True)
-    timeout = int(rt.FIRST_ANSWER_TIMEOUT * S)
-    events = rt.tick(S + timeout, True)
-    assert events[0][:2] == ('log', safety.WARN) and rt.k == 1 and rt.late_wrenches == 1
+    rt.tick(13 * S - 1, True)
+    assert rt.k == 0  # still waiting (a resend) just before
+    events = rt.tick(13 * S, True)
+    assert events[0] == ('log', safety.WARN, 'no wrench for the first state within 12.0 s: '
+                                             'starting with zero wrench')
+    assert rt.k == 1 and rt.late_wrenches == 1
     assert rt.held == [(0, None)]  # integrated with no wrench at all (zero)
 
 
@@ -432,6 +559,45 @@ def test_realtime_counts_late_wrenches_and_overruns(paper):
     assert values['late wrenches'] == '3' and values['step overruns'] == '1'
     # Which wrench each late step was integrated with: the answer to state 0, held.
     assert parse_stamp_pairs(values[HELD_KEY]) == [(10 * MS, 0), (20 * MS, 0), (30 * MS, 0)]
+
+
+def test_realtime_ends_once_the_last_state_has_its_answer(paper):
+    # Told the run is done, the controller exits: it must have answered every state first,
+    # or its last wrenches (odometry repaired late over a lossy link) never reach a recorder.
+    def run(**changes):
+        rt = sim_runtime(paper, step_period=0.01, integration_step=0.01, duration=0.03,
+                         **changes)
+        rt.tick(0, True), rt.tick(S, True)
+        wall = S
+        for k in range(3):  # states 0, 1, 2; the answers to 0 and 1 in time
+            if k < 2:
+                rt.on_wrench(k * 10 * MS, np.zeros(3), wall)
+            wall += 10 * MS
+            events = rt.tick(wall, True)
+        return rt, events, wall
+    rt, events, wall = run()
+    assert events == [] and rt.k == 3 and not rt.done  # the duration, no answer to state 2
+    assert rt.tick(wall + 10 * MS, True) == [] and rt.k == 3  # the plant does not move
+    assert rt.on_wrench(20 * MS, np.zeros(3), wall + 15 * MS) == []
+    done = rt.tick(wall + 20 * MS, True)
+    assert kinds(done) == ['done'] and rt.done and rt.k == 3
+    assert ', 0.020 s for the last answer)' in done[0][1]
+    # Counted from the tick of state 0 to the duration (20 ms wall), not the wait after it.
+    assert rt.real_time_factor(wall + S) == pytest.approx(0.03 / 0.02)
+    # No answer within LAST_ANSWER_TIMEOUT: the run ends without it, and says so.
+    rt, _, wall = run()
+    timeout = int(rt.LAST_ANSWER_TIMEOUT * S)
+    assert rt.tick(wall + timeout - 1, True) == []
+    done = rt.tick(wall + timeout, True)
+    assert kinds(done) == ['done'] and 's for the last answer: none came)' in done[0][1]
+    # The watchdog holding zero wrench (the controller gone): no wait at all.
+    rt, events, _ = run(wrench_timeout=0.005)
+    assert kinds(events)[-1] == 'done' and 'for the last answer' not in events[-1][1]
+    # On the node clock (no publish_clock) the stamps are not the states': no wait either.
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01, duration=0.02,
+                     publish_clock=False)
+    assert kinds(rt.tick(0, True, 0)) != ['done']
+    assert kinds(rt.tick(10 * MS, True, 10 * MS))[-1] == 'done'
 
 
 def test_realtime_below_the_real_time_factor_threshold_is_a_warning(paper):
@@ -529,6 +695,8 @@ def test_trajectory_lockstep_sends_a_batch_ahead_when_the_next_step_has_none(pap
 def test_trajectory_on_sim_time_publishes_one_period_ahead_without_repeats(paper):
     params = {**paper.trajectory_params, 'publish_period': 0.01}
     rt = TrajectoryRuntime(params, sim_time=True)
+    assert _stamps(rt.on_clock(0)) == [[0], [10 * MS]]
+    # A resent clock (the simulator's first state again) is answered again: the same two.
     assert _stamps(rt.on_clock(0)) == [[0], [10 * MS]]
     assert rt.on_clock(5 * MS) == []
     assert _stamps(rt.on_clock(10 * MS)) == [[20 * MS]]

@@ -409,24 +409,33 @@ SCHEMAS = {
               '(exit code 0)', read_only=True),
         Param('lockstep_resend_timeout', 1.0,
               'Lockstep: wall seconds without an answer before the current state is sent '
-              'again (liveness only; the results do not depend on it)', positive=True,
+              'again (liveness only; the results do not depend on it); with publish_clock '
+              '(lockstep or realtime), also between resends of the first state to a '
+              'recorder that has not written it', positive=True,
               read_only=True),
         Param('recorder_window', 200,
               'Lockstep with publish_clock: how many steps the simulator may be ahead of the '
               'slowest marine_dp recorder (its recorder_progress, the last /clock it wrote); '
-              'further ahead, and at the end of the run, it waits (0: never waits)', low=0,
+              'further ahead, and at the end of the run, it waits (realtime waits at the '
+              'first state alone; 0: never waits, in either mode)', low=0,
               high=1_000_000, read_only=True),
         Param('recorder_timeout', 5.0,
-              'Lockstep: wall seconds the simulator holds a step for a recorder that has not '
-              'written the /clock it needs, before it goes on without that recorder (an '
-              'ERROR in the log)', positive=True,
+              'With publish_clock: wall seconds the simulator holds a step (realtime: the '
+              'first) for a recorder that has not written the /clock it needs, before it '
+              'goes on without that recorder (an ERROR in the log)', positive=True,
               read_only=True),
         Param('wait_for_recorders', 0,
-              'Lockstep with publish_clock and recorder_window: start only once this many '
+              'With publish_clock and recorder_window (lockstep or realtime): start only '
+              'once this many '
               'marine_dp recorders have reported on recorder_progress (one its graph does '
               'not show yet at the start is not waited for: over a lossy link its progress '
               'publisher can be discovered seconds after its subscriptions; only a recorder '
               'of /clock reports); ignored otherwise', low=0, high=1000, read_only=True),
+        Param('first_answer_timeout', 5.0,
+              'Realtime with publish_clock: wall seconds the first state waits for its wrench '
+              '(sent again every lockstep_resend_timeout) before the run starts with zero '
+              'wrench. Over a lossy link discovery can take longer: raise it there',
+              positive=True, read_only=True),
         Param('wrench_timeout', 0.5,
               'Realtime: the actuators\' own watchdog. A step whose last wrench (or thruster '
               'command) is older than this (s, on the stamps) is integrated with zero wrench '

@@ -174,6 +174,10 @@ class ReferenceBuffer:
         """Return how many references are held."""
         return len(self._refs)
 
+    def __contains__(self, stamp_ns):
+        """Return True if a reference stamped ``stamp_ns`` is held."""
+        return stamp_ns in self._refs
+
     def add(self, stamp_ns, reference):
         """Keep ``reference`` (``(eta_d, eta_d_dot, eta_d_ddot)``) stamped ``stamp_ns``."""
         self._refs[stamp_ns] = reference

@@ -123,7 +123,7 @@ class VesselSimNode(CheckedEndpoints, Node):
                                      ros_io.INPUT_QOS, raw=True)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.progress_sub = None
-        if self.runtime.lockstep and p['publish_clock'] and p['recorder_window']:
+        if p['publish_clock'] and p['recorder_window']:  # (realtime: the first state)
             self.progress_sub = self.create_subscription(
                 Header, ros_io.RECORDER_PROGRESS_TOPIC, self.on_recorder_progress,
                 ros_io.PROGRESS_QOS)
@@ -157,8 +157,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         has as many subscribers as ``odom`` needs.  No participant can see whether two
         others (the trajectory and a recorder) have matched each other, so the simulator
         waits a little longer than it can see: a recorder then has the first reference
-        too.  In lockstep, every recorder that publishes ``recorder_progress`` has been
-        heard from, and at least ``wait_for_recorders``.
+        too.  With ``publish_clock``, every recorder that publishes ``recorder_progress``
+        has been heard from, and at least ``wait_for_recorders``.
         """
         n, missing = self.params['wait_for_subscribers'], []
         ref = self.resolve_topic_name(ros_io.REFERENCE_TOPIC)

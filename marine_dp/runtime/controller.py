@@ -18,7 +18,9 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
 * lockstep: each odometry stamp is answered with one wrench of the same stamp, once
   the reference of that stamp has arrived (or at once with ``require_reference`` off:
   the first pose held).  A repeated odometry stamp (the simulator's resend) gets the
-  same wrench again, not a second controller step.
+  same wrench again, not a second controller step; so does, in realtime with the odometry
+  trigger, a repeat of the last odometry answered (the first state, sent again); a repeat
+  of the odometry waiting for the first reference, or of a reference held, is ignored.
 * realtime, ``realtime_trigger: odometry``: the law runs on each fresh odometry, with the
   reference of its stamp (or the latest before it, extrapolated to it), and the wrench
   carries the odometry's stamp; the steps run on an extrapolated reference are counted
@@ -93,7 +95,7 @@ class ControllerRuntime:
         self.latest_ref_ns = None   # the newest reference's stamp (for the timeout)
         self.realtime_refs = ReferenceBuffer()  # realtime: by stamp, the exact one if it came
         self.pending_refs = {}      # lockstep: stamp_ns -> reference
-        self.last_answer = None     # lockstep: (stamp_ns, tau)
+        self.last_answer = None     # (stamp_ns, tau) of the last odometry answered
         self.last_step_ns = None    # realtime: the stamp of the last step (for dt)
         self.last_sent_ns = None    # realtime: the stamp of the last wrench sent
         self.extrapolated = 0       # realtime: steps without the reference of their stamp
@@ -120,8 +122,11 @@ class ControllerRuntime:
 
     def on_odom(self, stamp, eta, nu, now):
         """Take a decoded odometry (NED pose, FRD velocity) stamped ``stamp`` at ``now``."""
-        if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
-            return [('wrench', stamp, self.last_answer[1])]  # the simulator resent this step
+        if self.last_answer is not None and stamp == self.last_answer[0]:
+            # The simulator resent this step (realtime: its first state, for a recorder).
+            return [('wrench', self._stamp(stamp), self.last_answer[1])]
+        if stamp == self.pending_odom:
+            return []  # the first state again, still waiting for its reference
         if not self.odom.accept_stamp(stamp, latest_ns=self._latest(now)):
             return []
         if self.first_pose is None:
@@ -142,6 +147,8 @@ class ControllerRuntime:
         """Take a decoded reference ``(eta_d, eta_d_dot, eta_d_ddot)`` stamped ``stamp``."""
         if self.lockstep and self.last_answer is not None and stamp == self.last_answer[0]:
             return []  # the repeat of a step already answered
+        if stamp in (self.pending_refs if self.lockstep else self.realtime_refs):
+            return []  # the repeat of one held (the trajectory answered a resent clock)
         if not self.ref.accept_stamp(stamp, latest_ns=self._latest(now)):
             return []
         self.ever_referenced = True
@@ -270,7 +277,10 @@ class ControllerRuntime:
         last = self.last_step_ns
         dt = period if last is None else (stamp - last) * 1e-9
         self.last_step_ns = stamp
-        return self._control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
+        events = self._control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
+        if self.params['realtime_trigger'] == 'odometry':
+            self.last_answer = (stamp, events[0][2])  # a repeat of it gets the same wrench
+        return events
 
     # --- the step ----------------------------------------------------------------------
 

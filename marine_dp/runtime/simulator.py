@@ -21,10 +21,13 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
   the same state again (liveness only: a repeat is identical).
 * realtime with ``publish_clock``: a steady wall-clock tick advances the plant by
   ``step_period``; the state of step k is stamped ``k * step_period`` and ``/clock``
-  carries it.  The first state waits (up to FIRST_ANSWER_TIMEOUT) for its wrench, so the
-  run starts as in lockstep; a later step whose wrench does not answer the previous state
-  is counted as late, with the achieved real-time factor, and the first HELD_KEPT named
-  with the stamp of the wrench they were integrated with (a replay needs them).
+  carries it.  The first state waits (``first_answer_timeout``) for its wrench, and
+  then for every recorder to have written it (below), so the run starts as in lockstep;
+  a later step whose wrench does not answer the previous state is counted as late, with
+  the achieved real-time factor, and the first HELD_KEPT named with the stamp of the
+  wrench they were integrated with (a replay needs them).  At the duration the run ends
+  once the last state has its answer (up to LAST_ANSWER_TIMEOUT), so the controller,
+  told the run is done, has answered every state first.
 * realtime watchdog (``wrench_timeout``, the actuators' own): a step whose last wrench is
   older than that is integrated with zero wrench (zero thrust, angles held), ERROR on
   /diagnostics and in the log, until a fresh one comes; the next report after it says so.
@@ -33,17 +36,21 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
 Both start only once the loop is connected (the node says so from the ROS graph) and
 has stayed so for START_SETTLE wall seconds.
 
-* recorders (lockstep with ``publish_clock``): a marine_dp recorder reports the stamp of
-  the last ``/clock`` it has written (``on_recorder_progress``).  The simulator publishes
-  no state more than ``recorder_window`` steps ahead of the slowest recorder it has heard
-  of, and ends the run only once every one has written the last ``/clock``: a recorder in
-  another process cannot fall behind by more than its history holds and lose messages.
-  One that holds a step for over ``recorder_timeout`` wall seconds is left behind with an
-  ERROR (and waited for again from its next report).  No state after the first goes out
-  before every recorder has written the first step (a recorder reports no progress before
-  it has a message on each topic it waits for): while one has not, the first step is sent
-  again every ``lockstep_resend_timeout``, so that the answer of a publisher that matched
-  the recorder only after its first message reaches the bag.
+* recorders (with ``publish_clock``; in realtime at the first state alone): a marine_dp
+  recorder reports the stamp of the last ``/clock`` it has written
+  (``on_recorder_progress``).  The lockstep simulator publishes no state more than
+  ``recorder_window`` steps ahead of the slowest recorder it has heard of, and ends the
+  run only once every one has written the last ``/clock``: a recorder in another process
+  cannot fall behind by more than its history holds and lose messages.  One that holds a
+  step for over ``recorder_timeout`` wall seconds is left behind with an ERROR (and waited
+  for again from its next report).  No state after the first goes out before every
+  recorder has written the first step (a recorder reports no progress before it has a
+  message on each topic it waits for): while one has not, the first step is sent again
+  every ``lockstep_resend_timeout``, so that the answer of a publisher that matched the
+  recorder only after its first message reaches the bag.  Realtime holds its first state
+  alike (it cannot hold a later one): once the controller has answered it, until every
+  recorder has written it, sent again every ``lockstep_resend_timeout``, for at most
+  ``recorder_timeout`` from the start.
 """
 
 import numpy as np
@@ -99,7 +106,7 @@ class SimulatorRuntime:
     without ``publish_clock``).
     """
 
-    FIRST_ANSWER_TIMEOUT = 5.0  # wall s that realtime waits for the answer to state 0
+    LAST_ANSWER_TIMEOUT = 1.0   # wall s that realtime waits for the answer to the last state
     START_SETTLE = 0.25         # wall s the loop stays connected before the first state
     CLOCK_REPEAT = 0.1          # wall s between repeats of /clock(0) while waiting
 
@@ -129,6 +136,7 @@ class SimulatorRuntime:
         self._watch_start_ns = None   # the first stamp the watchdog saw
         self.overruns = 0             # realtime: ticks that came over 1.5 periods after the last
         self._last_tick_ns = None
+        self._end_wall_ns = None      # realtime: when the duration was reached
         self.last_wrench_ns = None
         self.wall_started_ns = self.wall_done_ns = None
         self.sent_wall_ns = None      # lockstep: when the current state went out
@@ -136,14 +144,17 @@ class SimulatorRuntime:
         self._connected_since = None  # wall ns since when the start gate has held
         self._diag_every = max(1, round(p['diagnostics_period'] / p['step_period']))
         self._resend_ns = seconds_to_ns(p['lockstep_resend_timeout'])
-        self.recorders = {}           # lockstep: recorder name -> the last /clock it wrote (ns)
+        # Recorders are waited for with publish_clock: in lockstep at every step (the
+        # window), in realtime at the first state only.
+        self.tracks_recorders = bool(p['publish_clock'])
+        self.recorders = {}           # recorder name -> the last /clock it wrote (ns)
         self.recorder_holds = 0       # lockstep: times a step waited for a recorder
-        self.recorders_left = []      # lockstep: recorders given up on (recorder_timeout)
+        self.recorders_left = []      # recorders given up on (recorder_timeout)
         self._window_ns = (p['recorder_window'] * self.period_ns
                            if self.lockstep and p['publish_clock'] else None)
         self._held = None             # lockstep: (needed progress ns, make events, since)
         self._first_step = None       # lockstep: the events that send the first step again
-        self._first_sent_ns = None    # lockstep: when the first step last went out again
+        self._first_sent_ns = None    # when the first step last went out again (a recorder)
 
     def stamp_ns(self, clock_now=None):
         """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
@@ -192,14 +203,21 @@ class SimulatorRuntime:
             events.append(('diagnostics', stamp))
         return events
 
-    def _finish(self, wall_now):
+    def _finish(self, wall_now, waited_ns=0):
+        """Return the ``done`` event; ``waited_ns``: realtime's wait for the last answer."""
         self.done = True
-        self.wall_done_ns = wall_now
+        self.wall_done_ns = wall_now - waited_ns
         message = f'simulated {self.params["duration"]} s: done'
         rtf = self.real_time_factor(wall_now)
         if rtf is not None:
             message += (f' (real-time factor {rtf:.3f}, {self.late_wrenches} late wrenches, '
-                        f'{self.overruns} step overruns)')
+                        f'{self.overruns} step overruns')
+            if waited_ns:
+                last = self.last_wrench_ns
+                answered = last is not None and last >= (self.k - 1) * self.period_ns
+                message += (f', {waited_ns * 1e-9:.3f} s for the last answer'
+                            + ('' if answered else ': none came'))
+            message += ')'
         elif (self.lockstep and self.wall_started_ns is not None
               and wall_now > self.wall_started_ns):
             steps_per_s = self.k / ((wall_now - self.wall_started_ns) * 1e-9)
@@ -322,7 +340,7 @@ class SimulatorRuntime:
 
     def _behind(self, need_ns):
         """Return the names of the recorders whose progress is before ``need_ns``."""
-        if self._window_ns is None or not self.params['recorder_window']:
+        if not self.tracks_recorders or not self.params['recorder_window']:
             return []
         return [name for name, ns in self.recorders.items() if ns < need_ns]
 
@@ -349,7 +367,7 @@ class SimulatorRuntime:
         stamped -1 ns, when it starts).  Returns the events of a step it held, if this
         releases it.
         """
-        if self._window_ns is None:
+        if not self.tracks_recorders:
             return []
         self.recorders[name] = stamp_ns
         if name in self.recorders_left:
@@ -380,15 +398,18 @@ class SimulatorRuntime:
         need_ns, _, since = self._held
         if wall_now - since <= seconds_to_ns(self.params['recorder_timeout']):
             return self._first_step_again(wall_now)
-        late = self._behind(need_ns)
+        message = self._leave_behind(self._behind(need_ns), need_ns)
+        return [('log', safety.ERROR, message), *self._release(wall_now)]
+
+    def _leave_behind(self, late, need_ns):
+        """Stop waiting for the recorders ``late`` (recorder_timeout); return the ERROR text."""
         for name in late:
             del self.recorders[name]
             self.recorders_left.append(name)
-        message = (f'recorder {", ".join(late)} wrote no /clock at or after '
-                   f'{need_ns * 1e-9:.6f} s within recorder_timeout '
-                   f"{self.params['recorder_timeout']} s: going on without it (its bag "
-                   'may miss messages)')
-        return [('log', safety.ERROR, message), *self._release(wall_now)]
+        return (f'recorder {", ".join(late)} wrote no /clock at or after '
+                f'{need_ns * 1e-9:.6f} s within recorder_timeout '
+                f"{self.params['recorder_timeout']} s: going on without it (its bag "
+                'may miss messages)')
 
     def tick(self, wall_now, connected, clock_now=None):
         """
@@ -415,7 +436,59 @@ class SimulatorRuntime:
                                      'timeout: sending the state again'),
                 *self._state(self.stamp_ns(), fresh=False)]
 
+    def _first_state_wait(self, wall_now):
+        """
+        Realtime, the first state: return ``(go, events)``, whether to step now and what to send.
+
+        The first state waits for its answer (``first_answer_timeout``), as every step in
+        lockstep, and then for every recorder heard from to have written it (its progress
+        0), as lockstep's first step.  Meanwhile it is sent again every
+        ``lockstep_resend_timeout``: a writer that matched a reader only after its first
+        message (a reader sees its own side of a match alone) is heard then; the
+        trajectory answers the repeated ``/clock`` again and the controller a repeated
+        stamp with the same wrench.  A recorder that has not written it within
+        ``recorder_timeout`` is left behind with an ERROR.
+        """
+        waited_ns = wall_now - self.wall_started_ns
+        if self.last_wrench_ns != 0:
+            if waited_ns < seconds_to_ns(self.params['first_answer_timeout']):
+                # /clock(0) goes out again for a node matched after the first one (the
+                # trajectory answers it again), and the whole first state every
+                # lockstep_resend_timeout, for a writer that matched its reader after the
+                # first message (the controller answers a repeat with the same wrench).
+                if wall_now - (self._first_sent_ns or self.wall_started_ns) > self._resend_ns:
+                    return False, self._first_state_again(
+                        wall_now, 'no wrench for the first state within '
+                                  'lockstep_resend_timeout: sending it again')
+                if (self.params['publish_clock']
+                        and wall_now - self._clock_sent_ns > self.CLOCK_REPEAT * 1e9):
+                    self._clock_sent_ns = wall_now
+                    return False, [('clock', 0)]
+                return False, []
+            # No answer: nothing a recorder waits for can come, so no wait for them either.
+            return True, [('log', safety.WARN, f'no wrench for the first state within '
+                                               f'{waited_ns * 1e-9:.1f} s: starting with zero '
+                                               'wrench')]
+        late = self._behind(0)
+        if not late:
+            return True, []
+        if waited_ns > seconds_to_ns(self.params['recorder_timeout']):
+            return True, [('log', safety.ERROR, self._leave_behind(late, 0))]
+        if wall_now - (self._first_sent_ns or self.wall_started_ns) <= self._resend_ns:
+            return False, []
+        return False, self._first_state_again(
+            wall_now, f'recorder {", ".join(late)} has not written the first state within '
+                      'lockstep_resend_timeout: sending it again')
+
+    def _first_state_again(self, wall_now, why):
+        """Realtime: return a WARN ``why`` and the first state's clock and odometry again."""
+        self._first_sent_ns = self._clock_sent_ns = wall_now
+        return [('log', safety.WARN, why),
+                *(e for e in self._state(0, fresh=False) if e[0] != 'diagnostics')]
+
     def _realtime_tick(self, wall_now, connected, clock_now):
+        if self._end_wall_ns is not None:
+            return self._last_answer_wait(wall_now)
         events = []
         if self.started and self.k > 0 and wall_now - self._last_tick_ns > 1.5 * self.period_ns:
             self.overruns += 1
@@ -425,20 +498,10 @@ class SimulatorRuntime:
                 if not self._settled(connected, wall_now):
                     return []
                 return self._start(wall_now, clock_now)  # the initial state, stamped 0
-            if self.k == 0 and self.last_wrench_ns != 0:
-                waited = (wall_now - self.wall_started_ns) * 1e-9
-                if waited < self.FIRST_ANSWER_TIMEOUT:
-                    # The first step waits for its answer, as every step in lockstep.
-                    # /clock(0) goes out again for a node matched after the first one (the
-                    # trajectory answers it); odometry is not repeated (a repeat is refused).
-                    if (self.params['publish_clock']
-                            and wall_now - self._clock_sent_ns > self.CLOCK_REPEAT * 1e9):
-                        self._clock_sent_ns = wall_now
-                        return [('clock', 0)]
-                    return []
-                events.append(('log', safety.WARN, f'no wrench for the first state within '
-                                                   f'{waited:.1f} s: starting with zero wrench'))
             if self.k == 0:
+                go, events = self._first_state_wait(wall_now)
+                if not go:
+                    return events
                 self.wall_started_ns = wall_now
             zero = self._watchdog(self.stamp_ns(), events)
             if self.last_wrench_ns != self.stamp_ns():
@@ -459,8 +522,28 @@ class SimulatorRuntime:
             self.sim.advance(self.tau, self.params['step_period'], self.actuators)
         self.k += 1
         if self.end_ns is not None and self.k * self.period_ns >= self.end_ns:
-            return events + self._finish(wall_now)
+            self._end_wall_ns = wall_now
+            return events + self._last_answer_wait(wall_now)
         return events + self._state(self.stamp_ns(clock_now))
+
+    def _last_answer_wait(self, wall_now):
+        """
+        Realtime, the duration reached: return ``done`` once the last state has its answer.
+
+        On the simulator's clock the run ends when the wrench stamped with the last state
+        has come (every earlier one has then come too: a reliable stream is in order), or
+        LAST_ANSWER_TIMEOUT wall s after the duration was reached, or at once while the
+        watchdog holds zero wrench: the controller is told the run is done only once it
+        has answered every state, so a recorder gets those answers too.  The plant does not
+        move meanwhile; the real-time factor counts up to the duration.
+        """
+        last = (self.k - 1) * self.period_ns
+        waited_ns = wall_now - self._end_wall_ns
+        if (self.sim_clock and self._lost_since_ns is None
+                and (self.last_wrench_ns is None or self.last_wrench_ns < last)
+                and waited_ns < self.LAST_ANSWER_TIMEOUT * 1e9):
+            return []
+        return self._finish(wall_now, waited_ns)
 
     # --- status ------------------------------------------------------------------------
 
@@ -492,9 +575,11 @@ class SimulatorRuntime:
                     f'(below {MIN_REAL_TIME_FACTOR})')
         if self.wrench.total_dropped():
             level, message = safety.WARN, 'dropped wrench messages'
-        if self._window_ns is not None:
-            values += [('recorders', ', '.join(f'{n}@{ns}' for n, ns in self.recorders.items())),
-                       ('recorder waits', str(self.recorder_holds))]
+        if self.tracks_recorders:
+            values.append(('recorders', ', '.join(f'{n}@{ns}'
+                                                  for n, ns in self.recorders.items())))
+            if self.lockstep:
+                values.append(('recorder waits', str(self.recorder_holds)))
             if self.recorders_left:
                 level, message = safety.WARN, (f'went on without recorder '
                                                f'{", ".join(self.recorders_left)} '

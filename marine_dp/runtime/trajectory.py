@@ -27,6 +27,8 @@ The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
 * realtime on the simulator's clock (``use_sim_time``): at clock t, the references of
   the ``publish_period`` grid up to one period ahead that were not sent yet (at t = 0:
   those of 0 and of one period), so each one is there before the state of that stamp.
+  A repeated clock (the simulator sends its first state again while it waits) is
+  answered again: a reference writer that matched the controller late is heard then.
 * realtime on the wall clock: eta_d at the timer's now, t counted from the start.
 """
 
@@ -65,7 +67,7 @@ class TrajectoryRuntime:
         self._next_ns = 0
         self.lookahead = params['lockstep_lookahead']
         self.batch = params['lockstep_batch']
-        self._last_clock_ns = None  # lockstep: the last clock stamp, and the last sent
+        self._last_clock_ns = None  # the last clock stamp; lockstep: and the last sent
         self._sent_ns = None
         self.clock = InputCounter(CLOCK_TOPIC, warn)  # what came on /clock, drops by reason
         self.published = 0
@@ -90,8 +92,12 @@ class TrajectoryRuntime:
         if self.lockstep:
             return self._lockstep(stamp)
         period = self.period_ns
-        first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
         last = (stamp // period + 1) * period
+        if stamp == self._last_clock_ns:  # a resent clock (the first state's): answered again
+            first = (stamp // period) * period
+        else:
+            first = max(self._next_ns, (stamp // period) * period)  # no backlog after a jump
+        self._last_clock_ns = stamp
         self._next_ns = max(self._next_ns, last + period)
         return [[(grid, grid * 1e-9)] for grid in range(first, last + 1, period)]
 
