@@ -198,7 +198,7 @@ def check_recorder_window(bag, window_ns, recorder='/recorder'):
         stamp = stamp_to_ns(msg.header.stamp)
         value = {kv.key: kv.value for kv in status.values}['recorders']
         name, progress = value.rsplit('@', 1)
-        assert name == recorder, value
+        assert name.startswith(f'{recorder} ('), value  # its progress_id
         assert stamp - window_ns <= int(progress) < stamp, (stamp, value)
         seen += 1
     return seen

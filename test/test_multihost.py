@@ -202,7 +202,7 @@ def _lockstep_only_slower(hosts, tmp_path, condition):
 
 
 def _lossy_realtime_args():
-    """The realtime arguments, the first state waiting up to 30 s for discovery's repairs."""
+    """Return the realtime arguments, the first state waiting up to 30 s for discovery."""
     args = _realtime_args()
     args['vessel_sim'] += ['-p', 'first_answer_timeout:=30.0']
     return args

@@ -402,7 +402,8 @@ def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
             'not connected after 0.5 s, so a lockstep vessel_sim waits: /wrench: no publisher')
         loop.create_publisher(WrenchStamped, 'wrench', ros_io.STREAM_QOS)
         spin(20.0, lambda: reports)
-        assert reports == [(-1, '/recorder', 1)]  # the wrench publisher matched first
+        assert reports == [(-1, rec.progress_id, 1)]  # the wrench publisher matched first
+        assert rec.progress_id.startswith('/recorder (')
         assert rec.connected and rec.ready()
         spin(0.2)
         assert len(reports) == 1 and len(warned) == 1  # said once; reported once
@@ -412,6 +413,42 @@ def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
         loop.destroy_node()
         rec.close()
         rec.destroy_node()
+
+
+def test_two_recorders_of_one_name_report_as_two(tmp_path, ros_contexts):
+    # A vessel_sim waits until it has heard from as many recorders as publish progress: two
+    # of one node name (not renamed, or on two hosts) reported as one would hold it for ever.
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Header
+    ctx, other = ros_contexts(), ros_contexts()
+    recs = [RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(tmp_path / f'bag{i}'), 'source_timestamps': False})) for i in range(2)]
+    loop = rclpy.create_node('loop', context=other)
+    names = set()
+    sub = loop.create_subscription(Header, ros_io.RECORDER_PROGRESS_TOPIC,
+                                   lambda m: names.add(m.frame_id), ros_io.PROGRESS_QOS)
+    for kind, topic in ((Odometry, 'odom'), (Clock, '/clock'), (WrenchStamped, 'wrench')):
+        loop.create_publisher(kind, topic, ros_io.STREAM_QOS)
+    executors = [make_executor('single', ctx), make_executor('single', other)]
+    for rec in recs:
+        executors[0].add_node(rec)
+    executors[1].add_node(loop)
+    try:
+        end = time.monotonic() + 30.0
+        while len(names) < 2 and time.monotonic() < end:
+            for ex in executors:
+                ex.spin_once(timeout_sec=0.01)
+        assert [r.get_fully_qualified_name() for r in recs] == ['/recorder', '/recorder']
+        assert names == {r.progress_id for r in recs} and len(names) == 2, names
+        assert sub.get_publisher_count() == len(names)  # what vessel_sim compares
+    finally:
+        for ex in executors:
+            ex.shutdown()
+        loop.destroy_node()
+        for rec in recs:
+            rec.close()
+            rec.destroy_node()
 
 
 def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):

@@ -65,6 +65,13 @@ def test_lockstep_resend_gets_the_same_wrench_not_a_second_step(paper):
     assert rt.steps == 1 and rt.odom.total_dropped() == 0
     assert rt.on_reference(0, paper.reference(0.0), 0) == []  # its reference again: ignored
     assert rt.ref.total_dropped() == 0
+    # Before its odometry: the first reference, the batch ahead, then the first again (the
+    # trajectory answers a resent clock): held, so ignored, not dropped as going backwards.
+    rt = controller(paper, time_mode='lockstep')
+    for k in (0, 1, 2, 0):
+        assert rt.on_reference(k * MS, paper.reference(k * 1e-3), 0) == []
+    assert rt.ref.total_dropped() == 0
+    assert [e[1] for e in wrenches(rt.on_odom(0, ETA, NU, 0))] == [0]
 
 
 def test_realtime_repeat_of_the_last_odometry_answered_gets_the_same_wrench(paper):
@@ -434,7 +441,7 @@ def test_no_recorder_waits_with_a_zero_window_or_without_publish_clock(paper):
 
 
 def _realtime_answered(paper, **changes):
-    """A realtime runtime whose first state (sent at wall 1 s) has its answer; and that state."""
+    """Return a realtime runtime whose first state (sent at 1 s) has its answer, and that state."""
     rt = sim_runtime(paper, **changes)
     rt.on_recorder_progress('/recorder', -1, 0)
     rt.tick(0, True)

@@ -23,7 +23,7 @@ time of a message is its receive time on the node clock (simulation time under
 ``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
 close the bag; a write error (full disk) stops the node with the reason.  While it records
 ``/clock`` it publishes its progress on ``recorder_progress`` (std_msgs/Header: the stamp of
-the last ``/clock`` written, -1 ns before the first; frame_id the node's name), every
+the last ``/clock`` written, -1 ns before the first; frame_id :func:`progress_id`), every
 PROGRESS_EVERY clocks and after PROGRESS_FLUSH wall seconds without one: a lockstep
 ``vessel_sim`` in another process waits for it (``recorder_window``), so the recorder is
 never so far behind that its history overflows.  The first report (-1 ns) goes out once the
@@ -38,7 +38,9 @@ rosbag2 splits, metadata.yaml rewritten at every split.
 """
 
 import importlib
+import itertools
 import os
+import socket
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -56,6 +58,19 @@ PROGRESS_EVERY = 20
 PROGRESS_FLUSH = 0.02
 #: Wall seconds without being connected after which the recorder says what it waits for.
 CONNECT_WARN = 5.0
+
+_RECORDERS = itertools.count(1)  # recorders made in this process
+
+
+def progress_id(name):
+    """
+    Return a recorder's name on ``recorder_progress``: node name, host, pid and a count.
+
+    A simulator tells recorders apart by it: two of one node name (two hosts, or a second
+    ``marine_dp_recorder`` not renamed) are two, each waited for.
+    """
+    return f'{name} ({socket.gethostname()} pid {os.getpid()}.{next(_RECORDERS)})'
+
 
 #: What the package publishes, with types: recorded by default.
 PACKAGE_TOPICS = {
@@ -138,6 +153,7 @@ class RecorderNode(CheckedEndpoints, Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p['discovery_period'], self.discover, clock=self._wall)
         self.progress_pub = None
+        self.progress_id = progress_id(self.get_fully_qualified_name())
         self.clock_written_ns = -1
         self._clocks_unreported = 0
         # The topics whose publishers the first report waits for: those recorded.
@@ -216,7 +232,7 @@ class RecorderNode(CheckedEndpoints, Node):
         """Publish the stamp of the last /clock written (recorder_progress), or -1 ns."""
         ns = -1 if self.unwritten else self.clock_written_ns
         self.progress_pub.publish(Header(stamp=ros_io.ns_to_stamp(ns),
-                                         frame_id=self.get_fully_qualified_name()))
+                                         frame_id=self.progress_id))
         self._clocks_unreported = 0
 
     def flush_progress(self):
