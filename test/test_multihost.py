@@ -145,7 +145,9 @@ def test_realtime_across_two_hosts_over_udp_keeps_the_loop_closed(hosts, tmp_pat
     bag, carried, codes = _run(hosts, tmp_path, args, 3.0)
     got = bag_wrenches(bag)
     values = np.array(list(got.values()))
-    assert len(got) >= 270, (len(got), codes)  # 300 steps; the first wait for discovery
+    # Every one of the 300 steps: the run starts once the loop and the recorder have the
+    # first state, and ends once the last state has its answer.
+    assert sorted(got) == [10_000_000 * k for k in range(300)], (len(got), codes)
     assert np.all(np.isfinite(values)) and np.abs(values).max() > 1.0
     assert carried > 100_000, carried
     print(f'realtime across the veth: {len(got)} wrenches, {carried / 1e6:.2f} MB')
@@ -359,8 +361,8 @@ def test_realtime_over_a_narrow_link(hosts, tmp_path, rate):
     last = diag[-1][2]
     faults = [m for level, m, _ in diag if level == 2 and 'wrench_timeout' in m]
     assert bool(faults) == (last['wrench timeouts'] != '0'), [m for _, m, _ in diag]
-    if rate == '8mbit':
-        assert len(got) >= 250, (len(got), codes)
+    if rate == '8mbit':  # enough for the loop: every wrench from the first state to the last
+        assert sorted(got) == [10_000_000 * k for k in range(300)], (len(got), codes)
     sim = codes['marine_dp.ros.vessel_sim_node'][1]
     assert not any('Traceback' in line or 'FATAL' in line for line in sim), sim
     p50, p99 = _latency_ms(bag)
