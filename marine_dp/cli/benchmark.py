@@ -583,12 +583,37 @@ def ros_figures(config, duration):
     else:
         print('\nRealtime, 100 Hz: no wrench arrived (the nodes did not connect)')
     realtime_priority_figures(config, 50)
+    late_wrench_figure(config, duration)
     print('  CPU share: ' + ', '.join(f'{n} {100 * s:.1f} %' for n, s in share.items()))
     print('  resident memory: ' + ', '.join(f'{n} {m:.1f} MiB' for n, m in rss.items()))
     for n in share:
         figure(f'realtime.cpu_share.{n}', share[n], 'share of one core')
         figure(f'realtime.rss_mib.{n}', rss[n], 'MiB')
     recording_figures(config)
+
+
+def late_wrench_figure(config, duration):
+    """
+    Print the share of late wrenches of the README's realtime run (marine_dp_realtime).
+
+    100 Hz on the simulator's clock, one process per node with the recorder, ``duration``
+    simulated seconds: the steps the simulator integrated before the answer to the state
+    before had come (it holds the last wrench), from its ``/diagnostics``.  A timing figure
+    (it grows with the machine's load), so measured here, not asserted in test_realtime.
+    """
+    import tempfile
+    from marine_dp.cli import realtime_run
+    with tempfile.TemporaryDirectory() as tmp:
+        bag, _ = realtime_run.run(config, 100.0, duration, 'default', os.path.join(tmp, 'rt'),
+                                  log=lambda *_: None)
+        s = realtime_run.analyse(bag, config, 100.0)
+    share = s['late_wrenches'] / max(s['steps'], 1)
+    print(f"  the README's realtime run (marine_dp_realtime, {duration:g} s, the simulator's "
+          f"clock): {s['late_wrenches']} late wrenches in {s['steps']} steps, "
+          f'{100 * share:.2f} % (target < 1 %: {verdict(share < 0.01)}), real-time factor '
+          f"{s['real_time_factor']}")
+    figure('realtime.late_wrench_share', share, '1', target=0.01,
+           note="the README's realtime run at 100 Hz: steps integrated with a held wrench")
 
 
 def realtime_priority_figures(config, priority):
