@@ -87,7 +87,16 @@ def run_installed(ws, exe, *args, seconds=None, timeout=60):
             return proc.returncode, out  # it ended by itself
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=timeout)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        # Seen once in CI: dp_controller printed its refusal of a typo and did not exit
+        # (not reproduced in 80 runs since): its stacks go into the failure.
+        proc.send_signal(signal.SIGUSR1)  # run_nodes: every thread's stack to the output
+        time.sleep(1.0)
+        proc.kill()
+        raise AssertionError(f'{exe} did not end within {timeout} s; its output and stacks:\n'
+                             f'{proc.communicate()[0][-20000:]}')
     return proc.returncode, out
 
 
