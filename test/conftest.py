@@ -1,14 +1,51 @@
 """
 Shared fixtures: the paper's scenario, and a fresh ROS context per test.
 
-DDS traffic crosses processes on one machine, so the suite picks its own domain id
-(from its process id) and keeps discovery on localhost before rclpy is first used:
-parallel runs never see each other.
+DDS traffic crosses processes on one machine, so the suite picks its own block of domain
+ids and keeps discovery on localhost before rclpy is first used: parallel runs never see
+each other.  Under pytest-xdist (the README's ``-n 2``) each worker has a block of its own.
 """
 
 import os
 
-os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 200)
+#: Domain ids a worker may use: ``ros_domain(offset)`` for offset 0 .. DOMAIN_BLOCK - 1.
+DOMAIN_BLOCK = 12
+_BLOCKS = 16  # 1 + 16 * 12 = 193: inside the 0-232 Fast DDS computes ports for
+
+
+def _domain_base():
+    """
+    Return the first domain id of this test process's block.
+
+    One pytest process: a block from its pid.  An xdist worker (``gwN`` of ``n``): block
+    ``(n * pid of the controlling pytest + N) mod 16``, so the workers of one session never
+    share a block and two sessions share one only by chance (one in 8 for ``-n 2``).
+    """
+    worker = os.environ.get('PYTEST_XDIST_WORKER')
+    if worker is None:
+        block = os.getpid() % _BLOCKS
+    else:
+        count = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+        block = (count * os.getppid() + int(worker.lstrip('gw'))) % _BLOCKS
+    return 1 + DOMAIN_BLOCK * block
+
+
+DOMAIN_BASE = _domain_base()
+
+
+def ros_domain(offset):
+    """
+    Return (as a str, for an environment) domain id ``offset`` of this process's block.
+
+    0 .. 3 are the in-process tests' and ``run_paper``'s (it takes one a harmonic run from
+    ROS_DOMAIN_ID up); a test of node processes takes one of its own above them.
+    """
+    if not 0 <= offset < DOMAIN_BLOCK:
+        raise ValueError(f'ros_domain: offset {offset} outside 0 .. {DOMAIN_BLOCK - 1}')
+    return str(DOMAIN_BASE + offset)
+
+
+os.environ['ROS_DOMAIN_ID'] = ros_domain(0)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from marine_dp.core.simulation import Scenario  # noqa: E402 (after the environment is set)

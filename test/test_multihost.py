@@ -16,7 +16,7 @@ from marine_dp.core.simulation import SampledLoop, Scenario
 import numpy as np
 import pytest
 
-from conftest import bag_wrenches, CONFIG
+from conftest import bag_wrenches, CONFIG, ros_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -67,7 +67,7 @@ LOSSY_LINK_PROFILE = os.path.join(os.path.dirname(CONFIG), 'middleware',
 
 def _env(**more):
     # The nodes' log lines unbuffered (rcutils), so a test can act on them as they come.
-    return {**os.environ, 'ROS_DOMAIN_ID': str(1 + (os.getpid() + 91) % 200),
+    return {**os.environ, 'ROS_DOMAIN_ID': ros_domain(6),
             'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
             'PYTHONUNBUFFERED': '1', 'RCUTILS_LOGGING_BUFFERED_STREAM': '0', **more}
 

@@ -6,7 +6,7 @@ import pytest
 
 from marine_dp.cli import realtime_run
 
-from conftest import CONFIG
+from conftest import CONFIG, ros_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 def test_two_minutes_realtime_at_100_hz_stay_bounded_and_equal_offline_with_their_timing(tmp_path):
     # What the README's realtime commands do: four processes (recorder, trajectory,
     # dp_controller, vessel_sim), 100 Hz, the simulator's /clock as the one time base.
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + os.getpid() % 100)}
+    env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(4)}
     bag, results = realtime_run.run(CONFIG, 100.0, 120.0, 'default',
                                     str(tmp_path / 'rt'), env=env, log=lambda *_: None)
     for module, (code, lines) in results.items():

@@ -94,8 +94,8 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     from marine_dp.recording.bag import open_bag
     from marine_dp.cli.realtime_run import Process
     from marine_dp.recording.replay import header_stamp_ns
-    from conftest import CONFIG
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + (os.getpid() + 37) % 100),
+    from conftest import CONFIG, ros_domain
+    env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(5),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PYTHONUNBUFFERED': '1'}
     ros = ['--ros-args', '--params-file', CONFIG, '-p', 'time_mode:=lockstep']
     orig, again = str(tmp_path / 'orig'), str(tmp_path / 'again')

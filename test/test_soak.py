@@ -7,7 +7,7 @@ import pytest
 
 from marine_dp.cli import soak
 
-from conftest import CONFIG
+from conftest import CONFIG, ros_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -17,7 +17,7 @@ def test_ten_minutes_in_a_moderate_sea_keep_the_estimates_bounded_and_the_vessel
     # What `marine_dp_soak --duration 600` does: every node its own process, lockstep, the
     # supply vessel on its thrusters through sensors with noise and the state estimator, the
     # default law (e-modification on). Memory is reported by the command, not asserted here.
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(150 + os.getpid() % 50)}
+    env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(7)}
     bag, results, sampler, wall = soak.run(os.path.dirname(CONFIG), 600.0,
                                            output=str(tmp_path / 'soak'), env=env,
                                            log=lambda *_: None,
