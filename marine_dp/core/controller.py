@@ -118,18 +118,64 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     e0, e1, psi = _floats(eta)
     n0, n1, r = _floats(nu)
     d0, d1, _ = _floats(eta_d)
-    v0, v1, v2 = _floats(eta_d_dot)
-    w0, w1, w2 = _floats(eta_d_ddot)
-    k0, k1_, k2 = _floats(k1)
+    return np.array(_alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, *_floats(eta_d_dot),
+                                      *_floats(eta_d_ddot), *_floats(k1)))
+
+
+def _alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, v0, v1, v2, w0, w1, w2, k0, k1_, k2):
+    """:func:`alpha_dot` on floats: the state, the reference and K1's diagonal."""
     c, s = math.cos(psi), math.sin(psi)
     # K1 z1 - eta_d_dot; its yaw entry is not needed: S has a zero third row and column.
     u0, u1 = k0 * (e0 - d0) - v0, k1_ * (e1 - d1) - v1
     q0 = w0 + k0 * (v0 - (c * n0 - s * n1))      # eta_dot = J nu
     q1 = w1 + k1_ * (v1 - (s * n0 + c * n1))
     q2 = w2 + k2 * (v2 - r)
-    return np.array([-r * (-s * u0 + c * u1) + (c * q0 + s * q1),
-                     r * (c * u0 + s * u1) + (-s * q0 + c * q1),
-                     q2])
+    return (-r * (-s * u0 + c * u1) + (c * q0 + s * q1),
+            r * (c * u0 + s * u1) + (-s * q0 + c * q1),
+            q2)
+
+
+def state_floats(eta, nu, eta_d, eta_d_dot, eta_d_ddot):
+    """
+    Return one state and its reference as 15 floats ``(eta, nu, eta_d, eta_d_dot, eta_d_ddot)``.
+
+    Raises
+    ------
+    NonFiniteInput
+        If an input holds NaN or Inf (or their sum overflows).
+
+    """
+    f = (*_floats(eta), *_floats(nu), *_floats(eta_d), *_floats(eta_d_dot),
+         *_floats(eta_d_ddot))
+    if not math.isfinite(sum(f)):
+        raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
+    return f
+
+
+def tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2, gains, cos=math.cos,
+                    sin=math.sin):
+    """
+    Return ``(z1, z2, tau_feedback)`` of eqs. (6)-(8) and (24), each three numbers.
+
+    ``z1 = eta - eta_d`` (yaw wrapped), ``z2 = nu - alpha`` with
+    ``alpha = J^T (eta_d_dot - K1 z1)``, and the feedback ``-K2 z2 - J^T z1``.  The inputs
+    are floats (one run, ``cos`` and ``sin`` of math) or arrays with one entry per run (a
+    batch, numpy's); ``gains`` gives ``k1_rows`` and ``K2_rows``.
+    """
+    c, s = cos(psi), sin(psi)
+    z1x, z1y = e0 - d0, e1 - d1
+    z1r = kin.wrap_angle(psi - d2)
+    k1 = gains.k1_rows
+    # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
+    px = v0 - k1[0] * z1x
+    py = v1 - k1[1] * z1y
+    z = (n0 - (c * px + s * py), n1 - (-s * px + c * py), n2 - (v2 - k1[2] * z1r))
+    K = gains.K2_rows
+    # -K2 z2 - J^T z1 (its parts kept as they are for eq. 24, in control_from)
+    feedback = (-(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
+                -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
+                -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r)
+    return (z1x, z1y, z1r), z, feedback
 
 
 class Gains:
@@ -356,43 +402,30 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     same expressions on arrays.  A batch is not checked for NaN (its engine flags such runs).
 
     """
-    d0, d1, d2 = _floats(eta_d)
-    v0, v1, v2 = _floats(eta_d_dot)
-    w = _floats(eta_d_ddot)
     one = not (isinstance(eta, np.ndarray) and eta.ndim == 2)
     if one:
         # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step else.
-        e0, e1, psi = _floats(eta)
-        n0, n1, n2 = _floats(nu)
-        if not math.isfinite(e0 + e1 + psi + n0 + n1 + n2 + d0 + d1 + d2 + v0 + v1 + v2
-                             + w[0] + w[1] + w[2]):
-            raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
+        (e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2,
+         *w) = state_floats(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
         cos, sin, stack = math.cos, math.sin, np.array
     else:  # a batch: a component per column, one entry per run
+        d0, d1, d2 = _floats(eta_d)
+        v0, v1, v2 = _floats(eta_d_dot)
+        w = _floats(eta_d_ddot)
         e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
         n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
         cos, sin = np.cos, np.sin
 
         def stack(parts):
             return np.array(parts).T  # (N, k): a view of the (k, N) rows
-    c, s = cos(psi), sin(psi)
-    z1x, z1y = e0 - d0, e1 - d1
-    z1r = kin.wrap_angle(psi - d2)
-    k1 = gains.k1_rows
-    # alpha = J^T (eta_d_dot - K1 z1), eq. (8)
-    px = v0 - k1[0] * z1x
-    py = v1 - k1[1] * z1y
-    z = (n0 - (c * px + s * py), n1 - (-s * px + c * py), n2 - (v2 - k1[2] * z1r))
+    z1, z, out_feedback = tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2,
+                                          gains, cos, sin)
     z2 = stack(z)
-    K = gains.K2_rows
     out = LawOutput()
-    out.z1 = stack([z1x, z1y, z1r])
+    out.z1 = stack(z1)
     out.z2 = z2
-    # -K2 z2 - J^T z1 (its parts kept as they are for eq. 24, in control_from)
-    out._feedback = (-(K[0] * z[0] + K[1] * z[1] + K[2] * z[2]) - (c * z1x + s * z1y),
-                     -(K[3] * z[0] + K[4] * z[1] + K[5] * z[2]) - (-s * z1x + c * z1y),
-                     -(K[6] * z[0] + K[7] * z[1] + K[8] * z[2]) - z1r)
-    out.tau_feedback = stack(out._feedback)
+    out._feedback = out_feedback
+    out.tau_feedback = stack(out_feedback)
     parts = _body_from_floats(d2, v0, v1, v2, w[0], w[1], w[2])
     b1, b2, b3, a1, a2, a3 = parts
     out.yd_parts, out._Yd = parts, None

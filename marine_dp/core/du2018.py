@@ -65,8 +65,8 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import (AdaptiveController, alpha_dot, evaluate_law, Gains, P,
-                                       Workspace)
+from marine_dp.core.controller import (_alpha_dot_floats, AdaptiveController, Gains, P,
+                                       state_floats, tracking_errors)
 from marine_dp.core.errors import ConfigError, require_finite
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -122,6 +122,10 @@ class Du2018Gains:
             if not (math.isfinite(v) and v > 0.0):
                 raise ConfigError(name, f'must be a finite number > 0, got {v}')
         self.alpha_bound, self.kappa_bound = float(alpha_bound), float(kappa_bound)
+        # Shapes and floats of the per-evaluation arithmetic, made once.
+        self.L_column, self.g_column = L[:, :, None], self.g[:, None]
+        self.q_alpha_rows = tuple(float(v) for v in self.q_alpha)
+        self.q_kappa_rows = tuple(float(v) for v in self.q_kappa)
         # The paper's errors and feedback (eqs. 6-8, -K2 z2 - J^T z1) with K1 and K2.
         self.law = Gains(self.k1, self.k2, np.ones(P), np.ones(3), np.ones(3), 0)
 
@@ -159,7 +163,7 @@ def project(estimate, rate, bound):
 class _Sample:
     """One evaluation, in the law's shape (``control_from(last, theta_hat, W)`` is tau)."""
 
-    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi', 'Y', 'KL')
+    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi', 'Y', 'KL', 'neg_qz', 'neg_kz')
 
 
 class Du2018:
@@ -190,10 +194,6 @@ class Du2018:
         a0[0, 0], a0[1, 1], a0[1, 2], a0[2, 1], a0[2, 2] = m11, m22, m23, m23, m33
         a0[0, 3], a0[1, 4], a0[1, 5], a0[2, 4], a0[2, 5] = d11, d22, d23, d32, d33
         self.theta0 = a0.ravel()
-        # evaluate_law's inputs for the errors and feedback alone (no estimate, h = 0) and
-        # its workspace, made once: read, never written, by every evaluation.
-        self._theta_zero, self._w_zero = np.zeros(P), np.zeros((3, 3))
-        self._work = Workspace(0)
         self.reset()
 
     def reset(self):
@@ -221,20 +221,24 @@ class Du2018:
 
         """
         g = self.gains
-        law = evaluate_law(eta, nu, *reference, self._theta_zero, self._w_zero, g.law,
-                           work=self._work)
-        nu = np.asarray(nu, dtype=float)
+        (e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2, w0, w1,
+         w2) = state_floats(eta, nu, *reference)
+        z1, z2, feedback = tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2,
+                                           g.law)
         out = _Sample()
-        out.z1, out.z2, out.tau_feedback = law.z1, law.z2, law.tau_feedback
-        out.Y = Y = np.concatenate([alpha_dot(eta, nu, *reference, g.k1), nu])
+        out.z1, out.z2, out.tau_feedback = np.array(z1), np.array(z2), np.array(feedback)
+        out.Y = Y = np.array([*_alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1, v2,
+                                                 w0, w1, w2, *g.law.k1_rows), n0, n1, n2])
         # Yd = blockdiag(Y^T, Y^T, Y^T), so Yd @ theta_hat = [Y^T alpha_hat_i] (np.kron's
         # matrix, built without its per-call cost: this runs four times per RK4 step).
         out.Yd = Yd = np.zeros((3, 18))
         Yd[0, 0:6], Yd[1, 6:12], Yd[2, 12:18] = Y, Y, Y
-        out.KL = (g.L[:, :, None] * nu).reshape(3 * ORDER, 9)  # column 3 j + k: L e_j nu_k
+        out.KL = (g.L_column * Y[3:]).reshape(3 * ORDER, 9)  # column 3 j + k: L e_j nu_k
         xi = filters.copy()
         xi[:, 1:10] -= out.KL                        # Xi = [p, q_jk - L e_j nu_k, r_jk]
         out.phi = xi.ravel()
+        out.neg_qz = [-(q * z) for q, z in zip(g.q_alpha_rows, z2)]
+        out.neg_kz = [-(q * z) for q, z in zip(g.q_kappa_rows, z2)]
         return out
 
     def rates(self, sample, tau, theta_hat, W, filters):
@@ -243,15 +247,15 @@ class Du2018:
 
         The adaptive laws with projection and the regressor filters, at command ``tau``.
         """
-        g, z2 = self.gains, sample.z2
-        a_rate = -(g.q_alpha * z2)[:, None] * sample.Y[None, :]          # (3, 6)
+        g = self.gains
+        # -Q_alpha_i Y z2_i and -Q_kappa phi z2_i (the products of floats -(q_i z2_i) first)
+        a_rate = np.multiply.outer(sample.neg_qz, sample.Y)          # (3, 6)
         a_rate = project(theta_hat.reshape(3, 6).T, a_rate.T, g.alpha_bound).T
-        k_rate = project(W, -np.multiply.outer(sample.phi, g.q_kappa * z2), g.kappa_bound)
-        G = g.g[:, None]
+        k_rate = project(W, np.multiply.outer(sample.phi, sample.neg_kz), g.kappa_bound)
         f_rate = np.empty_like(filters)
-        f_rate[:, 0] = g.g * filters[:, 0] + g.L @ tau
-        f_rate[:, 1:10] = G * (filters[:, 1:10] - sample.KL)
-        f_rate[:, 10:] = G * filters[:, 10:] - sample.KL
+        np.add(g.g * filters[:, 0], g.L @ tau, out=f_rate[:, 0])
+        np.multiply(g.g_column, np.subtract(filters[:, 1:10], sample.KL), out=f_rate[:, 1:10])
+        np.subtract(np.multiply(g.g_column, filters[:, 10:]), sample.KL, out=f_rate[:, 10:])
         return a_rate.ravel(), k_rate, f_rate
 
     def step(self, dt, eta, nu, reference, adapt=True):
@@ -290,13 +294,23 @@ class Du2018:
         n = self.theta_hat.size
         return x[:n], x[n:n + PHI * 3].reshape(PHI, 3), x[n + PHI * 3:].reshape(3 * ORDER, -1)
 
-    def derivative(self, eta, nu, reference, x):
-        """Return ``(tau, x_dot)`` of the continuous-time law at controller state ``x``."""
+    def derivative(self, eta, nu, reference, x, out=None):
+        """
+        Return ``(tau, x_dot, sample)`` of the continuous-time law at controller state ``x``.
+
+        ``out``: where to write ``x_dot`` (an array of ``x``'s shape), else a new array.
+        """
         theta_hat, W, filters = self.split(x)
         s = self.evaluate(eta, nu, reference, filters)
         tau = s.tau_feedback + s.Yd @ theta_hat + W.T @ s.phi
         a, k, f = self.rates(s, tau, theta_hat, W, filters)
-        return tau, np.concatenate([a, k.ravel(), f.ravel()]), s
+        if out is None:
+            return tau, np.concatenate([a, k.ravel(), f.ravel()]), s
+        _, k_out, f_out = self.split(out)
+        out[:a.size] = a
+        k_out[...] = k
+        f_out[...] = f
+        return tau, out, s
 
 
 def _into_ball(columns, bound):

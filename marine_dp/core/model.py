@@ -268,7 +268,7 @@ class HullTerms:
         return out0, out1, out2
 
 
-def rk4_step(f, t, x, dt, *args):
+def rk4_step(f, t, x, dt, *args, k1=None):
     """
     Advance ``x_dot = f(t, x, *args)`` by one classical Runge-Kutta step.
 
@@ -284,6 +284,9 @@ def rk4_step(f, t, x, dt, *args):
         State at ``t``.  Not modified.
     dt : float
         Step, s.
+    k1 : numpy.ndarray, optional
+        ``f(t, x, *args)`` if the caller has it already (a run that records the rates of
+        each sample): the step is then the same, one evaluation fewer.
 
     Returns
     -------
@@ -292,7 +295,8 @@ def rk4_step(f, t, x, dt, *args):
 
     """
     half = 0.5 * dt
-    k1 = f(t, x, *args)
+    if k1 is None:
+        k1 = f(t, x, *args)
     k2 = f(t + half, x + half * k1, *args)
     k3 = f(t + half, x + half * k2, *args)
     k4 = f(t + dt, x + dt * k3, *args)

@@ -136,6 +136,11 @@ def continuous_rhs(t, x, scenario_params, disturbance, reference, gains, h_rows)
         ``3 (2h + 1)``, the rows of W.
 
     """
+    return _continuous_rates(t, x, scenario_params, disturbance, reference, gains, h_rows)[0]
+
+
+def _continuous_rates(t, x, scenario_params, disturbance, reference, gains, h_rows):
+    """Return ``(x_dot, reference, law, tau, d)`` of :func:`continuous_rhs` at (t, x)."""
     eta, nu = x[0:3], x[3:6]
     theta_hat = x[6:6 + P]
     W = x[6 + P:].reshape(h_rows, 3)
@@ -150,7 +155,7 @@ def continuous_rhs(t, x, scenario_params, disturbance, reference, gains, h_rows)
                           p.M_inv_rows, p.M_inv_D_rows)
     out[6:6 + P] = law.theta_rate
     out[6 + P:] = law.W_rate.ravel()
-    return out
+    return out, ref, law, tau, d
 
 
 def _time_disturbance(disturbance):
@@ -200,13 +205,16 @@ def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, at
     n = int(round(duration / dt))
     t_grid = np.arange(n + 1) * dt
     args = (scenario.params, dist, scenario.reference, gains, rows)
+    rec = {k: [] for k in Trace.FIELDS if k not in ('t', 'eta', 'nu', 'theta_hat')}
     if method == 'rk4':
         xs = np.empty((n + 1, x0.size))
-        xs[0] = x0
         x = x0
-        for k in range(n):
-            x = rk4_step(continuous_rhs, t_grid[k], x, dt, *args)
-            xs[k + 1] = x
+        for k in range(n + 1):
+            # The rates at the sample: recorded, and the first of the RK4 step from it.
+            xs[k] = x
+            x_dot = _record_sample(rec, t_grid[k], x, args)
+            if k < n:
+                x = rk4_step(continuous_rhs, t_grid[k], x, dt, *args, k1=x_dot)
     else:
         from scipy.integrate import solve_ivp
         sol = solve_ivp(continuous_rhs, (0.0, t_grid[-1]), x0, method=method, t_eval=t_grid,
@@ -214,34 +222,38 @@ def run_continuous(scenario, duration=None, dt=None, method='rk4', rtol=1e-8, at
         if not sol.success:
             raise RuntimeError(f'solve_ivp failed: {sol.message}')
         xs = sol.y.T
-    return _trace_from_states(t_grid, xs, scenario, gains, rows, dist)
-
-
-def _trace_from_states(t_grid, xs, scenario, gains, rows, dist):
-    rec = {k: [] for k in Trace.FIELDS if k not in ('t', 'eta', 'nu', 'theta_hat')}
-    for t, x in zip(t_grid, xs):
-        eta, nu, theta_hat = x[0:3], x[3:6], x[6:6 + P]
-        W = x[6 + P:].reshape(rows, 3)
-        ref = scenario.reference(t)
-        law = evaluate_law(eta, nu, *ref, theta_hat, W, gains)
-        rec['eta_d'].append(ref[0])
-        rec['z1'].append(law.z1)
-        rec['z2'].append(law.z2)
-        rec['tau'].append(control_from(law, theta_hat, W))
-        rec['d'].append(dist(t, eta, nu))
-        rec['d_hat'].append(W.T @ law.phi)
+        for t, x in zip(t_grid, xs):
+            _record_sample(rec, t, x, args)
     return Trace(t=t_grid, eta=xs[:, 0:3], nu=xs[:, 3:6], theta_hat=xs[:, 6:6 + P], **rec)
+
+
+def _record_sample(rec, t, x, args):
+    """Append the signals of state ``x`` at ``t`` to ``rec``; return its ``x_dot``."""
+    x_dot, ref, law, tau, d = _continuous_rates(t, x, *args)
+    rec['eta_d'].append(ref[0])
+    rec['z1'].append(law.z1)
+    rec['z2'].append(law.z2)
+    rec['tau'].append(tau)
+    rec['d'].append(d)
+    rec['d_hat'].append(x[6 + P:].reshape(args[-1], 3).T @ law.phi)
+    return x_dot
 
 
 def _controller_rhs(t, x, plant, dist, reference, controller):
     """``x_dot`` of ``[eta, nu, controller state]`` for a controller with ``derivative``."""
+    return _controller_rates(t, x, plant, dist, reference, controller)[0]
+
+
+def _controller_rates(t, x, plant, dist, reference, controller):
+    """Return ``(x_dot, tau, sample, reference, d)`` of :func:`_controller_rhs` at (t, x)."""
     eta, nu = x[0:3], x[3:6]
-    tau, x_ctrl_dot, _ = controller.derivative(eta, nu, reference(t), x[6:])
     out = np.empty_like(x)
-    out[0:6] = _plant_rhs(x[0:6].tolist(), tau.tolist(), [float(v) for v in dist(t, eta, nu)],
+    ref = reference(t)
+    tau, _, sample = controller.derivative(eta, nu, ref, x[6:], out=out[6:])
+    d = dist(t, eta, nu)
+    out[0:6] = _plant_rhs(x[0:6].tolist(), tau.tolist(), [float(v) for v in d],
                           plant.M_inv_rows, plant.M_inv_D_rows)
-    out[6:] = x_ctrl_dot
-    return out
+    return out, tau, sample, ref, d
 
 
 def run_continuous_controller(scenario, duration=None, dt=None):
@@ -267,15 +279,15 @@ def run_continuous_controller(scenario, duration=None, dt=None):
     rec['theta_hat'] = np.empty((n + 1, controller.theta_hat.size))
     for k in range(n + 1):
         t = t_grid[k]
-        ref = scenario.reference(t)
-        tau, _, s = controller.derivative(x[0:3], x[3:6], ref, x[6:])
+        # The rates at the sample: recorded, and the first of the RK4 step from it.
+        x_dot, tau, s, ref, d = _controller_rates(t, x, *args)
         theta_hat, W, _ = controller.split(x[6:])
         rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = x[0:3], x[3:6], ref[0]
         rec['z1'][k], rec['z2'][k], rec['tau'][k] = s.z1, s.z2, tau
-        rec['d'][k], rec['d_hat'][k] = dist(t, x[0:3], x[3:6]), W.T @ s.phi
+        rec['d'][k], rec['d_hat'][k] = d, W.T @ s.phi
         rec['theta_hat'][k] = theta_hat
         if k < n:
-            x = rk4_step(_controller_rhs, t, x, dt, *args)
+            x = rk4_step(_controller_rhs, t, x, dt, *args, k1=x_dot)
     return Trace(t=t_grid, **rec)
 
 
