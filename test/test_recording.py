@@ -1064,3 +1064,70 @@ def test_sigkill_in_the_middle_of_a_split_bag_repair_recovers_every_complete_fil
     assert meta['relative_file_paths'] == result['files']
     assert sum(f['message_count'] for f in meta['files']) == len(after)
     assert _rosbags_count(bag) == len(after)
+
+
+def test_the_recorder_reports_a_step_only_once_its_wrench_is_written(tmp_path, ros_contexts):
+    # The end of a lockstep run waits for this report: a recorder that reported the last
+    # /clock while a lost datagram held back its last 35 wrenches (a reliable stream delivers
+    # in order) was told the run was done, and its stop lost them (test_multihost, one CI
+    # run on two busy cores).
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Header
+    ctx, other = ros_contexts(), ros_contexts()
+    rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(tmp_path / 'bag'), 'use_sim_time': True, 'source_timestamps': False}))
+    loop = rclpy.create_node('loop', context=other)
+    reports = []
+    loop.create_subscription(Header, ros_io.RECORDER_PROGRESS_TOPIC,
+                             lambda m: reports.append(ros_io.stamp_to_ns(m.stamp)),
+                             ros_io.PROGRESS_QOS)
+    pubs = {topic: loop.create_publisher(kind, topic, ros_io.STREAM_QOS)
+            for kind, topic in ((Clock, '/clock'), (Odometry, 'odom'), (WrenchStamped, 'wrench'))}
+    executors = [make_executor('single', ctx), make_executor('single', other)]
+    executors[0].add_node(rec)
+    executors[1].add_node(loop)
+
+    def spin(until, seconds=30.0):
+        end = time.monotonic() + seconds
+        while not until() and time.monotonic() < end:
+            for ex in executors:
+                ex.spin_once(timeout_sec=0.01)
+        return until()
+
+    def send(topic, ns):
+        msg = pubs[topic].msg_type()
+        stamp = ros_io.ns_to_stamp(ns)
+        if topic == '/clock':
+            msg.clock = stamp
+        else:
+            msg.header.stamp = stamp
+        pubs[topic].publish(msg)
+
+    def written(topic, n):
+        return lambda: rec.received.get(topic, 0) >= n
+    try:
+        assert spin(lambda: reports == [-1])  # connected: every publisher matched
+        assert rec.progress_ns() == -1
+        for k in range(3):  # three whole steps, each /clock and odometry, then the wrench
+            send('/clock', k * 1_000_000)
+            send('odom', k * 1_000_000)
+            assert spin(written('/odom', k + 1))
+            send('wrench', k * 1_000_000)
+            assert spin(written('/wrench', k + 1))
+        assert spin(lambda: reports[-1] == 2_000_000) and rec.progress_ns() == 2_000_000
+        # Step 3: its /clock and odometry are written, its wrench is not yet.
+        send('/clock', 3_000_000)
+        send('odom', 3_000_000)
+        assert spin(written('/odom', 4))
+        spin(lambda: False, seconds=0.3)  # a report would have gone out by now (20 ms)
+        assert rec.progress_ns() == 2_000_000 and reports[-1] == 2_000_000, reports[-3:]
+        send('wrench', 3_000_000)
+        assert spin(lambda: reports[-1] == 3_000_000), reports[-3:]
+        assert sorted(set(reports)) == [-1, 0, 1_000_000, 2_000_000, 3_000_000]
+    finally:
+        for ex in executors:
+            ex.shutdown()
+        loop.destroy_node()
+        rec.close()
+        rec.destroy_node()

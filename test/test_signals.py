@@ -2,8 +2,8 @@
 SIGINT and SIGTERM at random moments: every node exits with code 0 and no traceback.
 
 The loop runs as a user runs it, one process per node, in realtime at the paper's 1 kHz
-with the recorder; in each round one process gets a signal at a random moment (from its
-start, imports included, to well into its run) and is started again.
+with the recorder; in each round one process gets a signal at a random moment (from the
+package's first line, imports included, to well into its run) and is started again.
 """
 
 import os
@@ -33,6 +33,29 @@ def start(name, tmp_path, round_):
                             text=True)
 
 
+def handlers_installed(proc, timeout=30.0):
+    """
+    Return the monotonic time at which ``proc`` catches SIGTERM (ros/entry.py's handlers).
+
+    Python itself does not catch SIGTERM, so the bit in /proc/PID/status SigCgt says the
+    package's first line has run: the interpreter's own start is over.  On a loaded machine
+    that start took over half a second once (a SIGINT at 0.57 s landed before it, exit -2).
+    """
+    bit = 1 << (signal.SIGTERM - 1)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            with open(f'/proc/{proc.pid}/status') as f:
+                caught = next(int(line.split()[1], 16) for line in f
+                              if line.startswith('SigCgt:'))
+        except (OSError, StopIteration):
+            caught = 0  # not there yet, or gone (communicate() shows why)
+        if caught & bit or proc.poll() is not None:
+            return time.monotonic()
+        time.sleep(0.001)
+    raise AssertionError(f'{proc.args}: no SIGTERM handler after {timeout} s')
+
+
 @pytest.mark.slow
 def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
     names = ('vessel_sim', 'trajectory', 'dp_controller', 'marine_dp_recorder')
@@ -40,15 +63,16 @@ def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
     rng = random.Random(20261215)
     rng.shuffle(cases)
     procs = {n: start(n, tmp_path, -1) for n in names}
-    started = {n: time.monotonic() for n in names}
+    started = {n: handlers_installed(p) for n, p in procs.items()}
     failures = []
     try:
         time.sleep(2.0)
         for round_, (name, sig) in enumerate(cases):
-            # From 0.25 s (still importing rclpy and numpy) to 1.5 s after this process's
-            # start.  Earlier, the interpreter itself is still starting (site.py), before
-            # any line of the package runs: Python's own defaults apply there (README).
-            time.sleep(max(0.0, started[name] + rng.uniform(0.25, 1.5) - time.monotonic()))
+            # From the moment the package's first line has run (its handlers: the imports
+            # of rclpy and numpy still to come) to 1.25 s after it.  Before it, the
+            # interpreter itself is still starting (site.py): Python's own defaults apply
+            # there (README); on a quiet machine that is the first 50 ms or so.
+            time.sleep(max(0.0, started[name] + rng.uniform(0.0, 1.25) - time.monotonic()))
             proc = procs[name]
             proc.send_signal(sig)
             out, _ = proc.communicate(timeout=30)
@@ -57,7 +81,7 @@ def test_every_node_exits_cleanly_on_a_signal_at_any_moment(tmp_path):
                 failures.append(f'{name} {sig.name} at {age:.2f} s: exit {proc.returncode}\n'
                                 f'{out[-2000:]}')
             procs[name] = start(name, tmp_path, round_)
-            started[name] = time.monotonic()
+            started[name] = handlers_installed(procs[name])
     finally:
         for proc in procs.values():
             proc.send_signal(signal.SIGINT)

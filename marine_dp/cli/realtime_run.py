@@ -209,6 +209,10 @@ def analyse(bag, config, rate, law='default'):
             # what the replay explains: the same against the plain lockstep loop
             'lockstep_max_tau_difference': float(np.abs(tau_rt - plain.tau[k[inside]]).max())}
     summary['late_wrenches'], summary['real_time_factor'] = late, rtf
+    # vessel_sim names its first HELD_KEPT late steps: with more, the list (and so the
+    # replay) has every late step up to its last entry's, and none after it.
+    summary['held_steps_whole_through'] = (int(r.t.size) - 1 if len(held) >= (late or 0)
+                                           else max(held))
     return summary
 
 

@@ -22,9 +22,10 @@ step; other topics (``topics`` or ``all_topics``) are found by discovery.  The l
 time of a message is its receive time on the node clock (simulation time under
 ``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
 close the bag; a write error (full disk) stops the node with the reason.  While it records
-``/clock`` it publishes its progress on ``recorder_progress`` (std_msgs/Header: the stamp of
-the last ``/clock`` written, -1 ns before the first; frame_id :func:`progress_id`), every
-PROGRESS_EVERY clocks and after PROGRESS_FLUSH wall seconds without one: a lockstep
+``/clock`` it publishes its progress on ``recorder_progress`` (std_msgs/Header: the stamp
+through which ``/clock`` and the stamped topics of ``wait_for_publishers`` are all written,
+-1 ns before the first step; frame_id :func:`progress_id`), every PROGRESS_EVERY clocks and
+within PROGRESS_FLUSH wall seconds of a change: a lockstep
 ``vessel_sim`` in another process waits for it (``recorder_window``), so the recorder is
 never so far behind that its history overflows.  The first report (-1 ns) goes out once the
 recorder is connected: each recorded topic of ``wait_for_publishers`` has a matched publisher
@@ -103,6 +104,13 @@ PACKAGE_TOPICS = {
 }
 
 
+def stamped(type_name):
+    """Return True if messages of ``type_name`` start with a stamp (a Header, or a Time)."""
+    fields = message_class(type_name).get_fields_and_field_types()
+    first = next(iter(fields.values()), '')
+    return first in ('std_msgs/Header', 'builtin_interfaces/Time')
+
+
 def message_class(type_name):
     """Import the Python class of ``pkg/msg/Type``."""
     package, _, name = type_name.split('/')
@@ -146,6 +154,14 @@ class RecorderNode(CheckedEndpoints, Node):
         self.subscriptions_by_topic = {}
         wanted = [t for t in p['topics'] if t] or list(PACKAGE_TOPICS)
         self.wanted = {self.resolve_topic_name(t): t for t in wanted}
+        # The topics whose publishers the first report waits for: those recorded.
+        listed = {self.resolve_topic_name(t) for t in p['wait_for_publishers'] if t}
+        self.waits_for = sorted(t for t in listed
+                                if t in self.wanted or p['all_topics'])
+        # The progress is the stamp through which /clock and every stamped topic of
+        # wait_for_publishers (the loop's: odom, wrench) are written (:meth:`progress_ns`).
+        self._stepped = set(self.waits_for) | {'/clock'}
+        self.written_ns = {}     # stepped topic -> the stamp of its last message written
         for resolved, topic in self.wanted.items():
             type_name = PACKAGE_TOPICS.get(topic)
             if type_name is not None:
@@ -154,12 +170,8 @@ class RecorderNode(CheckedEndpoints, Node):
         self.create_timer(p['discovery_period'], self.discover, clock=self._wall)
         self.progress_pub = None
         self.progress_id = progress_id(self.get_fully_qualified_name())
-        self.clock_written_ns = -1
         self._clocks_unreported = 0
-        # The topics whose publishers the first report waits for: those recorded.
-        listed = {self.resolve_topic_name(t) for t in p['wait_for_publishers'] if t}
-        self.waits_for = sorted(t for t in listed
-                                if t in self.wanted or p['all_topics'])
+        self._reported_ns = None  # the progress last published
         self.connected = False   # the first report has gone out
         self.unwritten = set(self.waits_for)  # no message written yet: progress stays -1
         self._waiting_since = self._wall.now().nanoseconds
@@ -178,6 +190,8 @@ class RecorderNode(CheckedEndpoints, Node):
                          durability=(DurabilityPolicy.TRANSIENT_LOCAL if transient_local
                                      else DurabilityPolicy.VOLATILE))
         self.received[topic] = 0
+        if topic in self._stepped and stamped(type_name):
+            self.written_ns[topic] = -1
         if self.params['source_timestamps']:
             def callback(data, info):
                 self.on_message(topic, type_name, data, info)
@@ -216,8 +230,12 @@ class RecorderNode(CheckedEndpoints, Node):
         self.received[topic] += 1
         if self.progress_pub is None:
             return
+        if topic in self.written_ns:
+            try:
+                self.written_ns[topic] = header_stamp_ns(data)  # Clock starts as a Header does
+            except ValueError:
+                pass  # too short to hold a stamp: written, but no progress from it
         if topic == '/clock':
-            self.clock_written_ns = header_stamp_ns(data)  # Clock starts as a Header does
             self.connected = True  # the run has started: its simulator waits for reports
             self._clocks_unreported += 1
         if self.unwritten and topic in self.unwritten:
@@ -228,12 +246,27 @@ class RecorderNode(CheckedEndpoints, Node):
         if self._clocks_unreported >= PROGRESS_EVERY:
             self.publish_progress()
 
+    def progress_ns(self):
+        """
+        Return the stamp (ns) through which the loop is written, or -1 before the first step.
+
+        The least of the last stamps written of /clock and of each stamped topic of
+        ``wait_for_publishers``: in lockstep the wrench of a step comes after its /clock, and
+        a recorder that has the last /clock may still wait for the wrenches before it (a
+        reliable stream delivers in order: one datagram lost to a busy reader holds back
+        every later one until its repair).  The simulator ends the run only on this.
+        """
+        if self.unwritten or not self.written_ns:
+            return -1
+        return min(self.written_ns.values())
+
     def publish_progress(self):
-        """Publish the stamp of the last /clock written (recorder_progress), or -1 ns."""
-        ns = -1 if self.unwritten else self.clock_written_ns
+        """Publish :meth:`progress_ns` on recorder_progress."""
+        ns = self.progress_ns()
         self.progress_pub.publish(Header(stamp=ros_io.ns_to_stamp(ns),
                                          frame_id=self.progress_id))
         self._clocks_unreported = 0
+        self._reported_ns = ns
 
     def flush_progress(self):
         """
@@ -256,7 +289,7 @@ class RecorderNode(CheckedEndpoints, Node):
                     f'not connected after {CONNECT_WARN:g} s, so a lockstep vessel_sim waits: '
                     f'{"; ".join(missing)} (wait_for_publishers: {self.waits_for})')
             return
-        if self._clocks_unreported:
+        if self.progress_ns() != self._reported_ns:
             self.publish_progress()
 
     def unmatched(self, required=()):

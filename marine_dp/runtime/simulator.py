@@ -37,10 +37,10 @@ Both start only once the loop is connected (the node says so from the ROS graph)
 has stayed so for START_SETTLE wall seconds.
 
 * recorders (with ``publish_clock``; in realtime at the first state alone): a marine_dp
-  recorder reports the stamp of the last ``/clock`` it has written
-  (``on_recorder_progress``).  The lockstep simulator publishes no state more than
+  recorder reports the stamp through which it has written the loop (``/clock``, odometry,
+  wrench; ``on_recorder_progress``).  The lockstep simulator publishes no state more than
   ``recorder_window`` steps ahead of the slowest recorder it has heard of, and ends the
-  run only once every one has written the last ``/clock``: a recorder in another process
+  run only once every one has written the last step: a recorder in another process
   cannot fall behind by more than its history holds and lose messages.  One that holds a
   step for over ``recorder_timeout`` wall seconds is left behind with an ERROR (and waited
   for again from its next report).  No state after the first goes out before every
@@ -326,7 +326,7 @@ class SimulatorRuntime:
         self.k += 1
         stamp = self.stamp_ns()
         if self.end_ns is not None and stamp >= self.end_ns:
-            # Every recorder has written the last /clock before the run is said to be over.
+            # Every recorder has written the last step before the run is said to be over.
             return self._after_recorders(stamp - self.period_ns, self._finish, wall_now)
         # Within the window, and never before every recorder has the first step (stamp 0).
         return self._after_recorders(max(stamp - (self._window_ns or 0), 0),
@@ -406,7 +406,7 @@ class SimulatorRuntime:
         for name in late:
             del self.recorders[name]
             self.recorders_left.append(name)
-        return (f'recorder {", ".join(late)} wrote no /clock at or after '
+        return (f'recorder {", ".join(late)} reported no step written at or after '
                 f'{need_ns * 1e-9:.6f} s within recorder_timeout '
                 f"{self.params['recorder_timeout']} s: going on without it (its bag "
                 'may miss messages)')
