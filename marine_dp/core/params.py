@@ -415,7 +415,7 @@ SCHEMAS = {
               read_only=True),
         Param('recorder_window', 200,
               'Lockstep with publish_clock: how many steps the simulator may be ahead of the '
-              'slowest marine_dp recorder (its recorder_progress, the last /clock it wrote); '
+              'slowest marine_dp recorder (its recorder_progress, the last step it wrote whole); '
               'further ahead, and at the end of the run, it waits (realtime waits at the '
               'first state alone; 0: never waits, in either mode)', low=0,
               high=1_000_000, read_only=True),
@@ -699,8 +699,9 @@ SCHEMAS['recorder'] = [
     Param('qos_depth', 1000, 'History depth of the recording subscriptions', low=1,
           high=1_000_000, read_only=True),
     Param('publish_progress', True,
-          'When /clock is recorded: publish recorder_progress (std_msgs/Header: the stamp of '
-          'the last /clock written, frame_id this node), which a lockstep vessel_sim waits '
+          'When /clock is recorded: publish recorder_progress (std_msgs/Header: the stamp '
+          'through which /clock and each stamped topic of wait_for_publishers are written, '
+          'frame_id this recorder), which a lockstep vessel_sim waits '
           'for (its recorder_window)', read_only=True),
     Param('wait_for_publishers', ['odom', 'wrench', '/clock'],
           'With publish_progress: the first report (-1 ns, which a lockstep vessel_sim waits '

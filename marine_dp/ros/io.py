@@ -74,8 +74,9 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 #: std_msgs/Empty from vessel_sim when its run reached ``duration``.
 SIMULATION_DONE_TOPIC = 'simulation_done'
 
-#: std_msgs/Header from each recorder that records /clock: the stamp of the last /clock it
-#: has written (-1 ns before the first), frame_id the recorder's fully qualified name.  A
+#: std_msgs/Header from each recorder that records /clock: the stamp through which it has
+#: written /clock and the stamped topics it waits for (odom, wrench; -1 ns before the first
+#: step), frame_id its progress_id.  A
 #: lockstep vessel_sim waits for it (``recorder_window``).
 RECORDER_PROGRESS_TOPIC = 'recorder_progress'
 

@@ -211,7 +211,7 @@ class VesselSimNode(CheckedEndpoints, Node):
             self.emit(self.runtime.on_wrench(got[0], got[1], self.wall_ns()))
 
     def on_recorder_progress(self, msg):
-        """Hand a recorder's progress (the last /clock it wrote) to the runtime."""
+        """Hand a recorder's progress (the last step it has written whole) to the runtime."""
         self.emit(self.runtime.on_recorder_progress(msg.frame_id, ros_io.stamp_to_ns(msg.stamp),
                                                     self.wall_ns()))
 

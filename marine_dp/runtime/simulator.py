@@ -147,7 +147,7 @@ class SimulatorRuntime:
         # Recorders are waited for with publish_clock: in lockstep at every step (the
         # window), in realtime at the first state only.
         self.tracks_recorders = bool(p['publish_clock'])
-        self.recorders = {}           # recorder name -> the last /clock it wrote (ns)
+        self.recorders = {}           # recorder name -> the last step it wrote whole (ns)
         self.recorder_holds = 0       # lockstep: times a step waited for a recorder
         self.recorders_left = []      # recorders given up on (recorder_timeout)
         self._window_ns = (p['recorder_window'] * self.period_ns
@@ -361,7 +361,7 @@ class SimulatorRuntime:
 
     def on_recorder_progress(self, name, stamp_ns, wall_now):
         """
-        Take a recorder's progress: the stamp (ns) of the last ``/clock`` it has written.
+        Take a recorder's progress: the stamp (ns) of the last step it has written whole.
 
         A recorder is waited for from its first report (a marine_dp recorder sends one,
         stamped -1 ns, when it starts).  Returns the events of a step it held, if this
