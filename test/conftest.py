@@ -53,6 +53,30 @@ import pytest  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')
 
+#: The longest test files (the two-minute realtime run, the soak): first in the queue.
+LONGEST_FILES = ('test_realtime.py', 'test_soak.py')
+
+
+def pytest_collection_modifyitems(config, items):
+    """
+    Queue the files with slow tests first, the longest of them at the head.
+
+    Under ``-n 2 --dist loadfile --no-loadscope-reorder`` (the README's test command) a
+    worker takes a file at a time in this order: the long runs that wait on the wall clock
+    start first and the many short files fill the cores beside them, where xdist's own
+    order (most tests first) left the two longest, one test each, to the end.
+    """
+    def rank(item):
+        name = item.path.name
+        if name in LONGEST_FILES:
+            return LONGEST_FILES.index(name)
+        slow = any(i.get_closest_marker('slow') for i in by_file[name])
+        return len(LONGEST_FILES) + (0 if slow else 1)
+    by_file = {}
+    for item in items:
+        by_file.setdefault(item.path.name, []).append(item)
+    items[:] = sorted(items, key=rank)  # stable: each file's tests stay in their order
+
 
 def _nominal():
     """Return the paper's vessel as theta: the baselines' nominal model here (exact)."""

@@ -568,6 +568,58 @@ def test_realtime_counts_late_wrenches_and_overruns(paper):
     assert parse_stamp_pairs(values[HELD_KEY]) == [(10 * MS, 0), (20 * MS, 0), (30 * MS, 0)]
 
 
+def test_each_report_names_the_late_steps_since_the_one_before(paper):
+    # A realtime run under load can have hundreds of late steps: each report names its own,
+    # so that a replay has them all (the first 200 alone were named before).
+    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
+    rt.tick(0, True), rt.tick(S, True)
+    rt.on_wrench(0, np.zeros(3), S)
+    wall = S + 10 * MS
+    rt.tick(wall, True)  # step 0 -> 1, answered
+    for _ in range(2):  # steps 1 and 2 late
+        wall += 10 * MS
+        rt.tick(wall, True)
+    first = dict(rt.diagnostics(wall)[2])
+    wall += 10 * MS
+    rt.tick(wall, True)  # step 3 late
+    second = dict(rt.diagnostics(wall)[2])
+    third = dict(rt.diagnostics(wall)[2])
+    assert parse_stamp_pairs(first[HELD_KEY]) == [(10 * MS, 0), (20 * MS, 0)]
+    assert parse_stamp_pairs(second[HELD_KEY]) == [(30 * MS, 0)]
+    assert parse_stamp_pairs(third[HELD_KEY]) == []
+    assert (first['late wrenches'], second['late wrenches'], third['late wrenches']) == (
+        '2', '3', '3')
+
+
+def test_each_report_names_the_extrapolated_references_since_the_one_before(paper):
+    rt = controller(paper, control_period=0.01)
+    rt.on_reference(0, paper.reference(0.0), 0)
+    rt.on_odom(0, ETA, NU, 0)
+    rt.on_odom(10 * MS, ETA, NU, 10 * MS)  # no reference of 10 ms: extrapolated
+    first = dict(rt.diagnostics()[2])
+    rt.on_odom(20 * MS, ETA, NU, 20 * MS)
+    second = dict(rt.diagnostics()[2])
+    assert parse_stamp_pairs(first[EXTRAPOLATED_KEY]) == [(10 * MS, 0)]
+    assert parse_stamp_pairs(second[EXTRAPOLATED_KEY]) == [(20 * MS, 0)]
+    assert second['references extrapolated'] == '2'
+
+
+def test_the_realtime_analysis_joins_the_reports_and_says_how_far_they_are_whole():
+    from marine_dp.cli.realtime_run import _events
+    from marine_dp.runtime.inputs import format_stamp_pairs
+
+    def report(t, late, held):
+        return (t, {HELD_KEY: format_stamp_pairs(held), 'late wrenches': str(late)})
+    whole = [report(1.0, 2, [(10 * MS, 0), (20 * MS, None)]),
+             report(2.0, 3, [(150 * MS, 140 * MS)])]
+    held, extrapolated, through = _events(whole, 100.0)
+    assert held == {1: 0, 2: None, 15: 14} and extrapolated == {} and through == 200
+    # A report that named fewer than it counted (over its cap): whole only to the one before.
+    cut = whole + [report(3.0, 10, [(210 * MS, 200 * MS)]), report(4.0, 10, [])]
+    held, _, through = _events(cut, 100.0)
+    assert 21 in held and through == 200
+
+
 def test_realtime_ends_once_the_last_state_has_its_answer(paper):
     # Told the run is done, the controller exits: it must have answered every state first,
     # or its last wrenches (odometry repaired late over a lossy link) never reach a recorder.

@@ -160,11 +160,11 @@ def analyse(bag, config, rate, law='default'):
                'windows': windows, 'final_window_max_abs_z1': windows[-1][1]}
     summary['bounded'] = bool(np.isfinite(err).all() and summary['final_window_max_abs_z1']
                               < BOUND)
-    levels, late, rtf, last = {}, None, None, {}
-    for _, name, level, message, values in diagnostics(bag):
+    levels, late, rtf, reports = {}, None, None, []
+    for stamp, name, level, message, values in diagnostics(bag):
         node = name.split('/')[-1].split(':')[-1].strip()
         levels.setdefault(node, {0: 0, 1: 0, 2: 0})[min(level, 2)] += 1
-        last[node] = values
+        reports.append((stamp, values))
         if level and node.endswith('dp_controller'):
             summary.setdefault('controller_messages', [])
             if message not in summary['controller_messages']:
@@ -173,7 +173,7 @@ def analyse(bag, config, rate, law='default'):
             late, rtf = int(values['late wrenches']), float(values['real-time factor'])
     summary['diagnostic_levels'] = {n: {'OK': v[0], 'WARN': v[1], 'ERROR': v[2]}
                                     for n, v in levels.items()}
-    held, extrapolated = _events(last, rate)
+    held, extrapolated, whole = _events(reports, rate)
     summary['held_steps'] = sorted(held.items())
     summary['extrapolated_steps'] = sorted(extrapolated.items())
     if t[-1] >= COMPARE:
@@ -209,31 +209,45 @@ def analyse(bag, config, rate, law='default'):
             # what the replay explains: the same against the plain lockstep loop
             'lockstep_max_tau_difference': float(np.abs(tau_rt - plain.tau[k[inside]]).max())}
     summary['late_wrenches'], summary['real_time_factor'] = late, rtf
-    # vessel_sim names its first HELD_KEPT late steps: with more, the list (and so the
-    # replay) has every late step up to its last entry's, and none after it.
-    summary['held_steps_whole_through'] = (int(r.t.size) - 1 if len(held) >= (late or 0)
-                                           else max(held))
+    summary['events_whole_through'] = whole
     return summary
 
 
-def _events(last, rate):
+def _events(reports, rate):
     """
-    Return this run's ``(held, extrapolated)`` as step indices ``{k: j}``.
+    Return this run's ``(held, extrapolated, whole_through)``: steps ``{k: j}`` and a step.
 
-    From the last /diagnostics of vessel_sim (the steps integrated with an older wrench,
-    j None before the first) and of dp_controller (the steps run on an older reference,
-    extrapolated); :class:`SampledLoop` replays them.
+    From every /diagnostics report ``(stamp s, {key: value})`` in order: vessel_sim's name
+    the steps it integrated with an older wrench since its report before (j None before the
+    first), dp_controller's those it ran on an older reference, extrapolated;
+    :class:`SampledLoop` replays them.  ``whole_through``: the last step up to which every
+    such step is named (each report names at most HELD_KEPT, EXTRAPOLATED_KEPT; their
+    counts, ``late wrenches`` and ``references extrapolated``, say whether one did), at
+    most the last report's.
     """
     period_ns = 1e9 / rate
 
     def step(ns):
         return None if ns is None else int(round(ns / period_ns))
 
-    out = []
-    for key in (HELD_KEY, EXTRAPOLATED_KEY):
-        pairs = next((parse_stamp_pairs(v[key]) for v in last.values() if key in v), [])
-        out.append({step(s): step(o) for s, o in pairs})
-    return out
+    out, whole = [], None
+    for key, count_key in ((HELD_KEY, 'late wrenches'),
+                           (EXTRAPOLATED_KEY, 'references extrapolated')):
+        events, named, before = {}, 0, 0.0
+        mine = [(t, v) for t, v in reports if key in v]
+        through = step(mine[-1][0] * 1e9) if mine else None
+        for t, values in mine:
+            pairs = parse_stamp_pairs(values[key])
+            named += len(pairs)
+            events.update({step(a): step(b) for a, b in pairs})
+            if named < int(values[count_key]):  # this report left some unnamed
+                through = step(before * 1e9)
+                break
+            before = t
+        out.append(events)
+        if through is not None:
+            whole = through if whole is None else min(whole, through)
+    return out[0], out[1], whole
 
 
 def _ns(t, z1, tau):

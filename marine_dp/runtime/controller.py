@@ -24,7 +24,8 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
 * realtime, ``realtime_trigger: odometry``: the law runs on each fresh odometry, with the
   reference of its stamp (or the latest before it, extrapolated to it), and the wrench
   carries the odometry's stamp; the steps run on an extrapolated reference are counted
-  and the first EXTRAPOLATED_KEPT named on /diagnostics (a replay needs them).  It waits
+  and each /diagnostics report names those since the one before (up to
+  EXTRAPOLATED_KEPT; a replay needs them).  It waits
   up to ``input_timeout`` for the first reference (then answers the odometry that waited);
   with none by then it holds the first pose (station keeping) with a WARN status.
   ``realtime_trigger: timer`` runs it on the node's timer at ``control_period`` instead.
@@ -51,10 +52,11 @@ from marine_dp.runtime.inputs import (
     seconds_to_ns)
 
 _HOUR_NS = 3600 * 10 ** 9
-#: Realtime: the first this many steps without the reference of their own stamp are
-#: reported, each as ``stamp<-reference stamp`` (ns) under EXTRAPOLATED_KEY.
-EXTRAPOLATED_KEPT = 200
-EXTRAPOLATED_KEY = 'extrapolated references (stamp<-reference, ns)'
+#: Realtime: each /diagnostics report names the steps without the reference of their own
+#: stamp since the one before (at most this many), each as ``stamp<-reference stamp`` (ns),
+#: under EXTRAPOLATED_KEY; ``references extrapolated`` counts them all.
+EXTRAPOLATED_KEPT = 1000
+EXTRAPOLATED_KEY = 'extrapolated references since the last report (stamp<-reference, ns)'
 _COMMANDS_KEPT = 64  # commands waiting for their achieved wrench (realtime: no allocator)
 
 
@@ -99,7 +101,8 @@ class ControllerRuntime:
         self.last_step_ns = None    # realtime: the stamp of the last step (for dt)
         self.last_sent_ns = None    # realtime: the stamp of the last wrench sent
         self.extrapolated = 0       # realtime: steps without the reference of their stamp
-        self.extrapolated_from = []  # realtime: (stamp, reference stamp used) of the first
+        self.extrapolated_from = []  # realtime: (stamp, reference stamp used) of those since
+        #                              the last diagnostics report
         self.status = (safety.OK, 'starting')
         self._worst = None          # the worst status since the last diagnostics report
         self._reported_drops = 0
@@ -334,6 +337,7 @@ class ControllerRuntime:
         if not self.lockstep:
             values += [('references extrapolated', str(self.extrapolated)),
                        (EXTRAPOLATED_KEY, format_stamp_pairs(self.extrapolated_from))]
+            self.extrapolated_from = []  # named: the next report names the ones after these
         if self.controller.last is not None:
             values.append(('|z1|', f'{np.linalg.norm(self.controller.last.z1):.6g}'))
         return level, message, values

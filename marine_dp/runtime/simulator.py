@@ -24,8 +24,9 @@ The ``vessel_sim`` protocol: when to integrate, what to publish, when the run st
   carries it.  The first state waits (``first_answer_timeout``) for its wrench, and
   then for every recorder to have written it (below), so the run starts as in lockstep;
   a later step whose wrench does not answer the previous state is counted as late, with
-  the achieved real-time factor, and the first HELD_KEPT named with the stamp of the
-  wrench they were integrated with (a replay needs them).  At the duration the run ends
+  the achieved real-time factor, and each /diagnostics report names those since the one
+  before (up to HELD_KEPT) with the stamp of the wrench they were integrated with (a
+  replay needs them).  At the duration the run ends
   once the last state has its answer (up to LAST_ANSWER_TIMEOUT), so the controller,
   told the run is done, has answered every state first.
 * realtime watchdog (``wrench_timeout``, the actuators' own): a step whose last wrench is
@@ -70,10 +71,11 @@ MIN_REAL_TIME_FACTOR = 0.95
 #: The first words of the simulator's log line when its run starts (the loop is connected).
 STARTED = 'loop connected, run started'
 
-#: Realtime: the first this many late steps are reported, each as ``stamp<-applied``
-#: (ns; the stamp of the wrench the plant held, ``none`` before the first), under HELD_KEY.
-HELD_KEPT = 200
-HELD_KEY = 'held wrenches (stamp<-applied, ns)'
+#: Realtime: each /diagnostics report names the late steps since the one before (at most
+#: this many), each as ``stamp<-applied`` (ns; the stamp of the wrench the plant held,
+#: ``none`` before the first), under HELD_KEY; ``late wrenches`` counts them all.
+HELD_KEPT = 1000
+HELD_KEY = 'held wrenches since the last report (stamp<-applied, ns)'
 
 #: The topic kind each sensor's Measurement is published as (sensors/gnss, sensors/imu:
 #: compass and gyro, sensors/velocity), as sensors/step counts them.
@@ -128,7 +130,8 @@ class SimulatorRuntime:
         self.started = False
         self.done = False
         self.late_wrenches = 0        # realtime: steps integrated without the answer to the last
-        self.held = []                # realtime: (stamp, stamp of the wrench applied) of those
+        self.held = []                # realtime: (stamp, stamp of the wrench applied) of
+        #                               those since the last diagnostics report
         self.timed_out = 0            # realtime: steps integrated at zero (wrench_timeout)
         self.timeouts = 0             # realtime: times the watchdog acted
         self._lost_since_ns = None    # realtime: the stamp at which the watchdog acted
@@ -569,6 +572,7 @@ class SimulatorRuntime:
                        ('late wrenches', str(self.late_wrenches)),
                        (HELD_KEY, format_stamp_pairs(self.held)),
                        ('step overruns', str(self.overruns))]
+            self.held = []  # named: the next report names the ones after these
             if rtf < MIN_REAL_TIME_FACTOR and self.sim.t >= 1.0:
                 level, message = safety.WARN, (
                     f'falling behind real time: real-time factor {rtf:.3f} '
