@@ -53,7 +53,8 @@ import pytest  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config', 'paper.yaml')
 
-#: The longest test files (the two-minute realtime run, the soak): first in the queue.
+#: The longest test files (the two-minute realtime run, the soak): first in the queue, and
+#: one unit of work under xdist (below).
 LONGEST_FILES = ('test_realtime.py', 'test_soak.py')
 
 
@@ -76,6 +77,31 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         by_file.setdefault(item.path.name, []).append(item)
     items[:] = sorted(items, key=rank)  # stable: each file's tests stay in their order
+
+
+try:
+    from xdist.scheduler import LoadFileScheduling
+except ImportError:  # no pytest-xdist: one process runs the files one after the other
+    pass
+else:
+    class _LongRunsTogether(LoadFileScheduling):
+        """``--dist loadfile`` with LONGEST_FILES one unit: one worker runs them in turn."""
+
+        def _split_scope(self, nodeid):
+            scope = super()._split_scope(nodeid)
+            return 'the long runs' if scope.endswith(LONGEST_FILES) else scope
+
+    def pytest_xdist_make_scheduler(config, log):
+        """
+        Keep the two-minute realtime run and the soak (six lockstep processes) apart.
+
+        Beside the soak the realtime run's processes got so little of the two cores that
+        776 of its 12000 wrenches came late and its error reached 1.03 cm in one window
+        (the test's bound is 1 cm; the run was still equal to its replay to 7e-12 N).
+        """
+        if config.getvalue('dist') == 'loadfile':
+            return _LongRunsTogether(config, log)
+        return None
 
 
 def _nominal():

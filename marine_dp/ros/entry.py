@@ -18,9 +18,11 @@ The nodes' console entry points: SIGINT and SIGTERM end a node with code 0 from 
 A node's module imports rclpy, numpy and scipy, which takes a few tenths of a second, and
 until ``rclpy.init`` installs its handlers Python's defaults would end the process with a
 KeyboardInterrupt traceback (SIGINT) or the signal's exit status (SIGTERM).  This module
-has no heavy imports; its handlers are in place before the node's module is imported, turn
-a signal before ``rclpy.init`` into a quiet exit 0, and leave the rest to rclpy (which shuts
-the context down; :func:`marine_dp.ros.io.run_node` then ends quietly).  Only the first
+has no heavy imports; its handlers are in place before the node's module is imported.  A
+signal before ``rclpy.init`` is noted (SIGNALLED), not raised: the imports finish and the
+process exits 0, from :func:`run` after the import or from
+:func:`marine_dp.ros.io.run_nodes` right after ``rclpy.init``.  Later ones are rclpy's
+(which shuts the context down; ``run_nodes`` then ends quietly).  Only the first
 milliseconds of the interpreter's own start, before any of the package runs, are not
 covered.
 
@@ -41,10 +43,18 @@ NODES = {
 }
 
 
+#: The first SIGINT or SIGTERM that came before rclpy's handlers were in place, or None.
+SIGNALLED = None
+
+
 def _on_signal(signum, frame):
+    global SIGNALLED
     io = sys.modules.get('marine_dp.ros.io')  # possibly half imported: getattr
-    if not getattr(io, 'RCLPY_RUNNING', False):
-        raise KeyboardInterrupt  # before rclpy.init: end quietly (see run)
+    if not getattr(io, 'RCLPY_RUNNING', False) and SIGNALLED is None:
+        # Noted, not raised: an exception raised in the middle of an import can come out
+        # of it as another (numpy's C extensions made it an ImportError, "PyCapsule_Import
+        # could not import module datetime", exit 1).  run() and run_nodes() look at it.
+        SIGNALLED = signum
 
 
 def _install():
@@ -54,10 +64,10 @@ def _install():
 
 def run(name, args=None):
     """Import and run the node ``name``; return its exit code (0 on an early signal)."""
-    try:
-        return importlib.import_module(NODES[name]).main(args)
-    except KeyboardInterrupt:
+    module = importlib.import_module(NODES[name])
+    if SIGNALLED is not None:
         return 0
+    return module.main(args)  # it ends at once if SIGNALLED is set before rclpy.init
 
 
 def vessel_sim():

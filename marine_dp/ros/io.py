@@ -27,6 +27,7 @@ import math
 import operator
 import signal
 import struct
+import sys
 import time
 
 from builtin_interfaces.msg import Time
@@ -1438,6 +1439,9 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
         rclpy.init(args=args)
         RCLPY_RUNNING = True
         context = rclpy.get_default_context()
+        entry = sys.modules.get('marine_dp.ros.entry')
+        if getattr(entry, 'SIGNALLED', None) is not None:  # a signal before rclpy's handlers
+            return 0
         try:
             nodes = list(build())
             _set_priority(nodes)
