@@ -145,8 +145,7 @@ def state_floats(eta, nu, eta_d, eta_d_dot, eta_d_ddot):
         If an input holds NaN or Inf (or their sum overflows).
 
     """
-    f = (*_floats(eta), *_floats(nu), *_floats(eta_d), *_floats(eta_d_dot),
-         *_floats(eta_d_ddot))
+    f = _floats(eta) + _floats(nu) + _floats(eta_d) + _floats(eta_d_dot) + _floats(eta_d_ddot)
     if not math.isfinite(sum(f)):
         raise NonFiniteInput('eta, nu or the reference holds NaN or Inf (or overflows)')
     return f
@@ -405,8 +404,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     one = not (isinstance(eta, np.ndarray) and eta.ndim == 2)
     if one:
         # Plain floats for the 3-vectors: numpy's per-call overhead is most of a step else.
-        (e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2,
-         *w) = state_floats(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+        f = state_floats(eta, nu, eta_d, eta_d_dot, eta_d_ddot)
+        e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2 = f[:12]
+        w = f[12:]
         cos, sin, stack = math.cos, math.sin, np.array
     else:  # a batch: a component per column, one entry per run
         d0, d1, d2 = _floats(eta_d)
