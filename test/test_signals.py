@@ -126,3 +126,37 @@ def test_a_signal_just_before_the_executor_is_built_ends_quietly():
     assert res.stdout.strip() == 'context down', (res.stdout, res.stderr)
     assert res.returncode == 0, res.stderr
     assert 'Traceback' not in res.stderr and 'Exception ignored' not in res.stderr, res.stderr
+
+
+#: ``python -m marine_dp.ros.entry trajectory``, as test_signals starts a node, with SIGTERM
+#: sent in the last moment before rclpy's handlers exist: inside rclpy.init, before its work.
+_SIGNAL_JUST_BEFORE_RCLPY_INIT = '''
+import os, runpy, signal, sys, time
+import rclpy
+
+real_init = rclpy.init
+
+
+def init(*args, **kwargs):
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(0.2)  # the handler runs now (entry's: it notes the signal)
+    return real_init(*args, **kwargs)
+
+
+rclpy.init = init
+sys.argv = ['entry', 'trajectory', '--ros-args', '--params-file', sys.argv[1], '-p',
+            'use_sim_time:=true']
+runpy.run_module('marine_dp.ros.entry', run_name='__main__', alter_sys=True)
+'''
+
+
+@pytest.mark.ros
+def test_a_signal_noted_before_rclpy_init_ends_the_node_run_as_a_module():
+    # Once a CI run's trajectory took such a signal and spun on for 30 s: run_nodes looked
+    # for the note in sys.modules['marine_dp.ros.entry'], and under python -m the entry
+    # module is __main__.
+    env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
+    res = subprocess.run([sys.executable, '-c', _SIGNAL_JUST_BEFORE_RCLPY_INIT, CONFIG],
+                         capture_output=True, text=True, timeout=60, env=env)
+    assert res.returncode == 0, (res.stdout, res.stderr)
+    assert 'Traceback' not in res.stderr, res.stderr

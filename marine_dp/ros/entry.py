@@ -33,6 +33,9 @@ import importlib
 import signal
 import sys
 
+if __name__ == '__main__':  # python -m: one module, so run_nodes() finds SIGNALLED here
+    sys.modules.setdefault('marine_dp.ros.entry', sys.modules[__name__])
+
 NODES = {
     'vessel_sim': 'marine_dp.ros.vessel_sim_node',
     'trajectory': 'marine_dp.ros.trajectory_node',
