@@ -408,9 +408,15 @@ def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
         spin(0.2)
         assert len(reports) == 1 and len(warned) == 1  # said once; reported once
     finally:
-        for ex in executors:
-            ex.shutdown()
-        loop.destroy_node()
+        _shut_down(executors, loop, rec)
+
+
+def _shut_down(executors, loop, *recorders):
+    """End a recorder test: the executors, the test's loop node, then each recorder's bag."""
+    for ex in executors:
+        ex.shutdown()
+    loop.destroy_node()
+    for rec in recorders:
         rec.close()
         rec.destroy_node()
 
@@ -443,12 +449,7 @@ def test_two_recorders_of_one_name_report_as_two(tmp_path, ros_contexts):
         assert names == {r.progress_id for r in recs} and len(names) == 2, names
         assert sub.get_publisher_count() == len(names)  # what vessel_sim compares
     finally:
-        for ex in executors:
-            ex.shutdown()
-        loop.destroy_node()
-        for rec in recs:
-            rec.close()
-            rec.destroy_node()
+        _shut_down(executors, loop, *recs)
 
 
 def test_nothing_is_lost_in_real_time_at_1khz_for_30s(paper_config, tmp_path, ros_context):
@@ -1126,8 +1127,4 @@ def test_the_recorder_reports_a_step_only_once_its_wrench_is_written(tmp_path, r
         assert spin(lambda: reports[-1] == 3_000_000), reports[-3:]
         assert sorted(set(reports)) == [-1, 0, 1_000_000, 2_000_000, 3_000_000]
     finally:
-        for ex in executors:
-            ex.shutdown()
-        loop.destroy_node()
-        rec.close()
-        rec.destroy_node()
+        _shut_down(executors, loop, rec)

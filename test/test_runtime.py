@@ -552,12 +552,18 @@ def test_realtime_first_answer_timeout_starts_with_zero_wrench(paper):
     assert rt.held == [(0, None)]  # integrated with no wrench at all (zero)
 
 
-def test_realtime_counts_late_wrenches_and_overruns(paper):
+def _past_an_answered_first_step(paper):
+    """Return a realtime simulator at 100 Hz whose state 0 is answered, at step 1, and its wall."""
     rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
     rt.tick(0, True), rt.tick(S, True)
     rt.on_wrench(0, np.zeros(3), S)
     wall = S + 10 * MS
     rt.tick(wall, True)  # step 0 -> 1, answered
+    return rt, wall
+
+
+def test_realtime_counts_late_wrenches_and_overruns(paper):
+    rt, wall = _past_an_answered_first_step(paper)
     for k in range(1, 4):  # steps 1..3 never answered
         wall += 10 * MS if k != 2 else 30 * MS  # one tick comes three periods late
         rt.tick(wall, True)
@@ -571,11 +577,7 @@ def test_realtime_counts_late_wrenches_and_overruns(paper):
 def test_each_report_names_the_late_steps_since_the_one_before(paper):
     # A realtime run under load can have hundreds of late steps: each report names its own,
     # so that a replay has them all (the first 200 alone were named before).
-    rt = sim_runtime(paper, step_period=0.01, integration_step=0.01)
-    rt.tick(0, True), rt.tick(S, True)
-    rt.on_wrench(0, np.zeros(3), S)
-    wall = S + 10 * MS
-    rt.tick(wall, True)  # step 0 -> 1, answered
+    rt, wall = _past_an_answered_first_step(paper)
     for _ in range(2):  # steps 1 and 2 late
         wall += 10 * MS
         rt.tick(wall, True)
