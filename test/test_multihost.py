@@ -99,8 +99,9 @@ def _run(hosts, tmp_path, args, duration, env=None, during=None):
         time.sleep(0.5)
     finally:  # a skip or a failure inside ``during`` must not leave the nodes running
         codes = {p.module: (p.stop(), p.lines[-30:]) for p in (sim, traj, ctl, rec)}
-    assert done, codes
-    assert all(c == 0 for c, _ in codes.values()), codes
+    exits = {module.rsplit('.', 1)[-1]: code for module, (code, _) in codes.items()}
+    assert done, (exits, codes)
+    assert all(c == 0 for c in exits.values()), (exits, codes)  # which one, before the logs
     carried = _rx_bytes(hosts['ctl'], hosts['veth']) - before
     return bag, carried, codes
 
