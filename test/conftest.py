@@ -270,14 +270,16 @@ def bag_wrenches(bag):
 
 def check_recorder_window(bag, window_ns, recorder='/recorder'):
     """
-    Check each vessel_sim diagnostics of ``bag`` against the recorder window; return how many.
+    Check each vessel_sim diagnostics of ``bag`` against the recorder window; return stamps.
 
-    A state stamped s goes out only when the recorder has written a /clock at or after
-    s - window, and before /clock(s) itself (which goes out with that state).
+    A state stamped s goes out only when the recorder has written the step at or after
+    s - window, and before s itself (which goes out with that state).  Returned: the sorted
+    distinct stamps (ns) of those diagnostics; a first state sent again while a recorder
+    lacks it (a loaded machine) publishes its diagnostics again, at the same stamp.
     """
     from marine_dp.recording.bag import open_bag
     from marine_dp.recording.replay import stamp_to_ns
-    seen = 0
+    seen = set()
     for _, msg in open_bag(bag).decoded(topics=['/diagnostics']):
         status = msg.status[0]
         if status.name != 'marine_dp: vessel_sim':
@@ -287,5 +289,5 @@ def check_recorder_window(bag, window_ns, recorder='/recorder'):
         name, progress = value.rsplit('@', 1)
         assert name.startswith(f'{recorder} ('), value  # its progress_id
         assert stamp - window_ns <= int(progress) < stamp, (stamp, value)
-        seen += 1
-    return seen
+        seen.add(stamp)
+    return sorted(seen)

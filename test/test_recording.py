@@ -334,7 +334,7 @@ def test_the_simulator_keeps_within_the_recorders_window(lockstep_bag):
     # In one process the recorder never lags far; still the simulator had heard its progress
     # from the first state on, and every diagnostics shows it within the window.
     from conftest import check_recorder_window
-    assert check_recorder_window(lockstep_bag[0], 200 * 1_000_000) == 2  # at 0 s and 1 s
+    assert check_recorder_window(lockstep_bag[0], 200 * 1_000_000) == [0, 1_000_000_000]
 
 
 def test_a_peer_that_can_never_match_does_not_hold_the_start(paper_config, tmp_path,

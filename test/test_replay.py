@@ -159,7 +159,7 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     assert len(recorded) == 2000
     # Nothing lost because the simulator never went over 200 steps (recorder_window) ahead
     # of what the recorder had written.
-    assert check_recorder_window(orig, 200 * 1_000_000) == 2
+    assert check_recorder_window(orig, 200 * 1_000_000) == [0, 1_000_000_000]
     for bag, out in ((orig, again), (late, str(tmp_path / 'again_late'))):
         replay(bag, out)
         replayed = wrenches(out)
