@@ -8,6 +8,7 @@ paper's law tuned for it (controllers/supply_vessel.yaml).
 
 import math
 import os
+import warnings
 
 from hypothesis import given, settings, strategies as st
 from marine_dp.core.observer import Observer
@@ -234,10 +235,20 @@ def test_decoding_drops_nan_a_covariance_not_positive_definite_and_no_heading():
     assert ros_io.gnss_from_msg(gnss(1.0, good), frames) == ((0.0, 1.0), (0.36, 0.25))
     for msg, reason in ((gnss(float('nan'), good), 'non_finite'),
                         (gnss(1.0, [0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.1]), 'covariance'),
-                        (gnss(1.0, [0.25, 0.5, 0.0, 0.0, 0.0, 0.0, 0.5, 0.25]), 'covariance')):
-        with pytest.raises(ros_io.InputError) as info:
-            ros_io.gnss_from_msg(msg, frames)
+                        (gnss(1.0, [0.25, 0.5, 0.0, 0.0, 0.0, 0.0, 0.5, 0.25]), 'covariance'),
+                        (gnss(1.0, [0.25, 0.1, 0.0, 0.0, 0.0, 0.0, 0.1 + 1e-6, 0.36]),
+                         'covariance'),
+                        # finite, but their difference overflows (numpy warned there)
+                        (gnss(1.0, [0.25, 1.7e308, 0.0, 0.0, 0.0, 0.0, -1.7e308, 0.36]),
+                         'covariance')):
+        with warnings.catch_warnings():
+            warnings.simplefilter('error')  # refused as bad input, without a warning
+            with pytest.raises(ros_io.InputError) as info:
+                ros_io.gnss_from_msg(msg, frames)
         assert info.value.reason == reason
+    # symmetric to 1e-9 of its size: kept, as np.allclose(rtol=1e-9) kept it
+    near = [0.25, 0.1, 0.0, 0.0, 0.0, 0.0, 0.1 * (1.0 + 1e-12), 0.36]
+    assert ros_io.gnss_from_msg(gnss(1.0, near), frames) == ((0.0, 1.0), (0.36, 0.25))
     imu = Imu()
     imu.header.frame_id = 'base_link'
     imu.orientation.w = 1.0

@@ -294,23 +294,21 @@ class Du2018:
         n = self.theta_hat.size
         return x[:n], x[n:n + PHI * 3].reshape(PHI, 3), x[n + PHI * 3:].reshape(3 * ORDER, -1)
 
-    def derivative(self, eta, nu, reference, x, out=None):
+    def derivative(self, eta, nu, reference, x, out):
         """
-        Return ``(tau, x_dot, sample)`` of the continuous-time law at controller state ``x``.
+        Write ``x_dot`` of the continuous-time law at controller state ``x`` into ``out``.
 
-        ``out``: where to write ``x_dot`` (an array of ``x``'s shape), else a new array.
+        ``out`` is an array of ``x``'s shape (an RK4 stage's).  Returns ``(tau, sample)``.
         """
         theta_hat, W, filters = self.split(x)
         s = self.evaluate(eta, nu, reference, filters)
         tau = s.tau_feedback + s.Yd @ theta_hat + W.T @ s.phi
         a, k, f = self.rates(s, tau, theta_hat, W, filters)
-        if out is None:
-            return tau, np.concatenate([a, k.ravel(), f.ravel()]), s
         _, k_out, f_out = self.split(out)
         out[:a.size] = a
         k_out[...] = k
         f_out[...] = f
-        return tau, out, s
+        return tau, s
 
 
 def _into_ball(columns, bound):

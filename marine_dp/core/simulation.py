@@ -249,7 +249,7 @@ def _controller_rates(t, x, plant, dist, reference, controller):
     eta, nu = x[0:3], x[3:6]
     out = np.empty_like(x)
     ref = reference(t)
-    tau, _, sample = controller.derivative(eta, nu, ref, x[6:], out=out[6:])
+    tau, sample = controller.derivative(eta, nu, ref, x[6:], out[6:])
     d = dist(t, eta, nu)
     out[0:6] = _plant_rhs(x[0:6].tolist(), tau.tolist(), [float(v) for v in d],
                           plant.M_inv_rows, plant.M_inv_D_rows)

@@ -1040,7 +1040,11 @@ def _planar_block(cov, what):
     """
     a = np.array([[cov[0], cov[1]], [cov[6], cov[7]]], float)
     _finite(a.ravel(), what)
-    if not np.allclose(a, a.T, rtol=1e-9, atol=0.0):
+    # np.allclose(a, a.T, rtol=1e-9, atol=0) on floats: finite off-diagonals of opposite
+    # sign near the float limit overflow their difference to inf, which Python's floats do
+    # without numpy's RuntimeWarning (an exception under -W error, not the InputError).
+    xy, yx = float(a[0, 1]), float(a[1, 0])
+    if not (abs(xy - yx) <= 1e-9 * abs(yx) and abs(yx - xy) <= 1e-9 * abs(xy)):
         raise InputError('covariance', f'{what} is not symmetric')
     try:
         np.linalg.cholesky(a)
