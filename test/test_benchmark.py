@@ -21,3 +21,31 @@ def test_the_json_holds_each_figure_with_its_baseline_and_target(tmp_path):
     assert abs(ratio['value'] - speed['value'] / speed['baseline']) < 1e-9 * ratio['value']
     # The batch and the pool ran the same runs: their final states agree to rounding.
     assert figures['batch.final_state_difference']['value'] < 1e-9
+
+
+def test_a_ratio_is_the_median_of_interleaved_pairs():
+    # Baseline then loop, pair after pair, so a slow minute of the machine falls on both
+    # sides of a pair; the figure is the median of the pairs' ratios.
+    calls = []
+    bases, loops = iter([100.0, 50.0, 200.0]), iter([60.0, 40.0, 90.0])
+
+    def baseline():
+        calls.append('baseline')
+        return next(bases)
+
+    def loop():
+        calls.append('loop')
+        return next(loops)
+    base, rate, ratios = benchmark.paired(baseline, loop, 3)
+    assert calls == ['baseline', 'loop'] * 3
+    assert (base, rate) == (100.0, 60.0)
+    assert ratios == [0.6, 0.8, 0.45]
+    key = 'lockstep.test'
+    try:
+        assert benchmark._ratio_figures(key, base, rate, ratios, 'note') == 0.6
+        ratio = benchmark.FIGURES[f'{key}.ratio_to_ping_pong']
+        assert ratio['samples'] == ratios and ratio['meets_target'] is True
+        assert benchmark.FIGURES[f'{key}.steps_per_s']['baseline'] == 100.0
+    finally:
+        benchmark.FIGURES.pop(f'{key}.ratio_to_ping_pong', None)
+        benchmark.FIGURES.pop(f'{key}.steps_per_s', None)

@@ -17,12 +17,17 @@ Speed figures of the package, each beside a baseline measured in the same run.
 
 ``benchmark [--config config/paper.yaml] [--quick]`` prints:
 
-* microseconds per controller step at h = 0, 5, 20, 50 (target: at most 30 us at
+* microseconds per controller step at h = 0, 5, 20, 50 (target: at most 10 us at
   h = 5, growing at most linearly in h);
 * wall time and real-time factor of the offline Section 5 run (h = 5, 50 s, control
   at 1 kHz), against the continuous-time law through ``solve_ivp`` (RK45, rtol 1e-8)
-  as the baseline, with the ratio and the L2 of z1 of both (target: at least 25 times
-  faster than real time, L2 within 1 %).
+  as the baseline, with the ratio and the L2 of z1 of both (target: at least 50 times
+  faster than real time, L2 within 1 %);
+* the sea, thrust allocation and the state estimator against their baselines;
+* the ROS figures (unless ``--no-ros``): the lockstep loop against a bare ping-pong,
+  measured in interleaved pairs (:func:`paired`), realtime latency against a bare
+  answerer, CPU share and resident memory of each node, the recorder against a bare
+  subscriber, a recorded Section 5 run and its report.
 
 ``--batch`` instead: the batch engine (``core/batch.py``) against a process pool running
 the single-run loop, side by side on the same machine with the same workers, for
@@ -94,16 +99,20 @@ def verdict(ok):
 FIGURES = {}
 
 
-def figure(key, value, unit, baseline=None, target=None, better='lower', note=''):
+def figure(key, value, unit, baseline=None, target=None, better='lower', note='',
+           samples=None):
     """
     Record one figure under ``key``; return ``value``.
 
     ``value`` (``unit``), its ``baseline`` measured in the same run (or None), its
-    ``target`` and whether ``better`` is 'lower' or 'higher'.
+    ``target`` and whether ``better`` is 'lower' or 'higher'; ``samples``, the
+    measurements ``value`` is the median of (if it is one).
     """
     entry = {'value': float(value), 'unit': unit}
     if baseline is not None:
         entry['baseline'] = float(baseline)
+    if samples is not None:
+        entry['samples'] = [float(v) for v in samples]
     if target is not None:
         entry['target'] = float(target)
         entry['meets_target'] = bool(value <= target if better == 'lower' else value >= target)
@@ -531,31 +540,59 @@ def recording_figures(config):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+#: Interleaved (baseline, loop) measurements behind each lockstep ratio.
+PAIRS = 3
+
+
+def paired(baseline, loop, pairs=PAIRS):
+    """
+    Measure ``baseline()`` then ``loop()``, ``pairs`` times; return the medians and ratios.
+
+    Returns ``(median baseline, median loop, [loop / baseline of each pair])``.  This
+    machine's speed drifts by up to two times within minutes (README, Speed): one baseline
+    then one loop can put a slow minute on one side only.  The two of a pair run seconds
+    apart, and the figure is the median of the pairs' ratios.
+    """
+    bases, loops = [], []
+    for _ in range(pairs):
+        bases.append(baseline())
+        loops.append(loop())
+    return (statistics.median(bases), statistics.median(loops),
+            [v / b for v, b in zip(loops, bases)])
+
+
+def _ratio_figures(key, base, loop, ratios, note):
+    """Record ``key.steps_per_s`` and ``key.ratio_to_ping_pong`` of :func:`paired`."""
+    figure(f'{key}.steps_per_s', loop, 'steps/s', baseline=base, note=note)
+    return figure(f'{key}.ratio_to_ping_pong', statistics.median(ratios), '1', target=0.5,
+                  better='higher', samples=ratios,
+                  note=f'median of {len(ratios)} interleaved pairs')
+
+
 def ros_figures(config, duration):
     """Print the ROS figures of the nodes issue."""
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    print('\nLockstep loop against a bare rclpy ping-pong (one process, one executor)')
-    rates = {}
+    print(f'\nLockstep loop against a bare rclpy ping-pong (one process, one executor; '
+          f'{PAIRS} pairs, each the ping-pong then the loop: medians)')
     for kind in ('events', 'single'):
-        base = ping_pong_rate(kind)
-        loop, _ = lockstep_rate(config, kind, 2.0)
-        rates[kind] = (base, loop)
+        base, loop, ratios = paired(lambda: ping_pong_rate(kind),
+                                    lambda: lockstep_rate(config, kind, 2.0)[0])
+        ratio = _ratio_figures(f'lockstep.{kind}', base, loop, ratios,
+                               'baseline: bare ping-pong round trips/s, same executor')
         print(f'  {kind:6s} executor: ping-pong {base:8.0f} round trips/s, lockstep loop '
-              f'{loop:7.0f} steps/s, ratio {loop / base:.2f} (target >= 0.50: '
-              f'{verdict(loop / base >= 0.5)})')
-        figure(f'lockstep.{kind}.steps_per_s', loop, 'steps/s', baseline=base,
-               note='baseline: bare ping-pong round trips/s, same executor')
-        figure(f'lockstep.{kind}.ratio_to_ping_pong', loop / base, '1', target=0.5,
-               better='higher')
-    base = cross_process_round_trips()
-    loop = lockstep_processes_rate(config)
+              f'{loop:7.0f} steps/s, ratio {ratio:.2f} (pairs '
+              f'{" / ".join(f"{r:.2f}" for r in ratios)}; target >= 0.50: '
+              f'{verdict(ratio >= 0.5)})')
+    base, loop, ratios = paired(cross_process_round_trips,
+                                lambda: lockstep_processes_rate(config, 5.0))
+    ratio = _ratio_figures('lockstep.processes', base, loop, ratios,
+                           'baseline: a bare ping-pong across two processes '
+                           '(marine_dp.cli.pong)')
     print(f'  one process per node (EventsExecutor each): cross-process ping-pong {base:8.0f} '
-          f'round trips/s, lockstep loop {loop:7.0f} steps/s, ratio {loop / base:.2f}')
-    figure('lockstep.processes.steps_per_s', loop, 'steps/s', baseline=base,
-           note='baseline: a bare ping-pong across two processes (marine_dp.cli.pong)')
-    figure('lockstep.processes.ratio_to_ping_pong', loop / base, '1', target=0.5,
-           better='higher')
+          f'round trips/s, lockstep loop {loop:7.0f} steps/s, ratio {ratio:.2f} (pairs '
+          f'{" / ".join(f"{r:.2f}" for r in ratios)}; target >= 0.50: '
+          f'{verdict(ratio >= 0.5)})')
     steps, wall = lockstep_rate(config, 'events', duration)
     print(f'  Section 5 in lockstep, {duration:g} s at 1 kHz, events executor: {wall:.1f} s '
           f'wall, {duration / wall:.2f}x real time (target > 1: {verdict(duration / wall > 1)})')
