@@ -52,26 +52,33 @@ from marine_dp.core.params import default_config
 from marine_dp.core.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
 
 
-def controller_step_us(scenario, harmonics, steps=2000, repeats=5, supervised=False):
+def controller_step_us(scenario, harmonics=(0, 5, 20, 50), steps=200, rounds=30):
     """
-    Return the median microseconds of one controller step at ``harmonics``.
+    Return ``{(h, supervised): microseconds of one controller step}`` for each of ``harmonics``.
 
     ``supervised``: the safety Supervisor's step (what ``dp_controller`` runs) instead of the
-    bare AdaptiveController's.
+    bare AdaptiveController's.  Each figure is the best of ``rounds`` rounds of ``steps``
+    steps from a reset; a round times every case once, one after the other, so a slow
+    stretch of the machine falls on all of them alike and the cost per harmonic is taken
+    between figures measured side by side (the best round: the step's own cost, the least
+    disturbed by the rest of the machine).
     """
-    sc = Scenario({**scenario.sections,
-                   'dp_controller': {**scenario.controller_params, 'harmonics': harmonics}})
-    ctl = sc.supervisor() if supervised else sc.controller()
-    refs = [sc.reference(0.01 * k) for k in range(steps)]
+    cases = {}
+    for h in harmonics:
+        sc = Scenario({**scenario.sections,
+                       'dp_controller': {**scenario.controller_params, 'harmonics': h}})
+        cases[h, False], cases[h, True] = sc.controller(), sc.supervisor()
+    refs = [scenario.reference(0.01 * k) for k in range(steps)]
     eta, nu = np.array([1.0, -1.0, 0.5]), np.array([0.1, 0.2, 0.01])
-    times = []
-    for _ in range(repeats):
-        ctl.reset()
-        t0 = time.perf_counter()
-        for ref in refs:
-            ctl.step(0.001, eta, nu, ref)
-        times.append((time.perf_counter() - t0) / steps * 1e6)
-    return statistics.median(times)
+    best = dict.fromkeys(cases, math.inf)
+    for _ in range(rounds):
+        for key, ctl in cases.items():
+            ctl.reset()
+            t0 = time.perf_counter()
+            for ref in refs:
+                ctl.step(0.001, eta, nu, ref)
+            best[key] = min(best[key], (time.perf_counter() - t0) / steps * 1e6)
+    return best
 
 
 def offline_run(scenario, duration):
@@ -810,10 +817,11 @@ def core_and_ros_figures(args):
     scenario = Scenario.from_file(args.config or default_config())
     duration = 10.0 if args.quick else 50.0
 
-    print('Controller step (median of 5 x 2000 steps; the law, then supervised as the node '
-          'runs it)')
-    us = {h: controller_step_us(scenario, h) for h in (0, 5, 20, 50)}
-    sup = {h: controller_step_us(scenario, h, supervised=True) for h in (0, 5, 20, 50)}
+    print('Controller step (the best of 30 rounds of 200 steps, every case in each round; '
+          'the law, then supervised as the node runs it)')
+    step = controller_step_us(scenario)
+    us = {h: v for (h, supervised), v in step.items() if not supervised}
+    sup = {h: v for (h, supervised), v in step.items() if supervised}
     for h, v in us.items():
         print(f'  h = {h:2d}: {v:7.2f} us/step, supervised {sup[h]:7.2f} us/step '
               f'(ratio {sup[h] / v:.2f})')
