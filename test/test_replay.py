@@ -89,10 +89,12 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     # replay its odom and reference into a fresh dp_controller process with
     # `player --lockstep odom:wrench` while another recorder process records /wrench.
     import os
+    import signal
     import time
     import numpy as np
     from marine_dp.recording.bag import open_bag
     from marine_dp.cli.realtime_run import Process
+    from marine_dp.ros.player_node import PLAYING
     from marine_dp.recording.replay import header_stamp_ns
     from conftest import CONFIG, ros_domain
     env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(5),
@@ -135,8 +137,10 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     # message of lockstep_batch (20) steps ahead every 20 steps.
     assert moved == len(list(src.messages(topics=['/reference']))) == 2 + 2000 // 20
 
-    def replay(bag, out):
+    def replay(bag, out, stall=0.0):
         # As a user would: the recorder first, then the controller, then the player.
+        # ``stall``: seconds the recorder is stopped (SIGSTOP) early in the replay, as a busy
+        # machine stalled it in one CI run (which lost 388 of the 2000 answers).
         rec2 = Process('marine_dp.ros.recorder_node',
                        ['--ros-args', '-p', f'output:={out}', '-p', 'topics:=[/wrench]'], env)
         ctl = Process('marine_dp.ros.dp_controller_node', ros, env)
@@ -147,12 +151,22 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
         time.sleep(2.0)  # discovery between the recorder and the controller
         player = Process('marine_dp.ros.player_node',
                          [bag, '--topics', 'odom', 'reference', '--lockstep', 'odom:wrench',
-                          '--wait-for-subscribers', '10'], env)
+                          '--wait-for-subscribers', '10', '--wait-for-recorders', '1'], env)
+        if stall:
+            end = time.monotonic() + 60.0
+            while not any(PLAYING in line for line in player.lines) and (
+                    time.monotonic() < end):
+                time.sleep(0.01)
+            time.sleep(0.1)
+            os.kill(rec2.proc.pid, signal.SIGSTOP)
+            time.sleep(stall)
+            os.kill(rec2.proc.pid, signal.SIGCONT)
         code = player.proc.wait(120.0)
         player.stop()
         codes = stop([ctl, rec2])
         assert code == 0, player.lines[-5:]
         assert all(c == 0 for c, _ in codes.values()), codes
+        return player.lines
 
     from conftest import bag_wrenches as wrenches, check_recorder_window
     recorded = wrenches(orig)
@@ -160,10 +174,13 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     # Nothing lost because the simulator never went over 200 steps (recorder_window) ahead
     # of what the recorder had written.
     assert check_recorder_window(orig, 200 * 1_000_000) == [0, 1_000_000_000]
-    for bag, out in ((orig, again), (late, str(tmp_path / 'again_late'))):
-        replay(bag, out)
+    for bag, out, stall in ((orig, again, 0.0), (late, str(tmp_path / 'again_late'), 0.0),
+                            (orig, str(tmp_path / 'again_stalled'), 2.0)):
+        lines = replay(bag, out, stall)
         replayed = wrenches(out)
-        assert sorted(replayed) == sorted(recorded), bag  # the same stamps
+        assert sorted(replayed) == sorted(recorded), (bag, stall)  # the same stamps
         a = np.array([recorded[s] for s in sorted(recorded)])
         b = np.array([replayed[s] for s in sorted(recorded)])
         assert np.array_equal(a, b), bag  # bit-identical values
+        started = [line for line in lines if PLAYING in line]
+        assert started and 'recorders /recorder (' in started[0], lines  # it knew the recorder

@@ -787,3 +787,32 @@ def test_input_counter_decode_drops_and_names_the_reason():
     assert warned == ['odom: dropped a message (non_finite: holds -1)']
     assert counter.accept_stamp(5) and not counter.accept_stamp(5)
     assert counter.accept_stamp(5, allow_equal=True) and counter.received == 2
+
+
+def test_a_lockstep_replay_waits_for_its_recorders_as_vessel_sim_does():
+    # The player's gate (ROS-free): steps 1..window need the first step written by every
+    # recorder heard of, step k > window needs step k - window, the end needs the last.
+    from marine_dp.runtime.recorders import ReplayGate
+    ms = 1_000_000
+    gate = ReplayGate([k * ms for k in range(10)], window=3, timeout_s=2.0, resend_s=0.5)
+    assert [gate.need_ns(k) for k in range(11)] == [None, 0, 0, 0, ms, 2 * ms, 3 * ms,
+                                                    4 * ms, 5 * ms, 6 * ms, 9 * ms]
+    assert gate.check(0, 0, 0) == ('go', '')  # no recorder heard of: nothing to wait for
+    gate.recorders.report('/rec', -1)  # connected, the first step not written yet
+    assert gate.check(0, 0, 100) == ('wait', '')
+    action, text = gate.check(0, 0, 600 * ms)  # over resend_s: the first trigger again
+    assert action == 'resend' and '/rec has not written the first step' in text
+    assert gate.check(0, 0, 900 * ms) == ('wait', '')  # resent 0.3 s ago
+    assert gate.check(0, 0, 1200 * ms)[0] == 'resend'
+    gate.recorders.report('/rec', 0)
+    assert gate.check(0, 0, 1300 * ms) == ('go', '')
+    assert gate.check(4 * ms, 0, 0) == ('wait', '')  # step 7 needs step 4: /rec is at 0
+    action, text = gate.check(4 * ms, 0, 2001 * ms)  # held over the timeout: left behind
+    assert action == 'go' and text.startswith('recorder /rec reported no step written at '
+                                              'or after 0.004000 s within --recorder-timeout')
+    assert gate.recorders.left == ['/rec'] and gate.check(9 * ms, 0, 0) == ('go', '')
+    gate.recorders.report('/rec', 5 * ms)  # waited for again from its next report
+    assert gate.recorders.left == [] and gate.check(9 * ms, 0, 0) == ('wait', '')
+    assert ReplayGate([0, ms], window=0, timeout_s=1.0, resend_s=1.0).need_ns(1) is None
+    with pytest.raises(ValueError, match='recorder window'):
+        ReplayGate([0], window=-1, timeout_s=1.0, resend_s=1.0)

@@ -699,10 +699,11 @@ SCHEMAS['recorder'] = [
     Param('qos_depth', 1000, 'History depth of the recording subscriptions', low=1,
           high=1_000_000, read_only=True),
     Param('publish_progress', True,
-          'When /clock is recorded: publish recorder_progress (std_msgs/Header: the stamp '
-          'through which /clock and each stamped topic of wait_for_publishers are written, '
-          'frame_id this recorder), which a lockstep vessel_sim waits '
-          'for (its recorder_window)', read_only=True),
+          'When /clock or a stamped topic of wait_for_publishers is recorded: publish '
+          'recorder_progress (std_msgs/Header: the stamp through which those recorded are '
+          'all written, frame_id this recorder), which a lockstep vessel_sim waits for (its '
+          'recorder_window), as does a lockstep replay (marine_dp_player --lockstep)',
+          read_only=True),
     Param('wait_for_publishers', ['odom', 'wrench', '/clock'],
           'With publish_progress: the first report (-1 ns, which a lockstep vessel_sim waits '
           'for before its first step) goes out only once each of these recorded topics has a '

@@ -30,6 +30,19 @@ waits after each for the ``wrench`` stamped t_k; so a fresh dp_controller in loc
 mode sees exactly the recorded inputs and answers with the recorded wrench sequence,
 whatever order the recorder logged them in.  A replay that cannot go on says which
 answer it waits for and what the bag lacks for it.
+
+In lockstep the player also waits for the marine_dp recorders it hears of on
+``recorder_progress`` (a recorder of the answers, as ``topics:=[/wrench]``, reports the
+stamp through which it has written them), as a lockstep ``vessel_sim`` does: no step goes
+out more than ``--recorder-window`` steps (200) ahead of the slowest, none after the first
+before each has the first answer (the first trigger goes out again every second until
+then), and the replay ends only once each has the last.  A recorder that holds a step for
+over ``--recorder-timeout`` seconds (10) is left behind with an ERROR.  Without this, a
+recorder stalled for a second on a busy machine fell more than its publisher's history
+behind the replay and lost answers (388 of 2000 in one test run).
+It starts once every recorder whose progress it has matched has reported, and with
+``--wait-for-recorders N`` only once N have (within ``--wait-for-subscribers`` seconds,
+else the player stops with the reason).
 """
 
 import argparse
@@ -39,6 +52,7 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
 from marine_dp.ros import io as ros_io
 from marine_dp.recording.bag import BagError, cdr_decoder, open_bag
@@ -46,6 +60,16 @@ from marine_dp.recording.replay import (describe_wait, header_stamp_ns, lockstep
                                         point_stamps_ns, starts_with_header)
 from marine_dp.ros.endpoints import CheckedEndpoints
 from marine_dp.ros.recorder_node import message_class
+from marine_dp.runtime.recorders import RecorderProgress, ReplayGate
+
+#: Wall seconds between sends of the first trigger while a recorder lacks the first answer.
+RESEND_S = 1.0
+#: The first words of the player's log line when a lockstep replay starts.
+PLAYING = 'lockstep replay'
+
+
+class RecorderWaitError(RuntimeError):
+    """Fewer recorders than ``--wait-for-recorders`` were heard from in time."""
 
 
 def _qos(offered):
@@ -74,10 +98,18 @@ class PlayerNode(CheckedEndpoints, Node):
     NAME = 'player'
 
     def __init__(self, bag_path, rate=1.0, start_offset=0.0, loop=False, topics=None,
-                 clock_hz=0.0, lockstep=None, **kwargs):
+                 clock_hz=0.0, lockstep=None, recorder_window=200, recorder_timeout=10.0,
+                 **kwargs):
         super().__init__(self.NAME, **kwargs)
         if not rate > 0:
             raise BagError(bag_path, f'--rate must be positive, got {rate}')
+        if recorder_window < 0:
+            raise BagError(bag_path, f'--recorder-window must be >= 0, got {recorder_window}')
+        if not recorder_timeout > 0:
+            raise BagError(bag_path, f'--recorder-timeout must be positive, got '
+                                     f'{recorder_timeout}')
+        self.recorder_window, self.recorder_timeout = recorder_window, recorder_timeout
+        self.recorders = RecorderProgress()  # the recorders heard of (lockstep)
         self.bag = open_bag(bag_path)
         self.rate, self.start_offset, self.loop = rate, start_offset, loop
         self.clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
@@ -119,10 +151,53 @@ class PlayerNode(CheckedEndpoints, Node):
                                          'header stamp')
             self.lockstep = (trigger, self.resolve_topic_name(answer))
             self.create_subscription(answer_cls, answer, self._on_answer, ros_io.INPUT_QOS)
+            self._progress_sub = self.create_subscription(
+                Header, ros_io.RECORDER_PROGRESS_TOPIC, self._on_progress, ros_io.PROGRESS_QOS)
         self.published = {t: 0 for t in selected}
 
     def _on_answer(self, msg):
         self.answered.add(ros_io.stamp_to_ns(msg.header.stamp))
+
+    def _on_progress(self, msg):
+        self.recorders.report(msg.frame_id, ros_io.stamp_to_ns(msg.stamp))
+
+    def wait_for_recorders(self, spin_once, count, timeout_s):
+        """
+        Spin until ``count`` recorders, and every one matched, have reported (lockstep).
+
+        A recorder whose progress publisher has matched but whose report has not come yet
+        is waited for too (as vessel_sim does).  RecorderWaitError after ``timeout_s`` if
+        fewer than ``count`` have reported; those matched but silent are then not waited
+        for at the start (they are from their first report).
+        """
+        end = time.monotonic() + timeout_s
+        while True:
+            heard = len(self.recorders.progress)
+            if heard >= max(count, self._progress_sub.get_publisher_count()):
+                return
+            if time.monotonic() > end:
+                if heard >= count:
+                    return
+                raise RecorderWaitError(
+                    f'heard from {heard} of --wait-for-recorders {count} recorders on '
+                    f'{self.resolve_topic_name(ros_io.RECORDER_PROGRESS_TOPIC)} within '
+                    f'{timeout_s:g} s')
+            spin_once(0.01)
+
+    def _hold(self, gate, k, spin_once, first):
+        """Spin until step ``k`` (len(steps): the end) may go out for the recorders."""
+        need = gate.need_ns(k)
+        since = time.monotonic_ns()
+        while True:
+            action, text = gate.check(need, since, time.monotonic_ns())
+            if text:
+                log = self.get_logger()
+                (log.warning if action == 'resend' else log.error)(text)
+            if action == 'go':
+                return
+            if action == 'resend':
+                self._publish(first.trigger)
+            spin_once(0.01)
 
     def play(self, spin_once, timeout_s=30.0, max_loops=None):
         """
@@ -185,8 +260,14 @@ class PlayerNode(CheckedEndpoints, Node):
             if m.topic in stamps:
                 stamps[m.topic].update(points[m.topic](m.data))
         self.answered.clear()
+        gate = ReplayGate([s.stamp_ns for s in steps], self.recorder_window,
+                          self.recorder_timeout, RESEND_S, self.recorders)
+        heard = ', '.join(self.recorders.progress) or 'none heard of yet'
+        self.get_logger().info(f'{PLAYING}: {len(steps)} steps, recorders {heard} '
+                               f'(--recorder-window {self.recorder_window} steps)')
         count = 0
-        for step in steps:
+        for k, step in enumerate(steps):
+            self._hold(gate, k, spin_once, steps[0])
             if self.clock_pub is not None:
                 self.clock_pub.publish(ClockMsg(clock=ros_io.ns_to_stamp(step.stamp_ns)))
             for m in step.before + [step.trigger]:
@@ -199,6 +280,8 @@ class PlayerNode(CheckedEndpoints, Node):
                     raise BagError(self.bag.path, f'no answer within {timeout_s} s: ' +
                                    describe_wait(step, answer, len(steps), stamps))
                 spin_once(0.01)
+        if steps:
+            self._hold(gate, len(steps), spin_once, steps[0])  # every recorder has the last
         for m in rest:
             self._publish(m)
             count += 1
@@ -255,6 +338,12 @@ def parse_args(argv):
     parser.add_argument('--lockstep', default=None, help='TRIGGER:ANSWER, e.g. odom:wrench')
     parser.add_argument('--wait-for-subscribers', type=float, default=2.0,
                         help='seconds to wait for subscribers before playing')
+    parser.add_argument('--wait-for-recorders', type=int, default=0, metavar='N',
+                        help='lockstep: start once N recorders report on recorder_progress')
+    parser.add_argument('--recorder-window', type=int, default=200, metavar='STEPS',
+                        help='lockstep: steps a recorder may be behind (0: not waited for)')
+    parser.add_argument('--recorder-timeout', type=float, default=10.0, metavar='S',
+                        help='lockstep: seconds a recorder may hold a step')
     args = parser.parse_args(argv)
     lockstep = None
     if args.lockstep:
@@ -274,12 +363,16 @@ def main(args=None):
         player = nodes[0]
         player.wait_for_subscribers(lambda t: executor.spin_once(timeout_sec=t),
                                     cli.wait_for_subscribers)
+        if lockstep:
+            player.wait_for_recorders(lambda t: executor.spin_once(timeout_sec=t),
+                                      cli.wait_for_recorders, cli.wait_for_subscribers)
         n = player.play(lambda t: executor.spin_once(timeout_sec=t))
         print(f'[player] published {n} messages', flush=True)
     return ros_io.run_nodes(
         'player', lambda: [PlayerNode(cli.bag, cli.rate, cli.start_offset, cli.loop,
-                                      cli.topics, cli.clock, lockstep)],
-        argv, spin=spin, start_errors=(BagError,), stop_errors=(BagError,))
+                                      cli.topics, cli.clock, lockstep, cli.recorder_window,
+                                      cli.recorder_timeout)],
+        argv, spin=spin, start_errors=(BagError,), stop_errors=(BagError, RecorderWaitError))
 
 
 if __name__ == '__main__':

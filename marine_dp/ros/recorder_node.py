@@ -22,12 +22,13 @@ step; other topics (``topics`` or ``all_topics``) are found by discovery.  The l
 time of a message is its receive time on the node clock (simulation time under
 ``use_sim_time``); its publish time is the DDS source timestamp.  SIGINT and SIGTERM
 close the bag; a write error (full disk) stops the node with the reason.  While it records
-``/clock`` it publishes its progress on ``recorder_progress`` (std_msgs/Header: the stamp
-through which ``/clock`` and the stamped topics of ``wait_for_publishers`` are all written,
--1 ns before the first step; frame_id :func:`progress_id`), every PROGRESS_EVERY clocks and
-within PROGRESS_FLUSH wall seconds of a change: a lockstep
-``vessel_sim`` in another process waits for it (``recorder_window``), so the recorder is
-never so far behind that its history overflows.  The first report (-1 ns) goes out once the
+``/clock`` or a stamped topic of ``wait_for_publishers`` it publishes its progress on
+``recorder_progress`` (std_msgs/Header: the stamp through which those it records are all
+written, -1 ns before the first step; frame_id :func:`progress_id`), every PROGRESS_EVERY
+clocks and within PROGRESS_FLUSH wall seconds of a change: a lockstep ``vessel_sim`` in
+another process waits for it (``recorder_window``), and so does a lockstep replay
+(``marine_dp_player --lockstep``), so the recorder is never so far behind that its history
+overflows.  The first report (-1 ns) goes out once the
 recorder is connected: each recorded topic of ``wait_for_publishers`` has a matched publisher
 and every publisher the graph shows on a recorded topic is matched, so a simulator that waits
 for it does not start while a message of the loop could still pass the recorder by.  The
@@ -162,8 +163,10 @@ class RecorderNode(CheckedEndpoints, Node):
         # wait_for_publishers (the loop's: odom, wrench) are written (:meth:`progress_ns`).
         self._stepped = set(self.waits_for) | {'/clock'}
         self.written_ns = {}     # stepped topic -> the stamp of its last message written
-        for resolved, topic in self.wanted.items():
-            type_name = PACKAGE_TOPICS.get(topic)
+        # By resolved name: topics:=[/wrench] is the package's wrench, typed at start too.
+        known = {self.resolve_topic_name(t): type_name for t, type_name in PACKAGE_TOPICS.items()}
+        for resolved in self.wanted:
+            type_name = known.get(resolved)
             if type_name is not None:
                 self.subscribe(resolved, type_name)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -176,7 +179,9 @@ class RecorderNode(CheckedEndpoints, Node):
         self.unwritten = set(self.waits_for)  # no message written yet: progress stays -1
         self._waiting_since = self._wall.now().nanoseconds
         self._said_waiting = False
-        if p['publish_progress'] and '/clock' in self.subscriptions_by_topic:
+        # The progress of a recorder of the loop: /clock or a stamped topic of
+        # wait_for_publishers (a replay's recorder of the wrenches alone: the player waits).
+        if p['publish_progress'] and self.written_ns:
             self.progress_pub = self.create_publisher(Header, ros_io.RECORDER_PROGRESS_TOPIC,
                                                       ros_io.PROGRESS_QOS)
             self.create_timer(PROGRESS_FLUSH, self.flush_progress, clock=self._wall)

@@ -64,6 +64,7 @@ from marine_dp.core.model import vessel_from_params, VesselSimulator
 from marine_dp.core.sensors import make_sensors
 from marine_dp.runtime.inputs import (
     format_stamp_pairs, InputCounter, seconds_to_ns, WRENCH_TOPIC)
+from marine_dp.runtime.recorders import RecorderProgress
 
 #: The documented real-time factor below which the realtime simulator reports WARN.
 MIN_REAL_TIME_FACTOR = 0.95
@@ -150,14 +151,23 @@ class SimulatorRuntime:
         # Recorders are waited for with publish_clock: in lockstep at every step (the
         # window), in realtime at the first state only.
         self.tracks_recorders = bool(p['publish_clock'])
-        self.recorders = {}           # recorder name -> the last step it wrote whole (ns)
+        self._recorders = RecorderProgress()
         self.recorder_holds = 0       # lockstep: times a step waited for a recorder
-        self.recorders_left = []      # recorders given up on (recorder_timeout)
         self._window_ns = (p['recorder_window'] * self.period_ns
                            if self.lockstep and p['publish_clock'] else None)
         self._held = None             # lockstep: (needed progress ns, make events, since)
         self._first_step = None       # lockstep: the events that send the first step again
         self._first_sent_ns = None    # when the first step last went out again (a recorder)
+
+    @property
+    def recorders(self):
+        """Return {recorder name: the stamp (ns) of the last step it wrote whole}."""
+        return self._recorders.progress
+
+    @property
+    def recorders_left(self):
+        """Return the recorders given up on (recorder_timeout), until their next report."""
+        return self._recorders.left
 
     def stamp_ns(self, clock_now=None):
         """Stamp of the current step: ``k * step_period`` (the sim is the clock) or now."""
@@ -345,7 +355,7 @@ class SimulatorRuntime:
         """Return the names of the recorders whose progress is before ``need_ns``."""
         if not self.tracks_recorders or not self.params['recorder_window']:
             return []
-        return [name for name, ns in self.recorders.items() if ns < need_ns]
+        return self._recorders.behind(need_ns)
 
     def _after_recorders(self, need_ns, make, wall_now):
         """Return ``make(wall_now)`` now if no recorder is behind ``need_ns``, else hold it."""
@@ -372,9 +382,7 @@ class SimulatorRuntime:
         """
         if not self.tracks_recorders:
             return []
-        self.recorders[name] = stamp_ns
-        if name in self.recorders_left:
-            self.recorders_left.remove(name)
+        self._recorders.report(name, stamp_ns)
         return self._release(wall_now) if self._held is not None else []
 
     def _first_step_again(self, wall_now):
@@ -406,13 +414,8 @@ class SimulatorRuntime:
 
     def _leave_behind(self, late, need_ns):
         """Stop waiting for the recorders ``late`` (recorder_timeout); return the ERROR text."""
-        for name in late:
-            del self.recorders[name]
-            self.recorders_left.append(name)
-        return (f'recorder {", ".join(late)} reported no step written at or after '
-                f'{need_ns * 1e-9:.6f} s within recorder_timeout '
-                f"{self.params['recorder_timeout']} s: going on without it (its bag "
-                'may miss messages)')
+        return self._recorders.leave_behind(late, need_ns, 'recorder_timeout',
+                                            self.params['recorder_timeout'])
 
     def tick(self, wall_now, connected, clock_now=None):
         """
