@@ -218,6 +218,26 @@ def test_the_estimate_is_never_non_finite(seq):
                     assert np.all(np.isfinite(a))
 
 
+def test_a_wrench_that_overflows_the_filter_restarts_it_without_a_numpy_warning():
+    # 1e300 N is finite (the node's decoder accepts it): the prediction overflows P to inf,
+    # the step restarts the filter at the latest fix (an ERROR) and publishes a finite
+    # estimate; numpy's overflow warning would be an exception under -W error.
+    rt = runtime(time_mode='realtime')
+    events = []
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        for k in range(4):
+            now = k * S // 10
+            rt.on_gnss(now, (10.0, -5.0), (0.25, 0.25), now=now)
+            rt.on_imu(now, 0.1, 0.01, now=now)
+            rt.on_wrench(now, np.array([1e300, -1e300, 1e300]), now=now)
+            events += rt.on_timer(now)
+    logs = [e[2] for e in events if e[0] == 'log' and e[1] == safety.ERROR]
+    assert logs and all(m.startswith('non-finite estimate: restarted') for m in logs), events
+    odom = [e for e in events if e[0] == 'odom']
+    assert len(odom) == 4 and all(np.all(np.isfinite(a)) for e in odom for a in e[2:])
+
+
 def test_decoding_drops_nan_a_covariance_not_positive_definite_and_no_heading():
     from geometry_msgs.msg import PoseWithCovarianceStamped
     from marine_dp.ros import io as ros_io

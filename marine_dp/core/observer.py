@@ -390,14 +390,19 @@ class Estimator:
     def step(self, stamp, tau, pending):
         """Run one step; see the class docstring."""
         obs, logs = self.observer, []
-        if obs.initialised:
-            # Whole steps of h up to the stamp: the filter's time keeps to the clock's
-            # (realtime jitter does not accumulate); after a long gap it catches up 100.
-            n = round((stamp - self.predicted_ns) / self.h_ns)
-            for _ in range(max(0, min(100, n))):
-                obs.predict(tau)
-            self.predicted_ns = stamp if n > 100 else self.predicted_ns + max(0, n) * self.h_ns
-        self._apply(pending)
+        # Finite but extreme inputs (a wrench of 1e300 N) can overflow the filter to inf:
+        # found below, and the filter restarts, so numpy's warning is not wanted (under
+        # -W error it would be an exception out of the node's callback instead).
+        with np.errstate(over='ignore', invalid='ignore', divide='ignore'):
+            if obs.initialised:
+                # Whole steps of h up to the stamp: the filter's time keeps to the clock's
+                # (realtime jitter does not accumulate); after a long gap it catches up 100.
+                n = round((stamp - self.predicted_ns) / self.h_ns)
+                for _ in range(max(0, min(100, n))):
+                    obs.predict(tau)
+                self.predicted_ns = (stamp if n > 100
+                                     else self.predicted_ns + max(0, n) * self.h_ns)
+            self._apply(pending)
         if obs.initialised and obs.diverged:
             kind = max(obs.rejected_in_a_row, key=obs.rejected_in_a_row.get)
             logs.append(self._restart(f'estimate diverged ({obs.divergence_count} {kind} '
