@@ -75,10 +75,10 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 #: std_msgs/Empty from vessel_sim when its run reached ``duration``.
 SIMULATION_DONE_TOPIC = 'simulation_done'
 
-#: std_msgs/Header from each recorder that records /clock: the stamp through which it has
-#: written /clock and the stamped topics it waits for (odom, wrench; -1 ns before the first
-#: step), frame_id its progress_id.  A
-#: lockstep vessel_sim waits for it (``recorder_window``).
+#: std_msgs/Header from each recorder that records /clock or a stamped topic it waits for
+#: (odom, wrench): the stamp through which it has written those it records (-1 ns before the
+#: first step), frame_id its progress_id.  A lockstep vessel_sim waits for it
+#: (``recorder_window``), as does a lockstep replay (``marine_dp_player --lockstep``).
 RECORDER_PROGRESS_TOPIC = 'recorder_progress'
 
 #: recorder_progress: reliable, the last reports kept for a simulator that joins later
