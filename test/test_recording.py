@@ -678,6 +678,20 @@ def test_player_loops(lockstep_bag, ros_context):
     assert stamps[:100] == stamps[100:200] == stamps[200:]
 
 
+@pytest.mark.parametrize('option, value', [('--wait-for-recorders', '-1'),
+                                           ('--wait-for-subscribers', '-0.5'),
+                                           ('--wait-for-subscribers', 'nan'),
+                                           ('--clock', '-100'), ('--clock', 'inf')])
+def test_player_refuses_a_bad_option_at_start_naming_it(option, value, capsys):
+    from marine_dp.ros.player_node import parse_args
+    with pytest.raises(SystemExit) as stop:
+        parse_args(['bag', '--lockstep', 'odom:wrench', option, value])
+    assert stop.value.code == 2
+    assert f'{option} must be' in capsys.readouterr().err
+    args, lockstep = parse_args(['bag', '--lockstep', 'odom:wrench', option, '0'])
+    assert getattr(args, option[2:].replace('-', '_')) == 0 and lockstep == ('odom', 'wrench')
+
+
 def test_schedule_keeps_recorded_spacing_over_the_rate():
     assert schedule(3_000_000_000, 1_000_000_000, 2.0) == pytest.approx(1.0)
     assert schedule(1_500_000_000, 1_000_000_000, 0.5) == pytest.approx(1.0)

@@ -46,6 +46,7 @@ else the player stops with the reason).
 """
 
 import argparse
+import math
 import sys
 import time
 
@@ -345,6 +346,12 @@ def parse_args(argv):
     parser.add_argument('--recorder-timeout', type=float, default=10.0, metavar='S',
                         help='lockstep: seconds a recorder may hold a step')
     args = parser.parse_args(argv)
+    if args.wait_for_recorders < 0:
+        parser.error(f'--wait-for-recorders must be >= 0, got {args.wait_for_recorders}')
+    if not args.wait_for_subscribers >= 0:  # (NaN too)
+        parser.error(f'--wait-for-subscribers must be >= 0 s, got {args.wait_for_subscribers}')
+    if not (args.clock >= 0 and math.isfinite(args.clock)):
+        parser.error(f'--clock must be a finite rate >= 0 Hz (0: no /clock), got {args.clock}')
     lockstep = None
     if args.lockstep:
         if ':' not in args.lockstep:
