@@ -299,8 +299,11 @@ def test_realtime_through_a_link_outage_enters_the_safe_state_and_recovers(hosts
     lines = outage['sim'].lines
     lost = [line for line in lines if 'zero wrench until one comes' in line]
     back = [line for line in lines if 'wrench back after' in line]
-    assert len(lost) == 1 and 'wrench_timeout 0.5 s' in lost[0], lines[-10:]
-    assert len(back) == 1, lines[-10:]
+    # On failure the simulator's whole log and the other nodes' last lines, one a line.
+    logs = '\n'.join(lines + [f'{m}: {line}' for m, (_, tail) in codes.items()
+                              if 'vessel_sim' not in m for line in tail])
+    assert len(lost) == 1 and 'wrench_timeout 0.5 s' in lost[0], logs
+    assert len(back) == 1, logs
     at_zero = float(back[0].split('wrench back after ')[1].split(' s')[0])
     assert 0.5 < at_zero < 5.0, back  # about the outage less the timeout, plus catching up
     # /diagnostics carries the fault with its reason (live, or in the first report after it).

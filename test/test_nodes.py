@@ -242,6 +242,32 @@ def test_trajectory_parameters_change_at_run_time_or_are_refused(ros_context, pa
 
 # --- endpoints: no event handlers, the graph checked ---------------------------------------
 
+def test_a_node_throttles_each_kind_of_warning_on_its_own(ros_context, capfd):
+    # vessel_sim's log of a failed outage run: its 'falling behind' WARN hid the 'wrench
+    # back' 2.8 s later (one rclpy call site, one throttle for every WARN of the node), so
+    # the log left the vessel at zero wrench to the end of the run.
+    node = rclpy.create_node('log_kinds', context=ros_context)
+    behind = 'falling behind real time: real-time factor {} (below 0.95)'
+    drop = ros_io.drop_warner(node)
+    try:
+        ros_io.log_event(node, safety.WARN, behind.format('0.930'), throttle=5.0)
+        ros_io.log_event(node, safety.WARN, 'wrench back after 1.560 s at zero: using it '
+                                            'again', throttle=5.0)
+        ros_io.log_event(node, safety.WARN, behind.format('0.941'), throttle=5.0)
+        ros_io.log_event(node, safety.ERROR, 'no wrench for 0.510 s: zero wrench', 5.0)
+        ros_io.log_event(node, safety.ERROR, 'plant diverged', throttle=5.0)
+        drop('wrench: dropped a message (stamp_backwards: stamp 5 after 6)')
+        drop('odom: dropped a message (not_finite: pose)')
+        drop('wrench: dropped a message (stamp_backwards: stamp 7 after 8)')
+    finally:
+        node.destroy_node()
+    err = capfd.readouterr().err
+    for logged in (behind.format('0.930'), 'wrench back after 1.560 s', 'zero wrench',
+                   'plant diverged', 'stamp 5 after 6', 'odom: dropped'):
+        assert logged in err, (logged, err)
+    assert '0.941' not in err and 'stamp 7' not in err, err  # repeats of a kind: held back
+
+
 def test_incompatible_peers_are_named_once_from_the_graph(ros_contexts, paper_config):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Empty

@@ -816,3 +816,58 @@ def test_a_lockstep_replay_waits_for_its_recorders_as_vessel_sim_does():
     assert ReplayGate([0, ms], window=0, timeout_s=1.0, resend_s=1.0).need_ns(1) is None
     with pytest.raises(ValueError, match='recorder window'):
         ReplayGate([0], window=-1, timeout_s=1.0, resend_s=1.0)
+
+
+# --- the log throttle --------------------------------------------------------------------
+
+class _Clock:
+    """A steady clock the test moves (s)."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_the_log_throttle_holds_back_repeats_of_a_kind_never_another_kind():
+    from marine_dp.runtime.logs import kind_of, LogThrottle
+    clock = _Clock()
+    gate = LogThrottle(clock)
+    behind = 'falling behind real time: real-time factor {:.3f} (below 0.95)'
+    # The failed outage run's vessel_sim log: a WARN at 5.5 s, its recovery's WARN 2.8 s on
+    # under the same 5 s throttle (rclpy's call-site throttle logged only the first).
+    clock.now = 5.5
+    assert gate.admit(safety.WARN, behind.format(0.930), 5.0) == behind.format(0.930)
+    clock.now = 6.7
+    lost = 'no wrench for 0.510 s (wrench_timeout 0.5 s): zero wrench until one comes'
+    assert gate.admit(safety.ERROR, lost, 5.0) == lost
+    clock.now = 8.3
+    back = 'wrench back after 1.560 s at zero: using it again'
+    assert gate.admit(safety.WARN, back, 5.0) == back
+    assert gate.admit(safety.WARN, behind.format(0.941), 5.0) is None  # a repeat: held
+    assert gate.admit(safety.WARN, behind.format(0.947), 5.0) is None
+    clock.now = 10.6  # 5.1 s after the first: logged, with the count of those held back
+    assert gate.admit(safety.WARN, behind.format(0.948), 5.0) == (
+        behind.format(0.948) + ' (2 more like it held back)')
+    assert gate.admit(safety.WARN, behind.format(0.949), 5.0) is None
+    # The same text at another severity is another throttle; a period of 0 holds nothing.
+    assert gate.admit(safety.ERROR, behind.format(0.949), 5.0) == behind.format(0.949)
+    assert [gate.admit(safety.WARN, f'x {i}', 0.0) for i in range(3)] == ['x 0', 'x 1', 'x 2']
+    # A kind is the text with its numbers (signs, decimals, exponents) as '#'.
+    assert kind_of('stamp -1.5e-3 after 42, tau[2] = +7') == 'stamp # after #, tau[#] = #'
+
+
+def test_the_log_throttle_keeps_a_bounded_memory_under_a_flood_of_kinds():
+    from marine_dp.runtime.logs import LogThrottle, MAX_KINDS
+    clock = _Clock()
+    gate = LogThrottle(clock)
+    names = [f'frame id {chr(97 + i % 26)}{chr(97 + i // 26 % 26)}{chr(97 + i // 676)}'
+             for i in range(3 * MAX_KINDS)]
+    logged = [gate.admit(safety.WARN, n, 1.0) for n in names]
+    # MAX_KINDS kinds of their own, then the rest share one throttle: one more logged.
+    assert sum(text is not None for text in logged) == MAX_KINDS + 1
+    assert len(gate._kinds) == MAX_KINDS + 1
+    clock.now = 1.0  # every kind could log again and held nothing back: forgotten for new ones
+    assert gate.admit(safety.WARN, 'a new kind', 1.0) == 'a new kind'
+    assert len(gate._kinds) <= MAX_KINDS

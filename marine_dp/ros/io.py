@@ -29,6 +29,7 @@ import signal
 import struct
 import sys
 import time
+import weakref
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -55,6 +56,7 @@ from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
     ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
     WRENCH_TOPIC)
+from marine_dp.runtime.logs import LogThrottle
 
 #: The nodes' publishers: reliable, and a writer history of 1000 samples to resend from to a
 #: subscriber that falls behind; a lockstep vessel_sim keeps within ``recorder_window``
@@ -1193,23 +1195,39 @@ def thrusters_from_msg(msg, names, frames):
 # --- input bookkeeping -------------------------------------------------------------------
 
 def drop_warner(node):
-    """Return ``warn(text)`` for a runtime's InputCounters: the node's logger, throttled."""
-    return lambda text: node.get_logger().warning(text, throttle_duration_sec=1.0)
+    """Return ``warn(text)`` for a runtime's InputCounters: a WARN, throttled by its kind."""
+    return lambda text: log_event(node, safety.WARN, text)
 
 
 _LEVELS = {safety.OK: DiagnosticStatus.OK, safety.WARN: DiagnosticStatus.WARN,
            safety.ERROR: DiagnosticStatus.ERROR}
 
 
+_THROTTLES = weakref.WeakKeyDictionary()  # node -> its LogThrottle
+
+
 def log_event(node, level, message, throttle=1.0):
-    """Log a runtime's ``('log', level, message)`` event at its severity, throttled."""
+    """
+    Log a runtime's ``('log', level, message)`` event at its severity.
+
+    A WARN or an ERROR is throttled by its kind (:class:`~marine_dp.runtime.logs.LogThrottle`:
+    its repeats within ``throttle`` s are held back and counted), not by rclpy's call site,
+    which all of a node's events share.
+    """
     logger = node.get_logger()
-    if level == safety.ERROR:  # (one call site per severity, as rclpy wants)
-        logger.error(message, throttle_duration_sec=throttle)
-    elif level == safety.WARN:
-        logger.warning(message, throttle_duration_sec=throttle)
-    else:
+    if level not in (safety.ERROR, safety.WARN):
         logger.info(message)
+        return
+    gate = _THROTTLES.get(node)
+    if gate is None:
+        gate = _THROTTLES[node] = LogThrottle()
+    text = gate.admit(level, message, throttle)
+    if text is None:
+        return
+    if level == safety.ERROR:
+        logger.error(text)
+    else:
+        logger.warning(text)
 
 
 def diagnostic_array(node, stamp_ns, level, message, values):
