@@ -17,10 +17,14 @@ def test_ten_minutes_in_a_moderate_sea_keep_the_estimates_bounded_and_the_vessel
     # What `marine_dp_soak --duration 600` does: every node its own process, lockstep, the
     # supply vessel on its thrusters through sensors with noise and the state estimator, the
     # default law (e-modification on). Memory is reported by the command, not asserted here.
+    # At niceness 10 (`--nice 10`): its six lockstep processes take every cycle they get, and
+    # the realtime runs on the other worker (the link outage of test_multihost) starved
+    # beside them: in 1 of about 20 outage runs beside the soak the controller's odometry
+    # stopped for 0.8 s, a second wrench timeout; none in 16 beside it at niceness 10.
     env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(7)}
     bag, results, sampler, wall = soak.run(os.path.dirname(CONFIG), 600.0,
                                            output=str(tmp_path / 'soak'), env=env,
-                                           log=lambda *_: None,
+                                           log=lambda *_: None, nice=10,
                                            timeout=600.0)  # a hang fails, it does not block CI
     for module, (code, lines) in results.items():
         assert code == 0, (module, lines[-10:])

@@ -112,13 +112,19 @@ class RssSampler:
 
 
 def run(config_dir, duration, sea='moderate', law='default', output=None, env=None,
-        rss_period=5.0, log=print, timeout=None):
+        rss_period=5.0, log=print, timeout=None, nice=0):
     """
     Run the soak; return ``(bag, {module: (exit code, lines)}, RssSampler, wall s)``.
 
     ``timeout``: wall seconds to wait for vessel_sim's end (None: as long as it takes);
     a run that has not ended by then raises RuntimeError with vessel_sim's last lines.
+    ``nice``: the node processes' niceness (``nice -n``).  A lockstep soak takes every
+    cycle it is given; beside realtime work (another loop, a test suite's realtime runs)
+    a positive one gives that work the CPU first, and the soak only goes slower.
     """
+    if not isinstance(nice, int) or not 0 <= nice <= 19:
+        raise ValueError(f'nice must be an integer from 0 to 19, got {nice!r}')
+    prefix = ('nice', '-n', str(nice)) if nice else ()
     env = dict(os.environ if env is None else env)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 200))
@@ -131,12 +137,13 @@ def run(config_dir, duration, sea='moderate', law='default', output=None, env=No
                 'thrust_allocator': common, 'trajectory': common}
     procs = [Process('marine_dp.ros.recorder_node',
                      ['--ros-args', '-p', f'output:={bag}', '-p', 'use_sim_time:=true',
-                      '-p', f'topics:={json.dumps(TOPICS)}'], env)]
-    procs += [Process(f'marine_dp.ros.{n}_node', _args(files, per_node[n]), env) for n in NODES]
+                      '-p', f'topics:={json.dumps(TOPICS)}'], env, prefix)]
+    procs += [Process(f'marine_dp.ros.{n}_node', _args(files, per_node[n]), env, prefix)
+              for n in NODES]
     time.sleep(1.0)
     sim = Process('marine_dp.ros.vessel_sim_node', _args(files, {
         **common, 'environment.sea_state': sea, 'duration': float(duration),
-        'wait_for_subscribers': 1}), env)  # odom, reference: the controller (not recorded)
+        'wait_for_subscribers': 1}), env, prefix)  # odom, reference: the controller
     procs.append(sim)
     log(f'soak: {duration:g} simulated s in lockstep, sea {sea}, law {law!r}, domain '
         f"{env['ROS_DOMAIN_ID']}; bag {bag}")
@@ -253,10 +260,12 @@ def main(argv=None):
     parser.add_argument('--rss-period', type=float, default=5.0, help='wall s')
     parser.add_argument('--output', default=None, help='bag directory')
     parser.add_argument('--json', default=None, help='write the summary here')
+    parser.add_argument('--nice', type=int, default=0, choices=range(20), metavar='0..19',
+                        help="the nodes' niceness: beside realtime work, give it the CPU")
     args = parser.parse_args(argv)
     config_dir = os.path.dirname(default_config())
     bag, results, sampler, wall = run(config_dir, args.duration, args.sea, args.law,
-                                      args.output, rss_period=args.rss_period)
+                                      args.output, rss_period=args.rss_period, nice=args.nice)
     bad = {m: c for m, (c, _) in results.items() if c != 0}
     for module, code in bad.items():
         print(f'{module} exited with {code}:\n  ' + '\n  '.join(results[module][1][-10:]))
