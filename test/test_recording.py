@@ -889,14 +889,74 @@ def test_bag_info_shows_what_ros2_bag_info_shows(lockstep_bag):
     assert '/simulation_done: reliable, transient_local' in text
 
 
-def test_run_reads_its_signals_in_model_frames(lockstep_bag):
+def test_run_reads_its_signals_in_model_frames(lockstep_bag, monkeypatch):
     run = Run(lockstep_bag[0])
     np.testing.assert_allclose(run.eta[0], [1.0, -1.0, 1.0], atol=1e-12)
     assert run.convention == 'enu' and run.answered.all()
+    assert_read_as_decoded(run, monkeypatch)
+
+
+def assert_read_as_decoded(run, monkeypatch):
+    """Check a Run read by layouts against the same bag with every message decoded whole."""
+    from marine_dp.recording import report
+    monkeypatch.setattr(report, 'read_columns', lambda datas, decode, encode, stamp, fields: (
+        np.zeros(0, int), np.zeros(0, np.int64), np.zeros((0, len(fields)))))
+    decoded = Run(run.path)
+    monkeypatch.undo()
+    for key, value in vars(decoded).items():
+        got = getattr(run, key)
+        if isinstance(value, np.ndarray):
+            assert got.dtype == value.dtype and got.shape == value.shape, key
+            assert np.array_equal(got, value, equal_nan=True), key
+        else:
+            assert got == value, key
+
+
+def _wrench_cdr(frame, sec, nanosec, values):
+    from rclpy.serialization import serialize_message
+    msg = WrenchStamped()
+    msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec = frame, sec, nanosec
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = values
+    return serialize_message(msg)
+
+
+def test_read_columns_reads_the_messages_of_one_layout_and_leaves_the_others():
+    from marine_dp.recording.bag import cdr_codec, message_definition
+    from marine_dp.recording.layout import read_columns
+    name = 'geometry_msgs/msg/WrenchStamped'
+    codec = cdr_codec(name, message_definition(name))
+    fields = ('wrench.force.x', 'wrench.force.y', 'wrench.torque.z')
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(8, 3)) * 1e3
+    stamps = [(5, 10), (-1, 999_999_999), (0, 0), (7, 3), (2 ** 31 - 1, 1), (8, 8), (9, 9),
+              (3, 4)]
+    # Two of another frame id of the same length (other bytes between the fields), one of
+    # a longer frame id (another length): left to be decoded whole.
+    frames = ['base_link', 'base_link', 'base_lonk', 'base_link', 'base_link_frd',
+              'base_link', 'base_lonk', 'base_link']
+    # As the nodes write them: rclpy's bytes once, the fields written in (the same padding
+    # bytes every time; rclpy's own leave what was in memory there): here rosbags' (zeros).
+    decode, encode = codec
+    datas = [encode(decode(_wrench_cdr(f, s, n, v)))
+             for f, (s, n), v in zip(frames, stamps, values)]
+    read, got_stamps, got = read_columns(datas, *codec, 'header.stamp', fields)
+    want = [i for i, f in enumerate(frames) if f == 'base_link']
+    assert read.tolist() == want
+    assert got_stamps.tolist() == [stamps[i][0] * 10 ** 9 + stamps[i][1] for i in want]
+    assert np.array_equal(got, values[want])  # the bytes' own doubles: exact
+    # Other padding bytes (after the frame id) are other bytes too: that message is left.
+    padded = list(datas)
+    padded[3] = padded[3][:26] + b'\xd5\x63' + padded[3][28:]
+    assert decode(padded[3]).header.stamp.sec == 7
+    assert read_columns(padded, *codec, 'header.stamp', fields)[0].tolist() == [0, 1, 5, 7]
+    # A path that is not a float64 field of the type, or bytes rosbags cannot decode: none.
+    for bad_fields, bad_datas in ((('header.frame_id',), datas), (fields, [b'\x00\x01\x00\x00'])):
+        read, got_stamps, got = read_columns(bad_datas, *codec, 'header.stamp', bad_fields)
+        assert read.size == got_stamps.size == got.shape[0] == 0
 
 
 def test_report_of_a_run_in_a_sea_shows_the_environment(paper_config, tmp_path,
-                                                        ros_contexts):
+                                                        ros_contexts, monkeypatch):
     # CyberShip II in the moderate sea with GNSS: the environment's figures are written,
     # and the spectrum the report draws is the recorded elevation's.
     cs2 = load_params_file(os.path.join(ROOT, 'config', 'vessels',
@@ -919,10 +979,11 @@ def test_report_of_a_run_in_a_sea_shows_the_environment(paper_config, tmp_path,
     idx = np.searchsorted(run.truth_t, run.gnss_t)
     err = run.gnss[:, :2] - run.truth[idx, :2]
     assert np.abs(err).max() < 0.1 and np.abs(err).max() > 0.0
+    assert_read_as_decoded(run, monkeypatch)
 
 
 def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
-        paper_config, tmp_path, ros_contexts):
+        paper_config, tmp_path, ros_contexts, monkeypatch):
     # The supply vessel on thrusters capped at 40 N (the paper's gains ask more): the report
     # reads each thruster's commands, the limits from thrust_allocator's diagnostics and the
     # achieved wrench, and these are the offline loop's, step by step.
@@ -959,10 +1020,11 @@ def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
         png = tmp_path / 'report' / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
     assert 'main_port | -40 .. 40 |' in (tmp_path / 'report' / 'metrics.md').read_text()
+    assert_read_as_decoded(run, monkeypatch)
 
 
 def test_report_of_a_run_through_the_state_estimator_scores_the_true_pose(
-        paper_config, tmp_path, ros_contexts):
+        paper_config, tmp_path, ros_contexts, monkeypatch):
     # odom is then the estimate: the report's z1 is the true pose's (as the offline loop's
     # trace), and fig11 draws the estimate against the truth.
     from conftest import observer_nodes
@@ -982,6 +1044,7 @@ def test_report_of_a_run_through_the_state_estimator_scores_the_true_pose(
     assert np.abs(run.estimated - run.eta).max() > 0.01  # the estimate is not the truth
     png = tmp_path / 'report' / 'fig11_estimate.png'
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert_read_as_decoded(run, monkeypatch)
 
 
 # --- split bags ----------------------------------------------------------------------------

@@ -107,10 +107,10 @@ def eta_ned_to_enu(eta):
     Convert a pose [north, east, yaw_ned] to ENU [east, north, yaw_enu].
 
     ``yaw_enu = pi/2 - yaw_ned``, wrapped to [-pi, pi).  The map is its own inverse
-    up to angle wrapping.
+    up to angle wrapping.  ``eta``: shape (3,), or (3, N) for N poses (a column each).
     """
     n, e, psi = eta
-    return np.array([e, n, float(wrap_angle(0.5 * np.pi - psi))])
+    return np.array([e, n, wrap_angle(0.5 * np.pi - psi)])
 
 
 def eta_enu_to_ned(eta):
@@ -138,7 +138,7 @@ def body_frd_to_flu(vec):
     Convert a 3-DOF body vector [surge, sway, yaw] from FRD to FLU.
 
     Applies to velocities (u, v, r) and to wrenches (X, Y, N) alike: sway and yaw
-    change sign.  The map is its own inverse.
+    change sign.  The map is its own inverse.  ``vec``: shape (3,), or (3, N).
     """
     a, b, c = vec
     return np.array([a, -b, -c])

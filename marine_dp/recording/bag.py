@@ -36,6 +36,7 @@ import datetime
 import json
 import os
 import re
+import struct
 import sys
 import time
 
@@ -615,7 +616,7 @@ class Bag:
         for m in self.messages(topics):
             dec = decoders.get(m.schema.id)
             if dec is None:
-                dec = decoders[m.schema.id] = _decoder(m.schema)
+                dec = decoders[m.schema.id] = schema_decoder(m.schema)
             yield m, dec(m.data)
 
     @staticmethod
@@ -633,8 +634,7 @@ class Bag:
         import heapq
         from mcap.data_stream import ReadDataStream
         from mcap.reader import make_reader
-        from mcap.records import Chunk, Message
-        from mcap.stream_reader import breakup_chunk
+        from mcap.records import Chunk
         with open(path, 'rb') as f:
             reader = make_reader(f)
             summary = reader.get_summary()
@@ -656,15 +656,52 @@ class Bag:
                 offsets = chunk_index.message_index_offsets
                 if not offsets or any(cid in wanted for cid in offsets):  # else none wanted
                     f.seek(chunk_index.chunk_start_offset + 1 + 8)
-                    for record in breakup_chunk(Chunk.read(ReadDataStream(f))):
-                        if isinstance(record, Message) and record.channel_id in wanted:
-                            heapq.heappush(waiting, (record.log_time, n, record))
-                            n += 1
+                    chunk = Chunk.read(ReadDataStream(f))
+                    for record in _chunk_messages(path, chunk_index, chunk, wanted):
+                        heapq.heappush(waiting, (record[0], n, record))
+                        n += 1
                 while waiting and (bound is None or waiting[0][0] <= bound):
-                    _, _, msg = heapq.heappop(waiting)
-                    topic, schema = wanted[msg.channel_id]
-                    yield BagMessage(topic, schema.name, msg.log_time, msg.publish_time,
-                                     msg.data, schema)
+                    log_time, _, (_, channel_id, publish_time, data) = heapq.heappop(waiting)
+                    topic, schema = wanted[channel_id]
+                    yield BagMessage(topic, schema.name, log_time, publish_time, data, schema)
+
+
+_RECORD = struct.Struct('<BQ')  # an MCAP record's opcode and length
+_MESSAGE = struct.Struct('<HIQQ')  # a Message's channel id, sequence, log and publish time
+_MESSAGE_OPCODE = 0x05
+
+
+def _chunk_messages(path, chunk_index, chunk, wanted):
+    """
+    Return ``[(log time, channel id, publish time, data)]`` of a chunk's messages on ``wanted``.
+
+    The chunk's records are scanned in place (the opcode, the length and, for a Message, the
+    channel id): a message of another channel costs one ``struct`` call, where mcap's
+    ``breakup_chunk`` builds every record of the chunk (a bag's /clock and diagnostics too)
+    field by field, most of a read's time.  Decompressed by mcap (zstd, lz4 or none).
+    """
+    from mcap.stream_reader import get_chunk_data_stream
+    stream, size = get_chunk_data_stream(chunk)
+    buf = stream.read(size)
+    out, pos, record, message = [], 0, _RECORD.unpack_from, _MESSAGE.unpack_from
+    while pos < size:
+        if pos + 9 > size:
+            raise BagError(path, f'the chunk at byte {chunk_index.chunk_start_offset} ends '
+                                 'inside a record header')
+        opcode, length = record(buf, pos)
+        pos += 9
+        if pos + length > size:
+            raise BagError(path, f'the chunk at byte {chunk_index.chunk_start_offset} has a '
+                                 f'record of {length} bytes past its end')
+        if opcode == _MESSAGE_OPCODE:
+            if length < 22:
+                raise BagError(path, f'the chunk at byte {chunk_index.chunk_start_offset} has '
+                                     f'a message record of {length} bytes (under 22)')
+            channel_id, _, log_time, publish_time = message(buf, pos)
+            if channel_id in wanted:
+                out.append((log_time, channel_id, publish_time, buf[pos + 22:pos + length]))
+        pos += length
+    return out
 
 
 def cdr_decoder(type_name, definition):
@@ -698,7 +735,7 @@ def cdr_codec(type_name, definition):
             lambda msg: bytes(store.serialize_cdr(msg, type_name)))
 
 
-def _decoder(schema):
+def schema_decoder(schema):
     """
     Return ``decode(cdr bytes) -> message`` for an MCAP ros2msg ``schema``.
 

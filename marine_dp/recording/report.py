@@ -33,6 +33,7 @@ d_hat are the controller's own, published every ``tuning_decimation`` steps.
 """
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -43,7 +44,8 @@ import numpy as np
 from marine_dp.core import kinematics as kin
 from marine_dp.core.controller import THETA_NAMES
 from marine_dp.core.simulation import DOF, metrics
-from marine_dp.recording.bag import BagError, open_bag
+from marine_dp.recording.bag import BagError, cdr_codec, open_bag, schema_decoder
+from marine_dp.recording.layout import field_path, read_columns, resolve
 from marine_dp.recording.replay import point_stamps_ns, stamp_to_ns
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
@@ -60,7 +62,62 @@ TOPIC_KINDS = (('ground_truth/odom', 'truth'), ('sensors/gnss', 'gnss'),
                ('wrench', 'wrench'), ('disturbance', 'dist'),
                ('dp_controller/disturbance_estimate', 'dhat'), ('dp_controller/z2', 'z2'),
                ('dp_controller/theta_hat', 'theta'))
-SEA_KINDS = ('truth', 'gnss', 'wind', 'drift', 'elevation', 'achieved', 'applied')
+
+
+_POSE = ('pose.pose.position.x', 'pose.pose.position.y', 'pose.pose.orientation.x',
+         'pose.pose.orientation.y', 'pose.pose.orientation.z', 'pose.pose.orientation.w')
+_WRENCH = ('wrench.force.x', 'wrench.force.y', 'wrench.torque.z')
+
+
+def _wrench_row(stamp, v):
+    return (stamp, v[0], v[1], v[2])
+
+
+#: The kinds whose row is the header stamp and float64 fields: ``{kind: (fields,
+#: row(stamp ns, [value of each field]) -> the row kept)}``, the one place that says what
+#: the report keeps of them, whether a message is decoded or read by its layout.
+FIELD_ROWS = {
+    'odom': (_POSE + ('twist.twist.linear.x', 'twist.twist.linear.y', 'twist.twist.angular.z'),
+             lambda s, v: (s, v[0], v[1], kin.yaw_from_quaternion(*v[2:6]), v[6], v[7], v[8])),
+    'truth': (_POSE, lambda s, v: (s, v[0], v[1], kin.yaw_from_quaternion(*v[2:6]))),
+    'gnss': (_POSE[:2], lambda s, v: (s, v[0], v[1], float('nan'))),  # a fix: no heading
+    'elevation': (('point.z',), lambda s, v: (s, v[0], 0.0, 0.0)),
+    'z2': (('vector.x', 'vector.y', 'vector.z'), _wrench_row),
+    **{k: (_WRENCH, _wrench_row) for k in ('wrench', 'dist', 'dhat', 'wind', 'drift',
+                                           'achieved', 'applied')},
+}
+_REF_POINT = ('translation.x', 'translation.y', 'rotation.x', 'rotation.y', 'rotation.z',
+              'rotation.w')
+
+
+def _layout_of(key, msg):
+    """
+    Return ``(fields, rows(stamp ns, values))`` of a message of a FIELD_ROWS kind or 'ref'.
+
+    ``rows`` makes the rows kept of the message from its header stamp and the values of its
+    float64 ``fields``; for a trajectory, a row per point, at the header stamp plus the
+    point's ``time_from_start`` (as the message has them: every message read by this
+    message's layout has the same).
+    """
+    if key != 'ref':
+        fields, row = FIELD_ROWS[key]
+        return fields, lambda stamp, v: [row(stamp, v)]
+    start = stamp_to_ns(msg.header.stamp)
+    offsets = [s - start for s in point_stamps_ns(msg)]
+    fields = tuple(f'points[{i}].transforms[0].{f}' for i in range(len(offsets))
+                   for f in _REF_POINT)
+
+    def rows(stamp, v):
+        return [(stamp + off, v[6 * i], v[6 * i + 1],
+                 kin.yaw_from_quaternion(*v[6 * i + 2:6 * i + 6]))
+                for i, off in enumerate(offsets)]
+    return fields, rows
+
+
+@functools.lru_cache(maxsize=64)
+def _paths(fields):
+    """Return the steps (names and indexes) of each of ``fields``."""
+    return [(lambda steps, name: steps + (name,))(*field_path(f)) for f in fields]
 
 
 def _kind(topic):
@@ -88,10 +145,21 @@ class Run:
         self.thruster_limits = {}  # name -> (lowest, highest) thrust (N), from /diagnostics
         self.sea = {}  # the simulator's wave parameters, from /diagnostics
         self.convention = None
-        # Only the topics the report reads are decoded (/clock, the Fourier weights ... not).
+        # Only the topics the report reads (/clock, the Fourier weights ... not), in log-time
+        # order; a message read by its layout is not decoded (it gives the same row).
         kinds = {t: _kind(t) for t in bag.topics}
-        for m, msg in bag.decoded([t for t, k in kinds.items() if k]):
-            self._take(kinds[m.topic], m.log_time, msg, rows)
+        messages = list(bag.messages([t for t, k in kinds.items() if k]))
+        fast = _rows_by_layout(bag, messages, kinds)
+        decoders = {}
+        for m, row in zip(messages, fast):
+            key = kinds[m.topic]
+            if row is not None and (key != 'odom' or self.convention is not None):
+                rows[key].extend(row)
+                continue
+            decode = decoders.get(m.schema.id)
+            if decode is None:
+                decode = decoders[m.schema.id] = schema_decoder(m.schema)
+            self._take(key, m.log_time, decode(m.data), rows)
         if not rows['odom'] or not rows['wrench']:
             raise BagError(path, 'has no odom or wrench messages: not a marine_dp run')
         self.convention = self.convention or 'enu'
@@ -99,32 +167,16 @@ class Run:
 
     def _take(self, key, log_time, msg, rows):
         """Keep what the report needs of one message of kind ``key`` (:func:`_kind`)."""
-        if key in SEA_KINDS:
-            self._take_sea(key, msg, rows)
+        if key == 'odom' and self.convention is None:
+            self.convention = 'ned' if 'ned' in msg.header.frame_id else 'enu'
+        if key in FIELD_ROWS or key == 'ref':
+            fields, make = _layout_of(key, msg)
+            values = [resolve(msg, path) for path in _paths(fields)]
+            rows[key].extend(make(stamp_to_ns(msg.header.stamp), values))
         elif key in ('thr_cmd', 'thr_state'):
             self.thruster_names = self.thruster_names or list(msg.name)
             if list(msg.name) == self.thruster_names:
                 rows[key].append((stamp_to_ns(msg.header.stamp), *msg.effort))
-        elif key == 'odom':
-            if self.convention is None:
-                self.convention = 'ned' if 'ned' in msg.header.frame_id else 'enu'
-            p, t = msg.pose.pose, msg.twist.twist
-            q = p.orientation
-            yaw = kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)
-            rows['odom'].append((stamp_to_ns(msg.header.stamp), p.position.x, p.position.y, yaw,
-                                 t.linear.x, t.linear.y, t.angular.z))
-        elif key == 'ref':  # a point per stamp
-            for stamp, point in zip(point_stamps_ns(msg), msg.points):
-                tf = point.transforms[0]
-                r = tf.rotation
-                rows['ref'].append((stamp, tf.translation.x, tf.translation.y,
-                                    kin.yaw_from_quaternion(r.x, r.y, r.z, r.w)))
-        elif key in ('wrench', 'dist', 'dhat'):
-            w = msg.wrench
-            rows[key].append((stamp_to_ns(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
-        elif key == 'z2':
-            v = msg.vector
-            rows['z2'].append((stamp_to_ns(msg.header.stamp), v.x, v.y, v.z))
         elif key == 'theta':
             rows['theta'].append((log_time, *msg.data))
         elif key == 'diagnostics':
@@ -150,46 +202,30 @@ class Run:
             if set(b) == {'f_min', 'f_max'}:
                 self.thruster_limits[name] = (b['f_min'], b['f_max'])
 
-    def _take_sea(self, key, msg, rows):
-        stamp = stamp_to_ns(msg.header.stamp)
-        if key == 'truth':
-            p = msg.pose.pose
-            q = p.orientation
-            rows[key].append((stamp, p.position.x, p.position.y,
-                              kin.yaw_from_quaternion(q.x, q.y, q.z, q.w)))
-        elif key == 'gnss':  # a position fix: no heading
-            p = msg.pose.pose
-            rows[key].append((stamp, p.position.x, p.position.y, float('nan')))
-        elif key == 'elevation':
-            rows[key].append((stamp, msg.point.z, 0.0, 0.0))
-        else:
-            w = msg.wrench
-            rows[key].append((stamp, w.force.x, w.force.y, w.torque.z))
-
     def _arrays(self, rows):
         conv = self.convention
         odom = _unique(np.array(rows['odom']))
         self.t0 = odom[0, 0]
         self.t = (odom[:, 0] - self.t0) * 1e-9
-        self.eta = np.array([kin.pose_from_wire(r, conv) for r in odom[:, 1:4]])
-        self.nu = np.array([kin.body_from_wire(r, conv) for r in odom[:, 4:7]])
+        self.eta = _columns(kin.pose_from_wire, odom[:, 1:4], conv)
+        self.nu = _columns(kin.body_from_wire, odom[:, 4:7], conv)
         # With a state estimator, odom is its estimate: the errors are the true pose's.
         self.estimated = None
         if rows['truth']:
             truth = _unique(np.array(rows['truth']))
             at = _match(odom[:, 0], truth[:, 0])
             if np.all(at >= 0):
-                true_eta = np.array([kin.pose_from_wire(r, conv) for r in truth[at, 1:4]])
+                true_eta = _columns(kin.pose_from_wire, truth[at, 1:4], conv)
                 if not np.array_equal(true_eta, self.eta):
                     self.estimated, self.eta = self.eta, true_eta
         wrench = _unique(np.array(rows['wrench']))
         idx = _match(wrench[:, 0], odom[:, 0])
         keep = idx >= 0
         self.tau = np.full((self.t.size, 3), np.nan)
-        self.tau[idx[keep]] = [kin.body_from_wire(r, conv) for r in wrench[keep, 1:4]]
+        self.tau[idx[keep]] = _columns(kin.body_from_wire, wrench[keep, 1:4], conv)
         if rows['ref']:
             ref = _unique(np.array(rows['ref']))
-            eta_d = np.array([kin.pose_from_wire(r, conv) for r in ref[:, 1:4]])
+            eta_d = _columns(kin.pose_from_wire, ref[:, 1:4], conv)
             eta_d[:, 2] = np.unwrap(eta_d[:, 2])
             self.eta_d = np.column_stack([np.interp(odom[:, 0], ref[:, 0], eta_d[:, i])
                                           for i in range(3)])
@@ -205,18 +241,20 @@ class Run:
             if not rows[key]:
                 return np.zeros(0), np.zeros((0, 3))
             a = np.array(rows[key])
-            return (a[:, 0] - self.t0) * 1e-9, np.array([convert(r) for r in a[:, 1:4]])
-        self.z2_t, self.z2 = series('z2', lambda r: kin.body_from_wire(r, conv))
-        self.dhat_t, self.dhat = series('dhat', lambda r: kin.body_from_wire(r, conv))
-        self.dist_t, self.dist = series('dist', lambda r: kin.body_from_wire(r, conv))
-        self.truth_t, self.truth = series('truth', lambda r: kin.pose_from_wire(r, conv))
-        self.gnss_t, self.gnss = series('gnss', lambda r: kin.pose_from_wire(r, conv))
-        self.wind_t, self.wind = series('wind', lambda r: kin.body_from_wire(r, conv))
-        self.drift_t, self.drift = series('drift', lambda r: kin.body_from_wire(r, conv))
-        self.elevation_t, elevation = series('elevation', lambda r: r)
+            values = a[:, 1:4]
+            return ((a[:, 0] - self.t0) * 1e-9,
+                    values if convert is None else _columns(convert, values, conv))
+        self.z2_t, self.z2 = series('z2', kin.body_from_wire)
+        self.dhat_t, self.dhat = series('dhat', kin.body_from_wire)
+        self.dist_t, self.dist = series('dist', kin.body_from_wire)
+        self.truth_t, self.truth = series('truth', kin.pose_from_wire)
+        self.gnss_t, self.gnss = series('gnss', kin.pose_from_wire)
+        self.wind_t, self.wind = series('wind', kin.body_from_wire)
+        self.drift_t, self.drift = series('drift', kin.body_from_wire)
+        self.elevation_t, elevation = series('elevation', None)
         self.elevation = elevation[:, 0]
-        self.achieved_t, self.achieved = series('achieved', lambda r: kin.body_from_wire(r, conv))
-        self.applied_t, self.applied = series('applied', lambda r: kin.body_from_wire(r, conv))
+        self.achieved_t, self.achieved = series('achieved', kin.body_from_wire)
+        self.applied_t, self.applied = series('applied', kin.body_from_wire)
         n = len(self.thruster_names)
         for key in ('thr_cmd', 'thr_state'):
             a = _unique(np.array(rows[key])) if rows[key] else np.zeros((0, n + 1))
@@ -253,6 +291,44 @@ class Run:
                          'peak': float(np.abs(f).max()) if f.size else None,
                          'share_at_limit': share}
         return out
+
+
+def _rows_by_layout(bag, messages, kinds):
+    """
+    Return the rows of each of ``messages`` read by its layout, or None: decode it.
+
+    For each topic of a FIELD_ROWS kind or 'ref', and each length of its messages:
+    :func:`~marine_dp.recording.layout.read_columns` over them all, by rosbags' codec of
+    the bag's own definition of the type and the layout of the first (:func:`_layout_of`).
+    A message it leaves (or every message of a type rosbags cannot read) is None.
+    """
+    out = [None] * len(messages)
+    groups = {}
+    for i, m in enumerate(messages):
+        key = kinds[m.topic]
+        if key in FIELD_ROWS or key == 'ref':
+            groups.setdefault((m.topic, len(m.data)), []).append(i)
+    codecs = {}
+    for (topic, _), where in groups.items():
+        if topic not in codecs:
+            codecs[topic] = cdr_codec(bag.topics[topic], bag.definitions[topic])
+        codec = codecs[topic]
+        if codec is None:
+            continue
+        try:
+            fields, rows = _layout_of(kinds[topic], codec[0](messages[where[0]].data))
+        except Exception:  # noqa: B902 - rosbags refused it, no transform ...: decoded whole
+            continue
+        read, stamps, values = read_columns([messages[i].data for i in where], *codec,
+                                            'header.stamp', fields)
+        for j, stamp, v in zip(read.tolist(), stamps.tolist(), values.tolist()):
+            out[where[j]] = rows(stamp, v)
+    return out
+
+
+def _columns(convert, rows, convention):
+    """Return ``convert`` (a kinematics ``*_from_wire``) of each row of ``rows`` (N, 3)."""
+    return convert(rows.T, convention).T.reshape(-1, 3)
 
 
 def _unique(a):

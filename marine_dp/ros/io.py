@@ -20,8 +20,6 @@ through :mod:`marine_dp.core.kinematics`; this module only packs and unpacks mes
 Times are integer nanoseconds, so that lockstep stamps are exact.
 """
 
-import copy
-import dataclasses
 import functools
 import math
 import operator
@@ -51,6 +49,10 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core import safety
 from marine_dp.core.params import (default_config, paper_section, SCHEMAS, unknown_message,
                                    validate)
+from marine_dp.recording.layout import (
+    field_path as _field_path, locate, MARK_NANOSEC as _MARK_NANOSEC, MARK_SEC as _MARK_SEC,
+    marker as _marker, NotLocated as _NotLocated, place as _place,
+    resolve as _resolve)
 from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
@@ -117,27 +119,6 @@ def _default_cdr(msg_type):
     """Return a default ``msg_type`` message serialized by rclpy."""
     from rclpy.serialization import serialize_message
     return serialize_message(msg_type())
-
-
-class _NotLocated(Exception):
-    """A field's place in a message's bytes is not known."""
-
-
-#: The marker stamp (sec, nanosec) that finds a stamp's place in a message's bytes.
-_MARK_SEC, _MARK_NANOSEC = 0x1234ABCD, 987654321
-
-
-def _marker(i):
-    """Return the marker value of float64 field ``i`` (exact in binary, one per field)."""
-    return -1234.5678125 - i
-
-
-def _place(data, packed):
-    """Return where ``packed`` (a marker's bytes) is in ``data``; _NotLocated unless once."""
-    at = data.find(packed)
-    if at < 0 or data.find(packed, at + 1) >= 0:
-        raise _NotLocated
-    return at
 
 
 class Conversion:
@@ -239,18 +220,8 @@ class _Layout:
     """
 
     def __init__(self, data, msg, encode, convert, args, fields, constant):
-        if len(data) < 4 or data[1] != 1:  # little-endian CDR only (rosbags writes that)
-            raise _NotLocated
-        leaves = []
-        marked = _marked(msg, (), leaves)
-        stamp = _resolve(marked, convert._stamp)
-        stamp.sec, stamp.nanosec = _MARK_SEC, _MARK_NANOSEC
-        made = encode(marked)
-        if len(made) != len(data):
-            raise _NotLocated
-        items = [(_place(made, struct.pack('<iI', _MARK_SEC, _MARK_NANOSEC)), 'stamp')]
-        items += [(_place(made, struct.pack('<d', _marker(i))), i) for i in range(len(leaves))]
-        items.sort()
+        at_stamp, leaves, at_leaf = locate(data, msg, encode, convert._stamp)
+        items = sorted([(at_stamp, 'stamp')] + [(at, i) for i, at in enumerate(at_leaf)])
         fmt, index, where, constants, end = ['<'], 0, {}, [], 0
         for at, what in items:
             if at < end:
@@ -286,35 +257,6 @@ class _NoLayout:
 
 
 _NO_LAYOUT = _NoLayout()
-
-
-def _marked(value, path, leaves):
-    """
-    Return a copy of a rosbags message with a marker in every float64, their paths in leaves.
-
-    A path is a tuple of field names and indexes; markers go in CDR order.
-    """
-    if isinstance(value, float):
-        leaves.append(path)
-        return _marker(len(leaves) - 1)
-    if isinstance(value, np.ndarray):
-        if value.dtype != np.float64:
-            return value
-        out = np.empty_like(value)
-        for i in range(value.size):
-            leaves.append(path + (i,))
-            out[i] = _marker(len(leaves) - 1)
-        return out
-    if isinstance(value, list):
-        return [_marked(v, path + (i,), leaves) for i, v in enumerate(value)]
-    if hasattr(value, '__dataclass_fields__'):
-        out = copy.copy(value)
-        for field in dataclasses.fields(value):
-            name = field.name
-            if not (name.startswith('__') or name.isupper()):  # not a constant
-                setattr(out, name, _marked(getattr(value, name), path + (name,), leaves))
-        return out
-    return value
 
 
 class SerializedInput:
@@ -429,23 +371,6 @@ class SerializedInput:
 
 
 # --- publishing serialized ---------------------------------------------------------------
-
-def _field_path(path):
-    """Return ``(steps to the parent, field name)`` of ``'a.b[0].c'`` (indexes as ints)."""
-    steps = []
-    for part in path.split('.'):
-        name, _, index = part.partition('[')
-        steps.append(name)
-        if index:
-            steps.append(int(index[:-1]))
-    return tuple(steps[:-1]), steps[-1]
-
-
-def _resolve(msg, steps):
-    for step in steps:
-        msg = msg[step] if isinstance(step, int) else getattr(msg, step)
-    return msg
-
 
 def _assign(msg, paths, values):
     """Write ``values`` into the fields of ``msg`` at ``paths`` (from :func:`_field_path`)."""
