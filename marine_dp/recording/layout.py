@@ -145,9 +145,7 @@ def read_columns(datas, decode, encode, stamp, fields):
     first = datas[group[0]]
     try:
         at_stamp, at_fields, varying = _locate(first, decode, encode, stamp, fields)
-    except NotLocated:
-        return none
-    except Exception:  # noqa: B902 - rosbags refused the message: decoded whole, elsewhere
+    except Exception:  # noqa: B902 - NotLocated, or rosbags refused it: all decoded whole
         return none
     rows = np.frombuffer(b''.join(datas[i] for i in group), np.uint8).reshape(group.size, size)
     constant = np.ones(size, bool)
