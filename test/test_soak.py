@@ -19,8 +19,9 @@ def test_ten_minutes_in_a_moderate_sea_keep_the_estimates_bounded_and_the_vessel
     # default law (e-modification on). Memory is reported by the command, not asserted here.
     # At niceness 10 (`--nice 10`): its six lockstep processes take every cycle they get, and
     # the realtime runs on the other worker (the link outage of test_multihost) starved
-    # beside them: in 1 of about 20 outage runs beside the soak the controller's odometry
-    # stopped for 0.8 s, a second wrench timeout; none in 16 beside it at niceness 10.
+    # beside them: 2 of 14 outage runs beside the soak failed (one with the controller's
+    # odometry stopped for 0.8 s, a second wrench timeout; the other's log was not kept),
+    # none of 18 beside it at niceness 10.
     env = {**os.environ, 'ROS_DOMAIN_ID': ros_domain(7)}
     bag, results, sampler, wall = soak.run(os.path.dirname(CONFIG), 600.0,
                                            output=str(tmp_path / 'soak'), env=env,
