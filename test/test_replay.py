@@ -118,7 +118,10 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     assert all(c == 0 for c, _ in codes.values()), codes
 
     # The same bag with every reference logged after the odometry of the next step: the
-    # worst case of what a recorder on its own clock (this one, or `ros2 bag record`) logs.
+    # worst case of what a recorder on its own clock (this one, or `ros2 bag record`) logs;
+    # and with the first state three times more, as vessel_sim sends it again every second
+    # while a recorder lacks it (a CI run's bag had it four times: odometry, /clock and its
+    # reference). The replay takes a stamp's first message.
     from marine_dp.recording.bag import BagWriter
     src = open_bag(orig)
     odom_log = {header_stamp_ns(m.data): m.log_time for m in src.messages(topics=['/odom'])}
@@ -131,11 +134,17 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
         t = m.log_time
         if m.topic == '/reference' and header_stamp_ns(m.data) + 1_000_000 in odom_log:
             t, moved = odom_log[header_stamp_ns(m.data) + 1_000_000] + 1, moved + 1
-        w.write(m.topic, m.data, t)
+        for _ in range(4 if header_stamp_ns(m.data) == 0 else 1):  # the first state
+            w.write(m.topic, m.data, t)
     w.close()
     # Every reference message moved: the own stamps of the first two clocks, then one
-    # message of lockstep_batch (20) steps ahead every 20 steps.
-    assert moved == len(list(src.messages(topics=['/reference']))) == 2 + 2000 // 20
+    # message of lockstep_batch (20) steps ahead every 20 steps (a first state sent again
+    # repeats the first: stamps, not messages, are counted).
+    refs = list(src.messages(topics=['/reference']))
+    assert moved == len(refs)
+    assert len({header_stamp_ns(m.data) for m in refs}) == 2 + 2000 // 20
+    assert [header_stamp_ns(m.data) for m in open_bag(late).messages(
+        topics=['/odom'])].count(0) >= 4
 
     def replay(bag, out, stall=0.0):
         # As a user would: the recorder first, then the controller, then the player.
