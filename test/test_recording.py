@@ -692,6 +692,14 @@ def test_player_refuses_a_bad_option_at_start_naming_it(option, value, capsys):
     assert getattr(args, option[2:].replace('-', '_')) == 0 and lockstep == ('odom', 'wrench')
 
 
+def test_player_refuses_a_start_offset_it_cannot_play_from(lockstep_bag, ros_context):
+    # NaN and inf made int() raise deep in play(); a negative offset waited before the bag.
+    for bad in (-1.0, float('nan'), float('inf')):
+        with pytest.raises(BagError, match='--start-offset must be a finite number of '
+                                           f'seconds >= 0, got {bad}'):
+            PlayerNode(lockstep_bag[0], start_offset=bad, context=ros_context)
+
+
 def test_schedule_keeps_recorded_spacing_over_the_rate():
     assert schedule(3_000_000_000, 1_000_000_000, 2.0) == pytest.approx(1.0)
     assert schedule(1_500_000_000, 1_000_000_000, 0.5) == pytest.approx(1.0)

@@ -104,6 +104,9 @@ class PlayerNode(CheckedEndpoints, Node):
         super().__init__(self.NAME, **kwargs)
         if not rate > 0:
             raise BagError(bag_path, f'--rate must be positive, got {rate}')
+        if not (start_offset >= 0 and math.isfinite(start_offset)):
+            raise BagError(bag_path, f'--start-offset must be a finite number of seconds >= 0, '
+                                     f'got {start_offset}')
         if recorder_window < 0:
             raise BagError(bag_path, f'--recorder-window must be >= 0, got {recorder_window}')
         if not recorder_timeout > 0:
