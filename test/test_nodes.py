@@ -2,6 +2,7 @@
 
 import functools
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
@@ -256,16 +257,20 @@ def test_a_node_throttles_each_kind_of_warning_on_its_own(ros_context, capfd):
         ros_io.log_event(node, safety.WARN, behind.format('0.941'), throttle=5.0)
         ros_io.log_event(node, safety.ERROR, 'no wrench for 0.510 s: zero wrench', 5.0)
         ros_io.log_event(node, safety.ERROR, 'plant diverged', throttle=5.0)
+        t0 = time.monotonic()
         drop('wrench: dropped a message (stamp_backwards: stamp 5 after 6)')
         drop('odom: dropped a message (not_finite: pose)')
         drop('wrench: dropped a message (stamp_backwards: stamp 7 after 8)')
+        within = time.monotonic() - t0 < 1.0  # the drops' throttle (a stalled machine: not)
     finally:
         node.destroy_node()
     err = capfd.readouterr().err
     for logged in (behind.format('0.930'), 'wrench back after 1.560 s', 'zero wrench',
                    'plant diverged', 'stamp 5 after 6', 'odom: dropped'):
         assert logged in err, (logged, err)
-    assert '0.941' not in err and 'stamp 7' not in err, err  # repeats of a kind: held back
+    assert '0.941' not in err, err  # a repeat of a kind within its 5 s: held back
+    if within:  # and a repeat of a drop within its 1 s
+        assert 'stamp 7' not in err, err
 
 
 def test_incompatible_peers_are_named_once_from_the_graph(ros_contexts, paper_config):
