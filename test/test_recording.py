@@ -907,10 +907,10 @@ def test_run_reads_its_signals_in_model_frames(lockstep_bag, monkeypatch):
 def assert_read_as_decoded(run, monkeypatch):
     """Check a Run read by layouts against the same bag with every message decoded whole."""
     from marine_dp.recording import report
-    monkeypatch.setattr(report, 'read_columns', lambda datas, decode, encode, stamp, fields: (
-        np.zeros(0, int), np.zeros(0, np.int64), np.zeros((0, len(fields)))))
-    decoded = Run(run.path)
-    monkeypatch.undo()
+    with monkeypatch.context() as m:
+        m.setattr(report, 'read_columns', lambda datas, decode, encode, stamp, fields: (
+            np.zeros(0, int), np.zeros(0, np.int64), np.zeros((0, len(fields)))))
+        decoded = Run(run.path)
     for key, value in vars(decoded).items():
         got = getattr(run, key)
         if isinstance(value, np.ndarray):

@@ -95,6 +95,12 @@ def field_path(path):
     return tuple(steps[:-1]), steps[-1]
 
 
+def field_steps(path):
+    """Return every step (names and indexes) of ``'a.b[0].c'``: :func:`field_path` joined."""
+    steps, name = field_path(path)
+    return steps + (name,)
+
+
 def resolve(msg, steps):
     """Return the field of ``msg`` at ``steps`` (names and indexes)."""
     for step in steps:
@@ -208,13 +214,11 @@ def locate(data, msg, encode, stamp):
 
 def _locate(data, decode, encode, stamp, fields):
     """Return (stamp's byte, each field's byte, every varying byte) of ``data``'s layout."""
-    steps, name = field_path(stamp)
-    at_stamp, leaves, at_leaf = locate(data, decode(data), encode, steps + (name,))
+    at_stamp, leaves, at_leaf = locate(data, decode(data), encode, field_steps(stamp))
     index = {path: i for i, path in enumerate(leaves)}
     at_fields = []
     for f in fields:
-        steps, name = field_path(f)
-        i = index.get(steps + (name,))
+        i = index.get(field_steps(f))
         if i is None:
             raise NotLocated  # not a float64 field of this message
         at_fields.append(at_leaf[i])

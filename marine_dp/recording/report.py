@@ -45,7 +45,7 @@ from marine_dp.core import kinematics as kin
 from marine_dp.core.controller import THETA_NAMES
 from marine_dp.core.simulation import DOF, metrics
 from marine_dp.recording.bag import BagError, cdr_codec, open_bag, schema_decoder
-from marine_dp.recording.layout import field_path, read_columns, resolve
+from marine_dp.recording.layout import field_steps, read_columns, resolve
 from marine_dp.recording.replay import point_stamps_ns, stamp_to_ns
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
@@ -69,7 +69,7 @@ _POSE = ('pose.pose.position.x', 'pose.pose.position.y', 'pose.pose.orientation.
 _WRENCH = ('wrench.force.x', 'wrench.force.y', 'wrench.torque.z')
 
 
-def _wrench_row(stamp, v):
+def _vector_row(stamp, v):
     return (stamp, v[0], v[1], v[2])
 
 
@@ -82,8 +82,8 @@ FIELD_ROWS = {
     'truth': (_POSE, lambda s, v: (s, v[0], v[1], kin.yaw_from_quaternion(*v[2:6]))),
     'gnss': (_POSE[:2], lambda s, v: (s, v[0], v[1], float('nan'))),  # a fix: no heading
     'elevation': (('point.z',), lambda s, v: (s, v[0], 0.0, 0.0)),
-    'z2': (('vector.x', 'vector.y', 'vector.z'), _wrench_row),
-    **{k: (_WRENCH, _wrench_row) for k in ('wrench', 'dist', 'dhat', 'wind', 'drift',
+    'z2': (('vector.x', 'vector.y', 'vector.z'), _vector_row),
+    **{k: (_WRENCH, _vector_row) for k in ('wrench', 'dist', 'dhat', 'wind', 'drift',
                                            'achieved', 'applied')},
 }
 _REF_POINT = ('translation.x', 'translation.y', 'rotation.x', 'rotation.y', 'rotation.z',
@@ -117,7 +117,7 @@ def _layout_of(key, msg):
 @functools.lru_cache(maxsize=64)
 def _paths(fields):
     """Return the steps (names and indexes) of each of ``fields``."""
-    return [(lambda steps, name: steps + (name,))(*field_path(f)) for f in fields]
+    return [field_steps(f) for f in fields]
 
 
 def _kind(topic):

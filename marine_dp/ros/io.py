@@ -50,8 +50,8 @@ from marine_dp.core import safety
 from marine_dp.core.params import (default_config, paper_section, SCHEMAS, unknown_message,
                                    validate)
 from marine_dp.recording.layout import (
-    field_path as _field_path, locate, MARK_NANOSEC as _MARK_NANOSEC, MARK_SEC as _MARK_SEC,
-    marker as _marker, NotLocated as _NotLocated, place as _place,
+    field_path as _field_path, field_steps, locate, MARK_NANOSEC as _MARK_NANOSEC,
+    MARK_SEC as _MARK_SEC, marker as _marker, NotLocated as _NotLocated, place as _place,
     resolve as _resolve)
 from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
@@ -144,8 +144,7 @@ class Conversion:
 
     def __init__(self, what, stamp, structure, values):
         self.what = what
-        steps, name = _field_path(stamp)
-        self._stamp = steps + (name,)
+        self._stamp = field_steps(stamp)
         self.structure, self.values = structure, values
 
     def convert(self, msg, args):
@@ -415,8 +414,7 @@ class SerializedOutput:
         self.values = values
         self._stamp = None  # the steps to the stamp
         if stamp is not None:
-            steps, name = _field_path(stamp)
-            self._stamp = steps + (name,)
+            self._stamp = field_steps(stamp)
         self._paths = [_field_path(f) for f in fields]
         try:
             self._locate()
