@@ -82,6 +82,7 @@ setup(
             'marine_dp_robustness = marine_dp.cli.robustness:main',
             'marine_dp_realtime = marine_dp.cli.realtime_run:main',
             'marine_dp_evaluate = marine_dp.cli.evaluate:main',
+            'marine_dp_tune = marine_dp.cli.tune:main',
             'marine_dp_soak = marine_dp.cli.soak:main',
         ],
     },

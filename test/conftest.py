@@ -198,7 +198,8 @@ def thruster_overrides(paper_config, failure='', f_max=None, azimuth=False):
             os.path.join(vessels, 'supply_vessel_azimuth.yaml'))['thrust_allocator'])
     layout = {k: v for k, v in supply['thrust_allocator'].items() if k.startswith('thrust')}
     if f_max is not None:
-        layout.update({'thrusters.f_max': [f_max] * 4, 'thrusters.f_min': [-f_max] * 4})
+        n = len(layout['thrusters.names'])
+        layout.update({'thrusters.f_max': [f_max] * n, 'thrusters.f_min': [-f_max] * n})
     sim = {**supply['vessel_sim'], **layout, 'input': 'thrusters', 'step_period': 0.02,
            'integration_step': 0.02,
            'initial_eta': [5.0, -5.0, 0.1], 'thrusters.failure': failure,

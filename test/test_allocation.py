@@ -169,11 +169,19 @@ def supply_params(**changes):
 
 
 def test_the_supply_vessels_layout_is_supply_py_s():
-    # Fossen's supply.py: T = [[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -L/2, L/2]].
+    # Fossen's supply.py since 2024-03: T = [[0, 0, 0, 0, 1, 1], [1, 1, 1, 1, 0, 0],
+    # [30, 22, -22, -30, -8, 8]]; its layout of 2022 (mains at -L/2, +L/2) under its name.
+    import os
     from marine_dp.core.allocation import layout_from_params
+    from marine_dp.core.params import load_params_file, validate
     B = configuration_matrix(layout_from_params(supply_params()))
-    np.testing.assert_allclose(B, [[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -38.1, 38.1]],
-                               atol=1e-12)
+    np.testing.assert_allclose(B, [[0, 0, 0, 0, 1, 1], [1, 1, 1, 1, 0, 0],
+                                   [30, 22, -22, -30, -8, 8]], atol=1e-12)
+    path = os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels',
+                        'supply_vessel_2022_layout.yaml')
+    old = validate('thrust_allocator', {**load_params_file(path)['thrust_allocator']})
+    np.testing.assert_allclose(configuration_matrix(layout_from_params(old)),
+                               [[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -38.1, 38.1]], atol=1e-12)
 
 
 def test_a_layout_list_of_the_wrong_length_is_refused_naming_it():

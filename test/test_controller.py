@@ -84,11 +84,17 @@ def structured_disturbance(scenario, W_true, gains):
     return d
 
 
-def lyapunov_residual(sc, W_true, dt, duration):
-    """Max |dV/dt of (39) - right side of (42)| along an RK4 run, relative to max |(42)|."""
+def lyapunov_residual(sc, W_true, dt, duration, weight_gain=None):
+    """
+    Max |dV/dt of (39) - right side of (42)| along an RK4 run, relative to max |(42)|.
+
+    ``weight_gain`` (3 (2h+1), 3): the gain of each Fourier weight in V (psi_j Lambda_i,
+    the law's, unless given).
+    """
     from marine_dp.core.model import rk4_step
     from marine_dp.core.simulation import continuous_rhs
     gains = sc.controller().gains
+    weight_gain = gains.weight_gain if weight_gain is None else weight_gain
     dist = structured_disturbance(sc, W_true, gains)
     rows = W_true.shape[0]
     x = np.concatenate([sc.eta0, sc.nu0, np.zeros(9), np.zeros(rows * 3)])
@@ -106,7 +112,7 @@ def lyapunov_residual(sc, W_true, dt, duration):
         Vdot_42.append(-z1 @ K1 @ z1 + z2 @ chi - z2 @ K2 @ z2)
         th_t, W_t = th - theta, W_true - W
         V.append(0.5 * z1 @ z1 + 0.5 * z2 @ M @ z2 + 0.5 * th_t @ (th_t / gains.gamma)
-                 + 0.5 * np.sum(W_t * W_t / gains.psi_all[:, None]))
+                 + 0.5 * np.sum(W_t * W_t / weight_gain))
         x = rk4_step(continuous_rhs, t, x, dt, sc.params, dist, sc.reference, gains, rows)
     V, Vdot_42 = np.array(V), np.array(Vdot_42)
     # Five-point stencil, O(dt^4) like the RK4 trajectory it differentiates.
@@ -116,17 +122,21 @@ def lyapunov_residual(sc, W_true, dt, duration):
     return np.abs(Vdot_num - Vdot_42[2:-2]).max() / scale
 
 
-def test_lyapunov_derivative_matches_eq_42(paper):
+@pytest.mark.parametrize('output_gain, dt', [([1.0, 1.0, 1.0], 2e-3), ([2.0, 0.5, 3.0], 1e-3)])
+def test_lyapunov_derivative_matches_eq_42(paper, output_gain, dt):
     # Along a run with a disturbance exactly of the form (19), dV/dt of (39) must equal
     # -z1'K1 z1 + z2' chi - z2' K2 z2 of (42), chi = Y_d theta - W theta (34), to the
     # integration accuracy: the residual is small and falls at fourth order with dt.
-    # A sign error in any of (24)-(28) leaves a residual of order one.
+    # A sign error in any of (24)-(28) leaves a residual of order one.  With an output
+    # gain Lambda (the package's extension) V's weight term is sum W~_ji^2 / (psi_j
+    # Lambda_i), and (42) holds the same (its faster weights take a finer step).
     sc = Scenario({**paper.sections,
-                   'dp_controller': {**paper.controller_params, 'harmonics': 2}})
+                   'dp_controller': {**paper.controller_params, 'harmonics': 2,
+                                     'adaptation.output_gain': output_gain}})
     rows = 3 * (2 * 2 + 1)
     W_true = np.random.default_rng(3).normal(0.0, 0.5, size=(rows, 3))
-    coarse = lyapunov_residual(sc, W_true, 2e-3, 2.0)
-    fine = lyapunov_residual(sc, W_true, 1e-3, 2.0)
+    coarse = lyapunov_residual(sc, W_true, dt, 2.0)
+    fine = lyapunov_residual(sc, W_true, dt / 2, 2.0)
     assert coarse < 1e-4, coarse
     assert fine < coarse / 8.0, (coarse, fine)
 
@@ -294,3 +304,14 @@ def test_the_sampled_loop_replays_a_realtime_runs_late_wrenches_and_references(p
     for got_part, want in zip(ref8, extrapolate(paper.reference(7 * p), p)):
         np.testing.assert_array_equal(got_part, want)
     assert not np.allclose(ref8[0], paper.reference(8 * p)[0], rtol=0, atol=1e-15)
+
+
+def test_the_lyapunov_check_sees_the_output_gain(paper):
+    # The output gain in the rates but V with the paper's weights (Lambda forgotten in one
+    # of the two) leaves a residual of order one.
+    sc = Scenario({**paper.sections,
+                   'dp_controller': {**paper.controller_params, 'harmonics': 2,
+                                     'adaptation.output_gain': [2.0, 0.5, 3.0]}})
+    gains = sc.controller().gains
+    W_true = np.random.default_rng(3).normal(0.0, 0.5, size=(15, 3))
+    assert lyapunov_residual(sc, W_true, 1e-3, 2.0, gains.psi_full) > 1e-2

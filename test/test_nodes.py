@@ -1057,11 +1057,11 @@ def test_thrust_allocator_node_answers_wrenches_with_thruster_commands(
     assert h.spin_until(lambda: len(h.heard['thrusters/command']) == 20
                         and len(h.heard['wrench/achieved']) == 20)
     cmd = h.heard['thrusters/command'][-1]
-    assert cmd.name == ['bow_1', 'bow_2', 'main_starboard', 'main_port']
+    assert cmd.name == ['bow_1', 'bow_2', 'stern_1', 'stern_2', 'main_starboard', 'main_port']
     assert ros_io.stamp_to_ns(cmd.header.stamp) == 2_000_000_000
     assert all(math.isfinite(f) for f in cmd.effort)
     # The achieved wrench is supply.py's T times the commanded thrusts, and reaches tau.
-    T = np.array([[0, 0, 1, 1], [1, 1, 0, 0], [30, 22, -38.1, 38.1]])
+    T = np.array([[0, 0, 0, 0, 1, 1], [1, 1, 1, 1, 0, 0], [30, 22, -22, -30, -8, 8]])
     got = ros_io.tau_from_wrench(h.heard['wrench/achieved'][-1], ENU)
     np.testing.assert_allclose(got, T @ np.array(cmd.effort), rtol=1e-9)
     np.testing.assert_allclose(got, tau, rtol=1e-6)

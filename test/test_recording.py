@@ -1010,7 +1010,8 @@ def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
         alloc.destroy_node()
     runs, results = write_report([bag], str(tmp_path / 'report'))
     run = runs[0]
-    assert run.thruster_names == ['bow_1', 'bow_2', 'main_starboard', 'main_port']
+    assert run.thruster_names == ['bow_1', 'bow_2', 'stern_1', 'stern_2', 'main_starboard',
+                                  'main_port']
     assert run.thruster_limits == {n: (-40.0, 40.0) for n in run.thruster_names}
     loop = SampledLoop(Scenario.from_file([paper_config, path], sections))
     thrusts, achieved = [], []
@@ -1023,7 +1024,7 @@ def test_report_of_a_run_on_thrusters_shows_each_thrust_against_its_limits(
     at_limit = np.mean(np.abs(np.array(thrusts)) >= 40.0 - 4e-5, axis=0)
     got = results[run.name]['thrusters']
     assert [got[n]['share_at_limit'] for n in run.thruster_names] == pytest.approx(at_limit)
-    assert max(at_limit) > 0.1 and run.thr_state.shape[1] == 4
+    assert max(at_limit) > 0.1 and run.thr_state.shape[1] == 6
     for name in ('fig9_thrusters', 'fig10_achieved_wrench'):
         png = tmp_path / 'report' / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name

@@ -1,16 +1,28 @@
-# The nonlinear PID baseline for the supply vessel (vessels/supply_vessel.yaml), chosen
-# here: K_p = omega^2 M_ii and K_d = 2 omega M_ii with omega = 0.1 rad/s (the same
-# closed-loop bandwidth as controllers/supply_vessel.yaml's law), K_i = K_p omega / 10, the
-# integral bounded so that K_i xi reaches 200 kN (x, y) and 5 MN m (yaw), about the mean
-# environmental load of the rough sea.  Give it after controllers/supply_vessel.yaml (its
-# control period and safety limits); theta0 is the feedforward's nominal model.
+# the nonlinear PID (the same K_p, K_i and K_d): written by marine_dp_tune, do not edit by hand.
+# marine_dp_tune supply_vessel.yaml --period 60 --damping 1 --integral-ratio 0.1 --theta-rate 0.01 --control-period 0.02
+# The method: docs/tuning.md.  Give it after the vessel file.
 dp_controller:
   ros__parameters:
-    controller:
-      type: pid
+    adaptation:
+      e_modification: 0.0117609
+      output_gain: [6262.47, 9647.54, 2211670.0]
+    control_period: 0.02
+    controller: {type: pid}
+    gamma: [1062.84, 1062.84, 1062.84, 1062.84, 1062.84, 1062.84, 1062.84, 1062.84, 1062.84]
     harmonics: 0
+    k1: [0.0413474, 0.0449994, 0.0770612]
+    k2: [1339660.0, 2120620.0, 547497000.0]
     pid:
-      kp: [67644.0, 113412.0, 44523800.0]
-      ki: [676.44, 1134.12, 445238.0]
-      kd: [1352880.0, 2268240.0, 890476000.0]
-      integral_limit: [300.0, 180.0, 11.0]
+      integral_limit: [2056.41, 614.25, 65.6744]
+      kd: [1339660.0, 2120620.0, 547497000.0]
+      ki: [776.811, 1302.4, 511303.0]
+      kp: [74179.9, 124370.0, 48825800.0]
+    psi: [1.0, 1.0, 1.0]
+    psi_l: [1.0, 1.0, 1.0]
+    safety:
+      max_fourier_weight: 335795000.0
+      max_parameter_estimate: 44523800000.0
+      max_tracking_error: [38.1, 38.1, 1.0]
+      max_wrench: [1597440.0, 800000.0, 33579500.0]
+    theta0: [6764400.0, 11341200.0, -34015700.0, 4452380000.0, 77071.1, 254679.0, -2034160.0,
+      -672585.0, 385007000.0]

@@ -27,16 +27,21 @@ scenarios:
     duration: 300.0
     score_from: 60.0
     pose_sigma: [1.0, 1.0, 0.02]
+    # The three tuned by one method (marine_dp_tune, docs/tuning.md), theta0 the vessel's.
     controllers: &supply
       paper: {files: [controllers/supply_vessel.yaml]}
-      backstepping: {files: [controllers/supply_vessel.yaml, controllers/backstepping.yaml],
-                     nominal_model: vessel}
-      pid: {files: [controllers/supply_vessel.yaml, controllers/supply_vessel_pid.yaml],
-            nominal_model: vessel}
+      backstepping: {files: [controllers/supply_vessel_backstepping.yaml]}
+      pid: {files: [controllers/supply_vessel_pid.yaml]}
   station_keeping_moderate:
     <<: *station
     overrides:
       vessel_sim: {environment.sea_state: moderate}
+      state_estimator: {waves.sea_state: moderate}
+  station_keeping_moderate_dgnss:
+    <<: *station
+    description: 'Station keeping in the moderate sea on a DGNSS-grade fix (0.1 m, 1 Hz)'
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, sensors.gnss.sigma: 0.1}
       state_estimator: {waves.sea_state: moderate}
   station_keeping_rough:
     <<: *station

@@ -39,37 +39,43 @@ vessel_sim:
     # YAML anchors, ros2/rcl#563, so the layout is written twice and a test keeps the two
     # equal).  vessel_sim uses them with `input: thrusters`.
     thrusters:
-      names: [bow_1, bow_2, main_starboard, main_port]
-      kinds: [tunnel, tunnel, main, main]
-      x: [30.0, 22.0, -30.0, -30.0]
-      y: [0.0, 0.0, 38.1, -38.1]
-      alpha: [1.5707963267948966, 1.5707963267948966, 0.0, 0.0]
-      f_max: [150000.0, 150000.0, 450560.0, 450560.0]
-      f_min: [-150000.0, -150000.0, -450560.0, -450560.0]
-      rate: [150000.0, 150000.0, 450560.0, 450560.0]
-      azimuth_rate: [0.0, 0.0, 0.0, 0.0]
-      time_constant: [1.0, 1.0, 1.0, 1.0]
+      names: [bow_1, bow_2, stern_1, stern_2, main_starboard, main_port]
+      kinds: [tunnel, tunnel, tunnel, tunnel, main, main]
+      x: [30.0, 22.0, -22.0, -30.0, -38.1, -38.1]
+      y: [0.0, 0.0, 0.0, 0.0, 8.0, -8.0]
+      alpha: [1.5707963267948966, 1.5707963267948966, 1.5707963267948966,
+              1.5707963267948966, 0.0, 0.0]
+      f_max: [200000.0, 200000.0, 200000.0, 200000.0, 798720.0, 798720.0]
+      f_min: [-200000.0, -200000.0, -200000.0, -200000.0, -798720.0, -798720.0]
+      rate: [200000.0, 200000.0, 200000.0, 200000.0, 798720.0, 798720.0]
+      azimuth_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      time_constant: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 
-# The thrusters of supply.py (Fossen 2021, Ch. 11.2): two bow tunnel thrusters with yaw
-# arms 30 m and 22 m, and two main propellers whose yaw arms supply.py takes as -L/2 and
-# +L/2 (a simplified layout: the lever is its own, not the hull's beam).  Thrust
-# K n |n| with K = 2.4 (tunnels) and 17.6 (mains) N/rpm^2 and n_max = 250 and 160 rpm:
-# f_max = 150 kN and 450.56 kN, the same in reverse.  Rates: supply.py's propeller
-# revolutions follow a first-order lag of 1 s, so thrust goes from 0 to f_max in about a
-# second; the rate limit is taken as f_max per second, the time constant as 1 s.
+# The thrusters as built (docs/tuning.md, The vessel): supply.py since 2024-03 (Fossen's
+# PythonVehicleSimulator, Fossen 2021 Ch. 11.2) and MSS's DP example: two bow and two stern
+# tunnel thrusters at x = 30, 22, -22, -30 m, and two main propellers aft whose lateral
+# arms are +/-8 m, inside the hull's beam of about 18 m.  Thrust K n |n| with K = 3.2
+# (tunnels) and 31.2 (mains) N/rpm^2 and n_max = 250 and 160 rpm: f_max = 200 kN and
+# 798.72 kN, the same in reverse.  Estimated (not in the sources): the mains' x = -L/2
+# (MSS's example; it gives them no yaw arm of their own), the thrust rate of f_max per
+# second and the first-order lag of 1 s (supply.py's propeller-speed time constant).  The
+# four-thruster layout of supply.py of 2022, whose mains sit at +/-L/2 = 38.1 m to each
+# side (several times the yaw authority of this hull), is vessels/supply_vessel_2022_layout
+# .yaml, under its own name.
 thrust_allocator:
   ros__parameters:
     thrusters:
-      names: [bow_1, bow_2, main_starboard, main_port]
-      kinds: [tunnel, tunnel, main, main]
-      x: [30.0, 22.0, -30.0, -30.0]
-      y: [0.0, 0.0, 38.1, -38.1]
-      alpha: [1.5707963267948966, 1.5707963267948966, 0.0, 0.0]
-      f_max: [150000.0, 150000.0, 450560.0, 450560.0]
-      f_min: [-150000.0, -150000.0, -450560.0, -450560.0]
-      rate: [150000.0, 150000.0, 450560.0, 450560.0]
-      azimuth_rate: [0.0, 0.0, 0.0, 0.0]
-      time_constant: [1.0, 1.0, 1.0, 1.0]
+      names: [bow_1, bow_2, stern_1, stern_2, main_starboard, main_port]
+      kinds: [tunnel, tunnel, tunnel, tunnel, main, main]
+      x: [30.0, 22.0, -22.0, -30.0, -38.1, -38.1]
+      y: [0.0, 0.0, 0.0, 0.0, 8.0, -8.0]
+      alpha: [1.5707963267948966, 1.5707963267948966, 1.5707963267948966,
+              1.5707963267948966, 0.0, 0.0]
+      f_max: [200000.0, 200000.0, 200000.0, 200000.0, 798720.0, 798720.0]
+      f_min: [-200000.0, -200000.0, -200000.0, -200000.0, -798720.0, -798720.0]
+      rate: [200000.0, 200000.0, 200000.0, 200000.0, 798720.0, 798720.0]
+      azimuth_rate: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      time_constant: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
     allocation:
       period: 0.1
 

@@ -37,7 +37,8 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core.evaluation import load_suite, run_trial, summary
 
 #: The metrics the report ranks by (lower is better), with their units.
-HEADLINE = {'footprint_p95': 'm', 'iae_x': 'm s', 'iae_y': 'm s', 'iae_psi': 'rad s',
+HEADLINE = {'footprint_p95': 'm', 'footprint_total_p95': 'm', 'wave_floor_p95': 'm',
+            'iae_x': 'm s', 'iae_y': 'm s', 'iae_psi': 'rad s',
             'max_excursion_x': 'm', 'max_excursion_y': 'm', 'thrust_energy': 'N^1.5 s',
             'wear': 'N', 'saturated_share': '', 'settling_time_x': 's', 'settling_time_y': 's',
             'settling_time_psi': 's'}

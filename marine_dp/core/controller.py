@@ -23,9 +23,9 @@ Eqs. (6)-(28), re-derived (the paper's typos are noted where they matter)::
     tau = -K2 z2 - J^T z1 + Y_d theta_hat + d_hat           (24)
     d_hat = E^T Tanh(z2) + sum_l D_l^T Cos(l z2) + F_l^T Sin(l z2)
     theta_hat_dot = -Gamma Y_d^T z2                         (25)
-    E_hat_dot = -psi Tanh(z2) z2^T                          (26)
-    D_l_hat_dot = -psi_l Cos(l z2) z2^T                     (27)
-    F_l_hat_dot = -psi_l Sin(l z2) z2^T                     (28)
+    E_hat_dot = -psi Tanh(z2) z2^T Lambda                   (26)
+    D_l_hat_dot = -psi_l Cos(l z2) z2^T Lambda              (27)
+    F_l_hat_dot = -psi_l Sin(l z2) z2^T Lambda              (28)
 
 ``Y_d theta = M nu_d_dot + D nu_d`` (eq. 5) with the desired body velocity
 ``nu_d = J(psi_d)^T eta_d_dot`` and ``nu_d_dot = J(psi_d)^T eta_d_ddot - S(r_d) nu_d``,
@@ -41,7 +41,14 @@ where, with ``theta_tilde = theta_hat - theta`` of (30), the closed loop has
 The Fourier weights are stored stacked: ``W = [E; D_1; ...; D_h; F_1; ...; F_h]``,
 shape ``(3 (2h + 1), 3)``, with the basis ``phi = [Tanh(z2), Cos(z2), ..., Cos(h z2),
 Sin(z2), ..., Sin(h z2)]`` of length ``3 (2h + 1)``, so that ``d_hat = W^T phi`` and
-eqs. (26)-(28) are the one outer product ``W_dot = -(psi_all * phi) z2^T``.
+eqs. (26)-(28) are the one outer product ``W_dot = -(psi_all * phi) (Lambda z2)^T``.
+
+``Lambda = diag(adaptation.output_gain)`` is the package's extension (docs/tuning.md):
+the paper's psi scales a row of W (a basis function), so the rate at which d_hat moves is
+the same in every output DOF, N/s and N m/s alike; Lambda scales a column (an output DOF).
+With ``V_W = 1/2 sum_ji W~_ji^2 / (psi_j Lambda_i)`` in place of the paper's
+``1/2 tr(W~^T psi^-1 W~)`` the cross term cancels as before, so Theorem 1's argument holds
+unchanged (``Gains.weight_gain`` is ``psi_j Lambda_i``).  ``Lambda = I`` is the paper's law.
 """
 
 import math
@@ -195,6 +202,9 @@ class Gains:
         Diagonal of psi_l (eqs. 27-28): one for all harmonics, or one per harmonic.
     harmonics : int
         Harmonic limit h >= 0.
+    output_gain : array_like, shape (3,), optional
+        Diagonal of Lambda, > 0: the Fourier weights' rate per output DOF (the package's
+        extension; default ones, the paper's law).
 
     Raises
     ------
@@ -203,7 +213,7 @@ class Gains:
 
     """
 
-    def __init__(self, k1, k2, gamma, psi, psi_l, harmonics):
+    def __init__(self, k1, k2, gamma, psi, psi_l, harmonics, output_gain=(1.0, 1.0, 1.0)):
         if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)):
             raise ConfigError('harmonics', f'must be an integer, got {harmonics!r}')
         if harmonics < 0:
@@ -232,11 +242,17 @@ class Gains:
             raise ConfigError(
                 'psi_l', f'must have 3 or 3*harmonics = {3 * self.h} entries, got {psi_l.size}')
         self.psi_l = _positive('psi_l', psi_l, 3 * self.h).reshape(self.h, 3)
+        self.output_gain = _positive('adaptation.output_gain', output_gain, 3)
+        #: Lambda = I (the paper's law): z2 enters the weights' rates unscaled.
+        self.unit_output = bool(np.all(self.output_gain == 1.0))
         # Gains of the stacked weight rows [E; D_1..D_h; F_1..F_h].
         self.psi_all = np.concatenate([self.psi, self.psi_l.ravel(), self.psi_l.ravel()])
         self.neg_psi_all = -self.psi_all
         self.psi_column = self.psi_all[:, None]
         self.psi_full = np.repeat(self.psi_column, 3, axis=1)  # psi_all in every column
+        #: psi_j Lambda_i: the rate gain of weight W_ji (psi_full when Lambda = I); V of
+        #: Theorem 1 weighs W~_ji^2 by its inverse.
+        self.weight_gain = self.psi_column * self.output_gain[None, :]
         # Plain-float copies for the per-sample scalar arithmetic of evaluate_law.
         self.k1_rows = tuple(float(v) for v in self.k1)
         self.K2_rows = tuple(float(v) for v in self.K2.ravel())
@@ -379,7 +395,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         (resp. ``-sigma psi W``); 0 is the paper's law.
     e_modification : float
         nu >= 0 (s/m): e-modification (Narendra and Annaswamy, 1987)
-        ``-nu |z2| Gamma (theta_hat - theta0)`` (resp. ``-nu |z2| psi W``): a leakage that
+        ``-nu |z2| Gamma (theta_hat - theta0)`` (resp. ``-nu |z2| psi W``, without Lambda:
+        its rate is the same in every output DOF, so the bound it puts on each |d_hat_i|,
+        about ``3 h Lambda_i / nu``, scales with Lambda_i; docs/tuning.md): a leakage that
         fades as the error does; 0 is the paper's law.
     work : Workspace, optional
         Preallocated arrays for phi and W_rate (one run; valid until the next use).
@@ -440,12 +458,13 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     rates = [ng[0] * (a1 * z[0]), ng[1] * (a2 * z[1]), ng[2] * (a3 * z[1] + a2 * z[2]),
              ng[3] * (a3 * z[2]), ng[4] * (b1 * z[0]), ng[5] * (b2 * z[1]),
              ng[6] * (b3 * z[1]), ng[7] * (b2 * z[2]), ng[8] * (b3 * z[2])]
-    # (-psi phi) z2^T
+    # (-psi phi) (Lambda z2)^T
+    z2_out = z2 if gains.unit_output else z2 * gains.output_gain
     if one:
         np.multiply(gains.neg_psi_all, phi, out=work.scaled)
-        W_rate = np.multiply(work.scaled_column, z2, out=work.W_rate)
+        W_rate = np.multiply(work.scaled_column, z2_out, out=work.W_rate)
     else:
-        W_rate = (gains.neg_psi_all * phi)[:, :, None] * z2[:, None, :]
+        W_rate = (gains.neg_psi_all * phi)[:, :, None] * z2_out[:, None, :]
     if normalisation > 0.0:
         scale = 1.0 + normalisation * float(np.sum(out.Yd * out.Yd))
         rates = [r / scale for r in rates]
@@ -640,7 +659,7 @@ def make_controller(params):
     if kind not in CONTROLLER_TYPES:
         raise ConfigError('controller.type', f'{kind!r} is not one of {CONTROLLER_TYPES}')
     gains = Gains(params['k1'], params['k2'], params['gamma'], params['psi'],
-                  params['psi_l'], params['harmonics'])
+                  params['psi_l'], params['harmonics'], params['adaptation.output_gain'])
     options = dict(integration=params['discretisation.integration'],
                    tau_uses=params['discretisation.tau_uses'],
                    normalisation=params['adaptation.normalisation'],

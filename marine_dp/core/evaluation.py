@@ -68,7 +68,10 @@ def dp_metrics(trace, step_time=0.0, band=SETTLE_BAND, score_from=0.0):
     (sum over thrusters of |T|^1.5 dt, N^1.5 s: proportional to the power of a propeller at
     its bollard point), ``wear`` (sum of |dT|, N) and ``saturated_share`` (share of
     samples the command was clipped or beyond the thrusters); without thrusters these
-    three are NaN.
+    three are NaN.  In a sea with waves, ``wave_floor_p95`` (the 95th percentile of the
+    horizontal first-order wave motion alone, m: the part no DP controller may remove) and
+    ``footprint_total_p95`` (of the error with the wave motion on top, m: where a point at
+    the origin of the hull is); without waves both NaN.
     """
     t_all, z1_all = trace.t, trace.z1
     dt = float(np.median(np.diff(t_all))) if t_all.size > 1 else 0.0
@@ -87,6 +90,13 @@ def dp_metrics(trace, step_time=0.0, band=SETTLE_BAND, score_from=0.0):
         for key in ('max_z1', 'l2_z1', 'l2_tau'):
             out[f'{key}_{d}'] = paper[d][key]
     out['footprint_p95'] = float(np.percentile(np.hypot(z1[:, 0], z1[:, 1]), 95.0))
+    if part.wave is not None:
+        w = part.wave
+        out['wave_floor_p95'] = float(np.percentile(np.hypot(w[:, 0], w[:, 1]), 95.0))
+        out['footprint_total_p95'] = float(np.percentile(
+            np.hypot(z1[:, 0] + w[:, 0], z1[:, 1] + w[:, 1]), 95.0))
+    else:
+        out['wave_floor_p95'] = out['footprint_total_p95'] = float('nan')
     if part.thrust is not None:
         T = part.thrust
         out['thrust_energy'] = float((np.abs(T) ** 1.5).sum() * dt)
@@ -104,6 +114,8 @@ class _Part:
         self.t, self.z1, self.tau = trace.t[keep], trace.z1[keep], trace.tau[keep]
         self.thrust = None if trace.thrust is None else trace.thrust[keep]
         self.limited = None if trace.limited is None else trace.limited[keep]
+        wave = getattr(trace, 'wave', None)
+        self.wave = None if wave is None else wave[keep]
 
 
 def summary(values):

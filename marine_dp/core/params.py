@@ -518,6 +518,11 @@ SCHEMAS = {
         Param('adaptation.leakage', 0.0,
               'sigma-modification leakage sigma (1/s) towards the initial estimates '
               '(0: the paper law)', low=0.0),
+        Param('adaptation.output_gain', [1.0, 1.0, 1.0],
+              'Lambda, diagonal, positive: the Fourier weights move at psi_j Lambda_i in '
+              'output DOF i (the package extension of eqs. 26-28, docs/tuning.md; ones: the '
+              "paper's law). Sets how fast d_hat may move in N/s and N m/s per (m/s, rad/s) "
+              'of z2', lengths=(3,), positive=True),
         Param('adaptation.e_modification', 0.1,
               'e-modification nu (s/m): leakage nu |z2| towards the initial estimates, fading '
               'with the error; keeps the sampled law bounded (README, Robustness). 0: the '

@@ -100,11 +100,14 @@ class Trace:
     ``d``, ``d_hat`` (n, 3) and ``theta_hat`` (n, the controller's entries: 9, 18 for
     the reconstruction of Du et al.); a run on thrusters also ``thrust``
     (n, thrusters; the commanded thrusts, N) and ``limited`` (n,; the command clipped by
-    the supervisor or beyond the thrusters), else those are None.
+    the supervisor or beyond the thrusters), else those are None; a run in a sea with waves
+    ``wave`` (n, 3): the first-order wave motion (m, m, rad; NED) on top of ``eta``, the
+    low-frequency pose (what a DP system must not fight, and what a GNSS antenna sees
+    beside it).
     """
 
     FIELDS = ('t', 'eta', 'nu', 'eta_d', 'z1', 'z2', 'tau', 'd', 'd_hat', 'theta_hat')
-    OPTIONAL = ('thrust', 'limited')
+    OPTIONAL = ('thrust', 'limited', 'wave')
 
     def __init__(self, **arrays):
         for name in self.FIELDS:
@@ -419,6 +422,10 @@ class SampledLoop:
         if self.actuators is not None:
             rec['thrust'] = np.empty((n, len(self.actuators.thrusters)))
             rec['limited'] = np.empty(n, bool)
+        sea = self.plant.sea
+        waves = sea is not None and sea.waves is not None
+        if waves:
+            rec['wave'] = np.empty((n, 3))
         c, dist = self.controller, self.scenario.disturbance
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
@@ -432,6 +439,8 @@ class SampledLoop:
             rec['d'][k] = self.plant.lumped_disturbance(t) if self.plant.sea else dist.values(t)
             rec['d_hat'][k] = c.disturbance_estimate()
             rec['theta_hat'][k] = c.theta_hat
+            if waves:
+                rec['wave'][k] = sea.wave_motion(t, eta[2])
             if self.actuators is not None:
                 rec['thrust'][k] = [f for f, _ in self.actuators.command]
                 sup = self.supervisor
