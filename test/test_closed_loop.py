@@ -206,7 +206,8 @@ def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thru
     angles = np.array([m.position for m in az['cmd']])
     assert np.ptp(angles[:, 2:], axis=0).min() > 0.1  # the azimuths did turn
     failed = thruster_loop(ros_contexts(), paper_config, 10.0, failure='main_port')
-    port = [(ros_io.stamp_to_ns(m.header.stamp), m.effort[3]) for m in failed['state']]
+    i = list(failed['state'][0].name).index('main_port')
+    port = [(ros_io.stamp_to_ns(m.header.stamp), m.effort[i]) for m in failed['state']]
     assert any(abs(f) > 0.0 for t, f in port if t < 5_000_000_000)
     assert all(f == 0.0 for t, f in port if t > 5_000_000_000)
 

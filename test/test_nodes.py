@@ -1051,7 +1051,9 @@ def test_thrust_allocator_node_answers_wrenches_with_thruster_commands(
     bad = ros_io.wrench_msg(np.zeros(3), 1, 'base_link', 'enu')
     bad.wrench.force.x = float('nan')
     wrench.publish(bad)  # dropped and counted, never a non-finite command
-    tau = np.array([1e5, 5e4, 1e6])  # FRD: ahead, to starboard, turning to starboard
+    # FRD: ahead, to starboard, turning to starboard; more than the thrust rates give in
+    # the first 0.1 s (the mains 79.9 kN each, the tunnels 20 kN)
+    tau = np.array([3e5, 1.5e5, 3e6])
     for k in range(20):  # 0.1 s steps: the thrust rate limits need a few from zero
         wrench.publish(ros_io.wrench_msg(tau, (k + 1) * 100_000_000, 'base_link', 'enu'))
     assert h.spin_until(lambda: len(h.heard['thrusters/command']) == 20

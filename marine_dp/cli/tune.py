@@ -77,10 +77,12 @@ def write_files(vessel_path, output_dir, name, period, damping, integral_ratio, 
         raise ConfigError(vessel_path, 'has no vessel_sim section (M, D, thrusters)')
     vessel = validate('vessel_sim', sections['vessel_sim'])
     tuned = tune(vessel, period, damping, integral_ratio, theta_rate, control_period)
+    kinds = (('paper', ''), ('backstepping', '_backstepping'), ('pid', '_pid'))
+    for kind, _ in kinds:  # all three valid before any file is written
+        validate('dp_controller', tuned[kind])
     os.makedirs(output_dir, exist_ok=True)
     paths = []
-    for kind, suffix in (('paper', ''), ('backstepping', '_backstepping'), ('pid', '_pid')):
-        validate('dp_controller', tuned[kind])  # refuses nothing it wrote, or says what
+    for kind, suffix in kinds:
         path = os.path.join(output_dir, f'{name}{suffix}.yaml')
         with open(path, 'w', encoding='utf-8') as f:
             f.write(render(kind, tuned[kind], command))
