@@ -114,8 +114,7 @@ class _Part:
         self.t, self.z1, self.tau = trace.t[keep], trace.z1[keep], trace.tau[keep]
         self.thrust = None if trace.thrust is None else trace.thrust[keep]
         self.limited = None if trace.limited is None else trace.limited[keep]
-        wave = getattr(trace, 'wave', None)
-        self.wave = None if wave is None else wave[keep]
+        self.wave = None if trace.wave is None else trace.wave[keep]
 
 
 def summary(values):
