@@ -76,6 +76,8 @@ def pytest_collection_modifyitems(config, items):
     by_file = {}
     for item in items:
         by_file.setdefault(item.path.name, []).append(item)
+        if {'ros_context', 'ros_contexts'} & set(getattr(item, 'fixturenames', ())):
+            item.add_marker(pytest.mark.ros)  # it spins DDS: -m 'not ros' leaves it out
     items[:] = sorted(items, key=rank)  # stable: each file's tests stay in their order
 
 

@@ -8,6 +8,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.ros  # starts the package's nodes as processes
+
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 BIN = os.path.dirname(sys.executable)
 EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'thrust_allocator', 'dp_demo',

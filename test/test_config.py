@@ -109,6 +109,40 @@ def test_schema_defaults_are_not_the_papers(paper_config):
             assert schema[name].default != value, f'{node}.{name} defaults to the paper value'
 
 
+def paper_sections_only(paper_config, tmp_path, **sim):
+    """Write paper.yaml's sections of the paper's scenario only (no state_estimator)."""
+    data = yaml.safe_load(open(paper_config))
+    data = {k: data[k] for k in ('vessel_sim', 'trajectory', 'dp_controller', 'offline_run')}
+    data['vessel_sim']['ros__parameters'].update(sim)
+    path = tmp_path / 'paper_only.yaml'
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def test_a_params_file_needs_only_the_sections_of_the_nodes_it_runs(paper_config, tmp_path):
+    from marine_dp.core.simulation import SampledLoop
+    sc = Scenario.from_file(paper_sections_only(paper_config, tmp_path))
+    assert 'state_estimator' not in sc.sections  # its model is required: left out
+    # The allocator's section has no required keys: it takes its defaults.
+    assert sc.sections['thrust_allocator']['allocation.solver'] == 'daqp'
+    SampledLoop(sc).run(0.1)
+    # On sensors without odometry the loop needs the estimator: refused, naming it.
+    sensed = paper_sections_only(paper_config, tmp_path, sensors={'enabled': True},
+                                 publish_odom=False)
+    with pytest.raises(ConfigError, match=r'^state_estimator: no state_estimator section'):
+        SampledLoop(Scenario.from_file(sensed))
+    # The command says it in one line, exit 2, no traceback.
+    out = subprocess.run([sys.executable, '-m', 'marine_dp.cli.reproduce', '--config', sensed,
+                          '--control', 'sampled', '--harmonics', '0', '--duration', '1',
+                          '--no-du2018', '--output', str(tmp_path / 'r.json')],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip().splitlines() == [
+        'reproduce_paper: state_estimator: no state_estimator section in the params files, '
+        'and vessel_sim runs on its sensors without odometry (sensors.enabled true, '
+        'publish_odom false): the state estimator closes the loop']
+
+
 def test_not_a_params_file(tmp_path):
     with pytest.raises(ConfigError, match='ros__parameters'):
         load_params_file(write(tmp_path, 'vessel_sim: {k1: 1}\n'))

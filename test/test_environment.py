@@ -177,6 +177,7 @@ def test_named_sea_states_and_their_froude_scaling():
     ('waves.hs', -1.0, '>= 0.0'),
     ('waves.tp', 0.0, 'positive'),
     ('waves.gamma', 0.5, '>= 1.0'),
+    ('waves.gamma', 7.5, '<= 7.0'),
     ('current.speed_sigma', -0.1, '>= 0.0'),
     ('wind.gust_sigma', -1.0, '>= 0.0'),
     ('current.speed', float('nan'), 'finite'),
@@ -185,10 +186,19 @@ def test_named_sea_states_and_their_froude_scaling():
     ('waves.components', 0, '>= 1'),
 ])
 def test_bad_environment_is_refused_naming_the_key(key, value, words):
+    # waves.gamma at most 7: the normalisation of jonswap holds to 7 (core.environment).
     values = {**load_params_file(PAPER)['vessel_sim'], key: value}
     with pytest.raises(ConfigError, match=words) as info:
         validate('vessel_sim', values)
     assert info.value.name == key
+
+
+@pytest.mark.parametrize('gamma', [0.9, 7.01, 20.0, 40.0])
+def test_waves_refuse_a_gamma_their_spectrum_does_not_hold_for(gamma):
+    # At 20 the realised Hs would be 22 % low; above 32.6 every amplitude NaN.
+    with pytest.raises(ConfigError, match='within 1') as info:
+        Waves(3.0, 9.0, gamma, 0.0, 0.0, 100, 76.2, (0.0, 0.0, 0.0), np.random.default_rng(0))
+    assert info.value.name == 'waves.gamma'
 
 
 def test_a_sea_state_and_one_of_its_keys_together_are_refused():

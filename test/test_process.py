@@ -11,6 +11,8 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.runtime import process
 import pytest
 
+pytestmark = pytest.mark.ros  # starts the package's nodes as processes
+
 ROOT = os.path.join(os.path.dirname(__file__), '..')
 
 

@@ -789,6 +789,39 @@ def test_input_counter_decode_drops_and_names_the_reason():
     assert counter.accept_stamp(5, allow_equal=True) and counter.received == 2
 
 
+def test_a_stamp_an_hour_from_the_clock_is_an_error_naming_use_sim_time(paper):
+    # dp_controller on the wall clock, odometry on vessel_sim's: said at once, at most
+    # every 10 s of the node's clock, and the input is handled as before (here: taken).
+    errors = []
+    rt = ControllerRuntime({**paper.controller_params, 'time_mode': 'realtime'},
+                           error=errors.append)
+    wall = 1_797_000_000 * S
+    rt.on_odom(5 * S, ETA, NU, wall)
+    assert len(errors) == 1 and 'use_sim_time:=true' in errors[0]
+    assert errors[0].startswith('odom: stamped 1.8e+09 s before')
+    assert "this node's ros2" in errors[0]
+    rt.on_odom(6 * S, ETA, NU, wall + 5 * S)
+    assert len(errors) == 1 and rt.odom.clock_mismatches == 2 and rt.odom.received == 2
+    rt.on_odom(7 * S, ETA, NU, wall + 10 * S)
+    assert len(errors) == 2
+    assert ('odom stamped an hour or more from the clock', '3') in rt.odom.status_values()
+    # Within the hour: no error (a late or early input is the stamp checks' to judge).
+    rt.on_reference(wall + 3000 * S, paper.reference(0.0), wall + 10 * S)
+    assert len(errors) == 2
+    # vessel_sim on its own clock, a wrench stamped on the wall clock: the sender is named.
+    said = []
+    sim = SimulatorRuntime({**paper.sim_params, 'time_mode': 'realtime'}, error=said.append)
+    sim.started = True
+    sim._on_answer(wall, 0, lambda: None)
+    assert len(said) == 1 and 'after this node' in said[0] and "its sender's ros2" in said[0]
+    assert sim.wrench.dropped == {'stamp_future': 1}
+    # Lockstep compares no clock.
+    lock = ControllerRuntime({**paper.controller_params, 'time_mode': 'lockstep'},
+                             error=errors.append)
+    lock.on_odom(5 * S, ETA, NU, wall)
+    assert len(errors) == 2
+
+
 def test_a_lockstep_replay_waits_for_its_recorders_as_vessel_sim_does():
     # The player's gate (ROS-free): steps 1..window need the first step written by every
     # recorder heard of, step k > window needs step k - window, the end needs the last.

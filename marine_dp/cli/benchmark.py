@@ -50,6 +50,7 @@ import numpy as np
 from marine_dp.core.controller import LAW_PRESETS
 from marine_dp.core.params import default_config
 from marine_dp.core.simulation import DOF, metrics, run_continuous, SampledLoop, Scenario
+from marine_dp.core.errors import exits_on_config_error
 
 
 def controller_step_us(scenario, harmonics=(0, 5, 20, 50), steps=200, rounds=30):
@@ -767,6 +768,7 @@ def batch_figures(config, runs, duration, workers):
             'final_state_difference': diff}
 
 
+@exits_on_config_error('marine_dp_benchmark')
 def main(argv=None):
     """Print the figures."""
     parser = argparse.ArgumentParser(description='marine_dp speed figures')

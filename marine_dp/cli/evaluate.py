@@ -33,7 +33,7 @@ import json
 import os
 import sys
 
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, exits_on_config_error
 from marine_dp.core.evaluation import load_suite, run_trial, summary
 
 #: The metrics the report ranks by (lower is better), with their units.
@@ -245,6 +245,7 @@ def figures(stats, results, directory):
     return out
 
 
+@exits_on_config_error('marine_dp_evaluate')
 def main(argv=None):
     """Console entry point."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])

@@ -33,6 +33,7 @@ import sys
 
 from marine_dp.recording.bag import default_bag_name
 from marine_dp.core.controller import LAW_PRESETS as LAWS
+from marine_dp.core.errors import exits_on_config_error
 
 
 def record_run(config, bag, harmonics, duration, executor='events', show_progress=True,
@@ -96,6 +97,7 @@ def _domains(count):
     return [1 + (base - 1 + i) % 200 for i in range(count)]
 
 
+@exits_on_config_error('run_paper')
 def main(argv=None):
     """Run the sweep, record, report."""
     from marine_dp.recording.report import paper_comparison, write_report

@@ -48,6 +48,7 @@ from marine_dp.core.simulation import DOF, metrics, SampledLoop, Scenario
 from marine_dp.runtime.controller import EXTRAPOLATED_KEY
 from marine_dp.runtime.inputs import parse_stamp_pairs
 from marine_dp.runtime.simulator import HELD_KEY
+from marine_dp.core.errors import exits_on_config_error
 
 BOUND = 0.05      # m or rad: the largest |z1| allowed in the last window
 WINDOW = 10.0     # s: windows of the error trace
@@ -284,6 +285,7 @@ def format_summary(s):
     return '\n'.join(lines)
 
 
+@exits_on_config_error('marine_dp_realtime')
 def main(argv=None):
     """Console entry point."""
     from marine_dp.core.params import default_config

@@ -32,6 +32,7 @@ import time
 import numpy as np
 
 from marine_dp.core.controller import LAW_PRESETS
+from marine_dp.core.errors import exits_on_config_error
 from marine_dp.core.paper import compare, compare_du2018, format_tables
 from marine_dp.core.params import default_config
 from marine_dp.core.simulation import (DOF, metrics, run_continuous,
@@ -151,6 +152,7 @@ def format_sampling_row(row):
     return head + ''.join(f"  {d}: {100 * row[f'rel_l2_z1_{d}']:+7.2f} %" for d in DOF)
 
 
+@exits_on_config_error('reproduce_paper')
 def main(argv=None):
     """Console entry point: print the tables and write them as JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -42,6 +42,7 @@ from marine_dp.core.controller import LAW_PRESETS
 from marine_dp.core.model import VesselParameters
 from marine_dp.core.safety import HealthMonitor, SafetyLimits
 from marine_dp.core.simulation import metrics, SampledLoop, Scenario
+from marine_dp.core.errors import exits_on_config_error
 
 #: Controller variants, as ``dp_controller`` overrides.
 LAWS = {
@@ -230,6 +231,7 @@ def table1_cost(config, laws, rate, log=print):
     return out
 
 
+@exits_on_config_error('marine_dp_robustness')
 def main(argv=None):
     """Console entry point."""
     from marine_dp.core.params import default_config

@@ -44,6 +44,7 @@ import numpy as np
 from marine_dp.cli.realtime_run import diagnostics, Process
 from marine_dp.core.controller import LAW_PRESETS as LAWS
 from marine_dp.recording.bag import default_bag_name, open_bag
+from marine_dp.core.errors import exits_on_config_error
 
 #: The recorder's topics: what the analysis reads.
 TOPICS = ['dp_controller/theta_hat', 'dp_controller/fourier_weights', 'ground_truth/odom',
@@ -250,6 +251,7 @@ def format_summary(s):
     return '\n'.join(lines)
 
 
+@exits_on_config_error('marine_dp_soak')
 def main(argv=None):
     """Console entry point."""
     from marine_dp.core.params import default_config

@@ -31,7 +31,7 @@ import argparse
 import os
 import sys
 
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, exits_on_config_error
 
 #: The defaults of the choices (docs/tuning.md says why).
 PERIOD = 60.0
@@ -90,6 +90,7 @@ def write_files(vessel_path, output_dir, name, period, damping, integral_ratio, 
     return paths, tuned
 
 
+@exits_on_config_error('marine_dp_tune')
 def main(argv=None):
     """Console entry point."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])

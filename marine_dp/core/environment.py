@@ -53,6 +53,9 @@ from marine_dp.core.errors import ConfigError
 G = 9.81          # m/s^2
 RHO_AIR = 1.225   # kg/m^3
 RHO_WATER = 1025.0  # kg/m^3
+#: The largest JONSWAP gamma: the normalisation 1 - 0.287 ln(gamma) of :func:`jonswap`
+#: holds for 1 to 7 (DNV); at 10 the realised Hs is 3.5 % low, above 32.6 it is negative.
+GAMMA_MAX = 7.0
 
 
 class GaussMarkov:
@@ -198,9 +201,10 @@ class Waves:
             raise ConfigError('waves.hs', f'must be >= 0, got {hs}')
         if not tp > 0.0:
             raise ConfigError('waves.tp', f'must be > 0, got {tp}')
-        if not gamma >= 1.0:
-            raise ConfigError('waves.gamma', f'must be >= 1 (1 is Pierson-Moskowitz), '
-                                             f'got {gamma}')
+        if not 1.0 <= gamma <= GAMMA_MAX:
+            raise ConfigError('waves.gamma', f'must be within 1 (Pierson-Moskowitz) and '
+                                             f'{GAMMA_MAX} (where the normalisation of '
+                                             f'jonswap holds), got {gamma}')
         if not spreading >= 0.0:
             raise ConfigError('waves.spreading', f'must be >= 0 (0: long-crested), '
                                                  f'got {spreading}')

@@ -43,3 +43,25 @@ def require_finite(name, value):
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise ConfigError(name, f'must be finite, got {arr.tolist()}')
+
+
+def exits_on_config_error(prog):
+    """
+    Wrap a command's ``main(argv)``: a ConfigError becomes one line on stderr and exit 2.
+
+    The line is ``prog: name: problem``, as the nodes and argparse give theirs; no
+    traceback.
+    """
+    import functools
+    import sys
+
+    def wrap(main):
+        @functools.wraps(main)
+        def run(*args, **kwargs):
+            try:
+                return main(*args, **kwargs)
+            except ConfigError as exc:
+                print(f'{prog}: {exc}', file=sys.stderr)
+                return 2
+        return run
+    return wrap

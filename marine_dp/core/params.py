@@ -320,8 +320,10 @@ SCHEMAS = {
         Param('waves.hs', 0.0, 'Significant wave height Hs (m; 0: no waves)', low=0.0,
               read_only=True),
         Param('waves.tp', 8.0, 'Peak period Tp (s)', positive=True, read_only=True),
-        Param('waves.gamma', 3.3, 'JONSWAP peak enhancement gamma (1: Pierson-Moskowitz)',
-              low=1.0, high=10.0, read_only=True),
+        Param('waves.gamma', 3.3,
+              'JONSWAP peak enhancement gamma (1: Pierson-Moskowitz); at most 7, where the '
+              "normalisation 1 - 0.287 ln(gamma) holds (DNV-RP-C205)", low=1.0, high=7.0,
+              read_only=True),
         Param('waves.direction', 0.0,
               'Mean direction the waves come from (rad from north, clockwise)',
               read_only=True),
@@ -850,8 +852,10 @@ def load_scenario(path):
     Returns
     -------
     dict
-        ``{node: validated_params}`` for every node in :data:`SCHEMAS`; sections absent
-        from the file take defaults.
+        ``{node: validated_params}`` for every node in :data:`SCHEMAS`; a section absent
+        from the files takes its defaults, but one whose schema has required parameters
+        (the state estimator's model and bias) is left out: a command that runs that node
+        refuses the files, naming the section (:func:`section`).
 
     """
     paths = [path] if isinstance(path, (str, os.PathLike)) else list(path)
@@ -863,11 +867,28 @@ def load_scenario(path):
     if unknown:
         raise ConfigError(unknown[0], f'unknown section in {path} (known: {sorted(SCHEMAS)})')
     out = {}
-    for node in SCHEMAS:
+    for node, schema in SCHEMAS.items():
+        if node not in sections and any(p.required for p in schema):
+            continue
         # use_sim_time is every ROS node's own parameter, not part of the schema.
         values = {k: v for k, v in sections.get(node, {}).items() if k != 'use_sim_time'}
         out[node] = validate(node, values)
     return out
+
+
+def section(sections, node, why):
+    """
+    Return the validated section ``node`` of :func:`load_scenario`'s ``sections``.
+
+    Raises
+    ------
+    ConfigError
+        If the params files have no such section; ``why`` says what needs it.
+
+    """
+    if node not in sections:
+        raise ConfigError(node, f'no {node} section in the params files, and {why}')
+    return sections[node]
 
 
 def default_config():

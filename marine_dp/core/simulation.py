@@ -27,7 +27,7 @@ Two forms of the same loop:
 
 import numpy as np
 
-from marine_dp.core.params import load_scenario, validate
+from marine_dp.core.params import load_scenario, section, validate
 from marine_dp.core.allocation import actuators_from_params, allocator_from_params
 from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
 from marine_dp.core.environment import make_sea
@@ -80,7 +80,7 @@ class Scenario:
         """Load a params file; ``overrides`` is ``{section: {name: value}}``."""
         sections = load_scenario(path)
         for node, values in (overrides or {}).items():
-            sections[node] = {**sections[node], **values}
+            sections[node] = {**sections.get(node, {}), **values}
         return cls({node: validate(node, values) for node, values in sections.items()})
 
     def controller(self):
@@ -348,7 +348,10 @@ class SampledLoop:
         self.estimate = None  # the last (eta, nu, pose covariance, velocity covariance)
         if sp['sensors.enabled'] and not sp['publish_odom']:
             self.sensors = make_sensors(sp)
-            self.estimator = Estimator(scenario.sections['state_estimator'])
+            self.estimator = Estimator(section(
+                scenario.sections, 'state_estimator',
+                'vessel_sim runs on its sensors without odometry (sensors.enabled true, '
+                'publish_odom false): the state estimator closes the loop'))
             self._period_ns = int(round(self.period * 1e9))
             self._tau = np.zeros(3)
 

@@ -42,6 +42,8 @@ import time
 
 import yaml
 
+from marine_dp.core.errors import exits_on_config_error
+
 ROSBAG2_VERSION = 9
 ROS_DISTRO = 'jazzy'
 INFINITE = {'sec': 9223372036, 'nsec': 854775807}
@@ -973,6 +975,7 @@ def info_text(bag):
     return '\n'.join(lines)
 
 
+@exits_on_config_error('marine_dp_bag')
 def main(argv=None):
     """``marine_dp_bag info|repair BAG``: describe a bag, or repair a killed one."""
     import argparse

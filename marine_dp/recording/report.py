@@ -47,6 +47,7 @@ from marine_dp.core.simulation import DOF, metrics
 from marine_dp.recording.bag import BagError, cdr_codec, open_bag, schema_decoder
 from marine_dp.recording.layout import field_steps, read_columns, resolve
 from marine_dp.recording.replay import point_stamps_ns, stamp_to_ns
+from marine_dp.core.errors import exits_on_config_error
 
 UNITS = {'x': 'm', 'y': 'm', 'psi': 'rad'}
 TAU_UNITS = {'x': 'N', 'y': 'N', 'psi': 'N m'}
@@ -555,6 +556,7 @@ def paper_comparison(runs):
     return compare(by_h)
 
 
+@exits_on_config_error('marine_dp_report')
 def main(argv=None):
     """Console entry point."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])

@@ -77,7 +77,8 @@ class DpControllerNode(ManagedNode):
     def configure(self):
         """Build the runtime from the parameters; subscribe, advertise, start the timers."""
         p = self.params
-        self.runtime = ControllerRuntime(p, ros_io.drop_warner(self))
+        self.runtime = ControllerRuntime(p, ros_io.drop_warner(self),
+                                         ros_io.clock_error(self))
         self.frames = ros_io.Frames(p)
         # The wrench and the tuning topics are published serialized, their changing fields
         # written into fixed bytes (ros_io.SerializedOutput).

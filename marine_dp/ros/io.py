@@ -1122,6 +1122,11 @@ def drop_warner(node):
     return lambda text: log_event(node, safety.WARN, text)
 
 
+def clock_error(node):
+    """Return ``error(text)`` for a runtime's InputCounters' clock mismatches: an ERROR."""
+    return lambda text: log_event(node, safety.ERROR, text)
+
+
 _LEVELS = {safety.OK: DiagnosticStatus.OK, safety.WARN: DiagnosticStatus.WARN,
            safety.ERROR: DiagnosticStatus.ERROR}
 

@@ -50,7 +50,8 @@ class StateEstimatorNode(CheckedEndpoints, Node):
         super().__init__(self.NAME, **kwargs)
         self.params = ros_io.declare_schema(self, 'state_estimator')
         p = self.params
-        self.runtime = EstimatorRuntime(p, ros_io.drop_warner(self))
+        self.runtime = EstimatorRuntime(p, ros_io.drop_warner(self),
+                                        ros_io.clock_error(self))
         self.frames = ros_io.Frames(p)
         self.finished = ros_io.Finished()
         ros_io.exit_on_simulation_done(self)

@@ -60,7 +60,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         if p['publish_clock'] and self.get_parameter('use_sim_time').value:
             raise ConfigError('use_sim_time', 'must be false: vessel_sim publishes /clock '
                                               '(publish_clock) and is the clock')
-        self.runtime = SimulatorRuntime(p, ros_io.drop_warner(self))
+        self.runtime = SimulatorRuntime(p, ros_io.drop_warner(self),
+                                        ros_io.clock_error(self))
         self.frames = ros_io.Frames(p)
         self.start_allowed = True  # an in-process bringup may hold the start (recorder)
         self.finished = ros_io.Finished()

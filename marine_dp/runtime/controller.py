@@ -78,13 +78,13 @@ class ControllerRuntime:
 
     """
 
-    def __init__(self, params, warn=None):
+    def __init__(self, params, warn=None, error=None):
         self.params = params
         self.supervisor = safety.make_supervisor(params)
         self.lockstep = params['time_mode'] == 'lockstep'
-        self.odom = InputCounter(ODOM_TOPIC, warn)
-        self.ref = InputCounter(REFERENCE_TOPIC, warn)
-        self.achieved = InputCounter(ACHIEVED_TOPIC, warn)
+        self.odom = InputCounter(ODOM_TOPIC, warn, error)
+        self.ref = InputCounter(REFERENCE_TOPIC, warn, error)
+        self.achieved = InputCounter(ACHIEVED_TOPIC, warn, error)
         self.feedback = params['actuation_feedback']
         self.commanded = {}         # feedback: stamp_ns -> the tau commanded with it
         self.reported_ns = None     # feedback: the stamp of the last achieved wrench used
@@ -130,7 +130,8 @@ class ControllerRuntime:
             return [('wrench', self._stamp(stamp), self.last_answer[1])]
         if stamp == self.pending_odom:
             return []  # the first state again, still waiting for its reference
-        if not self.odom.accept_stamp(stamp, latest_ns=self._latest(now)):
+        if not self.odom.accept_stamp(stamp, latest_ns=self._latest(now),
+                                      now_ns=self._clock(now)):
             return []
         if self.first_pose is None:
             self.first_pose = eta.copy()
@@ -152,7 +153,8 @@ class ControllerRuntime:
             return []  # the repeat of a step already answered
         if stamp in (self.pending_refs if self.lockstep else self.realtime_refs):
             return []  # the repeat of one held (the trajectory answered a resent clock)
-        if not self.ref.accept_stamp(stamp, latest_ns=self._latest(now)):
+        if not self.ref.accept_stamp(stamp, latest_ns=self._latest(now),
+                                     now_ns=self._clock(now)):
             return []
         self.ever_referenced = True
         self.latest_ref_ns = stamp
@@ -190,6 +192,10 @@ class ControllerRuntime:
         if self.params['realtime_trigger'] == 'timer':
             return self._realtime_step(now, now)
         return self._lost(now) or []
+
+    def _clock(self, now):
+        """Realtime: the node clock ``now`` the input stamps must lie near (lockstep: None)."""
+        return None if self.lockstep else now
 
     def _latest(self, now):
         """Realtime: the latest plausible input stamp at node-clock ``now`` (lockstep: None)."""

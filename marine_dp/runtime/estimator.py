@@ -54,14 +54,14 @@ class EstimatorRuntime:
     ``('diagnostics', stamp_ns)`` and ``('log', level, message)``.
     """
 
-    def __init__(self, params, warn=None):
+    def __init__(self, params, warn=None, error=None):
         self.params = params
         self.estimator = Estimator(params)
         self.lockstep = params['time_mode'] == 'lockstep'
-        self.inputs = {'gnss': InputCounter(GNSS_TOPIC, warn),
-                       'imu': InputCounter(IMU_TOPIC, warn),
-                       'velocity': InputCounter(VELOCITY_TOPIC, warn)}
-        self.wrench = InputCounter(WRENCH_TOPIC, warn)
+        self.inputs = {'gnss': InputCounter(GNSS_TOPIC, warn, error),
+                       'imu': InputCounter(IMU_TOPIC, warn, error),
+                       'velocity': InputCounter(VELOCITY_TOPIC, warn, error)}
+        self.wrench = InputCounter(WRENCH_TOPIC, warn, error)
         self.step_input = InputCounter(SENSOR_STEP_TOPIC, warn)
         self.came = {k: 0 for k in ORDER}     # messages that came, dropped or not
         self.pending = {k: [] for k in ORDER}  # accepted, not yet applied
@@ -84,8 +84,9 @@ class EstimatorRuntime:
     def _take(self, kind, stamp, now, value):
         """Count one decoded measurement of ``kind``; keep it if its stamp is good."""
         counter = self.inputs[kind]
-        latest = None if self.lockstep or now is None else now + self._future_ns
-        if counter.accept_stamp(stamp, allow_equal=True, latest_ns=latest):
+        clock = None if self.lockstep else now
+        latest = None if clock is None else clock + self._future_ns
+        if counter.accept_stamp(stamp, allow_equal=True, latest_ns=latest, now_ns=clock):
             self.pending[kind].append((stamp, value))
 
     def dropped(self, kind):
@@ -113,7 +114,8 @@ class EstimatorRuntime:
 
     def on_wrench(self, stamp, tau, now=None):
         """Take the commanded wrench (body FRD): the input of the next prediction."""
-        if self.wrench.accept_stamp(stamp, allow_equal=True):
+        clock = None if self.lockstep else now
+        if self.wrench.accept_stamp(stamp, allow_equal=True, now_ns=clock):
             self.tau, self.tau_ns = np.array(tau, float), stamp
         return self._lockstep_ready()
 

@@ -37,6 +37,23 @@ class InputError(ValueError):
         self.reason, self.detail = reason, detail
 
 
+#: A stamp this far from the receiver's clock (ns) is a clock mismatch, not a late message:
+#: one of the two nodes runs on the wall clock, the other on vessel_sim's /clock.
+CLOCK_MISMATCH_NS = 3600 * 10 ** 9
+_MISMATCH_EVERY_NS = 10 * 10 ** 9  # on the receiver's clock, between two such errors
+
+
+def clock_mismatch_hint(name, stamp_ns, now_ns):
+    """Return the one-line error of an input stamped an hour or more from the node's clock."""
+    ahead = stamp_ns > now_ns
+    who = ("its sender's" if ahead else "this node's")
+    return (f'{name}: stamped {abs(stamp_ns - now_ns) * 1e-9:.3g} s '
+            f"{'after' if ahead else 'before'} this node's clock: one node runs on the wall "
+            "clock, the other on vessel_sim's /clock; start every node but vessel_sim with "
+            f'use_sim_time:=true ({who} ros2 run ... --ros-args -p use_sim_time:=true, or the '
+            'installed params files, which set it)')
+
+
 class InputCounter:
     """
     Check the stamps of one input and count what was dropped, by reason.
@@ -48,15 +65,31 @@ class InputCounter:
     warn : callable, optional
         ``warn(text)`` is called with a one-line reason for every drop (a node passes
         its throttled logger).
+    error : callable, optional
+        ``error(text)`` is called, at most every 10 s of the receiver's clock, when a stamp
+        lies an hour or more from that clock (:func:`clock_mismatch_hint`).
 
     """
 
-    def __init__(self, name, warn=None):
+    def __init__(self, name, warn=None, error=None):
         self.name = name
         self.dropped = {}
         self.received = 0
         self.last_stamp_ns = None
+        self.clock_mismatches = 0
         self._warn = warn
+        self._error = error
+        self._mismatch_said_ns = None
+
+    def check_clock(self, stamp_ns, now_ns):
+        """Count (and say, throttled) a stamp an hour or more from the clock ``now_ns``."""
+        if now_ns is None or abs(stamp_ns - now_ns) < CLOCK_MISMATCH_NS:
+            return
+        self.clock_mismatches += 1
+        said = self._mismatch_said_ns
+        if self._error is not None and (said is None or abs(now_ns - said) >= _MISMATCH_EVERY_NS):
+            self._mismatch_said_ns = now_ns
+            self._error(clock_mismatch_hint(self.name, stamp_ns, now_ns))
 
     def drop(self, reason, detail):
         """Count a dropped message under ``reason``."""
@@ -72,14 +105,16 @@ class InputCounter:
             self.drop(exc.reason, exc.detail)
             return None
 
-    def accept_stamp(self, stamp_ns, allow_equal=False, latest_ns=None):
+    def accept_stamp(self, stamp_ns, allow_equal=False, latest_ns=None, now_ns=None):
         """
         Return True if the stamp does not go backwards; else count a drop.
 
         ``latest_ns``: the latest plausible stamp now (the receiver's clock plus a margin);
         a later one is dropped as 'stamp_future', so one bogus stamp cannot make every
-        later message look old.
+        later message look old.  ``now_ns``: the receiver's clock, for
+        :meth:`check_clock` (realtime; None in lockstep).
         """
+        self.check_clock(stamp_ns, now_ns)
         if latest_ns is not None and stamp_ns > latest_ns:
             self.drop('stamp_future', f'stamp {stamp_ns} ns after the latest plausible '
                                       f'{latest_ns} ns')
@@ -100,6 +135,9 @@ class InputCounter:
     def status_values(self):
         """Return ``[(key, value)]`` diagnostics entries of this input."""
         out = [(f'{self.name} received', str(self.received))]
+        if self.clock_mismatches:
+            out.append((f'{self.name} stamped an hour or more from the clock',
+                        str(self.clock_mismatches)))
         out += [(f'{self.name} dropped ({reason})', str(n))
                 for reason, n in sorted(self.dropped.items())]
         return out

@@ -113,7 +113,7 @@ class SimulatorRuntime:
     START_SETTLE = 0.25         # wall s the loop stays connected before the first state
     CLOCK_REPEAT = 0.1          # wall s between repeats of /clock(0) while waiting
 
-    def __init__(self, params, warn=None):
+    def __init__(self, params, warn=None, error=None):
         p = self.params = params
         self.sim = build_simulator(p)
         self.sensors = make_sensors(p)
@@ -125,7 +125,7 @@ class SimulatorRuntime:
         self.lockstep = p['time_mode'] == 'lockstep'
         self.sim_clock = self.lockstep or p['publish_clock']
         self.end_ns = seconds_to_ns(p['duration']) if p['duration'] > 0 else None
-        self.wrench = InputCounter(WRENCH_TOPIC, warn)
+        self.wrench = InputCounter(WRENCH_TOPIC, warn, error)
         self.tau = np.zeros(3)
         self.k = 0
         self.started = False
@@ -327,8 +327,9 @@ class SimulatorRuntime:
             return self._advance(wall_now)
         # On the simulator's clock no answer can be stamped after the current step (plus a
         # period of slack): a later one is bogus ('stamp_future').
-        latest = self.stamp_ns() + self.period_ns if self.sim_clock and self.started else None
-        if self.wrench.accept_stamp(stamp, allow_equal=True, latest_ns=latest):
+        now = self.stamp_ns() if self.sim_clock and self.started else None
+        latest = None if now is None else now + self.period_ns
+        if self.wrench.accept_stamp(stamp, allow_equal=True, latest_ns=latest, now_ns=now):
             take()
             self.last_wrench_ns = stamp
         return []
