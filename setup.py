@@ -43,6 +43,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/vessels', glob('config/vessels/*.yaml')),
         ('share/' + package_name + '/config/controllers', glob('config/controllers/*.yaml')),

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.ros  # starts the package's nodes as processes
@@ -243,3 +244,75 @@ def test_installed_demo_runs_the_lockstep_loop_to_its_end(workspace, tmp_path):
         '-p', 'time_mode:=lockstep', '-p', 'vessel_sim:duration:=0.5', timeout=120)
     assert rc == 0, out
     assert 'simulated 0.5 s: done' in out, out
+
+
+# --- the real ros2 command line (shared/tools/install-ros2-cli) -------------------------
+
+ROS2_SETUP = os.path.join(sys.prefix, 'ros2-cli-ws', 'install', 'setup.bash')
+
+
+def ros2(ws, *args, timeout=120):
+    """Run ``ros2 ARGS`` with the CLI's and the workspace's setup sourced; (rc, output)."""
+    if not (os.path.exists(os.path.join(BIN, 'ros2')) and os.path.exists(ROS2_SETUP)):
+        pytest.skip('the ros2 command line is not installed here '
+                    '(../shared/tools/install-ros2-cli VENV)')
+    import shlex
+    script = (f'source {shlex.quote(ROS2_SETUP)} && '
+              f"source {shlex.quote(str(ws / 'install' / 'setup.bash'))} && "
+              f"ros2 {' '.join(shlex.quote(str(a)) for a in args)}")
+    env = {**os.environ, 'PATH': BIN + os.pathsep + os.environ.get('PATH', ''),
+           'PYTHONUNBUFFERED': '1'}
+    out = subprocess.run(['bash', '-c', script], env=env, capture_output=True, text=True,
+                         timeout=timeout, cwd=ws)
+    return out.returncode, out.stdout + out.stderr
+
+
+def test_ros2_run_and_ros2_pkg_find_the_installed_executables(workspace, tmp_path):
+    rc, out = ros2(workspace, 'pkg', 'executables', 'marine_dp')
+    assert rc == 0, out
+    listed = {line.split()[1] for line in out.splitlines() if line.startswith('marine_dp ')}
+    assert set(EXECUTABLES) <= listed, set(EXECUTABLES) - listed
+    rc, out = ros2(workspace, 'run', 'marine_dp', 'reproduce_paper', '--harmonics', '0',
+                   '--duration', '1', '--no-du2018', '--output', tmp_path / 'r.json')
+    assert rc == 0 and 'Table 1' in out, out
+
+
+def test_ros2_launch_paper_in_lockstep_records_the_offline_loop(workspace, tmp_path):
+    # Three processes and a recorder in lockstep: every wrench the offline loop computes.
+    from conftest import bag_wrenches
+    from marine_dp.core.simulation import SampledLoop, Scenario
+    bag = tmp_path / 'paper_lockstep'
+    rc, out = ros2(workspace, 'launch', 'marine_dp', 'paper.launch.py', 'time_mode:=lockstep',
+                   'duration:=1.0', 'record:=true', f'bag:={bag}')
+    assert rc == 0, out
+    assert 'simulated 1.0 s: done (1000 lockstep steps' in out, out
+    wrenches = bag_wrenches(bag)
+    assert len(wrenches) == 1000
+    config = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config'
+    loop = SampledLoop(Scenario.from_file(str(config / 'paper.yaml')))
+    flu = np.array([1.0, -1.0, -1.0])  # the law's FRD wrench on the wire's FLU body frame
+    for k in range(1000):
+        tau = loop.step()[4]
+        np.testing.assert_allclose(wrenches[k * 1_000_000], flu * tau, rtol=1e-9, atol=1e-9)
+
+
+def test_ros2_launch_paper_in_real_time_on_the_simulators_clock(workspace, tmp_path):
+    bag = tmp_path / 'paper_realtime'
+    rc, out = ros2(workspace, 'launch', 'marine_dp', 'paper.launch.py', 'rate:=100.0',
+                   'duration:=3.0', 'record:=true', f'bag:={bag}')
+    assert rc == 0, out
+    assert 'simulated 3.0 s: done (real-time factor' in out, out
+    assert 'use_sim_time' not in out and 'dropped' not in out, out  # one clock for all
+    from marine_dp.recording.bag import open_bag
+    assert sum(1 for _ in open_bag(bag).messages(topics=['/wrench'])) >= 250
+
+
+def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):
+    rc, out = ros2(workspace, 'launch', 'marine_dp', 'supply_vessel_dp.launch.py',
+                   'time_mode:=lockstep', 'duration:=5.0', 'controller:=supply_vessel_pid',
+                   'sea_state:=rough', timeout=180)
+    assert rc == 0, out
+    assert 'simulated 5.0 s: done (250 lockstep steps' in out, out
+    for node in ('state_estimator', 'dp_controller', 'trajectory'):
+        assert f'[{node}]: the simulator says its run is done: exiting' in out, out
+    assert 'ERROR' not in out and 'Traceback' not in out, out

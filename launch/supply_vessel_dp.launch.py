@@ -1,0 +1,88 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+DP of the supply vessel on its thrusters, through its sensors and the state estimator.
+
+Five processes: vessel_sim (on thrusters, with GNSS, compass and gyro), state_estimator,
+thrust_allocator, dp_controller and trajectory (a setpoint at the origin), from the
+installed files paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml and
+the controller file ``controllers/<controller>.yaml``; ``sea_state`` sets the sea of the
+simulator and of the estimator's wave model alike.  In real time the others run on
+vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.  The nodes end when
+vessel_sim's run of ``duration`` s is over; the launch ends the recorder 1 s later.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler, TimerAction
+from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+
+def generate_launch_description():
+    """Return the launch description of the supply vessel's DP loop."""
+    config = PathJoinSubstitution([FindPackageShare('marine_dp'), 'config'])
+    time_mode = LaunchConfiguration('time_mode')
+    sea_state = LaunchConfiguration('sea_state')
+    record = LaunchConfiguration('record')
+    realtime = PythonExpression(["'", time_mode, "' == 'realtime'"])
+    subscribers = PythonExpression(
+        ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
+    controller = PythonExpression(["'", LaunchConfiguration('controller'), ".yaml'"])
+    files = [PathJoinSubstitution([config, 'paper.yaml']),
+             PathJoinSubstitution([config, 'vessels', 'supply_vessel.yaml']),
+             PathJoinSubstitution([config, 'scenarios', 'station_keeping.yaml']),
+             PathJoinSubstitution([config, 'controllers', controller])]
+
+    def follower(executable, **values):
+        return Node(package='marine_dp', executable=executable, output='screen',
+                    parameters=[*files, {'time_mode': time_mode, 'use_sim_time': realtime,
+                                         **values}])
+    simulator = Node(
+        package='marine_dp', executable='vessel_sim', output='screen',
+        parameters=[*files, {'time_mode': time_mode, 'environment.sea_state': sea_state,
+                             'duration': LaunchConfiguration('duration'),
+                             'wait_for_subscribers': subscribers}])
+    return LaunchDescription([
+        DeclareLaunchArgument('controller', default_value='supply_vessel',
+                              choices=['supply_vessel', 'supply_vessel_pid',
+                                       'supply_vessel_backstepping'],
+                              description='The controller file (marine_dp_tune wrote them)'),
+        DeclareLaunchArgument('sea_state', default_value='moderate',
+                              description='A named sea state of environment/sea_states.yaml'),
+        DeclareLaunchArgument('time_mode', default_value='realtime',
+                              choices=['realtime', 'lockstep'],
+                              description="realtime on vessel_sim's /clock, or lockstep"),
+        DeclareLaunchArgument('duration', default_value='300.0',
+                              description='Simulated seconds before every node ends'),
+        DeclareLaunchArgument('record', default_value='false', choices=['true', 'false'],
+                              description='Record the run to an MCAP bag'),
+        DeclareLaunchArgument('bag', default_value='',
+                              description="The bag's path (default: runs/<date>_<time>)"),
+        Node(package='marine_dp', executable='marine_dp_recorder', name='recorder',
+             condition=IfCondition(record), output='screen',
+             parameters=[{'output': LaunchConfiguration('bag'), 'use_sim_time': True,
+                          'all_topics': True}]),
+        follower('trajectory'),
+        follower('state_estimator', **{'waves.sea_state': sea_state}),
+        follower('thrust_allocator'),
+        follower('dp_controller'),
+        simulator,
+        RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[TimerAction(
+            period=1.0, actions=[EmitEvent(event=Shutdown(reason='vessel_sim is done'))])])),
+    ])
