@@ -15,6 +15,7 @@ vessel_sim:
 
 trajectory:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock (vessel_sim itself: false)
     reference:
       type: eq48
       amplitude: [10.0, 10.0, 5.0]
@@ -25,6 +26,7 @@ trajectory:
 
 dp_controller:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock (vessel_sim itself: false)
     k1: [7.25, 7.25, 8.0]
     k2: [6.0, 4.0, 4.5]
     gamma: [4.0, 5.0, 6.0, 4.0, 5.0, 7.0, 8.0, 5.0, 6.0]
@@ -71,6 +73,7 @@ offline_run:
 # publishes odom itself unless publish_odom is false; then this node does.
 state_estimator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock (vessel_sim itself: false)
     control_period: 0.001
     model:
       mass_matrix: [1.0852, 0.0, 0.0, 0.0, 2.0575, -0.4087, 0.0, -0.4087, 0.2153]

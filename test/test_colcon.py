@@ -253,13 +253,18 @@ ROS2_SETUP = os.path.join(sys.prefix, 'ros2-cli-ws', 'install', 'setup.bash')
 
 def ros2(ws, *args, timeout=120):
     """Run ``ros2 ARGS`` with the CLI's and the workspace's setup sourced; (rc, output)."""
+    import shlex
+    return ros2_script(ws, f"ros2 {' '.join(shlex.quote(str(a)) for a in args)}", timeout)
+
+
+def ros2_script(ws, commands, timeout=120):
+    """Run bash ``commands`` with the CLI's and the workspace's setup sourced; (rc, output)."""
     if not (os.path.exists(os.path.join(BIN, 'ros2')) and os.path.exists(ROS2_SETUP)):
         pytest.skip('the ros2 command line is not installed here '
                     '(../shared/tools/install-ros2-cli VENV)')
     import shlex
     script = (f'source {shlex.quote(ROS2_SETUP)} && '
-              f"source {shlex.quote(str(ws / 'install' / 'setup.bash'))} && "
-              f"ros2 {' '.join(shlex.quote(str(a)) for a in args)}")
+              f"source {shlex.quote(str(ws / 'install' / 'setup.bash'))} && {commands}")
     env = {**os.environ, 'PATH': BIN + os.pathsep + os.environ.get('PATH', ''),
            'PYTHONUNBUFFERED': '1'}
     out = subprocess.run(['bash', '-c', script], env=env, capture_output=True, text=True,
@@ -316,3 +321,37 @@ def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):
     for node in ('state_estimator', 'dp_controller', 'trajectory'):
         assert f'[{node}]: the simulator says its run is done: exiting' in out, out
     assert 'ERROR' not in out and 'Traceback' not in out, out
+
+
+def test_ros2_run_of_the_three_nodes_with_the_installed_file_closes_the_loop(workspace):
+    # As a user starts them, one terminal each, no flags: paper.yaml puts trajectory and
+    # dp_controller on vessel_sim's /clock, so no wrench is dropped and all three end.
+    config = 'install/marine_dp/share/marine_dp/config/paper.yaml'
+    rc, out = ros2_script(workspace, (
+        f'(ros2 run marine_dp trajectory --ros-args --params-file {config} & '
+        f'ros2 run marine_dp dp_controller --ros-args --params-file {config} & sleep 1; '
+        f'ros2 run marine_dp vessel_sim --ros-args --params-file {config} '
+        '-p duration:=3.0; wait)'))
+    assert rc == 0, out
+    assert 'simulated 3.0 s: done (real-time factor' in out, out
+    for node in ('dp_controller', 'trajectory'):
+        assert f'[{node}]: the simulator says its run is done: exiting' in out, out
+    assert 'dropped' not in out and 'ERROR' not in out, out
+
+
+def test_a_node_off_the_simulators_clock_says_so_naming_use_sim_time(workspace):
+    # The old way to get it wrong: dp_controller and trajectory on the wall clock.  Both
+    # sides say, at ERROR and at once, which flag is missing and on which node.
+    config = 'install/marine_dp/share/marine_dp/config/paper.yaml'
+    wall = '-p use_sim_time:=false'
+    rc, out = ros2_script(workspace, (
+        f'(ros2 run marine_dp trajectory --ros-args --params-file {config} {wall} & '
+        f'ros2 run marine_dp dp_controller --ros-args --params-file {config} {wall} & '
+        f'sleep 1; ros2 run marine_dp vessel_sim --ros-args --params-file {config} '
+        '-p duration:=2.0; wait)'))
+    assert rc == 0, out
+    errors = [line for line in out.splitlines() if line.startswith('[ERROR]')]
+    sim = [e for e in errors if '[vessel_sim]: wrench: stamped' in e]
+    ctl = [e for e in errors if '[dp_controller]: odom: stamped' in e]
+    assert sim and "its sender's ros2 run ... --ros-args -p use_sim_time:=true" in sim[0], out
+    assert ctl and "this node's ros2 run ... --ros-args -p use_sim_time:=true" in ctl[0], out

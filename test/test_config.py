@@ -100,7 +100,8 @@ def test_schema_defaults_are_not_the_papers(paper_config):
     neutral = {'initial_nu', 'theta0', 'initial_yaw_unit', 'reference.yaw_unit',
                'integration_step', 'step_period', 'control_period', 'control',
                'l2_norm', 'disturbance.bias', 'disturbance.amplitude', 'disturbance.frequency',
-               'disturbance.phase', 'discretisation.integration', 'discretisation.tau_uses'}
+               'disturbance.phase', 'discretisation.integration', 'discretisation.tau_uses',
+               'use_sim_time'}  # rclpy's own parameter, not the schema's
     for node, values in paper.items():
         schema = {p.name: p for p in SCHEMAS[node]}
         for name, value in values.items():

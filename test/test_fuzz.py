@@ -480,7 +480,12 @@ def _accounted(values, name):
 
 
 def sections(config):
-    return load_params_file(config)
+    # The fuzzer publishes on the wall clock, not vessel_sim's /clock: use_sim_time off
+    # (paper.yaml and the vessel files set it for the nodes beside vessel_sim).
+    out = load_params_file(config)
+    for values in out.values():
+        values['use_sim_time'] = False
+    return out
 
 
 @pytest.fixture
@@ -555,7 +560,7 @@ def test_vessel_sim_on_thrusters_and_the_allocator_survive_hostile_commands(
     assert {'names', 'shape', 'non_finite', 'stamp_invalid'} <= set(rt.wrench.dropped)
 
     alloc_values = {**sections(path)['thrust_allocator'], **overrides['thrust_allocator'],
-                    'diagnostics_period': 0.05}
+                    'diagnostics_period': 0.05, 'use_sim_time': False}
     alloc = ThrustAllocatorNode(context=ros_context,
                                 parameter_overrides=parameter_overrides(alloc_values))
     fz = fuzz(alloc, [(JointState, ros_io.THRUSTER_COMMAND_TOPIC),

@@ -78,8 +78,9 @@ def manage(ros_context):
 
 
 def controller(ros_context, paper_config, **changes):
+    # The manager stamps on the wall clock: use_sim_time off (paper.yaml sets it).
     values = {**load_params_file(paper_config)['dp_controller'], 'control_period': 0.01,
-              'diagnostics_period': 0.05, **changes}
+              'diagnostics_period': 0.05, 'use_sim_time': False, **changes}
     return DpControllerNode(context=ros_context, parameter_overrides=parameter_overrides(values))
 
 
@@ -188,7 +189,7 @@ def test_lockstep_deactivate_publishes_nothing(ros_context, paper_config, manage
 def test_thrust_allocator_through_deactivate_and_activate(ros_context, paper_config, manage):
     path, overrides = thruster_overrides(paper_config)
     values = {**load_params_file(path)['thrust_allocator'], **overrides['thrust_allocator'],
-              'time_mode': 'realtime'}
+              'time_mode': 'realtime', 'use_sim_time': False}
     node = ThrustAllocatorNode(context=ros_context,
                                parameter_overrides=parameter_overrides(values))
     m = manage(node)

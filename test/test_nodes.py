@@ -64,7 +64,9 @@ class Harness:
 
 
 def node_overrides(paper_config, name, **changes):
-    values = {**load_params_file(paper_config)[name], **changes}
+    # The harness publishes on the wall clock, not vessel_sim's /clock: use_sim_time off,
+    # unless the test says otherwise (paper.yaml sets it for the nodes beside vessel_sim).
+    values = {**load_params_file(paper_config)[name], 'use_sim_time': False, **changes}
     return parameter_overrides(values)
 
 
@@ -947,8 +949,8 @@ def test_every_params_file_key_reaches_its_node_with_its_value(ros_context, pape
     # section is a declared parameter of that node, holding the file's value.
     sections = load_params_file(paper_config)
     for cls in (VesselSimNode, TrajectoryNode, DpControllerNode):
-        node = cls(context=ros_context, parameter_overrides=node_overrides(paper_config,
-                                                                           cls.NAME))
+        node = cls(context=ros_context,
+                   parameter_overrides=parameter_overrides(sections[cls.NAME]))
         try:
             for name, value in sections[cls.NAME].items():
                 got = node.get_parameter(name).value

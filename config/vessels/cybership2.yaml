@@ -70,6 +70,7 @@ vessel_sim:
 # comes from the tunnel alone and yaw mostly from it and the mains' 0.078 m arm.
 thrust_allocator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock
     thrusters:
       names: [bow_tunnel, main_port, main_starboard]
       kinds: [tunnel, main, main]

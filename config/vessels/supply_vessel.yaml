@@ -64,6 +64,7 @@ vessel_sim:
 # .yaml, under its own name.
 thrust_allocator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock
     thrusters:
       names: [bow_1, bow_2, stern_1, stern_2, main_starboard, main_port]
       kinds: [tunnel, tunnel, tunnel, tunnel, main, main]
@@ -87,6 +88,7 @@ thrust_allocator:
 # (waves.sea_state, or waves.hs and waves.tp).
 state_estimator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock
     model:
       mass_matrix: [6764400.0, 0.0, 0.0, 0.0, 11341200.0, -34015700.0, 0.0, -34015700.0,
                     4452380000.0]

@@ -23,6 +23,7 @@ vessel_sim:
 
 thrust_allocator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock
     thrusters:
       names: [bow_1, bow_2, main_starboard, main_port]
       kinds: [tunnel, tunnel, main, main]

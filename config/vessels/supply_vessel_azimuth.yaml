@@ -28,6 +28,7 @@ vessel_sim:
 
 thrust_allocator:
   ros__parameters:
+    use_sim_time: true  # on vessel_sim's /clock
     thrusters:
       names: [bow_1, bow_2, azimuth_port, azimuth_starboard]
       kinds: [tunnel, tunnel, azimuth, azimuth]

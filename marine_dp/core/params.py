@@ -755,7 +755,8 @@ def validate(node, values):
         A key of :data:`SCHEMAS`.
     values : dict
         ``{dotted_name: value}``; missing names take their defaults (a required one
-        must be there).
+        must be there); ``use_sim_time``, every ROS node's own parameter and no part of
+        the schema, is left out.
 
     Returns
     -------
@@ -770,7 +771,7 @@ def validate(node, values):
 
     """
     schema = {p.name: p for p in SCHEMAS[node]}
-    unknown = sorted(set(values) - set(schema))
+    unknown = sorted(set(values) - set(schema) - {'use_sim_time'})
     if unknown:
         raise ConfigError(f'{node}.{unknown[0]}', unknown_message(unknown[0], schema))
     out = {name: p.check(values[name]) for name, p in schema.items()
@@ -870,9 +871,7 @@ def load_scenario(path):
     for node, schema in SCHEMAS.items():
         if node not in sections and any(p.required for p in schema):
             continue
-        # use_sim_time is every ROS node's own parameter, not part of the schema.
-        values = {k: v for k, v in sections.get(node, {}).items() if k != 'use_sim_time'}
-        out[node] = validate(node, values)
+        out[node] = validate(node, sections.get(node, {}))
     return out
 
 
