@@ -100,7 +100,7 @@ def test_realtime_loop_tracks_for_a_few_seconds(paper_config, ros_context):
 def test_supervisor_warns_then_acts_in_the_ros_loop_and_the_wrench_stays_bounded(
         paper_config, ros_context):
     # The paper's unmodified law at 100 Hz from a 5 m / 2 rad offset diverges on its own
-    # (README, Robustness: at 31 s).  Through the nodes, the supervisor is in the loop: on
+    # (docs/robustness.md: at 31 s).  Through the nodes, the supervisor is in the loop: on
     # /diagnostics a WARN (weights drifting) comes before the ERROR of the reset, every
     # wrench is finite and within paper.yaml's limits, and the run ends tracking.
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus

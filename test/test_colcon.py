@@ -194,7 +194,7 @@ def test_installed_lockstep_nodes_all_end_when_the_run_is_done(workspace):
 
 
 def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(workspace):
-    # README, State estimation: four processes, realtime on the simulator's clock, the
+    # docs/estimation.md, State estimation: four processes, realtime on the simulator's clock, the
     # supply vessel's files; vessel_sim ends after 3 s and says so, the others follow.
     share = workspace / 'install' / 'marine_dp' / 'share' / 'marine_dp' / 'config'
     paper, supply = share / 'paper.yaml', share / 'vessels' / 'supply_vessel.yaml'
@@ -223,7 +223,7 @@ def test_installed_state_estimation_workflow_runs_as_the_readme_starts_it(worksp
 
 def test_installed_realtime_nodes_as_the_readme_starts_them_keep_wrench_stamps_in_order(
         workspace):
-    # README, The nodes: three processes in real time on the simulator's clock (3 s);
+    # docs/nodes.md, The nodes: three processes in real time on the simulator's clock (3 s);
     # vessel_sim drops no wrench as out of order.  (The drop a user saw at start with ros2
     # run did not happen here even before the fix, in 3 runs: test_runtime's
     # test_realtime_wrench_stamps_never_go_backwards pins the mechanism.)

@@ -186,3 +186,12 @@ def test_params_file_loader_agrees_with_rclpy(path):
         theirs = parameter_dict_from_yaml_file(path, target_nodes=[node])
         theirs = {name: parameter_value_to_python(p.value) for name, p in theirs.items()}
         assert values == theirs, node
+
+
+def test_the_parameter_reference_is_the_schemas():
+    # docs/parameters.md is generated from SCHEMAS; regenerate it with the command it names.
+    from marine_dp.core.params import parameter_reference
+    path = os.path.join(os.path.dirname(__file__), '..', 'docs', 'parameters.md')
+    with open(path) as f:
+        assert f.read() == parameter_reference(), (
+            'docs/parameters.md is stale: python -m marine_dp.core.params > docs/parameters.md')

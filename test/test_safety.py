@@ -132,7 +132,7 @@ def test_perturbed_start_diverges_with_the_paper_law_not_with_the_default():
     (200.0, 'shift 2 s', 'eq48'),
 ])
 def test_robustness_study_sample(rate, start, reference):
-    # A sample of the study (README, Robustness) with the default law: bounded, small.
+    # A sample of the study (docs/robustness.md, Robustness) with the default law: bounded, small.
     row = robustness.run_case({'config': CONFIG, 'law': 'default', 'start': start,
                                'reference': reference, 'rate_hz': rate, 'horizon': 120.0,
                                'final_window': 30.0})

@@ -103,7 +103,7 @@ def verdict(ok):
     return 'meets target' if ok else 'MISSES target'
 
 
-#: Every figure of this run under its stable key (``--json`` writes them; README, Speed).
+#: Every figure of this run under its stable key (``--json`` writes them; docs/performance.md).
 FIGURES = {}
 
 
@@ -557,7 +557,7 @@ def paired(baseline, loop, pairs=PAIRS):
     Measure ``baseline()`` then ``loop()``, ``pairs`` times; return the medians and ratios.
 
     Returns ``(median baseline, median loop, [loop / baseline of each pair])``.  This
-    machine's speed drifts by up to two times within minutes (README, Speed): one baseline
+    machine's speed drifts by up to two times within minutes (docs/performance.md): one baseline
     then one loop can put a slow minute on one side only.  The two of a pair run seconds
     apart, and the figure is the median of the pairs' ratios.
     """
@@ -639,7 +639,7 @@ def ros_figures(config, duration):
 
 def late_wrench_figure(config, duration):
     """
-    Print the share of late wrenches of the README's realtime run (marine_dp_realtime).
+    Print the share of late wrenches of marine_dp_realtime's run (marine_dp_realtime).
 
     100 Hz on the simulator's clock, one process per node with the recorder, ``duration``
     simulated seconds: the steps the simulator integrated before the answer to the state
@@ -653,12 +653,12 @@ def late_wrench_figure(config, duration):
                                   log=lambda *_: None)
         s = realtime_run.analyse(bag, config, 100.0)
     share = s['late_wrenches'] / max(s['steps'], 1)
-    print(f"  the README's realtime run (marine_dp_realtime, {duration:g} s, the simulator's "
+    print(f"  marine_dp_realtime's run (marine_dp_realtime, {duration:g} s, the simulator's "
           f"clock): {s['late_wrenches']} late wrenches in {s['steps']} steps, "
           f'{100 * share:.2f} % (target < 1 %: {verdict(share < 0.01)}), real-time factor '
           f"{s['real_time_factor']}")
     figure('realtime.late_wrench_share', share, '1', target=0.01,
-           note="the README's realtime run at 100 Hz: steps integrated with a held wrench")
+           note="marine_dp_realtime's run at 100 Hz: steps integrated with a held wrench")
 
 
 def realtime_priority_figures(config, priority):
@@ -797,7 +797,7 @@ def main(argv=None):
 
 
 def write_json(path, argv):
-    """Write FIGURES with the machine and the command line (README, Speed: the keys)."""
+    """Write FIGURES with the machine and the command line (docs/performance.md: the keys)."""
     import json
     import platform
     doc = {'schema': 1, 'command': ['marine_dp_benchmark', *(sys.argv[1:] if argv is None

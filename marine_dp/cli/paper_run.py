@@ -145,7 +145,7 @@ def main(argv=None):
         print(f'  {b}')
     print(f'report: {report_dir} (metrics.md, metrics.json, paper_tables.md, figures)')
     print(f'\nLockstep ROS run, law {args.law!r}, controller sampled at 1 kHz (the paper '
-          'integrates the continuous-time law; see README, Sampled control):\n')
+          'integrates the continuous-time law; see docs/robustness.md, Sampled control):\n')
     print(tables)
     return 0
 

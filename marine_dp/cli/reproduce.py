@@ -129,7 +129,7 @@ def sampling_study(config, rates=(50, 100, 200, 500, 1000, 2000), variants=None,
                            'dp_controller': {**base.controller_params, **change,
                                              'control_period': period}})
             with np.errstate(all='ignore'):
-                # The law alone: the supervisor would contain a divergence (README, Robustness).
+                # The law alone: the supervisor would contain a divergence (docs/robustness.md).
                 trace = SampledLoop(sc, period, min(period, 0.001),
                                     supervised=False).run(sc.offline['duration'])
             z1 = trace.z1

@@ -65,7 +65,7 @@ P = 9
 THETA_NAMES = ('m11', 'm22', 'm23', 'm33', 'd11', 'd22', 'd23', 'd32', 'd33')
 
 #: Named laws as ``dp_controller`` overrides: the paper's unmodified law, and the package's
-#: default (the e-modification of ``adaptation.e_modification``; README, Robustness).
+#: default (the e-modification of ``adaptation.e_modification``; docs/robustness.md, Robustness).
 LAW_PRESETS = {'paper': {'adaptation.e_modification': 0.0}, 'default': {}}
 
 

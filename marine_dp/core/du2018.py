@@ -19,7 +19,7 @@ Du, Hu, Krstic and Sun (2018) is not available here.  This is our reconstruction
 published abstract and from the sizes of the gains the paper's Section 5 prints for it
 (K1 = diag{27, 25, 22}, K2 = diag{15, 16, 14}, a 12 x 12 diagonal G, L of 12 x 3 with four
 2s per DOF, Q_alpha_i = q I_6 per DOF, Q_kappa = 2e-4 I_228): every choice below that the
-abstract does not fix is ours, and its numbers are not the authors'.  The README's
+abstract does not fix is ours, and its numbers are not the authors'.  docs/controllers.md,
 "Du et al. (2018): a reconstruction" says what is uncertain.
 
 The abstract: the disturbances are outputs of a linear exosystem with unknown parameters and

@@ -18,7 +18,7 @@
 ``ros2 run marine_dp dp_demo [--executor events|single|multi] --ros-args --params-file
 <yaml>`` brings the loop up; with ``vessel_sim.duration`` set it exits when the
 simulation is done.  The default executor is rclpy's EventsExecutor: the benchmark
-measures all three on the lockstep loop (see README).
+measures all three on the lockstep loop (docs/performance.md).
 """
 
 import argparse
@@ -80,7 +80,7 @@ def build_nodes(params_file=None, overrides=None, context=None, classes=NODE_CLA
               for cls in classes}
     sim = merged.get('vessel_sim', {})
     if sim.get('time_mode', 'realtime') == 'realtime' and sim.get('publish_clock', True):
-        # The simulator is the clock (README, Time modes): the others follow it unless told.
+        # The simulator is the clock (docs/nodes.md, Time modes): the others follow it unless told.
         for name in ('trajectory', 'dp_controller'):
             if name in merged:
                 merged[name].setdefault('use_sim_time', True)

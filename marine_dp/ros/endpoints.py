@@ -18,7 +18,7 @@ The package's nodes' publishers and subscriptions: no QoS event handlers, the gr
 rclpy gives every publisher and subscription two event handlers by default (an
 incompatible QoS, an incompatible type), whose only work is a warning in the log.  The
 SingleThreadedExecutor puts every one of them into the wait set it builds in Python on
-every wait: for the lockstep loop's three nodes about 17 a wait (README, Speed), and it
+every wait: for the lockstep loop's three nodes about 17 a wait (docs/performance.md), and it
 halved their single-executor rate.  :class:`CheckedEndpoints` creates the nodes' endpoints
 without them and finds the same two problems from the ROS graph instead, every
 CHECK_PERIOD wall seconds: each remote endpoint on one of the node's topics that requests

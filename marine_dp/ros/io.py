@@ -62,7 +62,7 @@ from marine_dp.runtime.logs import LogThrottle
 
 #: The nodes' publishers: reliable, and a writer history of 1000 samples to resend from to a
 #: subscriber that falls behind; a lockstep vessel_sim keeps within ``recorder_window``
-#: (200) steps of a recorder (README, Recording: "A lockstep run waits for the recorder").
+#: (200) steps of a recorder (docs/recording.md: "A lockstep run waits for the recorder").
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
@@ -266,7 +266,7 @@ class SerializedInput:
     /clock) take their messages serialized (``raw=True``) and decode them here: rosbags'
     generated deserializer, built from the type's installed ``.msg`` definition (what the
     publisher serialized by), is three to four times faster than rclpy's conversion
-    (README, Speed).  The message has the type's field names (rosbags' dataclass: float,
+    (docs/performance.md).  The message has the type's field names (rosbags' dataclass: float,
     int and str values, numpy arrays for arrays of numbers).  Bytes rosbags refuses go to
     rclpy's ``deserialize_message``, so what is accepted is what rclpy accepts (rosbags
     refuses more than 3 bytes after the message, which rclpy's own ``serialize_message``
@@ -278,7 +278,7 @@ class SerializedInput:
     accepted, the places of its stamp and float64 fields are learned (:class:`_Layout`; up
     to ``LEARN`` layouts for each length of message, one for each message that matched
     none before), and a later message whose other bytes are those of a layout is read by
-    one ``struct`` call and converted by the Conversion's ``values`` (README, The nodes:
+    one ``struct`` call and converted by the Conversion's ``values`` (docs/nodes.md, The nodes:
     "Messages read by layout").  Any other message is decoded whole, as above.
 
     Raises
@@ -394,7 +394,7 @@ class SerializedOutput:
     checked: the bytes made here for test values must decode (rclpy) to the message holding
     them.  (They are rclpy's bytes of that message but for the alignment padding, which
     rclpy's serializer does not initialise: it holds whatever its buffer held.)
-    Publishing bytes skips rclpy's conversion of a Python message (README, Speed).  If a
+    Publishing bytes skips rclpy's conversion of a Python message (docs/performance.md).  If a
     place is not found or the check fails, a call fills the template and returns it as a
     message instead: the same message, by rclpy's slower path (``serialized`` says which).
 

@@ -20,7 +20,7 @@ middleware's receive and event threads, which exist once rclpy has started) unde
 SCHED_FIFO at priority ``p``; threads started later inherit the policy of the thread that
 starts them.  A SCHED_FIFO thread runs as soon as it is runnable, ahead of every normal
 thread, so a wake-up for a message is not queued behind other work on a busy core: what it
-changes is the tail of the delay (README, Speed).  It needs CAP_SYS_NICE: root, or an
+changes is the tail of the delay (docs/performance.md, Speed).  It needs CAP_SYS_NICE: root, or an
 ``rtprio`` limit (``/etc/security/limits.conf``); without, the node refuses to start,
 naming the parameter.
 """
