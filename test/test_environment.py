@@ -178,6 +178,13 @@ def test_named_sea_states_and_their_froude_scaling():
     ('waves.tp', 0.0, 'positive'),
     ('waves.gamma', 0.5, '>= 1.0'),
     ('waves.gamma', 7.5, '<= 7.0'),
+    # Magnitudes no sea has, which the plant turned into NaN (a pass over the schema).
+    ('current.speed', 1e9, '<= 10.0'),
+    ('wind.speed', 1e9, '<= 100.0'),
+    ('waves.hs', 1e9, '<= 30.0'),
+    ('wind.coefficients', [1e9, 0.0, 0.0], '<= 10.0'),
+    ('waves.drift_coefficients', [0.0, 1e9, 0.0], '<= 10.0'),
+    ('wind.lateral_area', 1e9, '<= 100000.0'),
     ('current.speed_sigma', -0.1, '>= 0.0'),
     ('wind.gust_sigma', -1.0, '>= 0.0'),
     ('current.speed', float('nan'), 'finite'),
