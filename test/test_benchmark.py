@@ -49,3 +49,31 @@ def test_a_ratio_is_the_median_of_interleaved_pairs():
     finally:
         benchmark.FIGURES.pop(f'{key}.ratio_to_ping_pong', None)
         benchmark.FIGURES.pop(f'{key}.steps_per_s', None)
+
+
+def test_the_markdown_table_renders_each_figure_of_a_json_file(tmp_path):
+    doc = {'schema': 1, 'command': ['marine_dp_benchmark', '--quick'],
+           'date_utc': '2026-12-21T21:00:00Z',
+           'machine': {'cpus': 2, 'python': '3.11.7', 'platform': 'Linux'},
+           'figures': {'a.speed': {'value': 50.0, 'unit': 'steps/s', 'baseline': 100.0,
+                                   'target': 40.0, 'meets_target': True},
+                       'b.latency': {'value': 2.5, 'unit': 'ms', 'note': 'p99 | tail'}}}
+    path = tmp_path / 'f.json'
+    path.write_text(json.dumps(doc))
+    lines = benchmark.figures_table(str(path)).splitlines()
+    assert lines[0] == ('`marine_dp_benchmark --quick`, 2026-12-21T21:00:00Z, 2 CPUs, '
+                        'Python 3.11.7, Linux.')
+    assert lines[4] == '| `a.speed` | 50 steps/s | 100 | 0.5 | 40 | meets |  |'
+    assert lines[5] == '| `b.latency` | 2.5 ms |  |  |  |  | p99 \\| tail |'
+    assert benchmark.main(['--markdown', str(tmp_path / 'missing.json')]) == 2
+
+
+def test_docs_performance_holds_the_table_of_the_committed_figures():
+    # docs/performance.md's table is the rendering of docs/benchmark.json, the figures of
+    # the run it names; a new run: marine_dp_benchmark --json docs/benchmark.json, then
+    # marine_dp_benchmark --markdown docs/benchmark.json into the file.
+    import os
+    docs = os.path.join(os.path.dirname(__file__), '..', 'docs')
+    table = benchmark.figures_table(os.path.join(docs, 'benchmark.json'))
+    with open(os.path.join(docs, 'performance.md')) as f:
+        assert table in f.read()

@@ -1098,3 +1098,22 @@ def test_a_thruster_failure_needs_thruster_input(paper_config):
     with pytest.raises(ConfigError) as info:
         SimulatorRuntime(validate('vessel_sim', values))
     assert info.value.name == 'thrusters.failure'
+
+
+def test_a_lockstep_node_runs_on_the_stamps_with_use_sim_time_off(ros_context, paper_config):
+    # paper.yaml puts the node on /clock for real time; in lockstep the stamps are its time,
+    # and rclpy's /clock subscription would cost a callback a step: it is turned off.
+    node = DpControllerNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'dp_controller', use_sim_time=True, time_mode='lockstep'))
+    try:
+        assert node.get_parameter('use_sim_time').value is False
+        assert node.count_subscribers('/clock') == 0
+    finally:
+        node.destroy_node()
+    node = DpControllerNode(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'dp_controller', use_sim_time=True))
+    try:
+        assert node.get_parameter('use_sim_time').value is True  # real time: as given
+        assert node.count_subscribers('/clock') == 1
+    finally:
+        node.destroy_node()

@@ -244,8 +244,8 @@ def realtime_latency(config, seconds=10.0, warmup=2.0, priority=0):
     # The wall-clock simulator (publish_clock false): a wrench's stamp is then the wall time
     # its odometry was published, which is what the delay is measured against.
     mods = {'vessel_sim': ['-p', 'step_period:=0.01', '-p', 'publish_clock:=false'],
-            'trajectory': ['-p', 'publish_period:=0.01'],
-            'dp_controller': ['-p', 'control_period:=0.01']}
+            'trajectory': ['-p', 'publish_period:=0.01', '-p', 'use_sim_time:=false'],
+            'dp_controller': ['-p', 'control_period:=0.01', '-p', 'use_sim_time:=false']}
     for extra in mods.values():
         extra += ['-p', f'realtime_priority:={priority}']
     procs = {name: subprocess.Popen(
@@ -783,7 +783,13 @@ def main(argv=None):
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--json', metavar='FILE', default=None,
                         help='also write every figure, its baseline and target to FILE')
+    parser.add_argument('--markdown', metavar='JSON', default=None,
+                        help="instead: print the table of a --json FILE's figures "
+                             '(docs/performance.md)')
     args = parser.parse_args(argv)
+    if args.markdown:
+        print(figures_table(args.markdown), end='')
+        return 0
     try:
         if args.batch:
             batch_figures(args.config or default_config(), args.batch_runs,
@@ -794,6 +800,42 @@ def main(argv=None):
         if args.json:
             write_json(args.json, argv)
     return 0
+
+
+def figures_table(path):
+    """
+    Return the Markdown table of the figures in a ``--json`` file, with its run's header.
+
+    One row a figure: its key, value and unit, the baseline of the same run and the ratio
+    to it, the target and whether it was met, the note.
+    """
+    import json
+    from marine_dp.core.errors import ConfigError
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = json.load(f)
+        figures, machine = doc['figures'], doc['machine']
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError('--markdown', f'{path} is not a benchmark --json file ({exc})')
+
+    def num(v):
+        return f'{v:.4g}'
+    out = [f"`{' '.join(doc['command'])}`, {doc['date_utc']}, {machine['cpus']} CPUs, "
+           f"Python {machine['python']}, {machine['platform']}.", '',
+           '| figure | value | baseline | ratio | target | met | note |',
+           '|---|---|---|---|---|---|---|']
+    for key in sorted(figures):
+        e = figures[key]
+        base = e.get('baseline')
+        ratio = num(e['value'] / base) if base else ''
+        target = '' if 'target' not in e else num(e['target'])
+        met = '' if 'meets_target' not in e else ('meets' if e['meets_target'] else 'MISSES')
+        note = e.get('note', '').replace('|', '\\|')
+        unit = '' if e['unit'] == '1' else f" {e['unit']}"  # '1': a plain ratio
+        out.append(f"| `{key}` | {num(e['value'])}{unit} | "
+                   f"{'' if base is None else num(base)} | {ratio} | {target} | {met} | "
+                   f'{note} |')
+    return '\n'.join(out) + '\n'
 
 
 def write_json(path, argv):

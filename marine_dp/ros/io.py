@@ -1246,7 +1246,14 @@ def declare_schema(node, schema):
             values[p.name] = node.declare_parameter(p.name, default, descriptor(p)).value
         except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
             raise ConfigError(p.name, f'refused by rclpy ({exc})') from None
-    return validate(schema, values)
+    out = validate(schema, values)
+    if out.get('time_mode') == 'lockstep' and node.get_parameter('use_sim_time').value:
+        # Lockstep runs on the messages' stamps: rclpy's /clock subscription would only
+        # cost a callback a step (the installed files set use_sim_time for real time).
+        from rclpy.parameter import Parameter
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+        node.get_logger().debug('lockstep: on the stamps, use_sim_time off')
+    return out
 
 
 class ParameterGuard:
