@@ -815,6 +815,17 @@ def test_a_stamp_an_hour_from_the_clock_is_an_error_naming_use_sim_time(paper):
     sim._on_answer(wall, 0, lambda: None)
     assert len(said) == 1 and 'after this node' in said[0] and "its sender's ros2" in said[0]
     assert sim.wrench.dropped == {'stamp_future': 1}
+    # thrust_allocator on the wall clock, a wrench on vessel_sim's: allocated all the same.
+    from marine_dp.runtime.allocator import AllocatorRuntime
+    from marine_dp.core.params import load_params_file, validate
+    import os
+    supply = os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels',
+                          'supply_vessel.yaml')
+    alloc = AllocatorRuntime(validate('thrust_allocator', {
+        **load_params_file(supply)['thrust_allocator'], 'time_mode': 'realtime'}),
+        error=said.append)
+    assert alloc.on_wrench(5 * S, np.array([1e4, 0.0, 0.0]), wall)
+    assert len(said) == 2 and said[1].startswith('wrench: stamped') and 'before' in said[1]
     # Lockstep compares no clock.
     lock = ControllerRuntime({**paper.controller_params, 'time_mode': 'lockstep'},
                              error=errors.append)

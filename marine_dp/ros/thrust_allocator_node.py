@@ -51,7 +51,8 @@ class ThrustAllocatorNode(ManagedNode):
 
     def configure(self):
         """Build the allocator from the parameters; subscribe, advertise, start the timer."""
-        self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self))
+        self.runtime = AllocatorRuntime(self.params, ros_io.drop_warner(self),
+                                        ros_io.clock_error(self))
         qos = ros_io.STREAM_QOS
         self.command_pub = self.made('publisher', self.create_lifecycle_publisher(
             JointState, ros_io.THRUSTER_COMMAND_TOPIC, qos))
@@ -83,7 +84,7 @@ class ThrustAllocatorNode(ManagedNode):
         if got is None:
             return
         f = self.frames
-        for event in self.runtime.on_wrench(*got):
+        for event in self.runtime.on_wrench(*got, self.get_clock().now().nanoseconds):
             if event[0] == 'command':
                 a = event[2]
                 self.command_pub.publish(ros_io.thrusters_msg(self.runtime.names, a.thrust,

@@ -38,12 +38,13 @@ class AllocatorRuntime:
     recording of even a short run has the limits; the node's timer publishes the rest).
     """
 
-    def __init__(self, params, warn=None):
+    def __init__(self, params, warn=None, error=None):
         thrusters = layout_from_params(params)
         if not thrusters:
             raise ConfigError('thrusters.names', 'the allocator needs at least one thruster')
         self.allocator = allocator_from_params(thrusters, params)
-        self.wrench = InputCounter(WRENCH_TOPIC, warn)
+        self.wrench = InputCounter(WRENCH_TOPIC, warn, error)
+        self.lockstep = params['time_mode'] == 'lockstep'
         self.allocations = self.failures = self.saturated = 0
         self.last = None
         self.status = (safety.OK, 'waiting for a wrench')
@@ -53,9 +54,10 @@ class AllocatorRuntime:
         """Return the thruster names, in the layout's order."""
         return [t.name for t in self.allocator.thrusters]
 
-    def on_wrench(self, stamp, tau):
-        """Allocate a decoded wrench command stamped ``stamp``."""
-        if not self.wrench.accept_stamp(stamp, allow_equal=True):
+    def on_wrench(self, stamp, tau, now=None):
+        """Allocate a decoded wrench command stamped ``stamp`` (``now``: the node clock)."""
+        clock = None if self.lockstep else now
+        if not self.wrench.accept_stamp(stamp, allow_equal=True, now_ns=clock):
             return []
         result = self.allocator.allocate(tau)
         self.allocations += 1
