@@ -93,8 +93,7 @@ def run_installed(ws, exe, *args, seconds=None, timeout=60):
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        # Seen once in CI: dp_controller printed its refusal of a typo and did not exit
-        # (not reproduced in 80 runs since): its stacks go into the failure.
+        # A node that does not end: its threads' stacks go into the failure, to say where.
         proc.send_signal(signal.SIGUSR1)  # run_nodes: every thread's stack to the output
         time.sleep(1.0)
         proc.kill()

@@ -34,13 +34,12 @@ def test_two_minutes_realtime_at_100_hz_stay_bounded_and_equal_offline_with_thei
     assert rp['max_tau_difference'] <= 1e-9 * rp['tau_scale'], (rp, s['held_steps'])
     assert rp['max_eta_difference'] <= 1e-9, (rp, s['extrapolated_steps'])
     # Every late step and extrapolated reference of the compared 50 s is named, so replayed
-    # (each report names those since the one before: 758 wrenches came late in 120 s in one
-    # run on two busy cores, when the first 200 alone were named, to 46 s).
+    # (each report names those since the one before, so none is left out on a busy machine).
     assert s['events_whole_through'] >= rp['steps_compared'] - 1, s['events_whole_through']
     assert s['diagnostic_levels']['dp_controller']['ERROR'] == 0
-    # How many wrenches came late is a timing figure (it grows with the machine's load: 184
-    # of 12000 in one CI run, 0-4 of 3000 in quiet 30 s runs): the benchmark measures it
-    # against its 1 % target (realtime.late_wrench_share); here every late one is replayed.
+    # How many wrenches came late is a timing figure (it grows with the machine's load): the
+    # benchmark measures it against its 1 % target (realtime.late_wrench_share); here every
+    # late one is replayed.
     print(f"late wrenches: {s['late_wrenches']} of {s['steps']} steps; real-time factor "
           f"{s['real_time_factor']}")
     assert 0.9 < s['real_time_factor'] < 1.1

@@ -149,7 +149,7 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     def replay(bag, out, stall=0.0):
         # As a user would: the recorder first, then the controller, then the player.
         # ``stall``: seconds the recorder is stopped (SIGSTOP) early in the replay, as a busy
-        # machine stalled it in one CI run (which lost 388 of the 2000 answers).
+        # machine stalls it (without the replay's wait for it, answers were lost).
         rec2 = Process('marine_dp.ros.recorder_node',
                        ['--ros-args', '-p', f'output:={out}', '-p', 'topics:=[/wrench]'], env)
         ctl = Process('marine_dp.ros.dp_controller_node', ros, env)
