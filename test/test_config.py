@@ -132,6 +132,12 @@ def test_a_params_file_needs_only_the_sections_of_the_nodes_it_runs(paper_config
                                  publish_odom=False)
     with pytest.raises(ConfigError, match=r'^state_estimator: no state_estimator section'):
         SampledLoop(Scenario.from_file(sensed))
+    # A section the offline run always needs: refused naming it, not a KeyError.
+    data = yaml.safe_load(open(paper_config))
+    del data['dp_controller']
+    (tmp_path / 'no_law.yaml').write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r'^dp_controller: no dp_controller section'):
+        Scenario.from_file(str(tmp_path / 'no_law.yaml'))
     # The command says it in one line, exit 2, no traceback.
     out = subprocess.run([sys.executable, '-m', 'marine_dp.cli.reproduce', '--config', sensed,
                           '--control', 'sampled', '--harmonics', '0', '--duration', '1',

@@ -37,7 +37,7 @@ import time
 
 import numpy as np
 
-from marine_dp.core.params import load_scenario, validate
+from marine_dp.core.params import load_scenario, section, validate
 from marine_dp.core.controller import LAW_PRESETS
 from marine_dp.core.model import VesselParameters
 from marine_dp.core.safety import HealthMonitor, SafetyLimits
@@ -82,8 +82,8 @@ TRANSIENT = 30.0   # s: warnings before this are the start-up transient's
 def scenario_for(config, law, start, reference):
     """Build the Scenario of one case (config path, and keys of LAWS, STARTS, REFERENCES)."""
     sections = load_scenario(config)
-    sections['dp_controller'] = validate('dp_controller',
-                                         {**sections['dp_controller'], **LAWS[law]})
+    law_section = section(sections, 'dp_controller', 'the study runs the law')
+    sections['dp_controller'] = validate('dp_controller', {**law_section, **LAWS[law]})
     sections['trajectory'] = validate('trajectory',
                                       {**sections['trajectory'], **REFERENCES[reference]})
     sc = Scenario(sections)

@@ -60,10 +60,11 @@ class Scenario:
     """
 
     def __init__(self, sections):
-        sim = sections['vessel_sim']
+        why = 'a run needs the plant, the controller and the reference'
+        sim = section(sections, 'vessel_sim', why)
         self.sections = sections
         self.sim_params = sim
-        self.controller_params = sections['dp_controller']
+        self.controller_params = section(sections, 'dp_controller', why)
         self.trajectory_params = sections['trajectory']
         self.offline = sections['offline_run']
         self.params, self.eta0, self.nu0, self.disturbance = vessel_from_params(sim)
