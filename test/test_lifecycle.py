@@ -121,7 +121,13 @@ def test_dp_controller_through_every_transition(ros_context, paper_config, manag
     assert m.state() == State.PRIMARY_STATE_ACTIVE
     for _ in range(3):
         step()
-    assert m.spin(lambda: len(m.heard['wrench']) >= 3)
+
+    def law_wrenches():
+        return sum(1 for w in m.heard['wrench'] if np.any(ros_io.tau_from_wrench(w, frames)))
+    # The three steps' wrenches.  On a busy machine the watchdog may also have sent a zero
+    # wrench between the activation and the first odometry ('no odometry within ...'),
+    # stamped as the first step's: it is not one of them.
+    assert m.spin(lambda: law_wrenches() >= 3)
     assert node.runtime.steps >= 3
     tau = ros_io.tau_from_wrench(m.heard['wrench'][-1], frames)
     assert np.all(np.isfinite(tau)) and np.any(tau != 0.0)
