@@ -322,15 +322,24 @@ def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):
     assert 'ERROR' not in out and 'Traceback' not in out, out
 
 
+def three_ros2_runs(ws, duration, followers=''):
+    """
+    Run trajectory and dp_controller, then vessel_sim, each by ``ros2 run`` with paper.yaml.
+
+    ``followers``: more ``--ros-args`` of the first two.  Return (rc, output) once all end.
+    """
+    config = 'install/marine_dp/share/marine_dp/config/paper.yaml'
+    return ros2_script(ws, (
+        f'(ros2 run marine_dp trajectory --ros-args --params-file {config} {followers} & '
+        f'ros2 run marine_dp dp_controller --ros-args --params-file {config} {followers} & '
+        f'sleep 1; ros2 run marine_dp vessel_sim --ros-args --params-file {config} '
+        f'-p duration:={duration}; wait)'))
+
+
 def test_ros2_run_of_the_three_nodes_with_the_installed_file_closes_the_loop(workspace):
     # As a user starts them, one terminal each, no flags: paper.yaml puts trajectory and
     # dp_controller on vessel_sim's /clock, so no wrench is dropped and all three end.
-    config = 'install/marine_dp/share/marine_dp/config/paper.yaml'
-    rc, out = ros2_script(workspace, (
-        f'(ros2 run marine_dp trajectory --ros-args --params-file {config} & '
-        f'ros2 run marine_dp dp_controller --ros-args --params-file {config} & sleep 1; '
-        f'ros2 run marine_dp vessel_sim --ros-args --params-file {config} '
-        '-p duration:=3.0; wait)'))
+    rc, out = three_ros2_runs(workspace, 3.0)
     assert rc == 0, out
     assert 'simulated 3.0 s: done (real-time factor' in out, out
     for node in ('dp_controller', 'trajectory'):
@@ -341,13 +350,7 @@ def test_ros2_run_of_the_three_nodes_with_the_installed_file_closes_the_loop(wor
 def test_a_node_off_the_simulators_clock_says_so_naming_use_sim_time(workspace):
     # The old way to get it wrong: dp_controller and trajectory on the wall clock.  Both
     # sides say, at ERROR and at once, which flag is missing and on which node.
-    config = 'install/marine_dp/share/marine_dp/config/paper.yaml'
-    wall = '-p use_sim_time:=false'
-    rc, out = ros2_script(workspace, (
-        f'(ros2 run marine_dp trajectory --ros-args --params-file {config} {wall} & '
-        f'ros2 run marine_dp dp_controller --ros-args --params-file {config} {wall} & '
-        f'sleep 1; ros2 run marine_dp vessel_sim --ros-args --params-file {config} '
-        '-p duration:=2.0; wait)'))
+    rc, out = three_ros2_runs(workspace, 2.0, '-p use_sim_time:=false')
     assert rc == 0, out
     errors = [line for line in out.splitlines() if line.startswith('[ERROR]')]
     sim = [e for e in errors if '[vessel_sim]: wrench: stamped' in e]

@@ -79,6 +79,22 @@ class Param:
         self.read_only = read_only
 
     @property
+    def constraints(self):
+        """Return the allowed values as short phrases ('one of a, b', '> 0', '<= 7', ...)."""
+        out = []
+        if self.choices:
+            out.append('one of ' + ', '.join(self.choices))
+        if self.positive:
+            out.append('> 0')
+        if self.low is not None:
+            out.append(f'>= {self.low:g}')
+        if self.high is not None:
+            out.append(f'<= {self.high:g}')
+        if self.lengths:
+            out.append(' or '.join(str(n) for n in self.lengths) + ' entries')
+        return out
+
+    @property
     def kind(self):
         """One of 'double', 'integer', 'string', 'bool', 'double_array', 'string_array'."""
         d = self.example
@@ -909,22 +925,6 @@ def default_config():
     return share
 
 
-def _range_text(p):
-    """Return a parameter's allowed values as a short phrase ('' if any)."""
-    parts = []
-    if p.choices is not None:
-        parts.append('one of ' + ', '.join(f'`{c}`' for c in p.choices))
-    if p.positive:
-        parts.append('> 0')
-    if p.low is not None:
-        parts.append(f'>= {p.low:g}')
-    if p.high is not None:
-        parts.append(f'<= {p.high:g}')
-    if p.lengths is not None:
-        parts.append(' or '.join(str(n) for n in p.lengths) + ' entries')
-    return '; '.join(parts)
-
-
 def parameter_reference():
     """
     Return the parameter reference of every node as Markdown (docs/parameters.md).
@@ -949,7 +949,8 @@ def parameter_reference():
                 '|---|---|---|---|---|---|']
         for p in schema:
             default = '*required*' if p.required else f'`{p.default!r}`'
-            out.append(f'| `{p.name}` | {p.kind} | {cell(default)} | {cell(_range_text(p))} '
+            allowed = cell('; '.join(p.constraints))
+            out.append(f'| `{p.name}` | {p.kind} | {cell(default)} | {allowed} '
                        f"| {'yes' if p.read_only else ''} | {cell(p.description)} |")
         out.append('')
     return '\n'.join(out)

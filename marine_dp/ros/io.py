@@ -1180,18 +1180,7 @@ def descriptor(p):
     """Return the ParameterDescriptor of a schema Param."""
     d = ParameterDescriptor(description=p.description, read_only=p.read_only,
                             dynamic_typing=True)
-    notes = ['required'] if p.required else []
-    if p.lengths:
-        notes.append('entries: ' + ' or '.join(str(n) for n in p.lengths))
-    if p.positive:
-        notes.append('> 0')
-    if p.low is not None:
-        notes.append(f'>= {p.low}')
-    if p.high is not None:
-        notes.append(f'<= {p.high}')
-    if p.choices:
-        notes.append('one of ' + ', '.join(p.choices))
-    d.additional_constraints = '; '.join(notes)
+    d.additional_constraints = '; '.join((['required'] if p.required else []) + p.constraints)
     lo = p.low if p.low is not None else (0.0 if p.positive else None)
     if p.kind == 'double' and lo is not None:
         d.floating_point_range = [FloatingPointRange(
