@@ -19,9 +19,11 @@ Five processes: vessel_sim (on thrusters, with GNSS, compass and gyro), state_es
 thrust_allocator, dp_controller and trajectory (a setpoint at the origin), from the
 installed files paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml and
 the controller file ``controllers/<controller>.yaml``; ``sea_state`` sets the sea of the
-simulator and of the estimator's wave model alike.  In real time the others run on
-vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.  The nodes end when
-vessel_sim's run of ``duration`` s is over; the launch ends the recorder 1 s later.
+simulator and of the estimator's wave model alike; ``wave_gauge:=true`` adds the
+simulator's wave gauge and the estimator's drift model on it (docs/estimation.md).  In
+real time the others run on vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.
+The nodes end when vessel_sim's run of ``duration`` s is over; the launch ends the
+recorder 1 s later.
 """
 
 from launch import LaunchDescription
@@ -40,6 +42,7 @@ def generate_launch_description():
     time_mode = LaunchConfiguration('time_mode')
     sea_state = LaunchConfiguration('sea_state')
     record = LaunchConfiguration('record')
+    wave_gauge = LaunchConfiguration('wave_gauge')
     realtime = PythonExpression(["'", time_mode, "' == 'realtime'"])
     subscribers = PythonExpression(
         ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
@@ -57,6 +60,7 @@ def generate_launch_description():
         package='marine_dp', executable='vessel_sim', output='screen',
         parameters=[*files, {'time_mode': time_mode, 'environment.sea_state': sea_state,
                              'duration': LaunchConfiguration('duration'),
+                             'sensors.wave.enabled': wave_gauge,
                              'wait_for_subscribers': subscribers}])
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='supply_vessel',
@@ -68,6 +72,8 @@ def generate_launch_description():
         DeclareLaunchArgument('time_mode', default_value='realtime',
                               choices=['realtime', 'lockstep'],
                               description="realtime on vessel_sim's /clock, or lockstep"),
+        DeclareLaunchArgument('wave_gauge', default_value='false', choices=['true', 'false'],
+                              description='A wave gauge and the drift model on it'),
         DeclareLaunchArgument('duration', default_value='300.0',
                               description='Simulated seconds before every node ends'),
         DeclareLaunchArgument('record', default_value='false', choices=['true', 'false'],
@@ -79,7 +85,8 @@ def generate_launch_description():
              parameters=[{'output': LaunchConfiguration('bag'), 'use_sim_time': True,
                           'all_topics': True}]),
         follower('trajectory'),
-        follower('state_estimator', **{'waves.sea_state': sea_state}),
+        follower('state_estimator', **{'waves.sea_state': sea_state,
+                                       'wave_drift.enabled': wave_gauge}),
         follower('thrust_allocator'),
         follower('dp_controller'),
         simulator,

@@ -215,8 +215,12 @@ def thruster_overrides(paper_config, failure='', f_max=None, azimuth=False):
                              'allocation.period': 0.02}}
 
 
-def observer_sections(paper_config):
-    """Return the supply vessel in the moderate sea on sensors, the estimator between."""
+def observer_sections(paper_config, wave_gauge=False):
+    """
+    Return the supply vessel in the moderate sea on sensors, the estimator between.
+
+    ``wave_gauge``: with the wave gauge and the estimator's drift model on.
+    """
     config = os.path.dirname(paper_config)
     files = [paper_config, os.path.join(config, 'vessels', 'supply_vessel.yaml'),
              os.path.join(config, 'controllers', 'supply_vessel.yaml')]
@@ -228,10 +232,13 @@ def observer_sections(paper_config):
                        'publish_odom': False},
         'trajectory': {'reference.type': 'setpoint'},
         'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate'}}
+    if wave_gauge:
+        sections['vessel_sim']['sensors.wave.enabled'] = True
+        sections['state_estimator']['wave_drift.enabled'] = True
     return files, sections
 
 
-def observer_nodes(ctx, paper_config):
+def observer_nodes(ctx, paper_config, wave_gauge=False):
     """
     Build the state estimator of observer_sections in ``ctx`` (lockstep).
 
@@ -240,7 +247,7 @@ def observer_nodes(ctx, paper_config):
     """
     from marine_dp.ros.bringup import parameter_overrides
     from marine_dp.ros.state_estimator_node import StateEstimatorNode
-    files, sections = observer_sections(paper_config)
+    files, sections = observer_sections(paper_config, wave_gauge)
     merged = merged_params_files(files)
     est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
         **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))

@@ -4,8 +4,8 @@ import math
 import os
 
 from hypothesis import given, settings, strategies as st
-from marine_dp.core.environment import (Current, GaussMarkov, jonswap, named_sea_state,
-                                        Waves, Wind)
+from marine_dp.core.environment import (Current, drift_from_elevation, GaussMarkov, jonswap,
+                                        named_sea_state, Waves, Wind)
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import HullTerms, VesselParameters
 from marine_dp.core.params import load_params_file, SCHEMAS, validate
@@ -155,6 +155,43 @@ def test_mean_drift_is_the_average_of_the_slowly_varying_drift_and_pushes_downwa
     assert y.mean() == pytest.approx(mean[1], rel=0.05)
     assert mean[1] == pytest.approx(-1025 * 9.81 * 76.2 * 0.2 * waves.significant_height() ** 2
                                     / 16.0, rel=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(t=st.floats(0.0, 3600.0), psi=st.floats(-4.0, 4.0), direction=st.floats(-4.0, 4.0),
+       seed=st.integers(0, 1000))
+def test_the_drift_of_the_elevation_is_newmans_drift_in_a_long_crested_sea(
+        t, psi, direction, seed):
+    # The estimator's drift model (from the elevation at the hull) and the simulator's
+    # (Newman's sum over the components): one formula in a long-crested sea.
+    coefficients = (0.05, 0.2, 0.02)
+    waves = Waves(3.0, 9.0, 3.3, direction, 0.0, 50, 76.2, coefficients,
+                  np.random.default_rng(seed))
+    want = waves.drift(t, psi)
+    got = drift_from_elevation(waves.elevation(t), direction + math.pi - psi, coefficients,
+                               76.2)
+    scale = 1025 * 9.81 * 76.2 * 0.2 * 76.2 * waves.significant_height() ** 2
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-12 * scale)
+
+
+def test_the_drift_of_the_elevation_misses_some_of_a_spread_sea():
+    # With spreading each component has its own direction: the elevation's square is then
+    # an approximation.  Measured here: the slowly varying surge drift of head seas (s = 4)
+    # and its estimate from the elevation, over an hour, correlate closely, and the estimate
+    # is too large on average (the components off the mean direction drift less).
+    coefficients = (0.05, 0.2, 0.02)
+    waves = Waves(3.0, 9.0, 3.3, 0.0, 4.0, 200, 76.2, coefficients, np.random.default_rng(2))
+    t = np.arange(0.0, 3600.0, 1.0)
+    true = np.array([waves.drift(ti, 0.0)[0] for ti in t])
+    est = np.array([drift_from_elevation(waves.elevation(ti), math.pi, coefficients, 76.2)[0]
+                    for ti in t])
+    kernel = np.ones(30) / 30.0  # the slowly varying part: a 30 s running mean
+    lf_true, lf_est = np.convolve(true, kernel, 'valid'), np.convolve(est, kernel, 'valid')
+    r = np.corrcoef(lf_true, lf_est)[0, 1]
+    print(f'spread sea s = 4: correlation {r:.3f}, means {lf_true.mean():.4g} and '
+          f'{lf_est.mean():.4g} N')
+    assert r > 0.9
+    assert 1.02 < lf_est.mean() / lf_true.mean() < 1.25
 
 
 def test_first_order_wave_motion_follows_the_wave_direction():

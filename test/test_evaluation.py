@@ -78,6 +78,19 @@ def test_the_suite_loads_and_names_a_missing_key(tmp_path):
     assert 'x.duration' in str(info.value)
 
 
+@pytest.mark.parametrize('name', ['suite.yaml', 'wave_drift_model.yaml'])
+def test_every_trial_of_an_installed_suite_builds(name):
+    # Each scenario with each controller validates: a misspelt parameter, a value out of
+    # range or two files that disagree would otherwise show only when the suite runs it.
+    import os
+    from marine_dp.core.evaluation import trial_scenario
+    suite = load_suite(os.path.join(os.path.dirname(CONFIG), 'scenarios', name))
+    assert suite
+    for scenario in suite.values():
+        for controller in scenario['controllers'].values():
+            assert trial_scenario(scenario, controller, 0).sections
+
+
 @pytest.mark.slow
 def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
     args = ['--scenarios', 'station_keeping_moderate', '--runs', '2', '--duration', '70',

@@ -33,7 +33,7 @@ def sensors(observer=True, **extra):
             'sensors.gyro.sigma': 0.0005, 'publish_odom': not observer, **extra}
 
 
-def scenario(observer=True, sim=None, estimator=None):
+def scenario(sim=None, estimator=None, observer=True):
     return Scenario.from_file(FILES, {
         'vessel_sim': sensors(observer, **(sim or {})),
         'trajectory': {'reference.type': 'setpoint'},
@@ -45,8 +45,8 @@ def recorded(loop, steps):
     """Step ``loop``; return (t, true eta, estimated eta, GNSS fixes (t, x, y), statuses)."""
     fixes, real = [], loop.sensors.sample
 
-    def sample(t, eta, nu, wave):
-        out = real(t, eta, nu, wave)
+    def sample(t, eta, nu, wave, elevation=0.0):
+        out = real(t, eta, nu, wave, elevation)
         fixes.extend((m.t, *m.value) for m in out if m.kind == 'gnss')
         return out
     loop.sensors.sample = sample
@@ -79,11 +79,17 @@ def test_the_prediction_is_the_plant_model():
     assert abs(obs.eta[2] - plant.eta[2]) < 5e-3 * abs(plant.eta[2])
 
 
+#: A wave gauge at the hull and the estimator's drift model (docs/estimation.md).
+WAVE_GAUGE = ({'sensors.wave.enabled': True}, {'wave_drift.enabled': True})
+
+
 @pytest.mark.slow
-def test_the_estimate_does_not_follow_the_wave_motion():
+@pytest.mark.parametrize('drift_model', [False, True], ids=['bias', 'drift_model'])
+def test_the_estimate_does_not_follow_the_wave_motion(drift_model):
     # 1200 s: at the wave peak frequency the estimated position's spectrum is at least
-    # 20 dB below the measured one's, in x and in y.
-    sc = scenario()
+    # 20 dB below the measured one's, in x and in y; with the drift model too (its input,
+    # the elevation squared, has no power at the wave frequency, only at the difference ones).
+    sc = scenario(*WAVE_GAUGE) if drift_model else scenario()
     loop = SampledLoop(sc)
     t, true, est, fixes, _ = recorded(loop, 60000)
     fp = 1.0 / loop.plant.sea.waves.tp
@@ -124,7 +130,7 @@ def test_dead_reckoning_through_a_30_s_dropout_warns_then_errs_then_recovers():
 
 
 def closed_loop_metrics(observer, duration=600.0):
-    loop = SampledLoop(scenario(observer))
+    loop = SampledLoop(scenario(observer=observer))
     trace = loop.run(duration)
     settled = trace.t >= 120.0  # after the 2 m start offset has settled
     from types import SimpleNamespace
@@ -145,6 +151,32 @@ def test_the_paper_law_on_the_estimate_holds_the_vessel_like_on_the_truth():
     # filter it holds less tightly than on the truth (the README gives both).
     for d, hold in (('x', 2.0), ('y', 2.0), ('psi', 0.05)):
         assert abs(truth[d]['max_z1']) < hold and abs(estimate[d]['max_z1']) < hold
+
+
+def drift_model_metrics(seed, drift_model):
+    sim = {'environment.seed': seed, **(WAVE_GAUGE[0] if drift_model else {})}
+    loop = SampledLoop(scenario(sim, WAVE_GAUGE[1] if drift_model else None))
+    from marine_dp.core.evaluation import dp_metrics
+    return dp_metrics(loop.run(600.0), score_from=120.0)
+
+
+@pytest.mark.slow
+def test_the_drift_model_shrinks_the_footprint_on_every_seed():
+    # Paired seeds (the same sea, sensor noise and start), with the gauge and the drift
+    # model and without: the 95 % footprint of the low-frequency pose and of the hull with
+    # the wave motion on top.  The model's coefficients are the simulator's: its best case
+    # (docs/estimation.md measures them 30 % off).
+    from marine_dp.cli import process_pool
+    runs = [(seed, on) for seed in (0, 1, 2) for on in (False, True)]
+    with process_pool(2) as pool:
+        got = dict(zip(runs, pool.map(drift_model_metrics, *zip(*runs))))
+    for seed in (0, 1, 2):
+        off, on = got[(seed, False)], got[(seed, True)]
+        print(f'seed {seed}: footprint {off["footprint_p95"]:.3f} -> {on["footprint_p95"]:.3f} m, '
+              f'with the waves {off["footprint_total_p95"]:.3f} -> '
+              f'{on["footprint_total_p95"]:.3f} m')
+        assert on['footprint_p95'] < 0.6 * off['footprint_p95']
+        assert on['footprint_total_p95'] < off['footprint_total_p95']
 
 
 # --- the protocol, without DDS -----------------------------------------------------------
@@ -170,6 +202,58 @@ def test_lockstep_answers_a_step_once_its_measurements_and_the_last_wrench_came(
     assert rt.on_step(stamp, {'gnss': 1, 'imu': 1, 'velocity': 0}) == []  # no wrench yet
     assert [e[0] for e in rt.on_wrench(0, np.zeros(3))] == ['odom']
     assert rt.on_step(stamp, {'gnss': 1, 'imu': 1, 'velocity': 0})[0][1] == stamp  # resend
+
+
+def test_lockstep_waits_for_the_wave_elevation_the_step_counts():
+    rt = runtime(**{'wave_drift.enabled': True})
+    rt.on_gnss(0, *FIX)
+    rt.on_imu(0, 0.1, 4e-6, 0.0, 2.5e-7)
+    assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0, 'wave': 1}) == []
+    (odom,) = [e for e in rt.on_wave(0, 1.5) if e[0] == 'odom']
+    assert rt.estimator.wave_drift.zeta == 1.5
+
+
+def test_the_drift_model_is_off_and_warns_without_a_fresh_elevation():
+    from marine_dp.core.environment import drift_from_elevation
+    from marine_dp.core.observer import Estimator
+    p = {**scenario().sections['state_estimator'], 'wave_drift.enabled': True,
+         'wave_drift.direction': 0.5}
+    est = Estimator(p)
+    drift = est.wave_drift
+    psi = 0.3
+    assert np.all(drift.force(psi, 0) == 0.0)  # no elevation yet
+    start = {'gnss': [(0, FIX)], 'imu': [(0, (psi, 4e-6, None, None))]}
+    est.step(0, np.zeros(3), start)
+    assert est.status[0] == safety.WARN and 'no wave elevation yet' in est.status[1]
+    est.step(S // 50, np.zeros(3), {'wave': [(S // 50, (2.0, 0.0025))]})
+    assert est.status == (safety.OK, 'estimating')
+    want = drift_from_elevation(2.0, 0.5 + math.pi - psi, p['wave_drift.coefficients'],
+                                p['waves.length'])
+    assert np.allclose(drift.force(psi, S), want) and np.linalg.norm(want) > 0.0
+    # held for wave_drift.timeout (2 s), then zero with a WARN
+    assert np.allclose(drift.force(psi, S // 50 + 2 * S), want)
+    assert np.all(drift.force(psi, S // 50 + 2 * S + 1) == 0.0)
+    est.step(3 * S, np.zeros(3), {'gnss': [(3 * S, FIX)]})
+    assert est.status[0] == safety.WARN and 'for 3.0 s' in est.status[1]
+
+
+def test_the_drift_input_moves_the_prediction_as_a_wrench_would():
+    # The drift force enters the model's input: a step with it predicts as the step with
+    # tau + drift (at the estimated heading) and no gauge does.
+    from marine_dp.core.observer import Estimator
+    base = scenario().sections['state_estimator']
+    with_model = Estimator({**base, 'wave_drift.enabled': True})
+    without = Estimator(base)
+    start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))]}
+    with_model.step(0, np.zeros(3), {**start, 'wave': [(0, (3.0, 0.0))]})
+    without.step(0, np.zeros(3), start)
+    drift = with_model.wave_drift
+    for k in range(1, 50):
+        tau = drift.force(without.observer.x[2], (k - 1) * S // 50)
+        a, _ = with_model.step(k * S // 50, np.zeros(3), {'wave': [(k * S // 50, (3.0, 0.0))]})
+        b, _ = without.step(k * S // 50, tau, {})
+    assert np.allclose(a[0], b[0], rtol=0.0, atol=1e-9) and np.allclose(a[1], b[1], atol=1e-12)
+    assert np.linalg.norm(a[1]) > 1e-4  # it moved
 
 
 def test_bad_stamps_are_dropped_and_counted_by_reason():
@@ -269,6 +353,19 @@ def test_decoding_drops_nan_a_covariance_not_positive_definite_and_no_heading():
     # symmetric to 1e-9 of its size: kept, as np.allclose(rtol=1e-9) kept it
     near = [0.25, 0.1, 0.0, 0.0, 0.0, 0.0, 0.1 * (1.0 + 1e-12), 0.36]
     assert ros_io.gnss_from_msg(gnss(1.0, near), frames) == ((0.0, 1.0), (0.36, 0.25))
+    from geometry_msgs.msg import PointStamped
+
+    def elevation(z, frame='odom'):
+        m = PointStamped()
+        m.header.frame_id, m.point.z = frame, z
+        return m
+    assert ros_io.wave_elevation_from_msg(elevation(-1.25), frames) == (-1.25,)
+    for msg, reason in ((elevation(float('nan')), 'non_finite'),
+                        (elevation(float('inf')), 'non_finite'),
+                        (elevation(1e3), 'range'), (elevation(0.5, 'base_link'), 'frame')):
+        with pytest.raises(ros_io.InputError) as info:
+            ros_io.wave_elevation_from_msg(msg, frames)
+        assert info.value.reason == reason
     imu = Imu()
     imu.header.frame_id = 'base_link'
     imu.orientation.w = 1.0
@@ -285,3 +382,6 @@ def test_the_estimator_model_in_a_file_is_its_vessel(name):
     sections = load_params_file(os.path.join(CONFIG, name))
     for key in ('mass_matrix', 'damping_matrix'):
         assert sections['state_estimator'][f'model.{key}'] == sections['vessel_sim'][key]
+    if 'wave_drift.coefficients' in sections['state_estimator']:
+        assert (sections['state_estimator']['wave_drift.coefficients']
+                == sections['vessel_sim']['waves.drift_coefficients'])

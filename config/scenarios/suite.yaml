@@ -48,6 +48,26 @@ scenarios:
     overrides:
       vessel_sim: {environment.sea_state: rough}
       state_estimator: {waves.sea_state: rough}
+  # With a wave gauge at the hull and the estimator's wave drift model (docs/estimation.md).
+  station_keeping_moderate_wave_gauge:
+    <<: *station
+    description: 'Station keeping in the moderate sea with a wave gauge and the drift model'
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, sensors.wave.enabled: true}
+      state_estimator: {waves.sea_state: moderate, wave_drift.enabled: true}
+  station_keeping_moderate_dgnss_wave_gauge:
+    <<: *station
+    description: 'Station keeping in the moderate sea on a DGNSS (0.1 m) with a wave gauge'
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, sensors.gnss.sigma: 0.1,
+                   sensors.wave.enabled: true}
+      state_estimator: {waves.sea_state: moderate, wave_drift.enabled: true}
+  station_keeping_rough_wave_gauge:
+    <<: *station
+    description: 'Station keeping in the rough sea with a wave gauge and the drift model'
+    overrides:
+      vessel_sim: {environment.sea_state: rough, sensors.wave.enabled: true}
+      state_estimator: {waves.sea_state: rough, wave_drift.enabled: true}
   thruster_failure:
     description: 'Station keeping in the moderate sea; the port main propeller fails at 150 s'
     files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]

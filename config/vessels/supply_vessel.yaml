@@ -85,7 +85,10 @@ thrust_allocator:
 # Its tuning, chosen here by measurement (README, State estimation; not from a source):
 # the bias may change by about 1 kN (x, y) and 100 kN m (yaw) per sqrt(s); the wave model
 # takes the hull length for the wave motion's size and the sea state a scenario names
-# (waves.sea_state, or waves.hs and waves.tp).
+# (waves.sea_state, or waves.hs and waves.tp).  Its drift model (off unless a scenario
+# turns it on with a wave gauge: vessel_sim sensors.wave.enabled, wave_drift.enabled) has
+# the hull's drift coefficients, vessel_sim's waves.drift_coefficients (a test keeps them
+# equal; docs/estimation.md measures the model with them 30 % off).
 state_estimator:
   ros__parameters:
     use_sim_time: true  # on vessel_sim's /clock
@@ -98,3 +101,5 @@ state_estimator:
       length: 76.2
     bias:
       noise: [1000.0, 1000.0, 100000.0]
+    wave_drift:
+      coefficients: [0.05, 0.2, 0.02]

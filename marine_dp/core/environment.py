@@ -246,28 +246,54 @@ class Waves:
     def drift(self, t, psi):
         """Return the second-order drift wrench ``[X, Y, N]`` (N, N, N m), body FRD."""
         beta_rel = self.direction + math.pi - psi  # the waves' going-to angle off the bow
-        cb, sb = np.cos(beta_rel), np.sin(beta_rel)
         carrier = self.amplitude * np.cos(self.omega * t + self.phase)
         scale = RHO_WATER * G * self.L
         out = []
-        for coeff, shape in ((self.cdx, cb * np.abs(cb)), (self.cdy, sb * np.abs(sb)),
-                             (self.cdn * self.L, np.sin(2.0 * beta_rel))):
+        for coeff, shape in zip(self._coefficients(), drift_shapes(beta_rel)):
             out.append(scale * coeff * _signed_square(carrier * np.sqrt(np.abs(shape)), shape))
         return tuple(out)
 
     def mean_drift(self, psi):
         """Return the mean drift wrench (N, N, N m), body FRD: the average of ``drift``."""
-        beta_rel = self.direction + math.pi - psi
-        cb, sb = np.cos(beta_rel), np.sin(beta_rel)
         a2 = 0.5 * self.amplitude ** 2
         scale = RHO_WATER * G * self.L
-        return (scale * self.cdx * float(np.dot(a2, cb * np.abs(cb))),
-                scale * self.cdy * float(np.dot(a2, sb * np.abs(sb))),
-                scale * self.cdn * self.L * float(np.dot(a2, np.sin(2.0 * beta_rel))))
+        return tuple(scale * coeff * float(np.dot(a2, shape)) for coeff, shape in
+                     zip(self._coefficients(), drift_shapes(self.direction + math.pi - psi)))
+
+    def _coefficients(self):
+        return self.cdx, self.cdy, self.cdn * self.L
 
     def significant_height(self):
         """Return 4 sqrt(m0) of the realised components (m)."""
         return 4.0 * math.sqrt(float(np.sum(0.5 * self.amplitude ** 2)))
+
+
+def drift_shapes(beta_rel):
+    """
+    Return the angular shapes of the drift coefficients at ``beta_rel`` (rad; scalar or array).
+
+    ``beta_rel`` is the waves' going-to angle off the bow (0: following seas, pi: head
+    seas).  The shapes ``(cos|cos|, sin|sin|, sin 2 beta)`` multiply ``c_dx``, ``c_dy`` and
+    ``c_dn L`` (Newman's approximation, Faltinsen 1990, Sec. 5.4; see :class:`Waves`).
+    """
+    cb, sb = np.cos(beta_rel), np.sin(beta_rel)
+    return cb * np.abs(cb), sb * np.abs(sb), np.sin(2.0 * beta_rel)
+
+
+def drift_from_elevation(zeta, beta_rel, coefficients, length):
+    """
+    Return the drift wrench ``[X, Y, N]`` (N, N, N m; body FRD) of an elevation ``zeta`` (m).
+
+    Newman's approximation for a long-crested sea from ``beta_rel`` (rad, as
+    :func:`drift_shapes`): ``rho g L c_j shape_j(beta_rel) zeta^2``, with ``coefficients``
+    ``(c_dx, c_dy, c_dn)`` and the hull ``length`` L (m).  With the elevation at the hull
+    it is :meth:`Waves.drift` of a long-crested sea exactly; in a spread sea an
+    approximation (each component's own direction is lost).
+    """
+    cdx, cdy, cdn = coefficients
+    scale = RHO_WATER * G * length * zeta * zeta
+    sx, sy, sn = drift_shapes(beta_rel)
+    return (float(scale * cdx * sx), float(scale * cdy * sy), float(scale * cdn * length * sn))
 
 
 def _signed_square(root, shape):
@@ -369,6 +395,10 @@ class Sea:
     def wave_motion(self, t, psi):
         """Return the first-order wave motion ``[x, y, psi]`` (NED) at ``t``, or zeros."""
         return (0.0, 0.0, 0.0) if self.waves is None else self.waves.motion(t, psi)
+
+    def elevation(self, t):
+        """Return the wave elevation (m) at the vessel at time ``t`` (s); 0 without waves."""
+        return 0.0 if self.waves is None else self.waves.elevation(t)
 
 
 #: The keys a named sea state sets, and how Froude scaling scales each (power of lambda).

@@ -58,6 +58,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from marine_dp.core.environment import drift_from_elevation
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.safety import ERROR, OK, WARN
@@ -352,8 +353,54 @@ def observer_from_params(p):
                     p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'])
 
 
-#: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity.
-ORDER = ('gnss', 'imu', 'velocity')
+#: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity, waves.
+ORDER = ('gnss', 'imu', 'velocity', 'wave')
+
+
+class WaveDrift:
+    """
+    The wave drift force of a measured wave elevation: an input of the filter's model.
+
+    The slowly varying drift moves a DP vessel at periods of 30-100 s, where the bias
+    model of the filter cannot follow it without letting the wave motion through; a wave
+    gauge at the hull gives it directly.  Newman's approximation of a long-crested sea
+    (:func:`~marine_dp.core.environment.drift_from_elevation`) from the latest elevation
+    ``zeta`` (m), the waves' mean direction ``direction`` (rad, NED, where they come from)
+    and the estimated heading, with the drift ``coefficients`` (c_dx, c_dy, c_dn) and the
+    hull ``length`` (m).  Held between samples; zero once the latest is older than
+    ``timeout_ns``.  An estimate of the hull's drift, as good as its coefficients.
+    """
+
+    def __init__(self, coefficients, direction, length, timeout_ns):
+        self.coefficients = tuple(float(c) for c in coefficients)
+        self.direction, self.length = float(direction), float(length)
+        self.timeout_ns = int(timeout_ns)
+        self.zeta = self.stamp = None
+
+    def take(self, stamp, zeta):
+        """Take an elevation ``zeta`` (m, up) measured at ``stamp`` (ns)."""
+        self.zeta, self.stamp = float(zeta), stamp
+
+    def age_ns(self, now):
+        """Return the age of the latest elevation at ``now`` (ns), or None before the first."""
+        return None if self.stamp is None else now - self.stamp
+
+    def force(self, psi, now):
+        """Return the drift wrench (N, N, N m; body FRD) at heading ``psi`` (rad), ``now`` (ns)."""
+        age = self.age_ns(now)
+        if age is None or age > self.timeout_ns:
+            return np.zeros(3)
+        beta_rel = self.direction + math.pi - psi
+        return np.array(drift_from_elevation(self.zeta, beta_rel, self.coefficients,
+                                             self.length))
+
+
+def wave_drift_from_params(p):
+    """Build the WaveDrift of validated ``state_estimator`` params, or None if it is off."""
+    if not p['wave_drift.enabled']:
+        return None
+    return WaveDrift(p['wave_drift.coefficients'], p['wave_drift.direction'],
+                     p['waves.length'], int(round(p['wave_drift.timeout'] * 1e9)))
 
 
 class Estimator:
@@ -362,28 +409,32 @@ class Estimator:
 
     ``step(stamp_ns, tau, pending)`` predicts the Observer to ``stamp_ns`` in whole
     ``control_period`` steps (one per step in lockstep) with the commanded ``tau`` (body FRD),
-    applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds of :data:`ORDER`:
-    GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate variance)``,
-    velocity ``(uv, variances)``) in that order, and returns ``(estimate, logs)``:
+    plus with ``wave_drift.enabled`` the drift force of the latest wave elevation
+    (:class:`WaveDrift`), applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds
+    of :data:`ORDER`: GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate
+    variance)``, velocity ``(uv, variances)``, wave ``(zeta, variance)``) in that order, and
+    returns ``(estimate, logs)``:
     ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)`` or None before the
     filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
     ``(level, message)``.  ``status`` is the ``(level, message)`` after the step:
     dead reckoning (no fix used for ``dead_reckoning.warn_after`` / ``error_after`` s)
-    is WARN / ERROR; a filter that rejected ``innovation.reset_after`` measurements of a
-    sensor in a row, or went non-finite, restarts at once at the latest GNSS fix and
-    heading (the rejected ones: the filter, not the sensors, is taken to be wrong), with
-    an ERROR, so an estimate is published at every step once the filter has started.
+    is WARN / ERROR, and a drift model without an elevation for ``wave_drift.timeout`` s is
+    WARN (its input is zero then); a filter that rejected ``innovation.reset_after``
+    measurements of a sensor in a row, or went non-finite, restarts at once at the latest
+    GNSS fix and heading (the rejected ones: the filter, not the sensors, is taken to be
+    wrong), with an ERROR, so an estimate is published at every step once the filter has started.
     """
 
     def __init__(self, params):
         self.params = params
         self.observer = observer_from_params(params)
+        self.wave_drift = wave_drift_from_params(params)
         self.h_ns = int(round(params['control_period'] * 1e9))
         self.last_ns = None         # the stamp of the last estimate
         self.predicted_ns = None    # the time the filter's prediction has reached
         self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
         self.latest_fix = self.latest_heading = None
-        self.rejected = {k: 0 for k in ORDER}
+        self.rejected = {k: 0 for k in ORDER if k != 'wave'}  # the innovation-gated
         self.resets = 0
         self.status = (WARN, 'waiting for a GNSS fix and a heading')
 
@@ -398,8 +449,12 @@ class Estimator:
                 # Whole steps of h up to the stamp: the filter's time keeps to the clock's
                 # (realtime jitter does not accumulate); after a long gap it catches up 100.
                 n = round((stamp - self.predicted_ns) / self.h_ns)
+                u = tau
+                if self.wave_drift is not None and n > 0:
+                    u = np.asarray(tau, float) + self.wave_drift.force(obs.x[2],
+                                                                       self.predicted_ns)
                 for _ in range(max(0, min(100, n))):
-                    obs.predict(tau)
+                    obs.predict(u)
                 self.predicted_ns = (stamp if n > 100
                                      else self.predicted_ns + max(0, n) * self.h_ns)
             self._apply(pending)
@@ -448,6 +503,9 @@ class Estimator:
         for _, (uv, var) in pending.get('velocity', ()):
             if obs.initialised and not obs.update_velocity(uv, var)[1]:
                 self.rejected['velocity'] += 1
+        if self.wave_drift is not None:
+            for stamp, (zeta, _) in pending.get('wave', ()):
+                self.wave_drift.take(stamp, zeta)
 
     def _start(self):
         if self.latest_fix is None or self.latest_heading is None:
@@ -466,6 +524,12 @@ class Estimator:
             self.status = (WARN, f'dead reckoning: no GNSS fix for {age:.1f} s')
         else:
             self.status = (OK, 'estimating')
+        drift = self.wave_drift
+        if self.status[0] == OK and drift is not None:
+            age = drift.age_ns(stamp)
+            if age is None or age > drift.timeout_ns:
+                since = 'yet' if age is None else f'for {age * 1e-9:.1f} s'
+                self.status = (WARN, f'no wave elevation {since}: the drift model is off')
 
     def status_values(self):
         """Return ``[(key, value)]`` for diagnostics."""

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The vessel's sensors: GNSS position, gyrocompass heading, yaw-rate gyro, body velocity.
+The vessel's sensors: GNSS position, gyrocompass heading, yaw-rate gyro, body velocity, waves.
 
 ROS-free and seeded (streams of ``environment.seed``), sampled on the simulator's time
 grid, so lockstep runs stay deterministic.  Each sensor samples at its own rate (a sample
@@ -30,6 +30,10 @@ motion that a DP controller must not fight):
 * gyrocompass: ``psi + eta_WF[2] + w`` wrapped to (-pi, pi], variance ``sigma^2``.
 * yaw-rate gyro (optional, with the compass): ``r + w``.
 * body velocity (optional, a DVL or a GNSS velocity in the body frame): ``[u, v] + w``.
+* wave elevation (optional, a wave gauge at the hull, such as a bow-mounted radar gauge
+  compensated for the vessel's own motion): ``zeta + w`` (m, up), the elevation at the
+  vessel's origin; its noise draws from a stream of its own, so turning it on leaves the
+  other sensors' noise as it was.
 """
 
 from collections import deque
@@ -46,9 +50,9 @@ class Measurement:
     """
     One sensor sample.
 
-    ``kind`` ('gnss', 'compass', 'velocity'), the time it was taken ``t`` (s), ``value`` (a
-    tuple, NED / FRD like the model) and ``variance`` (a tuple, one per value); the
-    compass sample carries the gyro's ``rate`` and ``rate_variance`` (None without a gyro).
+    ``kind`` ('gnss', 'compass', 'velocity', 'wave'), the time it was taken ``t`` (s),
+    ``value`` (a tuple, NED / FRD like the model) and ``variance`` (a tuple, one per value);
+    the compass sample carries the gyro's ``rate`` and ``rate_variance`` (None without a gyro).
     """
 
     __slots__ = ('kind', 't', 'value', 'variance', 'rate', 'rate_variance')
@@ -104,20 +108,24 @@ class Sensors:
                                  'sensors.compass', step)
         self.velocity = (_Schedule(p['sensors.velocity.rate'], 0.0, 'sensors.velocity', step)
                          if p['sensors.velocity.enabled'] else None)
+        self.wave = (_Schedule(p['sensors.wave.rate'], p['sensors.wave.latency'],
+                               'sensors.wave', step)
+                     if p['sensors.wave.enabled'] else None)
         self.gyro = p['sensors.gyro.enabled']
         for key in ('sensors.gnss.sigma', 'sensors.gnss.bias_sigma', 'sensors.compass.sigma',
-                    'sensors.gyro.sigma', 'sensors.velocity.sigma'):
+                    'sensors.gyro.sigma', 'sensors.velocity.sigma', 'sensors.wave.sigma'):
             if not p[key] >= 0.0:
                 raise ConfigError(key, f'must be >= 0, got {p[key]}')
         self.s_gnss, self.s_bias = p['sensors.gnss.sigma'], p['sensors.gnss.bias_sigma']
         self.s_psi, self.s_r = p['sensors.compass.sigma'], p['sensors.gyro.sigma']
-        self.s_vel = p['sensors.velocity.sigma']
+        self.s_vel, self.s_wave = p['sensors.velocity.sigma'], p['sensors.wave.sigma']
         drops = list(p['sensors.gnss.dropouts'])
         if len(drops) % 2 or any(d < 0.0 for d in drops[1::2]):
             raise ConfigError('sensors.gnss.dropouts', 'must be pairs [start, duration >= 0] '
                                                        f'(s), got {drops}')
         self.dropouts = [(drops[i], drops[i] + drops[i + 1]) for i in range(0, len(drops), 2)]
         self._noise = np.random.default_rng([seed, 4])
+        self._wave_noise = np.random.default_rng([seed, 6])
         bias_rng = np.random.default_rng([seed, 5])
         tc = p['sensors.gnss.bias_time_constant']
         self.bias = [GaussMarkov(0.0, self.s_bias, tc, bias_rng, 'sensors.gnss.bias')
@@ -131,12 +139,13 @@ class Sensors:
     def _w(self, sigma):
         return sigma * self._noise.standard_normal() if sigma > 0.0 else 0.0
 
-    def sample(self, t, eta, nu, wave):
+    def sample(self, t, eta, nu, wave, elevation=0.0):
         """
         Take the samples due at ``t``; return the measurements delivered at ``t``.
 
         ``wave``: the first-order wave motion ``(x, y, psi)`` at ``t``, or a callable that
-        returns it (called only when a position or heading sample is due).
+        returns it (called only when a position or heading sample is due); ``elevation``:
+        the wave elevation (m) at ``t``, or a callable (called only when a wave sample is due).
         """
         if self._last_t is not None:
             for b in self.bias:
@@ -163,9 +172,16 @@ class Sensors:
             self.velocity.queue.append(Measurement(
                 'velocity', t, (nu[0] + self._w(self.s_vel), nu[1] + self._w(self.s_vel)),
                 (var, var)))
+        if self.wave is not None and self.wave.due(t):
+            zeta = elevation() if callable(elevation) else elevation
+            noise = self.s_wave * self._wave_noise.standard_normal() if self.s_wave > 0.0 else 0.0
+            self.wave.queue.append(Measurement('wave', t, (zeta + noise,),
+                                               (self.s_wave ** 2,)))
         out = self.gnss.deliver(t) + self.compass.deliver(t)
         if self.velocity is not None:
             out += self.velocity.deliver(t)
+        if self.wave is not None:
+            out += self.wave.deliver(t)
         return out
 
 

@@ -366,14 +366,17 @@ class SampledLoop:
         plant, stamp = self.plant, self.k * self._period_ns
         sea, ts = plant.sea, plant.t
         wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, eta[2]))
-        pending = {'gnss': [], 'imu': [], 'velocity': []}
-        for m in self.sensors.sample(ts, eta, nu, wave):
+        elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
+        pending = {'gnss': [], 'imu': [], 'velocity': [], 'wave': []}
+        for m in self.sensors.sample(ts, eta, nu, wave, elevation):
             at = stamp - int(round((ts - m.t) * 1e9))
             if m.kind == 'gnss':
                 pending['gnss'].append((at, (m.value, m.variance)))
             elif m.kind == 'compass':
                 pending['imu'].append((at, (m.value[0], m.variance[0], m.rate,
                                             m.rate_variance)))
+            elif m.kind == 'wave':
+                pending['wave'].append((at, (m.value[0], m.variance[0])))
             else:
                 pending['velocity'].append((at, (m.value, m.variance)))
         self.estimate, _ = self.estimator.step(stamp, self._tau, pending)

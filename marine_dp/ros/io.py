@@ -31,7 +31,7 @@ import weakref
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
+from geometry_msgs.msg import (PointStamped, PoseWithCovarianceStamped, Transform, Twist,
                                TwistWithCovarianceStamped, Vector3Stamped, WrenchStamped)
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -56,7 +56,7 @@ from marine_dp.recording.layout import (
 from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
-    ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC,
+    ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WAVE_TOPIC,
     WRENCH_TOPIC)
 from marine_dp.runtime.logs import LogThrottle
 
@@ -955,6 +955,35 @@ def velocity_msg(m, stamp_ns, frames):
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(w[0]), float(w[1])
     msg.twist.covariance = _planar_covariance(*m.variance)  # FLU and FRD share x and y axes
     return msg
+
+
+def wave_elevation_msg(m, stamp_ns, frames):
+    """
+    Pack a wave-elevation Measurement as geometry_msgs/PointStamped in the world frame.
+
+    ``point.z`` is the elevation (m, up) in either frame convention, as on
+    environment/wave_elevation; x and y are 0 (at the vessel).
+    """
+    return vector_msg((0.0, 0.0, m.value[0]), stamp_ns, frames.world, PointStamped)
+
+
+#: The largest wave elevation taken (m): beyond any sea (a 30 m Hs has crests of about 60 m).
+MAX_WAVE_ELEVATION = 100.0
+
+
+def wave_elevation_from_msg(msg, frames):
+    """
+    Unpack a wave elevation (PointStamped, ``point.z``, m, up) into ``(zeta,)``.
+
+    Raises InputError 'frame', 'non_finite' or 'range' (beyond MAX_WAVE_ELEVATION).
+    """
+    check_stamp(msg.header.stamp, 'wave elevation')
+    frames.check('wave elevation header.frame_id', msg.header.frame_id, frames.world)
+    z = msg.point.z
+    _finite((z,), 'wave elevation')
+    if abs(z) > MAX_WAVE_ELEVATION:
+        raise InputError('range', f'wave elevation {z} m is beyond +-{MAX_WAVE_ELEVATION} m')
+    return (float(z),)
 
 
 def _planar_block(cov, what):

@@ -17,8 +17,10 @@ The ``state_estimator`` node: the sensors and the commanded wrench in, odometry 
 
 Subscribes to ``sensors/gnss`` (geometry_msgs/PoseWithCovarianceStamped), ``sensors/imu``
 (sensor_msgs/Imu: heading, and yaw rate when its covariance is not -1),
-``sensors/velocity`` (geometry_msgs/TwistWithCovarianceStamped), ``wrench`` (the commanded
-tau) and, in lockstep, ``sensors/step`` (the simulator's step); publishes ``odom``
+``sensors/velocity`` (geometry_msgs/TwistWithCovarianceStamped), ``sensors/wave_elevation``
+(geometry_msgs/PointStamped, the elevation in ``point.z``: the drift model's input with
+``wave_drift.enabled``), ``wrench`` (the commanded tau) and, in lockstep, ``sensors/step``
+(the simulator's step); publishes ``odom``
 (nav_msgs/Odometry with the estimate's covariance: the low-frequency pose and velocity,
 the wave motion filtered out), ``~/bias`` (WrenchStamped, world frame), ``~/wave_motion``
 (Vector3Stamped: the estimated first-order wave motion x, y, yaw) and ``/diagnostics``.
@@ -29,8 +31,8 @@ node's odom is the one dp_controller reads.  The protocol is
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import (PoseWithCovarianceStamped, TwistWithCovarianceStamped,
-                               Vector3Stamped, WrenchStamped)
+from geometry_msgs.msg import (PointStamped, PoseWithCovarianceStamped,
+                               TwistWithCovarianceStamped, Vector3Stamped, WrenchStamped)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
@@ -64,14 +66,16 @@ class StateEstimatorNode(CheckedEndpoints, Node):
         rt = self.runtime
         # Every input is taken serialized and decoded by ros_io.SerializedInput.
         self._inputs = {t: ros_io.SerializedInput(t) for t in (
-            PoseWithCovarianceStamped, Imu, TwistWithCovarianceStamped, WrenchStamped,
-            DiagnosticArray)}
+            PoseWithCovarianceStamped, Imu, TwistWithCovarianceStamped, PointStamped,
+            WrenchStamped, DiagnosticArray)}
         for msg_type, topic, decode, take, kind in (
                 (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, ros_io.gnss_from_msg,
                  rt.on_gnss, 'gnss'),
                 (Imu, ros_io.IMU_TOPIC, ros_io.imu_from_msg, rt.on_imu, 'imu'),
                 (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, ros_io.velocity_from_msg,
-                 rt.on_velocity, 'velocity')):
+                 rt.on_velocity, 'velocity'),
+                (PointStamped, ros_io.WAVE_TOPIC, ros_io.wave_elevation_from_msg, rt.on_wave,
+                 'wave')):
             self.create_subscription(msg_type, topic,
                                      self._measurement(msg_type, decode, take, kind),
                                      ros_io.INPUT_QOS, raw=True)

@@ -72,6 +72,7 @@ class VesselSimNode(CheckedEndpoints, Node):
         self.done_pub = self.create_publisher(Empty, ros_io.SIMULATION_DONE_TOPIC,
                                               ros_io.LATCHED_QOS)
         self.truth_pub = self.gnss_pub = self.imu_pub = self.velocity_pub = None
+        self.wave_sensor_pub = None
         self.step_pub = None
         if self.runtime.sensors is not None:
             from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
@@ -84,6 +85,10 @@ class VesselSimNode(CheckedEndpoints, Node):
             if p['sensors.velocity.enabled']:
                 self.velocity_pub = self.create_publisher(TwistWithCovarianceStamped,
                                                           ros_io.VELOCITY_TOPIC, qos)
+            if p['sensors.wave.enabled']:
+                from geometry_msgs.msg import PointStamped
+                self.wave_sensor_pub = self.create_publisher(PointStamped, ros_io.WAVE_TOPIC,
+                                                             qos)
             if self.runtime.lockstep:
                 self.step_pub = self.create_publisher(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC,
                                                       qos)
@@ -166,7 +171,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         if not self.params['publish_odom'] and self.gnss_pub is not None:
             # A state estimator makes odom: it must have the sensors from the first step.
             missing += [f'{p.topic_name}: no subscriber'
-                        for p in (self.gnss_pub, self.imu_pub, self.velocity_pub, self.step_pub)
+                        for p in (self.gnss_pub, self.imu_pub, self.velocity_pub,
+                                  self.wave_sensor_pub, self.step_pub)
                         if p is not None and p.get_subscription_count() == 0]
         if self.progress_sub is not None:
             seen, heard = self.progress_sub.get_publisher_count(), len(self.runtime.recorders)
@@ -260,6 +266,8 @@ class VesselSimNode(CheckedEndpoints, Node):
             self.gnss_pub.publish(ros_io.gnss_msg(m, stamp, self.frames))
         elif m.kind == 'compass':
             self.imu_pub.publish(ros_io.imu_msg(m, stamp, self.frames))
+        elif m.kind == 'wave':
+            self.wave_sensor_pub.publish(ros_io.wave_elevation_msg(m, stamp, self.frames))
         else:
             self.velocity_pub.publish(ros_io.velocity_msg(m, stamp, self.frames))
 

@@ -17,7 +17,8 @@ The ``state_estimator`` protocol: measurements and the commanded wrench in, odom
 
 Each step predicts the :class:`~marine_dp.core.observer.Observer` over one
 ``control_period`` with the last commanded wrench, then applies the measurements that came
-since the last step in a fixed order (GNSS, then heading and yaw rate, then velocity; each
+since the last step in a fixed order (GNSS, then heading and yaw rate, then velocity, then
+the wave elevation of the drift model; each
 in arrival order), and answers with the estimate:
 
 * lockstep: a step is the simulator's ``sensors/step`` of stamp t, which says how many
@@ -42,7 +43,8 @@ import numpy as np
 from marine_dp.core import safety
 from marine_dp.core.observer import Estimator, ORDER
 from marine_dp.runtime.inputs import (GNSS_TOPIC, IMU_TOPIC, InputCounter, seconds_to_ns,
-                                      SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WRENCH_TOPIC)
+                                      SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WAVE_TOPIC,
+                                      WRENCH_TOPIC)
 
 
 class EstimatorRuntime:
@@ -60,7 +62,8 @@ class EstimatorRuntime:
         self.lockstep = params['time_mode'] == 'lockstep'
         self.inputs = {'gnss': InputCounter(GNSS_TOPIC, warn, error),
                        'imu': InputCounter(IMU_TOPIC, warn, error),
-                       'velocity': InputCounter(VELOCITY_TOPIC, warn, error)}
+                       'velocity': InputCounter(VELOCITY_TOPIC, warn, error),
+                       'wave': InputCounter(WAVE_TOPIC, warn, error)}
         self.wrench = InputCounter(WRENCH_TOPIC, warn, error)
         self.step_input = InputCounter(SENSOR_STEP_TOPIC, warn)
         self.came = {k: 0 for k in ORDER}     # messages that came, dropped or not
@@ -110,6 +113,12 @@ class EstimatorRuntime:
         """Take a body velocity ``[u, v]`` (m/s, FRD) with its variances."""
         self.came['velocity'] += 1
         self._take('velocity', stamp, now, (tuple(uv), tuple(variance)))
+        return self._lockstep_ready()
+
+    def on_wave(self, stamp, zeta, variance=0.0, now=None):
+        """Take a wave elevation ``zeta`` (m, up) for the drift model (wave_drift.enabled)."""
+        self.came['wave'] += 1
+        self._take('wave', stamp, now, (float(zeta), float(variance)))
         return self._lockstep_ready()
 
     def on_wrench(self, stamp, tau, now=None):

@@ -24,6 +24,7 @@ DISTURBANCE_TOPIC = 'disturbance'
 GNSS_TOPIC = 'sensors/gnss'
 IMU_TOPIC = 'sensors/imu'
 VELOCITY_TOPIC = 'sensors/velocity'
+WAVE_TOPIC = 'sensors/wave_elevation'
 GROUND_TRUTH_TOPIC = 'ground_truth/odom'
 #: Lockstep: the simulator's step with the number of messages published per sensor topic.
 SENSOR_STEP_TOPIC = 'sensors/step'

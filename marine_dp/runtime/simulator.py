@@ -79,8 +79,8 @@ HELD_KEPT = 1000
 HELD_KEY = 'held wrenches since the last report (stamp<-applied, ns)'
 
 #: The topic kind each sensor's Measurement is published as (sensors/gnss, sensors/imu:
-#: compass and gyro, sensors/velocity), as sensors/step counts them.
-SENSOR_TOPIC_KINDS = {'gnss': 'gnss', 'compass': 'imu', 'velocity': 'velocity'}
+#: compass and gyro, sensors/velocity, sensors/wave_elevation), as sensors/step counts them.
+SENSOR_TOPIC_KINDS = {'gnss': 'gnss', 'compass': 'imu', 'velocity': 'velocity', 'wave': 'wave'}
 
 
 def build_simulator(p):
@@ -195,16 +195,16 @@ class SimulatorRuntime:
                                tuple(sim.applied)))
             if sim.sea is not None:
                 sea = sim.sea
-                elevation = sea.waves.elevation(sim.t) if sea.waves is not None else 0.0
                 events.append(('environment', stamp, sea.tau_wind, sea.tau_waves,
                                sea.current_force(sim.x.tolist()), sea.current_world(),
-                               elevation))
+                               sea.elevation(sim.t)))
         if fresh and self.sensors is not None:
             eta, nu = sim.eta, sim.nu
             sea, t = sim.sea, sim.t
             wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(t, eta[2]))
+            elevation = 0.0 if sea is None else (lambda: sea.elevation(t))
             events.append(('ground_truth', stamp, eta, nu))
-            for m in self.sensors.sample(sim.t, eta, nu, wave):
+            for m in self.sensors.sample(sim.t, eta, nu, wave, elevation):
                 events.append(('measurement', stamp - seconds_to_ns(sim.t - m.t), m))
                 self.published[SENSOR_TOPIC_KINDS[m.kind]] += 1
         if self.sensors is not None and self.lockstep:
