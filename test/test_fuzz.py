@@ -17,7 +17,7 @@ import array
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import (PoseWithCovarianceStamped, Transform, Twist,
+from geometry_msgs.msg import (PointStamped, PoseWithCovarianceStamped, Transform, Twist,
                                TwistWithCovarianceStamped, Vector3Stamped, WrenchStamped)
 from hypothesis import given, HealthCheck, settings, strategies as st
 from marine_dp.core import kinematics as kin
@@ -207,6 +207,14 @@ def velocity(p):
     return m
 
 
+def wave_elevation(p):
+    m = PointStamped()
+    p.stamp(m.header.stamp)
+    m.header.frame_id = p.frame(WORLD)
+    m.point.x, m.point.y, m.point.z = p.f(3)
+    return m
+
+
 def clock(p):
     m = ClockMsg()
     p.stamp(m.clock)
@@ -383,6 +391,8 @@ def _spoil_value(msg, now):
         msg.twist.twist.linear.x = math.nan
     elif hasattr(msg, 'angular_velocity'):
         msg.angular_velocity.z = -math.inf
+    elif hasattr(msg, 'point'):
+        msg.point.z = math.nan
     else:
         return False
 
@@ -580,7 +590,7 @@ def test_vessel_sim_on_thrusters_and_the_allocator_survive_hostile_commands(
 
 def test_state_estimator_survives_hostile_measurements_and_wrenches(
         ros_context, paper_config, fuzz):
-    files, secs = observer_sections(paper_config)
+    files, secs = observer_sections(paper_config, wave_gauge=True)  # the drift model on
     values = {}
     for f in files:
         values.update(sections(f).get('state_estimator', {}))
@@ -591,12 +601,13 @@ def test_state_estimator_survives_hostile_measurements_and_wrenches(
     fz = fuzz(node, [(Odometry, 'odom'), (WrenchStamped, 'state_estimator/bias'),
                      (Vector3Stamped, 'state_estimator/wave_motion')])
     rt, now = node.runtime, node.now_ns
-    builds = (gnss, imu, velocity, wrench)
+    builds = (gnss, imu, velocity, wave_elevation, wrench)
     sent = fuzz_topics(fz, [
         (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, messages(gnss, now), rt.inputs['gnss']),
         (Imu, ros_io.IMU_TOPIC, messages(imu, now), rt.inputs['imu']),
         (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, messages(velocity, now),
          rt.inputs['velocity']),
+        (PointStamped, ros_io.WAVE_TOPIC, messages(wave_elevation, now), rt.inputs['wave']),
         (WrenchStamped, 'wrench', messages(wrench, now), rt.wrench)],
         [(i, m) for i, b in enumerate(builds) for m in spoiled(b, now)])
     check(fz, 'state_estimator', sent, [*rt.inputs.values(), rt.wrench])
@@ -605,6 +616,8 @@ def test_state_estimator_survives_hostile_measurements_and_wrenches(
         assert {'covariance', 'non_finite', 'frame', 'stamp_invalid', 'stamp_future',
                 'stamp_backwards'} <= set(rt.inputs[kind].dropped), (kind, rt.inputs[kind])
     assert 'quaternion' in rt.inputs['imu'].dropped
+    assert {'non_finite', 'frame', 'stamp_invalid', 'stamp_future', 'stamp_backwards'} <= set(
+        rt.inputs['wave'].dropped), rt.inputs['wave']
 
 
 def test_trajectory_survives_hostile_clocks(ros_context, paper_config, fuzz):

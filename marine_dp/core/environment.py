@@ -397,7 +397,7 @@ class Sea:
         return (0.0, 0.0, 0.0) if self.waves is None else self.waves.motion(t, psi)
 
     def elevation(self, t):
-        """Return the wave elevation (m) at the vessel at time ``t`` (s); 0 without waves."""
+        """Return zeta (m, up) at the vessel at time ``t`` (s): 0 without waves."""
         return 0.0 if self.waves is None else self.waves.elevation(t)
 
 
