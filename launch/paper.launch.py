@@ -42,11 +42,15 @@ def generate_launch_description():
     # In real time a recorder in its own process is one more odom subscriber to wait for.
     subscribers = PythonExpression(
         ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
+    # A recording starts at the first step: vessel_sim waits for the recorder's first report
+    # (without it, one whose progress it had not yet discovered would miss the first steps).
+    recorders = PythonExpression(["1 if '", record, "'.lower() == 'true' else 0"])
     simulator = Node(
         package='marine_dp', executable='vessel_sim', output='screen',
         parameters=[params_file, {'time_mode': time_mode, 'step_period': period,
                                   'duration': LaunchConfiguration('duration'),
-                                  'wait_for_subscribers': subscribers}])
+                                  'wait_for_subscribers': subscribers,
+                                  'wait_for_recorders': recorders}])
     return LaunchDescription([
         DeclareLaunchArgument(
             'params_file', description='The params file of the three nodes',

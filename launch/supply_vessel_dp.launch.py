@@ -46,6 +46,7 @@ def generate_launch_description():
     realtime = PythonExpression(["'", time_mode, "' == 'realtime'"])
     subscribers = PythonExpression(
         ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
+    recorders = PythonExpression(["1 if '", record, "'.lower() == 'true' else 0"])
     controller = PythonExpression(["'", LaunchConfiguration('controller'), ".yaml'"])
     files = [PathJoinSubstitution([config, 'paper.yaml']),
              PathJoinSubstitution([config, 'vessels', 'supply_vessel.yaml']),
@@ -61,7 +62,8 @@ def generate_launch_description():
         parameters=[*files, {'time_mode': time_mode, 'environment.sea_state': sea_state,
                              'duration': LaunchConfiguration('duration'),
                              'sensors.wave.enabled': wave_gauge,
-                             'wait_for_subscribers': subscribers}])
+                             'wait_for_subscribers': subscribers,
+                             'wait_for_recorders': recorders}])
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='supply_vessel',
                               choices=['supply_vessel', 'supply_vessel_pid',
