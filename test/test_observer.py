@@ -129,8 +129,9 @@ def test_dead_reckoning_through_a_30_s_dropout_warns_then_errs_then_recovers():
     assert err[at[300.0]:at[330.0]].max() < 3.0  # bounded: the model and tau carry it
 
 
-def closed_loop_metrics(observer, duration=600.0):
-    loop = SampledLoop(scenario(observer=observer))
+def closed_loop_metrics(observer, duration=600.0, drift_model=False):
+    loop = SampledLoop(scenario(*WAVE_GAUGE, observer=observer) if drift_model
+                       else scenario(observer=observer))
     trace = loop.run(duration)
     settled = trace.t >= 120.0  # after the 2 m start offset has settled
     from types import SimpleNamespace
@@ -141,16 +142,26 @@ def closed_loop_metrics(observer, duration=600.0):
 @pytest.mark.slow
 def test_the_paper_law_on_the_estimate_holds_the_vessel_like_on_the_truth():
     from marine_dp.cli import process_pool
-    with process_pool(2) as pool:  # the two runs side by side (the suite's time)
-        truth, estimate = pool.map(closed_loop_metrics, (False, True))
+    with process_pool(2) as pool:  # the runs side by side (the suite's time)
+        truth, estimate, drift = pool.map(closed_loop_metrics, (False, True, True),
+                                          (600.0,) * 3, (False, False, True))
     for d in ('x', 'y', 'psi'):
         print(f'{d}: truth max {abs(truth[d]["max_z1"]):.3f} RMS {truth[d]["rms_z1"]:.3f} '
               f'L2 tau {truth[d]["l2_tau"]:.4g}; estimate max {abs(estimate[d]["max_z1"]):.3f} '
-              f'RMS {estimate[d]["rms_z1"]:.3f} L2 tau {estimate[d]["l2_tau"]:.4g}')
+              f'RMS {estimate[d]["rms_z1"]:.3f} L2 tau {estimate[d]["l2_tau"]:.4g}; '
+              f'with the drift model max {abs(drift[d]["max_z1"]):.3f} '
+              f'RMS {drift[d]["rms_z1"]:.3f} L2 tau {drift[d]["l2_tau"]:.4g}')
+    horizontal = {name: math.hypot(m['x']['rms_z1'], m['y']['rms_z1'])
+                  for name, m in (('truth', truth), ('estimate', estimate), ('drift', drift))}
+    print('horizontal RMS / the truth-fed one: estimate '
+          f'{horizontal["estimate"] / horizontal["truth"]:.2f}, with the drift model '
+          f'{horizontal["drift"] / horizontal["truth"]:.2f}')
     # Held: within 2 m and 0.05 rad over the last 480 s.  Fed the 0.5 m GNSS through the
-    # filter it holds less tightly than on the truth (the README gives both).
+    # filter it holds less tightly than on the truth (docs/estimation.md gives both).
     for d, hold in (('x', 2.0), ('y', 2.0), ('psi', 0.05)):
-        assert abs(truth[d]['max_z1']) < hold and abs(estimate[d]['max_z1']) < hold
+        for m in (truth, estimate, drift):
+            assert abs(m[d]['max_z1']) < hold
+    assert horizontal['drift'] < horizontal['estimate']
 
 
 def drift_model_metrics(seed, drift_model):

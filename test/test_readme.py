@@ -57,3 +57,27 @@ def test_the_fast_subset_leaves_out_the_dds_tests_and_the_long_runs():
     assert len(ids) > 300
     assert not [i for i in ids if i.startswith(('test/test_colcon.py', 'test/test_realtime.py',
                                                 'test/test_lifecycle.py'))]
+
+
+def table_rows(text, first_header):
+    """Return the rows of the markdown table whose header row starts with ``first_header``."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(f'| {first_header} |'))
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith('|'):
+            break
+        rows.append(line)
+    return rows
+
+
+def test_the_readmes_headline_is_the_suite_reports():
+    # The README's table of which controller wins where is the Headline of the report in
+    # docs/results.md (one marine_dp_evaluate run), row for row.
+    with open(README) as f:
+        readme = f.read()
+    with open(os.path.join(ROOT, 'docs', 'results.md')) as f:
+        results = f.read()
+    headline = results[results.index('\n## Headline'):]
+    assert table_rows(readme, 'scenario') == table_rows(headline, 'scenario')
+    assert len(table_rows(readme, 'scenario')) >= 12
