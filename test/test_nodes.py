@@ -1100,6 +1100,11 @@ def test_a_thruster_failure_needs_thruster_input(paper_config):
     assert info.value.name == 'thrusters.failure'
 
 
+def clock_subscriptions(node):
+    """Return how many /clock subscriptions ``node`` itself holds (not the domain's graph)."""
+    return sum(1 for s in node.subscriptions if s.topic_name == '/clock')
+
+
 def test_a_lockstep_node_runs_on_the_stamps_with_use_sim_time_off(ros_context, paper_config):
     # paper.yaml puts the node on /clock for real time; in lockstep the stamps are its time,
     # and rclpy's /clock subscription would cost a callback a step: it is turned off.
@@ -1107,13 +1112,13 @@ def test_a_lockstep_node_runs_on_the_stamps_with_use_sim_time_off(ros_context, p
         paper_config, 'dp_controller', use_sim_time=True, time_mode='lockstep'))
     try:
         assert node.get_parameter('use_sim_time').value is False
-        assert node.count_subscribers('/clock') == 0
+        assert clock_subscriptions(node) == 0
     finally:
         node.destroy_node()
     node = DpControllerNode(context=ros_context, parameter_overrides=node_overrides(
         paper_config, 'dp_controller', use_sim_time=True))
     try:
         assert node.get_parameter('use_sim_time').value is True  # real time: as given
-        assert node.count_subscribers('/clock') == 1
+        assert clock_subscriptions(node) == 1
     finally:
         node.destroy_node()

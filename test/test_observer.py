@@ -236,7 +236,7 @@ def test_the_drift_model_is_off_and_warns_without_a_fresh_elevation():
     start = {'gnss': [(0, FIX)], 'imu': [(0, (psi, 4e-6, None, None))]}
     est.step(0, np.zeros(3), start)
     assert est.status[0] == safety.WARN and 'no wave elevation yet' in est.status[1]
-    est.step(S // 50, np.zeros(3), {'wave': [(S // 50, (2.0, 0.0025))]})
+    est.step(S // 50, np.zeros(3), {'wave': [(S // 50, 2.0)]})
     assert est.status == (safety.OK, 'estimating')
     want = drift_from_elevation(2.0, 0.5 + math.pi - psi, p['wave_drift.coefficients'],
                                 p['waves.length'])
@@ -256,12 +256,12 @@ def test_the_drift_input_moves_the_prediction_as_a_wrench_would():
     with_model = Estimator({**base, 'wave_drift.enabled': True})
     without = Estimator(base)
     start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))]}
-    with_model.step(0, np.zeros(3), {**start, 'wave': [(0, (3.0, 0.0))]})
+    with_model.step(0, np.zeros(3), {**start, 'wave': [(0, 3.0)]})
     without.step(0, np.zeros(3), start)
     drift = with_model.wave_drift
     for k in range(1, 50):
         tau = drift.force(without.observer.x[2], (k - 1) * S // 50)
-        a, _ = with_model.step(k * S // 50, np.zeros(3), {'wave': [(k * S // 50, (3.0, 0.0))]})
+        a, _ = with_model.step(k * S // 50, np.zeros(3), {'wave': [(k * S // 50, 3.0)]})
         b, _ = without.step(k * S // 50, tau, {})
     assert np.allclose(a[0], b[0], rtol=0.0, atol=1e-9) and np.allclose(a[1], b[1], atol=1e-12)
     assert np.linalg.norm(a[1]) > 1e-4  # it moved

@@ -412,7 +412,7 @@ class Estimator:
     plus with ``wave_drift.enabled`` the drift force of the latest wave elevation
     (:class:`WaveDrift`), applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds
     of :data:`ORDER`: GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate
-    variance)``, velocity ``(uv, variances)``, wave ``(zeta, variance)``) in that order, and
+    variance)``, velocity ``(uv, variances)``, wave ``zeta``) in that order, and
     returns ``(estimate, logs)``:
     ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)`` or None before the
     filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
@@ -504,7 +504,7 @@ class Estimator:
             if obs.initialised and not obs.update_velocity(uv, var)[1]:
                 self.rejected['velocity'] += 1
         if self.wave_drift is not None:
-            for stamp, (zeta, _) in pending.get('wave', ()):
+            for stamp, zeta in pending.get('wave', ()):
                 self.wave_drift.take(stamp, zeta)
 
     def _start(self):

@@ -136,8 +136,10 @@ class Sensors:
         """Return True if GNSS is out at ``t``."""
         return any(a <= t < b for a, b in self.dropouts)
 
-    def _w(self, sigma):
-        return sigma * self._noise.standard_normal() if sigma > 0.0 else 0.0
+    def _w(self, sigma, rng=None):
+        if not sigma > 0.0:
+            return 0.0
+        return sigma * (self._noise if rng is None else rng).standard_normal()
 
     def sample(self, t, eta, nu, wave, elevation=0.0):
         """
@@ -174,8 +176,8 @@ class Sensors:
                 (var, var)))
         if self.wave is not None and self.wave.due(t):
             zeta = elevation() if callable(elevation) else elevation
-            noise = self.s_wave * self._wave_noise.standard_normal() if self.s_wave > 0.0 else 0.0
-            self.wave.queue.append(Measurement('wave', t, (zeta + noise,),
+            self.wave.queue.append(Measurement('wave', t,
+                                               (zeta + self._w(self.s_wave, self._wave_noise),),
                                                (self.s_wave ** 2,)))
         out = self.gnss.deliver(t) + self.compass.deliver(t)
         if self.velocity is not None:

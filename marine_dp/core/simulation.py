@@ -376,7 +376,7 @@ class SampledLoop:
                 pending['imu'].append((at, (m.value[0], m.variance[0], m.rate,
                                             m.rate_variance)))
             elif m.kind == 'wave':
-                pending['wave'].append((at, (m.value[0], m.variance[0])))
+                pending['wave'].append((at, m.value[0]))
             else:
                 pending['velocity'].append((at, (m.value, m.variance)))
         self.estimate, _ = self.estimator.step(stamp, self._tau, pending)

@@ -957,14 +957,14 @@ def velocity_msg(m, stamp_ns, frames):
     return msg
 
 
-def wave_elevation_msg(m, stamp_ns, frames):
+def wave_elevation_msg(zeta, stamp_ns, frames):
     """
-    Pack a wave-elevation Measurement as geometry_msgs/PointStamped in the world frame.
+    Pack a wave elevation ``zeta`` (m, up) as geometry_msgs/PointStamped in the world frame.
 
-    ``point.z`` is the elevation (m, up) in either frame convention, as on
-    environment/wave_elevation; x and y are 0 (at the vessel).
+    ``point.z`` is the elevation in either frame convention; x and y are 0 (at the vessel).
+    The simulator's (environment/wave_elevation) and the wave gauge's (sensors/wave_elevation).
     """
-    return vector_msg((0.0, 0.0, m.value[0]), stamp_ns, frames.world, PointStamped)
+    return vector_msg((0.0, 0.0, zeta), stamp_ns, frames.world, PointStamped)
 
 
 #: The largest wave elevation taken (m): beyond any sea (a 30 m Hs has crests of about 60 m).

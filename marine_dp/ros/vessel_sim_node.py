@@ -102,7 +102,7 @@ class VesselSimNode(CheckedEndpoints, Node):
                 self.create_publisher(WrenchStamped, 'environment/current_force', qos),
                 self.create_publisher(Vector3Stamped, 'environment/current', qos),
                 self.create_publisher(PointStamped, 'environment/wave_elevation', qos))
-            self._env_types = (Vector3Stamped, PointStamped)
+            self._env_type = Vector3Stamped
         self.clock_pub = None
         if p['publish_clock']:
             self.clock_pub = self.create_publisher(ClockMsg, '/clock', ros_io.STREAM_QOS)
@@ -267,7 +267,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         elif m.kind == 'compass':
             self.imu_pub.publish(ros_io.imu_msg(m, stamp, self.frames))
         elif m.kind == 'wave':
-            self.wave_sensor_pub.publish(ros_io.wave_elevation_msg(m, stamp, self.frames))
+            self.wave_sensor_pub.publish(ros_io.wave_elevation_msg(m.value[0], stamp,
+                                                                   self.frames))
         else:
             self.velocity_pub.publish(ros_io.velocity_msg(m, stamp, self.frames))
 
@@ -278,9 +279,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         for pub, w in ((wind_pub, wind), (drift_pub, drift), (force_pub, current_force)):
             pub.publish(ros_io.wrench_msg(w, stamp, f.body, f.convention))
         current = kin.rate_to_wire((current_ne[0], current_ne[1], 0.0), f.convention)
-        current_pub.publish(ros_io.vector_msg(current, stamp, f.world, self._env_types[0]))
-        elevation_pub.publish(ros_io.vector_msg((0.0, 0.0, elevation), stamp, f.world,
-                                                self._env_types[1]))
+        current_pub.publish(ros_io.vector_msg(current, stamp, f.world, self._env_type))
+        elevation_pub.publish(ros_io.wave_elevation_msg(elevation, stamp, f))
 
     def on_done(self, message):
         """Say the run is over; end the process if ``exit_when_done``."""

@@ -115,10 +115,10 @@ class EstimatorRuntime:
         self._take('velocity', stamp, now, (tuple(uv), tuple(variance)))
         return self._lockstep_ready()
 
-    def on_wave(self, stamp, zeta, variance=0.0, now=None):
+    def on_wave(self, stamp, zeta, now=None):
         """Take a wave elevation ``zeta`` (m, up) for the drift model (wave_drift.enabled)."""
         self.came['wave'] += 1
-        self._take('wave', stamp, now, (float(zeta), float(variance)))
+        self._take('wave', stamp, now, float(zeta))
         return self._lockstep_ready()
 
     def on_wrench(self, stamp, tau, now=None):
