@@ -20,7 +20,9 @@ thrust_allocator, dp_controller and trajectory (a setpoint at the origin), from 
 installed files paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml and
 the controller file ``controllers/<controller>.yaml``; ``sea_state`` sets the sea of the
 simulator and of the estimator's wave model alike; ``wave_gauge:=true`` adds the
-simulator's wave gauge and the estimator's drift model on it (docs/estimation.md).  In
+simulator's wave gauge and the estimator's drift model on it (docs/estimation.md);
+``wind_feedforward:=true`` adds the simulator's anemometer, the estimator's wind model on
+it and the controller's feedforward of the wind force (docs/estimation.md, Feedforward).  In
 real time the others run on vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.
 The nodes end when vessel_sim's run of ``duration`` s is over; the launch ends the
 recorder 1 s later.
@@ -43,6 +45,7 @@ def generate_launch_description():
     sea_state = LaunchConfiguration('sea_state')
     record = LaunchConfiguration('record')
     wave_gauge = LaunchConfiguration('wave_gauge')
+    wind_ff = LaunchConfiguration('wind_feedforward')
     realtime = PythonExpression(["'", time_mode, "' == 'realtime'"])
     subscribers = PythonExpression(
         ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
@@ -62,6 +65,7 @@ def generate_launch_description():
         parameters=[*files, {'time_mode': time_mode, 'environment.sea_state': sea_state,
                              'duration': LaunchConfiguration('duration'),
                              'sensors.wave.enabled': wave_gauge,
+                             'sensors.wind.enabled': wind_ff,
                              'wait_for_subscribers': subscribers,
                              'wait_for_recorders': recorders}])
     return LaunchDescription([
@@ -76,6 +80,9 @@ def generate_launch_description():
                               description="realtime on vessel_sim's /clock, or lockstep"),
         DeclareLaunchArgument('wave_gauge', default_value='false', choices=['true', 'false'],
                               description='A wave gauge and the drift model on it'),
+        DeclareLaunchArgument('wind_feedforward', default_value='false',
+                              choices=['true', 'false'],
+                              description='An anemometer, the wind model and its feedforward'),
         DeclareLaunchArgument('duration', default_value='300.0',
                               description='Simulated seconds before every node ends'),
         DeclareLaunchArgument('record', default_value='false', choices=['true', 'false'],
@@ -88,9 +95,11 @@ def generate_launch_description():
                           'all_topics': True}]),
         follower('trajectory'),
         follower('state_estimator', **{'waves.sea_state': sea_state,
-                                       'wave_drift.enabled': wave_gauge}),
+                                       'wave_drift.enabled': wave_gauge,
+                                       'wind_model.enabled': wind_ff,
+                                       'feedforward.wind': wind_ff}),
         follower('thrust_allocator'),
-        follower('dp_controller'),
+        follower('dp_controller', **{'feedforward.enabled': wind_ff}),
         simulator,
         RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[TimerAction(
             period=1.0, actions=[EmitEvent(event=Shutdown(reason='vessel_sim is done'))])])),

@@ -215,11 +215,13 @@ def thruster_overrides(paper_config, failure='', f_max=None, azimuth=False):
                              'allocation.period': 0.02}}
 
 
-def observer_sections(paper_config, wave_gauge=False):
+def observer_sections(paper_config, wave_gauge=False, feedforward=False):
     """
     Return the supply vessel in the moderate sea on sensors, the estimator between.
 
-    ``wave_gauge``: with the wave gauge and the estimator's drift model on.
+    ``wave_gauge``: with the wave gauge and the estimator's drift model on; ``feedforward``:
+    with the anemometer and the wind model too, and every feedforward term taken off the
+    controller's command.
     """
     config = os.path.dirname(paper_config)
     files = [paper_config, os.path.join(config, 'vessels', 'supply_vessel.yaml'),
@@ -232,13 +234,19 @@ def observer_sections(paper_config, wave_gauge=False):
                        'publish_odom': False},
         'trajectory': {'reference.type': 'setpoint'},
         'state_estimator': {'control_period': 0.02, 'waves.sea_state': 'moderate'}}
-    if wave_gauge:
+    if wave_gauge or feedforward:
         sections['vessel_sim']['sensors.wave.enabled'] = True
         sections['state_estimator']['wave_drift.enabled'] = True
+    if feedforward:
+        sections['vessel_sim']['sensors.wind.enabled'] = True
+        sections['state_estimator'].update({
+            'wind_model.enabled': True, 'feedforward.bias': True, 'feedforward.wind': True,
+            'feedforward.wave_drift': True})
+        sections['dp_controller'] = {'feedforward.enabled': True}
     return files, sections
 
 
-def observer_nodes(ctx, paper_config, wave_gauge=False):
+def observer_nodes(ctx, paper_config, wave_gauge=False, feedforward=False):
     """
     Build the state estimator of observer_sections in ``ctx`` (lockstep).
 
@@ -247,7 +255,7 @@ def observer_nodes(ctx, paper_config, wave_gauge=False):
     """
     from marine_dp.ros.bringup import parameter_overrides
     from marine_dp.ros.state_estimator_node import StateEstimatorNode
-    files, sections = observer_sections(paper_config, wave_gauge)
+    files, sections = observer_sections(paper_config, wave_gauge, feedforward)
     merged = merged_params_files(files)
     est = StateEstimatorNode(context=ctx, parameter_overrides=parameter_overrides({
         **merged['state_estimator'], **sections['state_estimator'], 'time_mode': 'lockstep'}))

@@ -212,27 +212,32 @@ def test_lockstep_on_thrusters_is_deterministic_equals_offline_and_a_failed_thru
     assert all(f == 0.0 for t, f in port if t > 5_000_000_000)
 
 
-def observer_loop(ctx, paper_config, duration, wave_gauge=False):
+def observer_loop(ctx, paper_config, duration, wave_gauge=False, feedforward=False):
     """Run vessel_sim, state_estimator, dp_controller and trajectory in lockstep."""
-    est, overrides, _, _ = observer_nodes(ctx, paper_config, wave_gauge)
+    est, overrides, _, _ = observer_nodes(ctx, paper_config, wave_gauge, feedforward)
     return lockstep_run(ctx, paper_config, duration, overrides=overrides, extra=[est],
                         timeout_s=120)
 
 
 def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offline(
         paper_config, ros_contexts):
-    # With the wave gauge and the drift model (sensors/wave_elevation) twice, then without.
-    first = observer_loop(ros_contexts(), paper_config, 20.0, wave_gauge=True)
-    second = observer_loop(ros_contexts(), paper_config, 20.0, wave_gauge=True)
+    # With the wave gauge, the anemometer and every feedforward term (sensors/wave_elevation,
+    # sensors/wind, estimate/feedforward) twice, then with none of them.
+    first = observer_loop(ros_contexts(), paper_config, 20.0, feedforward=True)
+    second = observer_loop(ros_contexts(), paper_config, 20.0, feedforward=True)
     assert [s for s, _ in first] == [k * 20_000_000 for k in range(1000)]
     assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(first, second))
     plain = observer_loop(ros_contexts(), paper_config, 20.0)
-    for run, wave_gauge in ((first, True), (plain, False)):
-        files, sections = observer_sections(paper_config, wave_gauge)
+    for run, feedforward in ((first, True), (plain, False)):
+        files, sections = observer_sections(paper_config, feedforward=feedforward)
         loop = SampledLoop(Scenario.from_file(files, sections))
         trace = loop.run(20.0)
         assert loop.estimator is not None  # the offline loop, too, acts on the estimate
-        assert (loop.estimator.wave_drift is not None) == wave_gauge
+        assert (loop.estimator.wave_drift is not None) == feedforward
+        assert (loop.estimator.wind_model is not None) == feedforward
+        assert loop.feedforward == feedforward
+        if feedforward:  # a feedforward of every step, and not a small one
+            assert np.linalg.norm(loop._feedforward) > 1e3
         # To 1e-9 of each DOF's wrench scale: the heading crosses the wire as an ENU
         # quaternion (yaw = pi/2 - psi, then back), a rounding of 1e-16 rad that K2 (8.9e8
         # N m s in yaw) turns into 1e-7 N m of a 2e6 N m moment; an absolute 1e-9 would ask
@@ -240,9 +245,9 @@ def test_lockstep_through_the_state_estimator_is_deterministic_and_equals_offlin
         wrenches = np.array([t for _, t in run])
         scale = np.abs(trace.tau).max(axis=0)
         assert np.all(np.abs(wrenches - trace.tau) <= 1e-9 * scale)
-        print(f'wave gauge {wave_gauge}: largest difference / scale:',
+        print(f'feedforward {feedforward}: largest difference / scale:',
               (np.abs(wrenches - trace.tau) / scale).max())
-    # The drift model did act: the two loops' wrenches differ.
+    # The models and the feedforward did act: the two loops' wrenches differ.
     assert not np.allclose(np.array([t for _, t in first]), np.array([t for _, t in plain]))
 
 

@@ -312,10 +312,13 @@ def test_ros2_launch_paper_in_real_time_on_the_simulators_clock(workspace, tmp_p
 
 
 def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):
-    # With the wave gauge: vessel_sim starts only once the estimator has subscribed to it.
+    # With the wave gauge and the wind feedforward: vessel_sim starts only once the
+    # estimator has subscribed to them, and each lockstep step of the controller waits for
+    # the estimator's estimate/feedforward of its stamp (a run without it does not end).
     rc, out = ros2(workspace, 'launch', 'marine_dp', 'supply_vessel_dp.launch.py',
                    'time_mode:=lockstep', 'duration:=5.0', 'controller:=supply_vessel_pid',
-                   'sea_state:=rough', 'wave_gauge:=true', timeout=180)
+                   'sea_state:=rough', 'wave_gauge:=true', 'wind_feedforward:=true',
+                   timeout=180)
     assert rc == 0, out
     assert 'simulated 5.0 s: done (250 lockstep steps' in out, out
     for node in ('state_estimator', 'dp_controller', 'trajectory'):

@@ -114,6 +114,28 @@ def test_wind_pushes_the_way_it_blows():
     assert wind(direction=math.pi).force(0.0, 10.0, 0.0) == pytest.approx((0.0, 0.0, 0.0))
 
 
+@settings(max_examples=200, deadline=None)
+@given(beta=st.floats(-7.0, 7.0), psi=st.floats(-7.0, 7.0), turn=st.floats(-7.0, 7.0),
+       u=st.floats(-5.0, 5.0), v=st.floats(-5.0, 5.0))
+def test_the_wind_force_is_a_function_of_the_apparent_wind_alone(beta, psi, turn, u, v):
+    # What an anemometer reads is all the force needs (the estimator's wind model takes
+    # nothing else): turning the wind and the vessel together changes neither, and a calm
+    # with the vessel moving is the head wind of its own speed.
+    from marine_dp.core.environment import apparent_wind, wind_force
+    w, turned = wind(direction=beta), wind(direction=beta + turn)
+    a = w.apparent(psi, u, v)
+    np.testing.assert_allclose(turned.apparent(psi + turn, u, v), a, atol=1e-9)
+    np.testing.assert_allclose(turned.force(psi + turn, u, v), w.force(psi, u, v),
+                               rtol=1e-7, atol=1e-4)
+    assert w.force(psi, u, v) == wind_force(a, (0.7, 0.8, 0.1), 250.0, 900.0, 76.2)
+    np.testing.assert_allclose(wind_force(apparent_wind(0.0, beta, psi, u, v),
+                                          (0.7, 0.8, 0.1), 250.0, 900.0, 76.2),
+                               wind_force(apparent_wind(math.hypot(u, v), math.atan2(v, u),
+                                                        0.0, 0.0, 0.0),
+                                          (0.7, 0.8, 0.1), 250.0, 900.0, 76.2),
+                               rtol=1e-7, atol=1e-4)
+
+
 def test_jonswap_holds_its_significant_height():
     for hs, tp, gamma in ((1.0, 6.5, 3.3), (3.0, 9.0, 3.3), (5.0, 11.0, 1.0), (2.0, 8.0, 7.0)):
         w = np.linspace(1e-3, 20.0, 400_000)

@@ -215,6 +215,14 @@ def wave_elevation(p):
     return m
 
 
+def apparent_wind(p):
+    m = Vector3Stamped()
+    p.stamp(m.header.stamp)
+    m.header.frame_id = p.frame(BODY)
+    m.vector.x, m.vector.y, m.vector.z = p.f(3)
+    return m
+
+
 def clock(p):
     m = ClockMsg()
     p.stamp(m.clock)
@@ -514,24 +522,28 @@ def fuzz(ros_context):
 def test_dp_controller_survives_hostile_odometry_references_and_achieved_wrenches(
         ros_context, paper_config, fuzz):
     values = {**sections(paper_config)['dp_controller'], 'control_period': 0.01,
-              'actuation_feedback': True, 'diagnostics_period': 0.05}
+              'actuation_feedback': True, 'feedforward.enabled': True,
+              'diagnostics_period': 0.05}
     node = DpControllerNode(context=ros_context, parameter_overrides=parameter_overrides(values))
     fz = fuzz(node, [(WrenchStamped, 'wrench'), (Vector3Stamped, 'dp_controller/z1'),
                      (WrenchStamped, 'dp_controller/disturbance_estimate'),
                      (Float64MultiArray, 'dp_controller/theta_hat')])
     now, rt = node.now_ns, node.runtime
-    first = [(i, msg) for i, build in enumerate((reference, odometry, wrench))
+    first = [(i, msg) for i, build in enumerate((reference, odometry, wrench, wrench))
              for msg in spoiled(build, now)]
     sent = fuzz_topics(fz, [
         (MultiDOFJointTrajectory, 'reference', messages(reference, now), rt.ref),
         (Odometry, 'odom', messages(odometry, now), rt.odom),
-        (WrenchStamped, 'wrench/achieved', messages(wrench, now), rt.achieved)], first)
-    check(fz, 'dp_controller', sent, [rt.odom, rt.ref, rt.achieved])
+        (WrenchStamped, 'wrench/achieved', messages(wrench, now), rt.achieved),
+        (WrenchStamped, ros_io.FEEDFORWARD_TOPIC, messages(wrench, now), rt.ff_input)], first)
+    check(fz, 'dp_controller', sent, [rt.odom, rt.ref, rt.achieved, rt.ff_input])
     wrenches = [m for m in fz.heard if isinstance(m, WrenchStamped)]
     assert rt.steps and wrenches  # the law ran on what passed
     assert set(rt.odom.dropped) >= {'quaternion', 'non_finite', 'frame', 'stamp_invalid',
                                     'stamp_future', 'stamp_backwards'}, rt.odom.dropped
     assert 'shape' in rt.ref.dropped and 'quaternion' in rt.ref.dropped
+    assert rt.ff_input.received and {'non_finite', 'frame', 'stamp_invalid', 'stamp_future',
+                                     'stamp_backwards'} <= set(rt.ff_input.dropped)
 
 
 def test_vessel_sim_survives_hostile_wrenches(ros_context, paper_config, fuzz):
@@ -590,7 +602,7 @@ def test_vessel_sim_on_thrusters_and_the_allocator_survive_hostile_commands(
 
 def test_state_estimator_survives_hostile_measurements_and_wrenches(
         ros_context, paper_config, fuzz):
-    files, secs = observer_sections(paper_config, wave_gauge=True)  # the drift model on
+    files, secs = observer_sections(paper_config, feedforward=True)  # every model on
     values = {}
     for f in files:
         values.update(sections(f).get('state_estimator', {}))
@@ -599,15 +611,17 @@ def test_state_estimator_survives_hostile_measurements_and_wrenches(
     node = StateEstimatorNode(context=ros_context,
                               parameter_overrides=parameter_overrides(values))
     fz = fuzz(node, [(Odometry, 'odom'), (WrenchStamped, 'state_estimator/bias'),
-                     (Vector3Stamped, 'state_estimator/wave_motion')])
+                     (Vector3Stamped, 'state_estimator/wave_motion'),
+                     (WrenchStamped, ros_io.FEEDFORWARD_TOPIC)])
     rt, now = node.runtime, node.now_ns
-    builds = (gnss, imu, velocity, wave_elevation, wrench)
+    builds = (gnss, imu, velocity, wave_elevation, apparent_wind, wrench)
     sent = fuzz_topics(fz, [
         (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, messages(gnss, now), rt.inputs['gnss']),
         (Imu, ros_io.IMU_TOPIC, messages(imu, now), rt.inputs['imu']),
         (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, messages(velocity, now),
          rt.inputs['velocity']),
         (PointStamped, ros_io.WAVE_TOPIC, messages(wave_elevation, now), rt.inputs['wave']),
+        (Vector3Stamped, ros_io.WIND_TOPIC, messages(apparent_wind, now), rt.inputs['wind']),
         (WrenchStamped, 'wrench', messages(wrench, now), rt.wrench)],
         [(i, m) for i, b in enumerate(builds) for m in spoiled(b, now)])
     check(fz, 'state_estimator', sent, [*rt.inputs.values(), rt.wrench])
@@ -616,8 +630,9 @@ def test_state_estimator_survives_hostile_measurements_and_wrenches(
         assert {'covariance', 'non_finite', 'frame', 'stamp_invalid', 'stamp_future',
                 'stamp_backwards'} <= set(rt.inputs[kind].dropped), (kind, rt.inputs[kind])
     assert 'quaternion' in rt.inputs['imu'].dropped
-    assert {'non_finite', 'frame', 'stamp_invalid', 'stamp_future', 'stamp_backwards'} <= set(
-        rt.inputs['wave'].dropped), rt.inputs['wave']
+    for kind in ('wave', 'wind'):
+        assert {'non_finite', 'frame', 'stamp_invalid', 'stamp_future',
+                'stamp_backwards'} <= set(rt.inputs[kind].dropped), rt.inputs[kind]
 
 
 def test_trajectory_survives_hostile_clocks(ros_context, paper_config, fuzz):

@@ -45,8 +45,8 @@ def recorded(loop, steps):
     """Step ``loop``; return (t, true eta, estimated eta, GNSS fixes (t, x, y), statuses)."""
     fixes, real = [], loop.sensors.sample
 
-    def sample(t, eta, nu, wave, elevation=0.0):
-        out = real(t, eta, nu, wave, elevation)
+    def sample(*args):
+        out = real(*args)
         fixes.extend((m.t, *m.value) for m in out if m.kind == 'gnss')
         return out
     loop.sensors.sample = sample
@@ -221,7 +221,7 @@ def test_lockstep_waits_for_the_wave_elevation_the_step_counts():
     rt.on_imu(0, 0.1, 4e-6, 0.0, 2.5e-7)
     assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0, 'wave': 1}) == []
     (odom,) = [e for e in rt.on_wave(0, 1.5) if e[0] == 'odom']
-    assert rt.estimator.wave_drift.zeta == 1.5
+    assert rt.estimator.wave_drift.value == 1.5
 
 
 def test_the_drift_model_is_off_and_warns_without_a_fresh_elevation():
@@ -265,6 +265,82 @@ def test_the_drift_input_moves_the_prediction_as_a_wrench_would():
         b, _ = without.step(k * S // 50, tau, {})
     assert np.allclose(a[0], b[0], rtol=0.0, atol=1e-9) and np.allclose(a[1], b[1], atol=1e-12)
     assert np.linalg.norm(a[1]) > 1e-4  # it moved
+
+
+def test_the_wind_model_is_the_simulators_wind_force_of_the_measured_apparent_wind():
+    # The same formula (core/environment.py wind_force) of the anemometer's reading: in a
+    # wind of the simulator's sea, its force at the apparent wind the sea gives is the
+    # sea's wind force; held for wind_model.timeout, then zero with a WARN.
+    from marine_dp.core.observer import Estimator
+    sc = scenario(sim={'environment.sea_state': 'moderate', 'wind.direction': 0.7})
+    sea = sc.sea()
+    sea.begin_step(0.0, np.array([0.0, 0.0, 0.3, 0.4, -0.2, 0.0]), 0.02)
+    assert sea.wind is not None
+    est = Estimator({**sc.sections['state_estimator'], 'wind_model.enabled': True})
+    model = est.wind_model
+    apparent = sea.apparent_wind(0.3, 0.4, -0.2)
+    start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))]}
+    est.step(0, np.zeros(3), start)
+    assert est.status[0] == safety.WARN and 'no apparent wind yet' in est.status[1]
+    est.step(S // 50, np.zeros(3), {'wind': [(S // 50, apparent)]})
+    assert est.status == (safety.OK, 'estimating')
+    np.testing.assert_allclose(model.force(0.3, S), sea.tau_wind, rtol=1e-12)
+    assert abs(sea.tau_wind[0]) > 1e3  # a head-ish wind of 12 m/s on 250 m^2
+    assert np.all(model.force(0.3, S // 50 + 3 * S + 1) == 0.0)  # wind_model.timeout 3 s
+    est.step(4 * S, np.zeros(3), {'gnss': [(4 * S, FIX)]})
+    assert est.status[0] == safety.WARN and 'wind model is off' in est.status[1]
+
+
+def test_the_feedforward_is_the_sum_of_the_terms_selected():
+    from marine_dp.core.errors import ConfigError
+    from marine_dp.core.observer import Estimator
+    base = {**scenario().sections['state_estimator'], 'wind_model.enabled': True,
+            'wave_drift.enabled': True}
+    start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))],
+             'wave': [(0, 2.0)], 'wind': [(0, (-12.0, 3.0))]}
+    parts = {}
+    for terms in (('bias',), ('wind',), ('wave_drift',), ('bias', 'wind', 'wave_drift')):
+        est = Estimator({**base, **{f'feedforward.{t}': True for t in terms}})
+        assert est.feedforward(0) is None  # before the filter has started
+        est.step(0, np.zeros(3), start)
+        est.observer.x[6:9] = [4e3, -2e3, 1e5]  # a bias (NED world frame)
+        parts[terms] = est.feedforward(0)
+    psi = 0.3
+    c, s_ = math.cos(psi), math.sin(psi)
+    np.testing.assert_allclose(parts[('bias',)], [c * 4e3 - s_ * 2e3, -s_ * 4e3 - c * 2e3, 1e5])
+    np.testing.assert_allclose(parts[('wind',)], est.wind_model.force(psi, 0))
+    np.testing.assert_allclose(parts[('wave_drift',)], est.wave_drift.force(psi, 0))
+    np.testing.assert_allclose(parts[('bias', 'wind', 'wave_drift')],
+                               sum(parts[(t,)] for t in ('bias', 'wind', 'wave_drift')))
+    assert all(np.linalg.norm(parts[(t,)]) > 1e2 for t in ('bias', 'wind', 'wave_drift'))
+    assert Estimator(base).feedforward(0) is None  # no term: no feedforward
+    # feedforward.time_constant: a first-order low-pass of the sum, once per stamp.
+    est = Estimator({**base, 'feedforward.bias': True, 'feedforward.time_constant': 10.0})
+    est.step(0, np.zeros(3), start)
+    assert np.all(est.feedforward(0) == 0.0)  # the bias starts at zero
+    est.observer.x[6:9] = [4e3, -2e3, 1e5]
+    raw = est._feedforward_raw(S)
+    got = est.feedforward(S)
+    np.testing.assert_allclose(got, (1.0 - math.exp(-0.1)) * raw, rtol=1e-12)
+    np.testing.assert_array_equal(est.feedforward(S), got)  # the same stamp again
+    np.testing.assert_allclose(est.feedforward(11 * S), (1.0 - math.exp(-1.1)) * raw,
+                               rtol=1e-9)
+    for term, model in (('wind', 'wind_model'), ('wave_drift', 'wave_drift')):
+        with pytest.raises(ConfigError, match=f'feedforward.{term}.*{model}.enabled'):
+            Estimator({**base, f'{model}.enabled': False, f'feedforward.{term}': True})
+
+
+def test_lockstep_waits_for_the_apparent_wind_and_answers_with_the_feedforward():
+    rt = runtime(**{'wind_model.enabled': True, 'feedforward.wind': True})
+    rt.on_gnss(0, *FIX)
+    rt.on_imu(0, 0.1, 4e-6, 0.0, 2.5e-7)
+    assert rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0, 'wind': 1}) == []
+    events = rt.on_wind(0, (-10.0, 0.0))
+    assert [e[0] for e in events if e[0] != 'diagnostics'] == ['odom', 'feedforward']
+    (ff,) = [e for e in events if e[0] == 'feedforward']
+    assert ff[1] == 0 and ff[2][0] < -1e3  # a head wind pushes the vessel aft
+    again = rt.on_step(0, {'gnss': 1, 'imu': 1, 'velocity': 0, 'wind': 1})  # a resend
+    assert [e[0] for e in again] == ['odom', 'feedforward']
 
 
 def test_bad_stamps_are_dropped_and_counted_by_reason():
@@ -377,6 +453,23 @@ def test_decoding_drops_nan_a_covariance_not_positive_definite_and_no_heading():
         with pytest.raises(ros_io.InputError) as info:
             ros_io.wave_elevation_from_msg(msg, frames)
         assert info.value.reason == reason
+    from geometry_msgs.msg import Vector3Stamped
+    from marine_dp.core.sensors import Measurement
+
+    def wind(x, y, frame='base_link', z=0.0):
+        m = Vector3Stamped()
+        m.header.frame_id = frame
+        m.vector.x, m.vector.y, m.vector.z = x, y, z
+        return m
+    sent = ros_io.wind_msg(Measurement('wind', 0.0, (-8.0, 2.5), (0.25, 0.25)), 0, frames)
+    assert (sent.vector.x, sent.vector.y) == (-8.0, -2.5)  # FRD to the wire's FLU
+    assert ros_io.wind_from_msg(sent, frames) == ((-8.0, 2.5),)
+    for msg, reason in ((wind(float('nan'), 0.0), 'non_finite'),
+                        (wind(1.0, 0.0, z=float('inf')), 'non_finite'),
+                        (wind(80.0, 80.0), 'range'), (wind(1.0, 0.0, 'odom'), 'frame')):
+        with pytest.raises(ros_io.InputError) as info:
+            ros_io.wind_from_msg(msg, frames)
+        assert info.value.reason == reason
     imu = Imu()
     imu.header.frame_id = 'base_link'
     imu.orientation.w = 1.0
@@ -393,6 +486,10 @@ def test_the_estimator_model_in_a_file_is_its_vessel(name):
     sections = load_params_file(os.path.join(CONFIG, name))
     for key in ('mass_matrix', 'damping_matrix'):
         assert sections['state_estimator'][f'model.{key}'] == sections['vessel_sim'][key]
-    if 'wave_drift.coefficients' in sections['state_estimator']:
-        assert (sections['state_estimator']['wave_drift.coefficients']
-                == sections['vessel_sim']['waves.drift_coefficients'])
+    est, sim = sections['state_estimator'], sections['vessel_sim']
+    if 'wave_drift.coefficients' in est:
+        assert est['wave_drift.coefficients'] == sim['waves.drift_coefficients']
+    if 'wind_model.coefficients' in est:
+        assert est['waves.length'] == sim['length_overall']  # the wind model's L_oa too
+        for key in ('coefficients', 'frontal_area', 'lateral_area'):
+            assert est[f'wind_model.{key}'] == sim[f'wind.{key}']

@@ -161,6 +161,55 @@ def test_feedback_off_ignores_achieved_and_realtime_never_waits_for_it(paper):
     assert rt.supervisor.counts['actuator_limited'] == 1  # but the residual is used
 
 
+def test_lockstep_feedforward_waits_for_its_stamp_and_comes_off_the_command(paper):
+    rt = controller(paper, time_mode='lockstep', **{'feedforward.enabled': True})
+    plain, ff = controller(paper, time_mode='lockstep'), np.array([1.0, -2.0, 0.5])
+    for r in (rt, plain):
+        r.on_reference(0, paper.reference(0.0), 0)
+        r.on_reference(MS, paper.reference(1e-3), 0)
+    (_, _, tau0), = wrenches(plain.on_odom(0, ETA, NU, 0))
+    assert rt.on_odom(0, ETA, NU, 0) == []  # the feedforward of stamp 0 is on its way
+    (_, stamp, tau), = wrenches(rt.on_feedforward(0, ff, 0))
+    assert stamp == 0
+    np.testing.assert_array_equal(tau, tau0 - ff)
+    assert rt.on_feedforward(0, ff, 0) == []  # a resend of a step answered
+    # The feedforward may come first; the odometry then answers at once.
+    assert rt.on_feedforward(MS, 2.0 * ff, 0) == []
+    (_, _, tau1), = wrenches(rt.on_odom(MS, ETA, NU, 0))
+    (_, _, plain1), = wrenches(plain.on_odom(MS, ETA, NU, 0))
+    np.testing.assert_array_equal(tau1, plain1 - 2.0 * ff)
+    assert rt.pending_ff == {}
+    off = controller(paper, time_mode='lockstep')  # off: the topic is ignored
+    assert off.on_feedforward(0, ff, 0) == [] and off.ff_input.received == 0
+
+
+def test_realtime_feedforward_is_the_latest_and_a_stale_one_is_not_used(paper):
+    rt = controller(paper, **{'feedforward.enabled': True, 'feedforward.timeout': 0.5})
+    plain, ff = controller(paper), np.array([3.0, 0.0, -1.0])
+    for r in (rt, plain):
+        r.on_reference(0, paper.reference(0.0), 0)
+    (_, _, tau), = wrenches(rt.on_odom(0, ETA, NU, 0))  # none yet: the law alone, WARN
+    (_, _, tau0), = wrenches(plain.on_odom(0, ETA, NU, 0))
+    np.testing.assert_array_equal(tau, tau0)
+    assert rt.status[0] == safety.WARN and 'feedforward.timeout' in rt.status[1]
+    rt.on_feedforward(50 * MS, ff, 60 * MS)
+    for r in (rt, plain):
+        r.on_reference(100 * MS, paper.reference(0.1), 100 * MS)
+    (_, _, tau), = wrenches(rt.on_odom(100 * MS, ETA, NU, 100 * MS))
+    (_, _, tau1), = wrenches(plain.on_odom(100 * MS, ETA, NU, 100 * MS))
+    np.testing.assert_array_equal(tau, tau1 - ff)
+    assert rt.status == (safety.OK, 'tracking')
+    for r in (rt, plain):
+        r.on_reference(600 * MS, paper.reference(0.6), 600 * MS)
+    (_, _, tau), = wrenches(rt.on_odom(600 * MS, ETA, NU, 600 * MS))  # 0.55 s old
+    (_, _, tau2), = wrenches(plain.on_odom(600 * MS, ETA, NU, 600 * MS))
+    np.testing.assert_array_equal(tau, tau2)
+    assert rt.ff_missing == 2
+    values = dict(rt.diagnostics()[2])
+    assert values['steps without feedforward'] == '2'
+    assert values['estimate/feedforward received'] == '1'
+
+
 def test_lockstep_without_require_reference_holds_the_first_pose(paper):
     rt = controller(paper, time_mode='lockstep', require_reference=False)
     (_, _, tau0), = wrenches(rt.on_odom(0, ETA, NU, 0))

@@ -73,6 +73,24 @@ def test_saturated_wrench_is_clipped_and_holds_the_estimates(paper):
     np.testing.assert_array_equal(sup.controller.theta_hat, held)
 
 
+finite_wrench = st.lists(st.floats(-1e300, 1e300), min_size=3, max_size=3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(ff=finite_wrench, eta=st.lists(st.floats(-50.0, 50.0), min_size=3, max_size=3))
+def test_feedforward_comes_off_the_law_before_the_limits(ff, eta):
+    # tau = clip(law - feedforward): the law's own command minus the feedforward, within
+    # safety.max_wrench, for any finite feedforward (the decoder drops non-finite ones).
+    sc = Scenario.from_file(CONFIG)
+    with_ff, law = sc.supervisor(), sc.supervisor()
+    ref = sc.reference(3.0)
+    tau = with_ff.step(0.01, np.array(eta), np.zeros(3), ref, feedforward=np.array(ff))
+    plain = law.controller.step(0.01, np.array(eta), np.zeros(3), ref)
+    lim = with_ff.limits.max_wrench
+    np.testing.assert_array_equal(tau, np.clip(plain - np.array(ff), -lim, lim))
+    assert with_ff.saturated == bool(np.any(np.abs(plain - np.array(ff)) > lim))
+
+
 def test_health_monitor_warns_of_a_growing_error(paper):
     lim = safety.SafetyLimits.from_params(paper.controller_params)
     mon = safety.HealthMonitor(lim)

@@ -91,6 +91,32 @@ def test_the_measured_pose_carries_the_wave_motion_and_the_heading_wraps():
             assert m.value[0] == pytest.approx(math.pi - 0.01 + 0.05 - 2 * math.pi)
 
 
+def test_the_anemometer_reads_the_apparent_wind_with_its_noise_on_its_own_stream():
+    p = params(**{'sensors.gnss.rate': 10.0, 'sensors.gnss.sigma': 0.5})
+    windy = params(**{'sensors.gnss.rate': 10.0, 'sensors.gnss.sigma': 0.5,
+                      'sensors.wind.enabled': True, 'sensors.wind.rate': 2.0,
+                      'sensors.wind.sigma': 0.4})
+    apparent = (-9.0, 3.0)
+    plain, with_wind = Sensors(p, 4), Sensors(windy, 4)
+    got, base = [], []
+    for k in range(20001):
+        t = k * 0.1
+        got += with_wind.sample(t, (1.0, 2.0, 0.5), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0,
+                                lambda: apparent)
+        base += plain.sample(t, (1.0, 2.0, 0.5), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0))
+    wind = np.array([m.value for m in got if m.kind == 'wind'])
+    assert [m.t for m in got if m.kind == 'wind'] == pytest.approx([0.5 * n for n in range(4001)])
+    assert wind.mean(axis=0) == pytest.approx(apparent, abs=0.03)
+    assert wind.std(axis=0) == pytest.approx((0.4, 0.4), rel=0.05)
+    assert next(m for m in got if m.kind == 'wind').variance == pytest.approx((0.16, 0.16))
+    # The other sensors' noise is as it was without the anemometer.
+    assert [m.value for m in got if m.kind != 'wind'] == [m.value for m in base]
+    # Without a wind callable (no sea): the calm's apparent wind, -u and -v.
+    exact = params(**{'sensors.wind.enabled': True, 'sensors.wind.sigma': 0.0})
+    calm = Sensors(exact, 4).sample(0.0, (0.0, 0.0, 0.0), (2.0, -1.0, 0.0), (0.0, 0.0, 0.0))
+    assert [m.value for m in calm if m.kind == 'wind'] == [(-2.0, 1.0)]
+
+
 def test_sensors_are_seeded():
     p = params(**{'sensors.gnss.sigma': 1.0, 'sensors.compass.sigma': 0.1})
     a = [m.value for _, m in run(Sensors(p, 1), 20.0)]

@@ -88,7 +88,10 @@ thrust_allocator:
 # (waves.sea_state, or waves.hs and waves.tp).  Its drift model (off unless a scenario
 # turns it on with a wave gauge: vessel_sim sensors.wave.enabled, wave_drift.enabled) has
 # the hull's drift coefficients, vessel_sim's waves.drift_coefficients (a test keeps them
-# equal; docs/estimation.md measures the model with them 30 % off).
+# equal; docs/estimation.md measures the model with them 30 % off).  Its wind model (off
+# unless a scenario turns it on with an anemometer: vessel_sim sensors.wind.enabled,
+# wind_model.enabled) has vessel_sim's wind coefficients and areas (estimates, above; a
+# test keeps them equal).
 state_estimator:
   ros__parameters:
     use_sim_time: true  # on vessel_sim's /clock
@@ -103,3 +106,7 @@ state_estimator:
       noise: [1000.0, 1000.0, 100000.0]
     wave_drift:
       coefficients: [0.05, 0.2, 0.02]
+    wind_model:
+      coefficients: [0.7, 0.8, 0.1]
+      frontal_area: 250.0
+      lateral_area: 900.0

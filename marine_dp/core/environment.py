@@ -138,17 +138,69 @@ class Wind:
         """Advance the gusts by ``h`` s."""
         self.speed.step(h)
 
+    def apparent(self, psi, u, v):
+        """Return the apparent wind at heading ``psi`` and body velocity ``u, v``; see below."""
+        return apparent_wind(max(self.speed.value, 0.0), self.direction_from, psi, u, v)
+
     def force(self, psi, u, v):
         """Return the wind wrench ``[X, Y, N]`` (N, N, N m), body FRD, at heading ``psi``."""
-        V = max(self.speed.value, 0.0)
-        towards = self.direction_from + math.pi
-        u_rw = u - V * math.cos(towards - psi)
-        v_rw = v - V * math.sin(towards - psi)
-        q = 0.5 * RHO_AIR * (u_rw * u_rw + v_rw * v_rw)
-        gamma = -math.atan2(v_rw, u_rw)
-        return (-q * self.cx * math.cos(gamma) * self.A_F,
-                q * self.cy * math.sin(gamma) * self.A_L,
-                q * self.cn * math.sin(2.0 * gamma) * self.A_L * self.L)
+        a = self.apparent(psi, u, v)
+        return wind_force(a, (self.cx, self.cy, self.cn), self.A_F, self.A_L, self.L)
+
+
+def apparent_wind(speed, direction_from, psi, u, v):
+    """
+    Return the apparent wind: the air's velocity relative to the hull, body FRD.
+
+    Parameters
+    ----------
+    speed : float
+        True wind speed ``V_w`` (m/s).
+    direction_from : float
+        Where the wind comes from, ``beta_w`` (rad, NED, clockwise from north).
+    psi : float
+        Heading (rad, NED).
+    u, v : float
+        Body velocity over ground (m/s, FRD).
+
+    Returns
+    -------
+    tuple of float
+        ``(-u_rw, -v_rw)`` (m/s, FRD): what an anemometer on the mast measures.
+
+    """
+    towards = direction_from + math.pi
+    return (speed * math.cos(towards - psi) - u, speed * math.sin(towards - psi) - v)
+
+
+def wind_force(apparent, coefficients, frontal_area, lateral_area, length):
+    """
+    Return Fossen's wind wrench of an apparent wind; see the module.
+
+    Parameters
+    ----------
+    apparent : sequence of float, shape (2,)
+        The air's velocity relative to the hull ``(-u_rw, -v_rw)`` (m/s, body FRD).
+    coefficients : sequence of float, shape (3,)
+        ``c_x, c_y, c_n``.
+    frontal_area, lateral_area : float
+        ``A_FW``, ``A_LW`` (m^2).
+    length : float
+        ``L_oa`` (m).
+
+    Returns
+    -------
+    tuple of float
+        ``[X, Y, N]`` (N, N, N m), body FRD: the force of the wind on the hull.
+
+    """
+    u_rw, v_rw = -apparent[0], -apparent[1]
+    cx, cy, cn = coefficients
+    q = 0.5 * RHO_AIR * (u_rw * u_rw + v_rw * v_rw)
+    gamma = -math.atan2(v_rw, u_rw)
+    return (-q * cx * math.cos(gamma) * frontal_area,
+            q * cy * math.sin(gamma) * lateral_area,
+            q * cn * math.sin(2.0 * gamma) * lateral_area * length)
 
 
 def jonswap(omega, hs, tp, gamma):
@@ -399,6 +451,12 @@ class Sea:
     def elevation(self, t):
         """Return zeta (m, up) at the vessel at time ``t`` (s): 0 without waves."""
         return 0.0 if self.waves is None else self.waves.elevation(t)
+
+    def apparent_wind(self, psi, u, v):
+        """Return the apparent wind (m/s, body FRD; :func:`apparent_wind`) now: -u, -v calm."""
+        if self.wind is None:
+            return (-u, -v)
+        return self.wind.apparent(psi, u, v)
 
 
 #: The keys a named sea state sets, and how Froude scaling scales each (power of lambda).

@@ -58,7 +58,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from marine_dp.core.environment import drift_from_elevation
+from marine_dp.core.environment import drift_from_elevation, wind_force
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.safety import ERROR, OK, WARN
@@ -90,6 +90,11 @@ def wave_tuning(hs, tp, length):
     k = omega * omega / G
     s = 0.25 * hs * math.exp(-k * length / 4.0)
     return omega, (s, s, 0.5 * k * s)
+
+
+def _body_bias(c, s, bx, by, bn):
+    """Return ``R(psi)^T b`` of a world-frame bias ``(bx, by, bn)``, ``c, s = cos, sin psi``."""
+    return np.array([c * bx + s * by, -s * bx + c * by, bn])
 
 
 class Observer:
@@ -197,6 +202,11 @@ class Observer:
         """Return the bias force estimate (NED world frame), shape (3,)."""
         return self.x[BIAS].copy()
 
+    def body_bias(self):
+        """Return the bias force estimate in the body frame, ``R(psi_hat)^T b_hat``, (3,)."""
+        x = self.x
+        return _body_bias(math.cos(x[2]), math.sin(x[2]), x[6], x[7], x[8])
+
     @property
     def wave_motion(self):
         """Return the wave motion estimate ``eta_w`` (NED), shape (3,)."""
@@ -232,7 +242,7 @@ class Observer:
         bx, by = x[6], x[7]
         quad = self.Dq * np.abs(x[NU])
         # R(psi)^T b (the bias force in the body frame) and its derivative in psi.
-        bb = np.array([c * bx + s * by, -s * bx + c * by, x[8]])
+        bb = _body_bias(c, s, bx, by, x[8])
         dbb = np.array([-s * bx + c * by, -c * bx - s * by, 0.0])
         F, Mh = self._F, self._Mh
         F[0, 2] = h * (-s * u - c * v)
@@ -353,11 +363,44 @@ def observer_from_params(p):
                     p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'])
 
 
-#: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity, waves.
-ORDER = ('gnss', 'imu', 'velocity', 'wave')
+#: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity, waves,
+#: wind.
+ORDER = ('gnss', 'imu', 'velocity', 'wave', 'wind')
 
 
-class WaveDrift:
+class _MeasuredLoad:
+    """
+    An environmental force of a measurement, held between samples: an input of the model.
+
+    The latest sample is taken with :meth:`take`; :meth:`force` is zero before the first
+    and once the latest is older than ``timeout_ns``.
+    """
+
+    def __init__(self, timeout_ns):
+        self.timeout_ns = int(timeout_ns)
+        self.value = self.stamp = None
+
+    def take(self, stamp, value):
+        """Take a sample ``value`` measured at ``stamp`` (ns)."""
+        self.value, self.stamp = value, stamp
+
+    def age_ns(self, now):
+        """Return the age of the latest sample at ``now`` (ns), or None before the first."""
+        return None if self.stamp is None else now - self.stamp
+
+    def fresh(self, now):
+        """Return True if the latest sample is within the timeout at ``now`` (ns)."""
+        age = self.age_ns(now)
+        return age is not None and age <= self.timeout_ns
+
+    def force(self, psi, now):
+        """Return the wrench (N, N, N m; body FRD) at heading ``psi`` (rad), ``now`` (ns)."""
+        if not self.fresh(now):
+            return np.zeros(3)
+        return np.array(self._wrench(psi))
+
+
+class WaveDrift(_MeasuredLoad):
     """
     The wave drift force of a measured wave elevation: an input of the filter's model.
 
@@ -371,28 +414,41 @@ class WaveDrift:
     ``timeout_ns``.  An estimate of the hull's drift, as good as its coefficients.
     """
 
+    name, what = 'drift', 'wave elevation'
+
     def __init__(self, coefficients, direction, length, timeout_ns):
+        super().__init__(timeout_ns)
         self.coefficients = tuple(float(c) for c in coefficients)
         self.direction, self.length = float(direction), float(length)
-        self.timeout_ns = int(timeout_ns)
-        self.zeta = self.stamp = None
 
-    def take(self, stamp, zeta):
-        """Take an elevation ``zeta`` (m, up) measured at ``stamp`` (ns)."""
-        self.zeta, self.stamp = float(zeta), stamp
-
-    def age_ns(self, now):
-        """Return the age of the latest elevation at ``now`` (ns), or None before the first."""
-        return None if self.stamp is None else now - self.stamp
-
-    def force(self, psi, now):
-        """Return the drift wrench (N, N, N m; body FRD) at heading ``psi`` (rad), ``now`` (ns)."""
-        age = self.age_ns(now)
-        if age is None or age > self.timeout_ns:
-            return np.zeros(3)
+    def _wrench(self, psi):
         beta_rel = self.direction + math.pi - psi
-        return np.array(drift_from_elevation(self.zeta, beta_rel, self.coefficients,
-                                             self.length))
+        return drift_from_elevation(self.value, beta_rel, self.coefficients, self.length)
+
+
+class WindModel(_MeasuredLoad):
+    """
+    The wind force of a measured apparent wind: an input of the filter's model.
+
+    Fossen's coefficient form (:func:`~marine_dp.core.environment.wind_force`) of the
+    latest apparent wind ``(-u_rw, -v_rw)`` (m/s, body FRD, an anemometer's), with the
+    wind ``coefficients`` (c_x, c_y, c_n), the projected areas ``frontal_area`` and
+    ``lateral_area`` (m^2) and the hull ``length`` (m).  The apparent wind is in the body
+    frame: the force needs no heading.  Held between samples; zero once the latest is
+    older than ``timeout_ns``.  An estimate of the hull's wind load, as good as its
+    coefficients; gusts faster than the anemometer's rate are missed.
+    """
+
+    name, what = 'wind', 'apparent wind'
+
+    def __init__(self, coefficients, frontal_area, lateral_area, length, timeout_ns):
+        super().__init__(timeout_ns)
+        self.coefficients = tuple(float(c) for c in coefficients)
+        self.areas = (float(frontal_area), float(lateral_area))
+        self.length = float(length)
+
+    def _wrench(self, psi):
+        return wind_force(self.value, self.coefficients, *self.areas, self.length)
 
 
 def wave_drift_from_params(p):
@@ -403,6 +459,33 @@ def wave_drift_from_params(p):
                      p['waves.length'], int(round(p['wave_drift.timeout'] * 1e9)))
 
 
+def wind_model_from_params(p):
+    """Build the WindModel of validated ``state_estimator`` params, or None if it is off."""
+    if not p['wind_model.enabled']:
+        return None
+    return WindModel(p['wind_model.coefficients'], p['wind_model.frontal_area'],
+                     p['wind_model.lateral_area'], p['waves.length'],
+                     int(round(p['wind_model.timeout'] * 1e9)))
+
+
+def feedforward_terms(p):
+    """
+    Return the terms of ``estimate/feedforward`` the validated params select, in order.
+
+    Raises
+    ------
+    ConfigError
+        ``feedforward.wind`` without ``wind_model.enabled``, ``feedforward.wave_drift``
+        without ``wave_drift.enabled``.
+
+    """
+    for term, model in (('wind', 'wind_model'), ('wave_drift', 'wave_drift')):
+        if p[f'feedforward.{term}'] and not p[f'{model}.enabled']:
+            raise ConfigError(f'feedforward.{term}', f'needs {model}.enabled: true (the '
+                                                     'force it feeds forward is its model\'s)')
+    return tuple(t for t in ('bias', 'wind', 'wave_drift') if p[f'feedforward.{t}'])
+
+
 class Estimator:
     """
     One step of state estimation, as the ``state_estimator`` node and the offline loop run it.
@@ -410,16 +493,18 @@ class Estimator:
     ``step(stamp_ns, tau, pending)`` predicts the Observer to ``stamp_ns`` in whole
     ``control_period`` steps (one per step in lockstep) with the commanded ``tau`` (body FRD),
     plus with ``wave_drift.enabled`` the drift force of the latest wave elevation
-    (:class:`WaveDrift`), applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds
-    of :data:`ORDER`: GNSS ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate
-    variance)``, velocity ``(uv, variances)``, wave ``zeta``) in that order, and
-    returns ``(estimate, logs)``:
+    (:class:`WaveDrift`) and with ``wind_model.enabled`` the wind force of the latest
+    apparent wind (:class:`WindModel`), applies ``pending`` (``{kind: [(stamp_ns, value)]}``
+    for the kinds of :data:`ORDER`: GNSS ``(xy, variances)``, IMU ``(heading, variance, rate
+    or None, rate variance)``, velocity ``(uv, variances)``, wave ``zeta``, wind ``(x, y)``)
+    in that order, and returns ``(estimate, logs)``:
     ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)`` or None before the
     filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
     ``(level, message)``.  ``status`` is the ``(level, message)`` after the step:
     dead reckoning (no fix used for ``dead_reckoning.warn_after`` / ``error_after`` s)
-    is WARN / ERROR, and a drift model without an elevation for ``wave_drift.timeout`` s is
-    WARN (its input is zero then); a filter that rejected ``innovation.reset_after``
+    is WARN / ERROR, and a drift model without an elevation for ``wave_drift.timeout`` s
+    (a wind model without a wind for ``wind_model.timeout`` s) is WARN (its input is zero
+    then); a filter that rejected ``innovation.reset_after``
     measurements of a sensor in a row, or went non-finite, restarts at once at the latest
     GNSS fix and heading (the rejected ones: the filter, not the sensors, is taken to be
     wrong), with an ERROR, so an estimate is published at every step once the filter has started.
@@ -429,12 +514,16 @@ class Estimator:
         self.params = params
         self.observer = observer_from_params(params)
         self.wave_drift = wave_drift_from_params(params)
+        self.wind_model = wind_model_from_params(params)
+        self.loads = tuple(m for m in (self.wave_drift, self.wind_model) if m is not None)
+        self.feedforward_terms = feedforward_terms(params)
+        self._ff = self._ff_stamp = None  # the low-passed feedforward and its stamp
         self.h_ns = int(round(params['control_period'] * 1e9))
         self.last_ns = None         # the stamp of the last estimate
         self.predicted_ns = None    # the time the filter's prediction has reached
         self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
         self.latest_fix = self.latest_heading = None
-        self.rejected = {k: 0 for k in ORDER if k != 'wave'}  # the innovation-gated
+        self.rejected = {k: 0 for k in ('gnss', 'imu', 'velocity')}  # innovation-gated
         self.resets = 0
         self.status = (WARN, 'waiting for a GNSS fix and a heading')
 
@@ -450,9 +539,9 @@ class Estimator:
                 # (realtime jitter does not accumulate); after a long gap it catches up 100.
                 n = round((stamp - self.predicted_ns) / self.h_ns)
                 u = tau
-                if self.wave_drift is not None and n > 0:
-                    u = np.asarray(tau, float) + self.wave_drift.force(obs.x[2],
-                                                                       self.predicted_ns)
+                if n > 0:
+                    for load in self.loads:
+                        u = np.asarray(u, float) + load.force(obs.x[2], self.predicted_ns)
                 for _ in range(max(0, min(100, n))):
                     obs.predict(u)
                 self.predicted_ns = (stamp if n > 100
@@ -503,9 +592,10 @@ class Estimator:
         for _, (uv, var) in pending.get('velocity', ()):
             if obs.initialised and not obs.update_velocity(uv, var)[1]:
                 self.rejected['velocity'] += 1
-        if self.wave_drift is not None:
-            for stamp, zeta in pending.get('wave', ()):
-                self.wave_drift.take(stamp, zeta)
+        for model, kind in ((self.wave_drift, 'wave'), (self.wind_model, 'wind')):
+            if model is not None:
+                for stamp, value in pending.get(kind, ()):
+                    model.take(stamp, value)
 
     def _start(self):
         if self.latest_fix is None or self.latest_heading is None:
@@ -524,12 +614,52 @@ class Estimator:
             self.status = (WARN, f'dead reckoning: no GNSS fix for {age:.1f} s')
         else:
             self.status = (OK, 'estimating')
-        drift = self.wave_drift
-        if self.status[0] == OK and drift is not None:
-            age = drift.age_ns(stamp)
-            if age is None or age > drift.timeout_ns:
+        for load in self.loads:
+            if self.status[0] == OK and not load.fresh(stamp):
+                age = load.age_ns(stamp)
                 since = 'yet' if age is None else f'for {age * 1e-9:.1f} s'
-                self.status = (WARN, f'no wave elevation {since}: the drift model is off')
+                self.status = (WARN, f'no {load.what} {since}: the {load.name} model is off')
+
+    def feedforward(self, stamp):
+        """
+        Return the feedforward wrench at ``stamp`` (ns): N, N, N m, body FRD, or None.
+
+        The sum of the terms ``feedforward.*`` selects (:func:`feedforward_terms`): the
+        bias estimate ``R(psi_hat)^T b_hat``, the wind model's force, the drift model's
+        force; the estimate of the environment's wrench on the hull that ``dp_controller``
+        (``feedforward.enabled``) takes off its command.  Through a first-order low-pass
+        of ``feedforward.time_constant`` (0: none), so that what the vessel's inertia
+        filters anyway (the drift's sum-frequency part, the anemometer's noise) does not
+        reach the thrusters.  None when no term is selected or before the filter has
+        started.  Called again with the same stamp it returns the same wrench.
+        """
+        if stamp == self._ff_stamp:
+            return None if self._ff is None else self._ff.copy()
+        raw = self._feedforward_raw(stamp)
+        if raw is None:
+            return None
+        tc = self.params['feedforward.time_constant']
+        if self._ff is None or tc == 0.0:
+            self._ff = raw
+        else:
+            self._ff = self._ff + (1.0 - math.exp(-(stamp - self._ff_stamp) * 1e-9 / tc)) * (
+                raw - self._ff)
+        self._ff_stamp = stamp
+        return self._ff.copy()
+
+    def _feedforward_raw(self, stamp):
+        obs = self.observer
+        if not self.feedforward_terms or not obs.initialised:
+            return None
+        psi = obs.x[2]
+        out = np.zeros(3)
+        for term in self.feedforward_terms:
+            if term == 'bias':
+                out += obs.body_bias()
+            else:
+                model = self.wind_model if term == 'wind' else self.wave_drift
+                out += model.force(psi, stamp)
+        return out
 
     def status_values(self):
         """Return ``[(key, value)]`` for diagnostics."""

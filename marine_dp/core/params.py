@@ -412,6 +412,15 @@ SCHEMAS = {
               high=10.0, read_only=True),
         Param('sensors.wave.latency', 0.0, 'Wave-elevation latency (s)', low=0.0,
               read_only=True),
+        Param('sensors.wind.enabled', False,
+              'Measure the apparent wind at the mast (an anemometer, on sensors/wind)',
+              read_only=True),
+        Param('sensors.wind.rate', 1.0, 'Apparent-wind rate (Hz)', positive=True,
+              read_only=True),
+        Param('sensors.wind.sigma', 0.5, 'Apparent-wind white noise per body axis (m/s)',
+              low=0.0, high=20.0, read_only=True),
+        Param('sensors.wind.latency', 0.0, 'Apparent-wind latency (s)', low=0.0,
+              read_only=True),
         Param('integration_step', 0.001, 'RK4 step of the plant (s)', positive=True,
               high=1.0, read_only=True),
         Param('step_period', 0.001,
@@ -637,6 +646,14 @@ SCHEMAS = {
               'Read wrench/achieved (the thrust_allocator\'s) and feed the allocation '
               'residual to the anti-windup (safety.anti_windup_threshold); in lockstep each '
               'step then waits for the achieved wrench of the step before', read_only=True),
+        Param('feedforward.enabled', False,
+              "Take the state estimator's estimate/feedforward (its estimate of the "
+              'environment wrench: state_estimator feedforward.*) off each command; in '
+              'lockstep each step then waits for the feedforward of its stamp',
+              read_only=True),
+        Param('feedforward.timeout', 1.0,
+              'Realtime: a feedforward older than this (s, node clock) is not used (zero, '
+              'WARN)', positive=True, read_only=True),
     ],
 }
 
@@ -688,6 +705,33 @@ SCHEMAS['state_estimator'] = _COMMON + [
     Param('wave_drift.timeout', 2.0,
           'Without a wave elevation for this long (s) the drift input is zero (WARN)',
           positive=True, read_only=True),
+    Param('wind_model.enabled', False,
+          'Add the wind force of the measured apparent wind (sensors/wind) to the '
+          "model's input: Fossen's coefficient form with wind_model.coefficients and areas",
+          read_only=True),
+    Param('wind_model.coefficients', [0.0, 0.0, 0.0],
+          "The wind model's coefficients [c_x, c_y, c_n] (as vessel_sim's wind.coefficients; "
+          'the hull length is waves.length)', lengths=(3,), low=0.0, high=10.0,
+          read_only=True),
+    Param('wind_model.frontal_area', 0.0, 'Frontal projected area above water A_FW (m^2)',
+          low=0.0, read_only=True),
+    Param('wind_model.lateral_area', 0.0, 'Lateral projected area above water A_LW (m^2)',
+          low=0.0, read_only=True),
+    Param('wind_model.timeout', 3.0,
+          'Without an apparent wind for this long (s) the wind input is zero (WARN)',
+          positive=True, read_only=True),
+    Param('feedforward.bias', False,
+          'Put the bias estimate (body frame) into estimate/feedforward, the wrench '
+          "dp_controller's feedforward.enabled takes off its command", read_only=True),
+    Param('feedforward.wind', False,
+          "Put the wind model's force into estimate/feedforward (needs wind_model.enabled)",
+          read_only=True),
+    Param('feedforward.wave_drift', False,
+          "Put the drift model's force into estimate/feedforward (needs wave_drift.enabled)",
+          read_only=True),
+    Param('feedforward.time_constant', 0.0,
+          'Time constant of the first-order low-pass on estimate/feedforward (s); 0: none',
+          low=0.0, high=1000.0, read_only=True),
     Param('velocity_noise', [1e-4, 1e-4, 1e-4],
           'Process noise intensity on nu_dot (m/s^2/sqrt(s), m/s^2/sqrt(s), rad/s^2/sqrt(s))',
           lengths=(3,), positive=True, read_only=True),

@@ -204,9 +204,12 @@ class Supervisor:
                        'actuator_limited': 0}
         self.level, self.message = OK, 'tracking'
 
-    def step(self, dt, eta, nu, reference):
+    def step(self, dt, eta, nu, reference, feedforward=None):
         """
         Return tau (body frame, N, N, N m) for this sample, always finite and within limits.
+
+        ``feedforward`` (N, N, N m, body FRD, finite), if given, is the estimated
+        environment wrench on the hull: taken off the law's command before the limits.
 
         Sets :attr:`level` and :attr:`message`.
         """
@@ -228,6 +231,8 @@ class Supervisor:
             self.level, self.message = ERROR, ('non-finite command suppressed; estimates '
                                                'reset to theta0')
             return np.zeros(3)
+        if feedforward is not None:
+            t = [t[i] - float(feedforward[i]) for i in range(3)]
         level, reasons = OK, []
         law = c.last
         bad = self._implausible()
@@ -236,6 +241,8 @@ class Supervisor:
             c.reset()
             c.last = law
             t = control_from(law, c.theta_hat, c.W).tolist()
+            if feedforward is not None:
+                t = [t[i] - float(feedforward[i]) for i in range(3)]
             self.health.reset()
             level = ERROR
             reasons.append(f'{bad}: estimates reset to theta0')

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The vessel's sensors: GNSS position, gyrocompass heading, yaw-rate gyro, body velocity, waves.
+The vessel's sensors: GNSS, gyrocompass, yaw-rate gyro, body velocity, waves, wind.
 
 ROS-free and seeded (streams of ``environment.seed``), sampled on the simulator's time
 grid, so lockstep runs stay deterministic.  Each sensor samples at its own rate (a sample
@@ -34,6 +34,9 @@ motion that a DP controller must not fight):
   compensated for the vessel's own motion): ``zeta + w`` (m, up), the elevation at the
   vessel's origin; its noise draws from a stream of its own, so turning it on leaves the
   other sensors' noise as it was.
+* apparent wind (optional, an anemometer on the mast): the air's velocity relative to the
+  hull, ``[-u_rw, -v_rw] + w`` (m/s, body FRD; :func:`~marine_dp.core.environment.
+  apparent_wind`), the wind of the simulator's sea with its gusts; a stream of its own too.
 """
 
 from collections import deque
@@ -50,7 +53,7 @@ class Measurement:
     """
     One sensor sample.
 
-    ``kind`` ('gnss', 'compass', 'velocity', 'wave'), the time it was taken ``t`` (s),
+    ``kind`` ('gnss', 'compass', 'velocity', 'wave', 'wind'), the time it was taken ``t`` (s),
     ``value`` (a tuple, NED / FRD like the model) and ``variance`` (a tuple, one per value);
     the compass sample carries the gyro's ``rate`` and ``rate_variance`` (None without a gyro).
     """
@@ -111,14 +114,19 @@ class Sensors:
         self.wave = (_Schedule(p['sensors.wave.rate'], p['sensors.wave.latency'],
                                'sensors.wave', step)
                      if p['sensors.wave.enabled'] else None)
+        self.wind = (_Schedule(p['sensors.wind.rate'], p['sensors.wind.latency'],
+                               'sensors.wind', step)
+                     if p['sensors.wind.enabled'] else None)
         self.gyro = p['sensors.gyro.enabled']
         for key in ('sensors.gnss.sigma', 'sensors.gnss.bias_sigma', 'sensors.compass.sigma',
-                    'sensors.gyro.sigma', 'sensors.velocity.sigma', 'sensors.wave.sigma'):
+                    'sensors.gyro.sigma', 'sensors.velocity.sigma', 'sensors.wave.sigma',
+                    'sensors.wind.sigma'):
             if not p[key] >= 0.0:
                 raise ConfigError(key, f'must be >= 0, got {p[key]}')
         self.s_gnss, self.s_bias = p['sensors.gnss.sigma'], p['sensors.gnss.bias_sigma']
         self.s_psi, self.s_r = p['sensors.compass.sigma'], p['sensors.gyro.sigma']
         self.s_vel, self.s_wave = p['sensors.velocity.sigma'], p['sensors.wave.sigma']
+        self.s_wind = p['sensors.wind.sigma']
         drops = list(p['sensors.gnss.dropouts'])
         if len(drops) % 2 or any(d < 0.0 for d in drops[1::2]):
             raise ConfigError('sensors.gnss.dropouts', 'must be pairs [start, duration >= 0] '
@@ -126,6 +134,7 @@ class Sensors:
         self.dropouts = [(drops[i], drops[i] + drops[i + 1]) for i in range(0, len(drops), 2)]
         self._noise = np.random.default_rng([seed, 4])
         self._wave_noise = np.random.default_rng([seed, 6])
+        self._wind_noise = np.random.default_rng([seed, 7])
         bias_rng = np.random.default_rng([seed, 5])
         tc = p['sensors.gnss.bias_time_constant']
         self.bias = [GaussMarkov(0.0, self.s_bias, tc, bias_rng, 'sensors.gnss.bias')
@@ -141,13 +150,15 @@ class Sensors:
             return 0.0
         return sigma * (self._noise if rng is None else rng).standard_normal()
 
-    def sample(self, t, eta, nu, wave, elevation=0.0):
+    def sample(self, t, eta, nu, wave, elevation=0.0, wind=None):
         """
         Take the samples due at ``t``; return the measurements delivered at ``t``.
 
         ``wave``: the first-order wave motion ``(x, y, psi)`` at ``t``, or a callable that
         returns it (called only when a position or heading sample is due); ``elevation``:
-        the wave elevation (m) at ``t``, or a callable (called only when a wave sample is due).
+        the wave elevation (m) at ``t``, or a callable (called only when a wave sample is due);
+        ``wind``: the apparent wind ``(x, y)`` (m/s, body FRD) at ``t``, or a callable, or
+        None for a calm (``-u, -v``).
         """
         if self._last_t is not None:
             for b in self.bias:
@@ -179,11 +190,19 @@ class Sensors:
             self.wave.queue.append(Measurement('wave', t,
                                                (zeta + self._w(self.s_wave, self._wave_noise),),
                                                (self.s_wave ** 2,)))
+        if self.wind is not None and self.wind.due(t):
+            a = (-nu[0], -nu[1]) if wind is None else (wind() if callable(wind) else wind)
+            var = self.s_wind ** 2
+            self.wind.queue.append(Measurement(
+                'wind', t, (a[0] + self._w(self.s_wind, self._wind_noise),
+                            a[1] + self._w(self.s_wind, self._wind_noise)), (var, var)))
         out = self.gnss.deliver(t) + self.compass.deliver(t)
         if self.velocity is not None:
             out += self.velocity.deliver(t)
         if self.wave is not None:
             out += self.wave.deliver(t)
+        if self.wind is not None:
+            out += self.wind.deliver(t)
         return out
 
 

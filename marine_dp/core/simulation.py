@@ -355,6 +355,18 @@ class SampledLoop:
                 'publish_odom false): the state estimator closes the loop'))
             self._period_ns = int(round(self.period * 1e9))
             self._tau = np.zeros(3)
+        # dp_controller feedforward.enabled: the estimator's estimate/feedforward of the
+        # step's stamp is taken off the command (Supervisor.step), as the nodes do.
+        self.feedforward = scenario.controller_params['feedforward.enabled']
+        self._feedforward = None
+        if self.feedforward and not supervised:
+            raise ConfigError('feedforward.enabled', 'is applied by the safety supervisor: '
+                                                     'the unsupervised law takes none')
+        if self.feedforward and (self.estimator is None
+                                 or not self.estimator.feedforward_terms):
+            raise ConfigError('feedforward.enabled', 'needs the state estimator with a '
+                                                     'feedforward.* term on (and vessel_sim '
+                                                     'sensors.enabled, publish_odom false)')
 
     @property
     def t(self):
@@ -367,8 +379,9 @@ class SampledLoop:
         sea, ts = plant.sea, plant.t
         wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, eta[2]))
         elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
-        pending = {'gnss': [], 'imu': [], 'velocity': [], 'wave': []}
-        for m in self.sensors.sample(ts, eta, nu, wave, elevation):
+        wind = None if sea is None else (lambda: sea.apparent_wind(eta[2], nu[0], nu[1]))
+        pending = {'gnss': [], 'imu': [], 'velocity': [], 'wave': [], 'wind': []}
+        for m in self.sensors.sample(ts, eta, nu, wave, elevation, wind):
             at = stamp - int(round((ts - m.t) * 1e9))
             if m.kind == 'gnss':
                 pending['gnss'].append((at, (m.value, m.variance)))
@@ -377,12 +390,16 @@ class SampledLoop:
                                             m.rate_variance)))
             elif m.kind == 'wave':
                 pending['wave'].append((at, m.value[0]))
+            elif m.kind == 'wind':
+                pending['wind'].append((at, m.value))
             else:
                 pending['velocity'].append((at, (m.value, m.variance)))
         self.estimate, _ = self.estimator.step(stamp, self._tau, pending)
         if self.estimate is None:
             raise ConfigError('state_estimator', f'no GNSS fix and heading by t = {ts} s: '
                                                  'the estimator cannot start')
+        if self.feedforward:
+            self._feedforward = self.estimator.feedforward(stamp)
         return self.estimate[0], self.estimate[1]
 
     def step(self):
@@ -397,7 +414,12 @@ class SampledLoop:
         if self.estimator is None:
             tau = self._step(self.period, eta, nu, ref)
         else:  # the controller acts on the estimate; eta, nu stay the truth (recorded)
-            tau = self._step(self.period, *self._estimate(eta, nu), ref)
+            est = self._estimate(eta, nu)
+            if self.feedforward:
+                tau = self.supervisor.step(self.period, *est, ref,
+                                           feedforward=self._feedforward)
+            else:
+                tau = self._step(self.period, *est, ref)
             self._tau = tau
         self.plant.t = t
         applied = tau

@@ -16,7 +16,10 @@
 The ``dp_controller`` node: the paper's adaptive law between odometry and wrench.
 
 Subscribes to ``odom`` (nav_msgs/Odometry) and ``reference``
-(trajectory_msgs/MultiDOFJointTrajectory); publishes ``wrench``
+(trajectory_msgs/MultiDOFJointTrajectory), with ``actuation_feedback`` ``wrench/achieved``
+and with ``feedforward.enabled`` ``estimate/feedforward`` (geometry_msgs/WrenchStamped, body
+frame: the state estimator's estimate of the environment wrench, taken off each command);
+publishes ``wrench``
 (geometry_msgs/WrenchStamped, body frame) and, every ``tuning_decimation`` steps,
 what a user tunes by: ``~/z1``, ``~/z2`` (geometry_msgs/Vector3Stamped: x, y and yaw
 rows in the wire's world and body frames), ``~/disturbance_estimate`` (d_hat,
@@ -106,6 +109,11 @@ class DpControllerNode(ManagedNode):
                 (MultiDOFJointTrajectory, ros_io.REFERENCE_TOPIC, self.on_reference)]
         if p['actuation_feedback']:
             subs.append((WrenchStamped, ros_io.ACHIEVED_TOPIC, self.on_achieved))
+        if p['feedforward.enabled']:
+            self._ff_input = ros_io.SerializedInput(WrenchStamped)  # its own layouts
+            self.made('subscription', self.create_subscription(
+                WrenchStamped, ros_io.FEEDFORWARD_TOPIC, self.on_feedforward, ros_io.INPUT_QOS,
+                raw=True))
         # Taken serialized, decoded by ros_io.SerializedInput (faster than rclpy's own).
         self._inputs = {}
         for msg_type, topic, callback in subs:
@@ -170,6 +178,15 @@ class DpControllerNode(ManagedNode):
         got = self._take(self.runtime.achieved, WrenchStamped, data, ros_io.tau_from_wrench)
         if got is not None:
             self.emit(self.runtime.on_achieved(got[0], got[1], self.now_ns()))
+
+    def on_feedforward(self, data):
+        """Decode the estimator's feedforward wrench and hand it to the runtime."""
+        monitor = self.runtime.ff_input
+        if self.drop_inactive(monitor):
+            return
+        got = self._ff_input.take_stamped(monitor, data, ros_io.tau_from_wrench, self.frames)
+        if got is not None:
+            self.emit(self.runtime.on_feedforward(got[0], got[1], self.now_ns()))
 
     def on_timer(self):
         """Realtime: the runtime's step or watchdog (only while active)."""

@@ -56,8 +56,8 @@ from marine_dp.recording.layout import (
 from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
-    ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WAVE_TOPIC,
-    WRENCH_TOPIC)
+    FEEDFORWARD_TOPIC, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC,
+    VELOCITY_TOPIC, WAVE_TOPIC, WIND_TOPIC, WRENCH_TOPIC)
 from marine_dp.runtime.logs import LogThrottle
 
 #: The nodes' publishers: reliable, and a writer history of 1000 samples to resend from to a
@@ -984,6 +984,38 @@ def wave_elevation_from_msg(msg, frames):
     if abs(z) > MAX_WAVE_ELEVATION:
         raise InputError('range', f'wave elevation {z} m is beyond +-{MAX_WAVE_ELEVATION} m')
     return (float(z),)
+
+
+def wind_msg(m, stamp_ns, frames):
+    """
+    Pack an apparent-wind Measurement as geometry_msgs/Vector3Stamped in the body frame.
+
+    ``vector`` is the air's velocity relative to the hull (m/s; x, y in the body frame's
+    convention, z 0), what an anemometer reports.
+    """
+    w = kin.body_to_wire((m.value[0], m.value[1], 0.0), frames.convention)
+    return vector_msg((w[0], w[1], 0.0), stamp_ns, frames.body, Vector3Stamped)
+
+
+#: The largest apparent wind taken (m/s): beyond any wind a vessel keeps station in.
+MAX_APPARENT_WIND = 100.0
+
+
+def wind_from_msg(msg, frames):
+    """
+    Unpack an apparent wind (Vector3Stamped, body frame) into ``((x, y) m/s FRD,)``.
+
+    Raises InputError 'frame', 'non_finite' or 'range' (a speed beyond MAX_APPARENT_WIND).
+    """
+    check_stamp(msg.header.stamp, 'apparent wind')
+    frames.check('apparent wind header.frame_id', msg.header.frame_id, frames.body)
+    v = msg.vector
+    _finite((v.x, v.y, v.z), 'apparent wind')  # z is not used: a non-finite one is corrupt
+    if math.hypot(v.x, v.y) > MAX_APPARENT_WIND:
+        raise InputError('range', f'apparent wind {math.hypot(v.x, v.y):.6g} m/s is beyond '
+                                  f'{MAX_APPARENT_WIND} m/s')
+    w = kin.body_from_wire((v.x, v.y, 0.0), frames.convention)
+    return ((float(w[0]), float(w[1])),)
 
 
 def _planar_block(cov, what):

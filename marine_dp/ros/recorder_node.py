@@ -97,6 +97,8 @@ PACKAGE_TOPICS = {
     ros_io.IMU_TOPIC: 'sensor_msgs/msg/Imu',
     ros_io.VELOCITY_TOPIC: 'geometry_msgs/msg/TwistWithCovarianceStamped',
     ros_io.WAVE_TOPIC: 'geometry_msgs/msg/PointStamped',
+    ros_io.WIND_TOPIC: 'geometry_msgs/msg/Vector3Stamped',
+    ros_io.FEEDFORWARD_TOPIC: 'geometry_msgs/msg/WrenchStamped',
     ros_io.SENSOR_STEP_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
     'environment/wind': 'geometry_msgs/msg/WrenchStamped',
     'environment/wave_drift': 'geometry_msgs/msg/WrenchStamped',

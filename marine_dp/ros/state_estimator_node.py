@@ -19,11 +19,15 @@ Subscribes to ``sensors/gnss`` (geometry_msgs/PoseWithCovarianceStamped), ``sens
 (sensor_msgs/Imu: heading, and yaw rate when its covariance is not -1),
 ``sensors/velocity`` (geometry_msgs/TwistWithCovarianceStamped), ``sensors/wave_elevation``
 (geometry_msgs/PointStamped, the elevation in ``point.z``: the drift model's input with
-``wave_drift.enabled``), ``wrench`` (the commanded tau) and, in lockstep, ``sensors/step``
-(the simulator's step); publishes ``odom``
+``wave_drift.enabled``), ``sensors/wind`` (geometry_msgs/Vector3Stamped, the apparent wind
+in the body frame: the wind model's input with ``wind_model.enabled``), ``wrench`` (the
+commanded tau) and, in lockstep, ``sensors/step`` (the simulator's step); publishes ``odom``
 (nav_msgs/Odometry with the estimate's covariance: the low-frequency pose and velocity,
 the wave motion filtered out), ``~/bias`` (WrenchStamped, world frame), ``~/wave_motion``
-(Vector3Stamped: the estimated first-order wave motion x, y, yaw) and ``/diagnostics``.
+(Vector3Stamped: the estimated first-order wave motion x, y, yaw), with a
+``feedforward.*`` term on ``estimate/feedforward`` (WrenchStamped, body frame: the
+estimated environment wrench dp_controller's ``feedforward.enabled`` takes off its
+command, stamped as the odom) and ``/diagnostics``.
 Run vessel_sim with ``publish_odom: false`` and ``sensors.enabled: true`` so that this
 node's odom is the one dp_controller reads.  The protocol is
 :class:`~marine_dp.runtime.estimator.EstimatorRuntime`, the filter
@@ -63,11 +67,14 @@ class StateEstimatorNode(CheckedEndpoints, Node):
         self.bias_pub = self.create_publisher(WrenchStamped, '~/bias', qos)
         self.wave_pub = self.create_publisher(Vector3Stamped, '~/wave_motion', qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.ff_pub = None
+        if self.runtime.estimator.feedforward_terms:
+            self.ff_pub = self.create_publisher(WrenchStamped, ros_io.FEEDFORWARD_TOPIC, qos)
         rt = self.runtime
         # Every input is taken serialized and decoded by ros_io.SerializedInput.
         self._inputs = {t: ros_io.SerializedInput(t) for t in (
             PoseWithCovarianceStamped, Imu, TwistWithCovarianceStamped, PointStamped,
-            WrenchStamped, DiagnosticArray)}
+            Vector3Stamped, WrenchStamped, DiagnosticArray)}
         for msg_type, topic, decode, take, kind in (
                 (PoseWithCovarianceStamped, ros_io.GNSS_TOPIC, ros_io.gnss_from_msg,
                  rt.on_gnss, 'gnss'),
@@ -75,7 +82,8 @@ class StateEstimatorNode(CheckedEndpoints, Node):
                 (TwistWithCovarianceStamped, ros_io.VELOCITY_TOPIC, ros_io.velocity_from_msg,
                  rt.on_velocity, 'velocity'),
                 (PointStamped, ros_io.WAVE_TOPIC, ros_io.wave_elevation_from_msg, rt.on_wave,
-                 'wave')):
+                 'wave'),
+                (Vector3Stamped, ros_io.WIND_TOPIC, ros_io.wind_from_msg, rt.on_wind, 'wind')):
             self.create_subscription(msg_type, topic,
                                      self._measurement(msg_type, decode, take, kind),
                                      ros_io.INPUT_QOS, raw=True)
@@ -139,6 +147,9 @@ class StateEstimatorNode(CheckedEndpoints, Node):
                 self.wave_pub.publish(ros_io.vector_msg(
                     kin.rate_to_wire(obs.wave_motion, f.convention), stamp, f.world,
                     Vector3Stamped))
+            elif kind == 'feedforward':
+                self.ff_pub.publish(ros_io.wrench_msg(event[2], event[1], f.body,
+                                                      f.convention))
             elif kind == 'diagnostics':
                 self.publish_diagnostics(event[1])
             else:

@@ -72,7 +72,7 @@ class VesselSimNode(CheckedEndpoints, Node):
         self.done_pub = self.create_publisher(Empty, ros_io.SIMULATION_DONE_TOPIC,
                                               ros_io.LATCHED_QOS)
         self.truth_pub = self.gnss_pub = self.imu_pub = self.velocity_pub = None
-        self.wave_sensor_pub = None
+        self.wave_sensor_pub = self.wind_sensor_pub = None
         self.step_pub = None
         if self.runtime.sensors is not None:
             from geometry_msgs.msg import PoseWithCovarianceStamped, TwistWithCovarianceStamped
@@ -88,6 +88,10 @@ class VesselSimNode(CheckedEndpoints, Node):
             if p['sensors.wave.enabled']:
                 from geometry_msgs.msg import PointStamped
                 self.wave_sensor_pub = self.create_publisher(PointStamped, ros_io.WAVE_TOPIC,
+                                                             qos)
+            if p['sensors.wind.enabled']:
+                from geometry_msgs.msg import Vector3Stamped
+                self.wind_sensor_pub = self.create_publisher(Vector3Stamped, ros_io.WIND_TOPIC,
                                                              qos)
             if self.runtime.lockstep:
                 self.step_pub = self.create_publisher(DiagnosticArray, ros_io.SENSOR_STEP_TOPIC,
@@ -269,6 +273,8 @@ class VesselSimNode(CheckedEndpoints, Node):
         elif m.kind == 'wave':
             self.wave_sensor_pub.publish(ros_io.wave_elevation_msg(m.value[0], stamp,
                                                                    self.frames))
+        elif m.kind == 'wind':
+            self.wind_sensor_pub.publish(ros_io.wind_msg(m, stamp, self.frames))
         else:
             self.velocity_pub.publish(ros_io.velocity_msg(m, stamp, self.frames))
 

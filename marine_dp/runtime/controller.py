@@ -36,6 +36,10 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
 * wrench stamps never go backwards: the watchdog's zero wrench carries the node clock, a
   step the odometry's stamp, which can be older; a stamp is raised to the last one sent
   (:meth:`_stamp`), so the simulator never drops a wrench as out of order.
+* ``feedforward.enabled``: the state estimator's ``estimate/feedforward`` (its estimate of
+  the environment wrench, body FRD) is taken off the command.  In lockstep a step waits for
+  the feedforward of its own stamp, as for its reference; in realtime the latest is used,
+  and one older than ``feedforward.timeout`` (or none yet) is not: the law alone, WARN.
 * ``actuation_feedback``: the allocator's achieved wrench of a command (same stamp) goes
   to the supervisor's anti-windup; in lockstep a step is answered only once the achieved
   wrench of the step before has come, so the estimates see the same history as offline.
@@ -48,8 +52,8 @@ import numpy as np
 from marine_dp.core import safety
 from marine_dp.core.reference import ReferenceBuffer, Setpoint
 from marine_dp.runtime.inputs import (
-    ACHIEVED_TOPIC, format_stamp_pairs, InputCounter, ODOM_TOPIC, REFERENCE_TOPIC,
-    seconds_to_ns)
+    ACHIEVED_TOPIC, FEEDFORWARD_TOPIC, format_stamp_pairs, InputCounter, ODOM_TOPIC,
+    REFERENCE_TOPIC, seconds_to_ns)
 
 _HOUR_NS = 3600 * 10 ** 9
 #: Realtime: each /diagnostics report names the steps without the reference of their own
@@ -85,6 +89,12 @@ class ControllerRuntime:
         self.odom = InputCounter(ODOM_TOPIC, warn, error)
         self.ref = InputCounter(REFERENCE_TOPIC, warn, error)
         self.achieved = InputCounter(ACHIEVED_TOPIC, warn, error)
+        self.ff_input = InputCounter(FEEDFORWARD_TOPIC, warn, error)
+        self.use_feedforward = params['feedforward.enabled']
+        self.pending_ff = {}        # lockstep: stamp_ns -> feedforward
+        self.latest_ff = None       # realtime: (stamp_ns, feedforward)
+        self.ff_missing = 0         # realtime: steps without a fresh feedforward
+        self._ff_timeout_ns = seconds_to_ns(params['feedforward.timeout'])
         self.feedback = params['actuation_feedback']
         self.commanded = {}         # feedback: stamp_ns -> the tau commanded with it
         self.reported_ns = None     # feedback: the stamp of the last achieved wrench used
@@ -167,6 +177,24 @@ class ControllerRuntime:
         pending, self.pending_odom = self.pending_odom, None
         return self._realtime_step(now, pending)
 
+    def on_feedforward(self, stamp, tau_ff, now):
+        """Take the estimator's feedforward wrench (body FRD) stamped ``stamp``."""
+        if not self.use_feedforward:
+            return []
+        if self.lockstep and self.last_answer is not None and stamp <= self.last_answer[0]:
+            return []  # the repeat of a step already answered
+        if stamp in self.pending_ff:
+            return []
+        if not self.ff_input.accept_stamp(stamp, latest_ns=self._latest(now),
+                                          now_ns=self._clock(now)):
+            return []
+        ff = np.array(tau_ff, float)
+        if self.lockstep:
+            self.pending_ff[stamp] = ff
+            return self._answer_lockstep()
+        self.latest_ff = (stamp, ff)
+        return []
+
     def on_achieved(self, stamp, achieved, now):
         """
         Take the achieved wrench (body FRD) of the command stamped ``stamp``.
@@ -229,6 +257,11 @@ class ControllerRuntime:
         if (self.feedback and self.last_answer is not None
                 and self.reported_ns != self.last_answer[0]):
             return []  # the achieved wrench of the step before first (anti-windup)
+        ff = None
+        if self.use_feedforward:
+            ff = self.pending_ff.get(stamp)
+            if ff is None:
+                return []  # the feedforward of this step is still on its way
         if self.params['require_reference']:
             ref = self.pending_refs.pop(stamp, None)
             if ref is None:
@@ -237,8 +270,10 @@ class ControllerRuntime:
                 del self.pending_refs[old]
         else:
             ref = self.hold_reference()
+        for old in [s for s in self.pending_ff if s <= stamp]:
+            del self.pending_ff[old]
         self.status = (safety.OK, 'tracking')
-        events = self._control(stamp, eta, nu, ref, self.params['control_period'])
+        events = self._control(stamp, eta, nu, ref, self.params['control_period'], ff)
         self.last_answer = (stamp, events[0][2])
         if stamp >= self._next_diag_ns:
             events.append(('diagnostics', stamp))
@@ -282,11 +317,22 @@ class ControllerRuntime:
         else:
             ref = self.hold_reference()
             self.status = (safety.WARN, 'no reference yet: holding the first pose')
+        ff = None
+        if self.use_feedforward:
+            latest = self.latest_ff
+            if latest is not None and now - latest[0] <= self._ff_timeout_ns:
+                ff = latest[1]
+            else:
+                self.ff_missing += 1
+                if self.status[0] == safety.OK:
+                    self.status = (safety.WARN, 'no feedforward within feedforward.timeout '
+                                                f"{self.params['feedforward.timeout']} s: "
+                                                'the law alone')
         period = self.params['control_period']
         last = self.last_step_ns
         dt = period if last is None else (stamp - last) * 1e-9
         self.last_step_ns = stamp
-        events = self._control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period))
+        events = self._control(stamp, eta, nu, ref, min(max(dt, 0.0), 5.0 * period), ff)
         if self.params['realtime_trigger'] == 'odometry':
             self.last_answer = (stamp, events[0][2])  # a repeat of it gets the same wrench
         return events
@@ -302,9 +348,9 @@ class ControllerRuntime:
         self.last_sent_ns = stamp
         return stamp
 
-    def _control(self, stamp, eta, nu, ref, dt):
+    def _control(self, stamp, eta, nu, ref, dt, ff=None):
         sup = self.supervisor
-        tau = sup.step(dt, eta, nu, ref)
+        tau = sup.step(dt, eta, nu, ref, feedforward=ff)
         events = [('wrench', self._stamp(stamp), tau)]
         if self.feedback:
             self.commanded[stamp] = tau
@@ -331,11 +377,15 @@ class ControllerRuntime:
             level, message = self._worst[0], f'{self._worst[1]} (since the last report)'
         self._worst = None
         drops = (self.odom.total_dropped() + self.ref.total_dropped()
-                 + self.achieved.total_dropped())
+                 + self.achieved.total_dropped() + self.ff_input.total_dropped())
         if level == safety.OK and drops > self._reported_drops:
             level, message = safety.WARN, 'dropped bad input messages'
         self._reported_drops = drops
         feedback = self.achieved.status_values() if self.feedback else []
+        if self.use_feedforward:
+            feedback += self.ff_input.status_values()
+            if not self.lockstep:
+                feedback.append(('steps without feedforward', str(self.ff_missing)))
         values = self.odom.status_values() + self.ref.status_values() + feedback + [
             ('controller steps', str(self.steps)), *self.supervisor.status_values(),
             ('harmonics', str(self.controller.gains.h)),

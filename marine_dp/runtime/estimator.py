@@ -18,8 +18,9 @@ The ``state_estimator`` protocol: measurements and the commanded wrench in, odom
 Each step predicts the :class:`~marine_dp.core.observer.Observer` over one
 ``control_period`` with the last commanded wrench, then applies the measurements that came
 since the last step in a fixed order (GNSS, then heading and yaw rate, then velocity, then
-the wave elevation of the drift model; each
-in arrival order), and answers with the estimate:
+the wave elevation of the drift model, then the apparent wind of the wind model; each
+in arrival order), and answers with the estimate (and, with a ``feedforward.*`` term on,
+the feedforward wrench of the same stamp):
 
 * lockstep: a step is the simulator's ``sensors/step`` of stamp t, which says how many
   messages it has published on each sensor topic so far; the step runs once that many have
@@ -44,7 +45,7 @@ from marine_dp.core import safety
 from marine_dp.core.observer import Estimator, ORDER
 from marine_dp.runtime.inputs import (GNSS_TOPIC, IMU_TOPIC, InputCounter, seconds_to_ns,
                                       SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WAVE_TOPIC,
-                                      WRENCH_TOPIC)
+                                      WIND_TOPIC, WRENCH_TOPIC)
 
 
 class EstimatorRuntime:
@@ -52,7 +53,8 @@ class EstimatorRuntime:
     The estimator's protocol around an Observer.
 
     Every ``on_*`` method returns a list of events: ``('odom', stamp_ns, eta, nu,
-    pose_covariance, velocity_covariance)`` (NED / FRD, covariances (3, 3)),
+    pose_covariance, velocity_covariance)`` (NED / FRD, covariances (3, 3)), after it with
+    a ``feedforward.*`` term ``('feedforward', stamp_ns, tau_ff)`` (body FRD),
     ``('diagnostics', stamp_ns)`` and ``('log', level, message)``.
     """
 
@@ -63,7 +65,8 @@ class EstimatorRuntime:
         self.inputs = {'gnss': InputCounter(GNSS_TOPIC, warn, error),
                        'imu': InputCounter(IMU_TOPIC, warn, error),
                        'velocity': InputCounter(VELOCITY_TOPIC, warn, error),
-                       'wave': InputCounter(WAVE_TOPIC, warn, error)}
+                       'wave': InputCounter(WAVE_TOPIC, warn, error),
+                       'wind': InputCounter(WIND_TOPIC, warn, error)}
         self.wrench = InputCounter(WRENCH_TOPIC, warn, error)
         self.step_input = InputCounter(SENSOR_STEP_TOPIC, warn)
         self.came = {k: 0 for k in ORDER}     # messages that came, dropped or not
@@ -71,7 +74,7 @@ class EstimatorRuntime:
         self.tau, self.tau_ns = np.zeros(3), None
         self.steps = 0
         self.tick = None            # lockstep: (stamp_ns, counts) waiting to be answered
-        self.last_answer = None     # lockstep: (stamp_ns, event) for resends
+        self.last_answer = None     # lockstep: (stamp_ns, events) for resends
         self._worst = None
         self._future_ns = seconds_to_ns(params['future_tolerance'])
         self._diag_ns = seconds_to_ns(params['diagnostics_period'])
@@ -121,6 +124,12 @@ class EstimatorRuntime:
         self._take('wave', stamp, now, float(zeta))
         return self._lockstep_ready()
 
+    def on_wind(self, stamp, apparent, now=None):
+        """Take an apparent wind ``(x, y)`` (m/s, body FRD) for the wind model."""
+        self.came['wind'] += 1
+        self._take('wind', stamp, now, (float(apparent[0]), float(apparent[1])))
+        return self._lockstep_ready()
+
     def on_wrench(self, stamp, tau, now=None):
         """Take the commanded wrench (body FRD): the input of the next prediction."""
         clock = None if self.lockstep else now
@@ -131,7 +140,7 @@ class EstimatorRuntime:
     def on_step(self, stamp, counts):
         """Lockstep: the simulator's step ``stamp`` with its published ``counts`` per kind."""
         if self.last_answer is not None and stamp == self.last_answer[0]:
-            return [self.last_answer[1]]  # the simulator resent this step
+            return list(self.last_answer[1])  # the simulator resent this step
         if self.tick is not None and stamp == self.tick[0]:
             return self._lockstep_ready()  # resent while its measurements are on their way
         if not self.step_input.accept_stamp(stamp):
@@ -172,9 +181,9 @@ class EstimatorRuntime:
             return []  # the wrench of the step before is still on its way
         self.tick = None
         events = self._step(stamp)
-        odom = [e for e in events if e[0] == 'odom']
+        odom = [e for e in events if e[0] in ('odom', 'feedforward')]
         if odom:
-            self.last_answer = (stamp, odom[0])
+            self.last_answer = (stamp, odom)
         return events
 
     def _step(self, stamp):
@@ -188,6 +197,9 @@ class EstimatorRuntime:
             self._worst = est.status
         if estimate is not None:
             events.append(('odom', stamp, *estimate))
+            ff = est.feedforward(stamp)
+            if ff is not None:
+                events.append(('feedforward', stamp, ff))
         return events + self._diagnostics_due(stamp)
 
     def _diagnostics_due(self, stamp):

@@ -25,6 +25,10 @@ GNSS_TOPIC = 'sensors/gnss'
 IMU_TOPIC = 'sensors/imu'
 VELOCITY_TOPIC = 'sensors/velocity'
 WAVE_TOPIC = 'sensors/wave_elevation'
+WIND_TOPIC = 'sensors/wind'
+#: The state estimator's estimate of the environment wrench, which dp_controller's
+#: feedforward.enabled takes off its command.
+FEEDFORWARD_TOPIC = 'estimate/feedforward'
 GROUND_TRUTH_TOPIC = 'ground_truth/odom'
 #: Lockstep: the simulator's step with the number of messages published per sensor topic.
 SENSOR_STEP_TOPIC = 'sensors/step'

@@ -79,8 +79,10 @@ HELD_KEPT = 1000
 HELD_KEY = 'held wrenches since the last report (stamp<-applied, ns)'
 
 #: The topic kind each sensor's Measurement is published as (sensors/gnss, sensors/imu:
-#: compass and gyro, sensors/velocity, sensors/wave_elevation), as sensors/step counts them.
-SENSOR_TOPIC_KINDS = {'gnss': 'gnss', 'compass': 'imu', 'velocity': 'velocity', 'wave': 'wave'}
+#: compass and gyro, sensors/velocity, sensors/wave_elevation, sensors/wind), as sensors/step
+#: counts them.
+SENSOR_TOPIC_KINDS = {'gnss': 'gnss', 'compass': 'imu', 'velocity': 'velocity', 'wave': 'wave',
+                      'wind': 'wind'}
 
 
 def build_simulator(p):
@@ -203,8 +205,9 @@ class SimulatorRuntime:
             sea, t = sim.sea, sim.t
             wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(t, eta[2]))
             elevation = 0.0 if sea is None else (lambda: sea.elevation(t))
+            wind = None if sea is None else (lambda: sea.apparent_wind(eta[2], nu[0], nu[1]))
             events.append(('ground_truth', stamp, eta, nu))
-            for m in self.sensors.sample(sim.t, eta, nu, wave, elevation):
+            for m in self.sensors.sample(sim.t, eta, nu, wave, elevation, wind):
                 events.append(('measurement', stamp - seconds_to_ns(sim.t - m.t), m))
                 self.published[SENSOR_TOPIC_KINDS[m.kind]] += 1
         if self.sensors is not None and self.lockstep:
