@@ -32,9 +32,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- mcap, mcap-ros2-support and rosbags (recording; the report decodes with rosbags, and
-       the nodes their inputs, with rclpy where it is missing) have no rosdep key: pip
-       installs them with the package (setup.py install_requires). -->
+  <!-- No rosdep key, pip only (setup.py): mcap, mcap-ros2-support and rosbags (recording;
+       the report decodes with rosbags, and the nodes their inputs, with rclpy where it is
+       missing) and daqp (the thrust allocation's QP solver, allocation.solver's default)
+       are install_requires; distributed (marine_dp_evaluate scheduler) is the extra
+       'cluster'. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -401,6 +401,8 @@ def _spoil_value(msg, now):
         msg.angular_velocity.z = -math.inf
     elif hasattr(msg, 'point'):
         msg.point.z = math.nan
+    elif hasattr(msg, 'vector'):
+        msg.vector.x = math.nan
     else:
         return False
 

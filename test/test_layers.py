@@ -46,3 +46,37 @@ def test_every_module_is_in_a_layer():
     assert loose == []
     assert {p.name for p in PKG.iterdir() if p.is_dir() and not p.name.startswith('__')} == {
         'core', 'runtime', 'recording', 'ros', 'cli'}
+
+
+def core_import_graph():
+    """Return ``{module: {core modules it imports}}`` of core/ (function-level imports too)."""
+    graph = {}
+    for path in sorted((PKG / 'core').glob('*.py')):
+        name = f'marine_dp.core.{path.stem}'
+        graph[name] = {m for m in imported(path)
+                       if m.startswith('marine_dp.core.') and m != name}
+    return graph
+
+
+def test_core_has_no_import_cycle():
+    # A law module never imports another's builder: core/registry.py imports them all.
+    graph, done, path = core_import_graph(), set(), []
+
+    def visit(node):
+        assert node not in path, ' -> '.join(path[path.index(node):] + [node])
+        if node in done:
+            return
+        path.append(node)
+        for other in sorted(graph.get(node, ())):
+            visit(other)
+        path.pop()
+        done.add(node)
+    for node in graph:
+        visit(node)
+
+
+def test_the_registry_builds_every_controller_type_the_schema_offers():
+    from marine_dp.core.params import SCHEMAS
+    from marine_dp.core.registry import CONTROLLER_TYPES
+    (param,) = [p for p in SCHEMAS['dp_controller'] if p.name == 'controller.type']
+    assert CONTROLLER_TYPES == tuple(param.choices)

@@ -245,6 +245,50 @@ def test_trajectory_parameters_change_at_run_time_or_are_refused(ros_context, pa
 
 # --- endpoints: no event handlers, the graph checked ---------------------------------------
 
+def test_a_params_file_overrides_the_qos_of_a_publisher_and_a_subscription(
+        ros_context, paper_config, tmp_path):
+    # QoSOverridingOptions on every endpoint: qos_overrides./<topic>.<kind>.<policy> in a
+    # params file changes the depth and the reliability, and the graph shows the endpoint so.
+    from rclpy.qos import ReliabilityPolicy
+    path = tmp_path / 'qos.yaml'
+    path.write_text(
+        'trajectory:\n  ros__parameters:\n    qos_overrides:\n      /reference:\n'
+        '        publisher: {depth: 7, reliability: best_effort}\n'
+        'dp_controller:\n  ros__parameters:\n    qos_overrides:\n      /odom:\n'
+        '        subscription: {depth: 3, reliability: best_effort}\n')
+    args = ['--ros-args', '--params-file', str(path)]
+    traj = TrajectoryNode(context=ros_context, cli_args=args, parameter_overrides=node_overrides(
+        paper_config, 'trajectory', time_mode='lockstep'))
+    ctl = DpControllerNode(context=ros_context, cli_args=args,
+                           parameter_overrides=node_overrides(paper_config, 'dp_controller'))
+    try:
+        (pub,) = [p for p in traj.publishers if p.topic_name == '/reference']
+        assert pub.qos_profile.depth == 7
+        assert pub.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert traj.get_parameter('qos_overrides./reference.publisher.depth').value == 7
+        (sub,) = [s for s in ctl.subscriptions if s.topic_name == '/odom']
+        assert sub.qos_profile.depth == 3
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            graph = (traj.get_publishers_info_by_topic('/reference'),
+                     ctl.get_subscriptions_info_by_topic('/odom'))
+            if all(graph):
+                break
+            time.sleep(0.05)
+        assert graph[0][0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert graph[1][0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        # Without an override an endpoint keeps the package's QoS (reliable), and the
+        # package's shared profiles are not changed by an override of one endpoint.
+        (diag,) = [p for p in traj.publishers if p.topic_name == '/diagnostics']
+        assert diag.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        (ref,) = [s for s in ctl.subscriptions if s.topic_name == '/reference']
+        assert ref.qos_profile.depth == ros_io.INPUT_QOS.depth == 100
+        assert ros_io.INPUT_QOS.reliability == ReliabilityPolicy.RELIABLE
+    finally:
+        ctl.destroy_node()
+        traj.destroy_node()
+
+
 def test_a_node_throttles_each_kind_of_warning_on_its_own(ros_context, capfd):
     # vessel_sim's log of a failed outage run: its 'falling behind' WARN hid the 'wrench
     # back' 2.8 s later (one rclpy call site, one throttle for every WARN of the node), so

@@ -1,7 +1,9 @@
-"""package.xml declares every ROS package the code imports (and the Python ones it can)."""
+"""package.xml declares every package the code imports: rosdep keys, or pip in a comment."""
 
 import ast
 import pathlib
+import re
+import sys
 import xml.etree.ElementTree as ET
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -10,6 +12,9 @@ ROS_NAMES = {'rclpy', 'rcl_interfaces', 'ament_index_python', 'builtin_interface
 #: Python imports and their rosdep keys.
 PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm'}
+#: Python imports without a rosdep key and their pip names (package.xml says so).
+PIP_ONLY = {'daqp': 'daqp', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support',
+            'rosbags': 'rosbags', 'distributed': 'distributed'}
 
 
 def top_level_imports():
@@ -35,3 +40,18 @@ def test_every_imported_ros_package_is_an_exec_depend():
     assert sorted(ros - declared) == []
     python = {PYTHON_KEYS[n] for n in imports if n in PYTHON_KEYS}
     assert sorted(python - declared) == []
+
+
+def test_every_other_import_is_pip_only_and_said_so():
+    # Every third-party import is a ROS package, has a rosdep key (above), or is pip only:
+    # then package.xml's comment names it and setup.py installs it (or offers it as an extra).
+    imports = top_level_imports() - set(sys.stdlib_module_names) - {'marine_dp'}
+    others = {n for n in imports if not is_ros(n) and n not in PYTHON_KEYS}
+    assert sorted(others - set(PIP_ONLY)) == []
+    assert 'daqp' in others  # the default allocation solver is among them
+    xml = (ROOT / 'package.xml').read_text()
+    comments = ' '.join(re.findall(r'<!--(.*?)-->', xml, re.S))
+    setup = (ROOT / 'setup.py').read_text()
+    for name in others:
+        assert re.search(rf'\b{re.escape(PIP_ONLY[name])}\b', comments), PIP_ONLY[name]
+        assert f"'{PIP_ONLY[name]}'" in setup, PIP_ONLY[name]

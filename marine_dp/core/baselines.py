@@ -41,8 +41,9 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import AdaptiveController, P, THETA_NAMES
-from marine_dp.core.errors import ConfigError, NonFiniteInput, require_finite
+from marine_dp.core.controller import AdaptiveController, LawSample, P, THETA_NAMES
+from marine_dp.core.errors import (ConfigError, NonFiniteInput, require_finite,
+                                   require_vector)
 from marine_dp.core.kinematics import wrap_angle
 
 
@@ -73,26 +74,8 @@ class PIDGains:
 
 
 def _vector(name, value, positive):
-    a = np.array(value, dtype=float).reshape(-1)
-    if a.size != 3:
-        raise ConfigError(name, f'must have 3 entries, got {a.size}')
-    require_finite(name, a)
-    if positive and not np.all(a > 0.0):
-        raise ConfigError(name, f'must be > 0 for controller.type pid, got {a.tolist()}')
-    if not np.all(a >= 0.0):
-        raise ConfigError(name, f'must be >= 0, got {a.tolist()}')
-    return a
-
-
-class _Sample:
-    """One PID sample, in the law's shape (``control_from`` gives its tau)."""
-
-    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi')
-
-    def __init__(self, z1, z2, tau):
-        self.z1, self.z2, self.tau_feedback = z1, z2, tau
-        self.Yd = np.zeros((3, P))
-        self.phi = np.zeros(3)
+    return require_vector(name, value, 3, positive=positive, nonnegative=True,
+                          when=' for controller.type pid')
 
 
 def nominal_model(theta):
@@ -176,5 +159,5 @@ class NonlinearPID:
         z2 = np.asarray(nu, float) - nu_d
         tau = (self.M @ nu_d_dot + self.D @ nu_d - RT @ (g.kp * e + g.ki * self.xi)
                - g.kd * z2)
-        self.last = _Sample(e, z2, tau)
+        self.last = LawSample(e, z2, tau, np.zeros((3, P)), np.zeros(3))
         return tau

@@ -125,11 +125,11 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
     e0, e1, psi = _floats(eta)
     n0, n1, r = _floats(nu)
     d0, d1, _ = _floats(eta_d)
-    return np.array(_alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, *_floats(eta_d_dot),
-                                      *_floats(eta_d_ddot), *_floats(k1)))
+    return np.array(alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, *_floats(eta_d_dot),
+                                     *_floats(eta_d_ddot), *_floats(k1)))
 
 
-def _alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, v0, v1, v2, w0, w1, w2, k0, k1_, k2):
+def alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, v0, v1, v2, w0, w1, w2, k0, k1_, k2):
     """:func:`alpha_dot` on floats: the state, the reference and K1's diagonal."""
     c, s = math.cos(psi), math.sin(psi)
     # K1 z1 - eta_d_dot; its yaw entry is not needed: S has a zero third row and column.
@@ -318,6 +318,20 @@ def fourier_basis(z2, ell, work=None):
     np.cos(work.lz, out=work.cos)
     np.sin(work.lz, out=work.sin)
     return work.phi
+
+
+class LawSample:
+    """
+    One sample of a controller in :class:`LawOutput`'s shape, for :func:`control_from`.
+
+    ``z1``, ``z2``, ``tau_feedback`` (shape (3,)), ``Yd`` (shape (3, 9)) and ``phi``: what
+    the baselines and the reconstruction fill in, so the supervisor can rebuild a command.
+    """
+
+    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi')
+
+    def __init__(self, z1=None, z2=None, tau_feedback=None, Yd=None, phi=None):
+        self.z1, self.z2, self.tau_feedback, self.Yd, self.phi = z1, z2, tau_feedback, Yd, phi
 
 
 class LawOutput:
@@ -633,39 +647,3 @@ class AdaptiveController:
                 return np.zeros(3)
             phi = self.last.phi
         return self.W.T @ phi
-
-
-#: The controllers ``dp_controller`` can run (``controller.type``).
-CONTROLLER_TYPES = ('paper', 'backstepping', 'pid', 'du2018')
-
-
-def make_controller(params):
-    """
-    Build the controller ``controller.type`` names from validated ``dp_controller`` params.
-
-    'paper': the paper's adaptive law (AdaptiveController); 'backstepping': the same law
-    without adaptation (:class:`~marine_dp.core.baselines.FixedBackstepping`); 'pid': the
-    nonlinear PID (:class:`~marine_dp.core.baselines.NonlinearPID`); 'du2018': our
-    reconstruction of the paper's comparison controller (:class:`~marine_dp.core.du2018.Du2018`).
-    """
-    kind = params['controller.type']
-    if kind == 'du2018':
-        from marine_dp.core.du2018 import du2018_from_params
-        return du2018_from_params(params)
-    if kind == 'pid':
-        from marine_dp.core.baselines import NonlinearPID, PIDGains
-        return NonlinearPID(PIDGains(params['pid.kp'], params['pid.ki'], params['pid.kd'],
-                                     params['pid.integral_limit']), params['theta0'])
-    if kind not in CONTROLLER_TYPES:
-        raise ConfigError('controller.type', f'{kind!r} is not one of {CONTROLLER_TYPES}')
-    gains = Gains(params['k1'], params['k2'], params['gamma'], params['psi'],
-                  params['psi_l'], params['harmonics'], params['adaptation.output_gain'])
-    options = dict(integration=params['discretisation.integration'],
-                   tau_uses=params['discretisation.tau_uses'],
-                   normalisation=params['adaptation.normalisation'],
-                   leakage=params['adaptation.leakage'],
-                   e_modification=params['adaptation.e_modification'])
-    if kind == 'backstepping':
-        from marine_dp.core.baselines import FixedBackstepping
-        return FixedBackstepping(gains, params['theta0'], **options)
-    return AdaptiveController(gains, params['theta0'], **options)

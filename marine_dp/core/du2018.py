@@ -65,9 +65,9 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import (_alpha_dot_floats, AdaptiveController, Gains, P,
-                                       state_floats, tracking_errors)
-from marine_dp.core.errors import ConfigError, require_finite
+from marine_dp.core.controller import (AdaptiveController, alpha_dot_floats, Gains, LawSample,
+                                       P, state_floats, tracking_errors)
+from marine_dp.core.errors import ConfigError, require_finite, require_vector
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
 THETA_NAMES = tuple(f'{m}{i}{j}' for i in (1, 2, 3) for m in ('m', 'd') for j in (1, 2, 3))
@@ -131,13 +131,8 @@ class Du2018Gains:
 
 
 def _vector(name, value, n, positive):
-    a = np.array(value, dtype=float).reshape(-1)
-    if a.size != n:
-        raise ConfigError(name, f'must have {n} entries, got {a.size}')
-    require_finite(name, a)
-    if positive and not np.all(a > 0.0):
-        raise ConfigError(name, f'must be > 0 for controller.type du2018, got {a.tolist()}')
-    return a
+    return require_vector(name, value, n, positive=positive,
+                          when=' for controller.type du2018')
 
 
 def project(estimate, rate, bound):
@@ -160,10 +155,10 @@ def project(estimate, rate, bound):
     return out
 
 
-class _Sample:
+class _Sample(LawSample):
     """One evaluation, in the law's shape (``control_from(last, theta_hat, W)`` is tau)."""
 
-    __slots__ = ('z1', 'z2', 'tau_feedback', 'Yd', 'phi', 'Y', 'KL', 'neg_qz', 'neg_kz')
+    __slots__ = ('Y', 'KL', 'neg_qz', 'neg_kz')
 
 
 class Du2018:
@@ -227,8 +222,8 @@ class Du2018:
                                            g.law)
         out = _Sample()
         out.z1, out.z2, out.tau_feedback = np.array(z1), np.array(z2), np.array(feedback)
-        out.Y = Y = np.array([*_alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1, v2,
-                                                 w0, w1, w2, *g.law.k1_rows), n0, n1, n2])
+        out.Y = Y = np.array([*alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1, v2,
+                                                w0, w1, w2, *g.law.k1_rows), n0, n1, n2])
         # Yd = blockdiag(Y^T, Y^T, Y^T), so Yd @ theta_hat = [Y^T alpha_hat_i] (np.kron's
         # matrix, built without its per-call cost: this runs four times per RK4 step).
         out.Yd = Yd = np.zeros((3, 18))

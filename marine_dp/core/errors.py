@@ -45,6 +45,24 @@ def require_finite(name, value):
         raise ConfigError(name, f'must be finite, got {arr.tolist()}')
 
 
+def require_vector(name, value, n, positive=False, nonnegative=False, when=''):
+    """
+    Return ``value`` as a float array of ``n`` entries, checked; else raise ConfigError.
+
+    Finite always; ``positive``: every entry > 0 (the message adds ``when``, e.g. ' for
+    controller.type pid'); ``nonnegative``: every entry >= 0.  The error names ``name``.
+    """
+    a = np.array(value, dtype=float).reshape(-1)
+    if a.size != n:
+        raise ConfigError(name, f'must have {n} entries, got {a.size}')
+    require_finite(name, a)
+    if positive and not np.all(a > 0.0):
+        raise ConfigError(name, f'must be > 0{when}, got {a.tolist()}')
+    if nonnegative and not np.all(a >= 0.0):
+        raise ConfigError(name, f'must be >= 0, got {a.tolist()}')
+    return a
+
+
 def exits_on_config_error(prog):
     """
     Wrap a command's ``main(argv)``: a ConfigError becomes one line on stderr and exit 2.

@@ -42,8 +42,9 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import control_from, make_controller
+from marine_dp.core.controller import control_from
 from marine_dp.core.errors import NonFiniteInput
+from marine_dp.core.registry import make_controller
 
 OK, WARN, ERROR = 0, 1, 2
 DOF_NAMES = ('x', 'y', 'psi')

@@ -29,13 +29,14 @@ import numpy as np
 
 from marine_dp.core.params import load_scenario, section, validate
 from marine_dp.core.allocation import actuators_from_params, allocator_from_params
-from marine_dp.core.controller import control_from, evaluate_law, make_controller, P
+from marine_dp.core.controller import control_from, evaluate_law, P
 from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
 from marine_dp.core.observer import Estimator
 from marine_dp.core.reference import extrapolate, make_reference
+from marine_dp.core.registry import make_controller
 from marine_dp.core.safety import make_supervisor
 from marine_dp.core.sensors import make_sensors
 

@@ -13,7 +13,18 @@
 # limitations under the License.
 
 """
-The package's nodes' publishers and subscriptions: no QoS event handlers, the graph checked.
+The package's nodes' publishers and subscriptions: QoS overrides, no event handlers, checked.
+
+Every endpoint takes ``QoSOverridingOptions.with_default_policies()``, so a user's params
+file overrides its history, depth and reliability, as ROS 2 defines them (REP 2011-style
+``qos_overrides./<topic>.<publisher|subscription>.<policy>`` parameters, read-only, declared
+when the endpoint is made; ``ros2 param list`` shows them)::
+
+    dp_controller:
+      ros__parameters:
+        qos_overrides:
+          /odom:
+            subscription: {depth: 10, reliability: best_effort}
 
 rclpy gives every publisher and subscription two event handlers by default (an
 incompatible QoS, an incompatible type), whose only work is a warning in the log.  The
@@ -27,11 +38,13 @@ another type is named once in a warning.  :meth:`CheckedEndpoints.compatible_pee
 the peers an endpoint can match (a start gate must not wait for one it never can).
 """
 
+import copy
 import itertools
 
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.qos import qos_check_compatible, QoSCompatibility
+from rclpy.qos import qos_check_compatible, QoSCompatibility, QoSProfile
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 #: Wall seconds between two looks at the graph.
 CHECK_PERIOD = 1.0
@@ -63,22 +76,35 @@ class CheckedEndpoints:
     Mixin before rclpy's Node or LifecycleNode: endpoints without event handlers, checked.
 
     ``create_publisher``, ``create_lifecycle_publisher`` and ``create_subscription`` pass no
-    event callbacks (unless given) and keep the endpoint; :meth:`check_endpoints` runs on a
-    steady wall-clock timer.
+    event callbacks and the default QoS overriding options (unless given) and keep the
+    endpoint; :meth:`check_endpoints` runs on a steady wall-clock timer.
     """
 
     def __init__(self, *args, **kwargs):
         self._endpoints = []     # (kind, entity, serial)
         self._serials = itertools.count()
         self._checked = set()    # (serial of the local entity, remote endpoint gid)
+        self._qos_overrides = False  # not for rclpy's own endpoints (/parameter_events)
         super().__init__(*args, **kwargs)
+        self._qos_overrides = True
         self.endpoint_problems = []  # every problem found, as logged
         self.create_timer(CHECK_PERIOD, self.check_endpoints,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def _overridable(self, qos_profile, kwargs):
+        # rclpy's Node makes its /parameter_events publisher before it can declare the
+        # overrides' parameters (it has no clock yet): the node's own endpoints only.  The
+        # overrides are written into the profile given: a copy, so that the package's
+        # shared profiles (ros_io.INPUT_QOS, ...) stay as they are for every other endpoint.
+        if not self._qos_overrides:
+            return qos_profile
+        kwargs.setdefault('qos_overriding_options', QoSOverridingOptions.with_default_policies())
+        return copy.copy(qos_profile) if isinstance(qos_profile, QoSProfile) else qos_profile
+
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         """Create a publisher as rclpy does, without the default event handlers."""
         kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
+        qos_profile = self._overridable(qos_profile, kwargs)
         pub = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
         self._endpoints.append(('publisher', pub, next(self._serials)))
         return pub
@@ -86,6 +112,7 @@ class CheckedEndpoints:
     def create_lifecycle_publisher(self, msg_type, topic, qos_profile, **kwargs):
         """Create a lifecycle publisher as rclpy does, without the default event handlers."""
         kwargs.setdefault('event_callbacks', PublisherEventCallbacks(use_default_callbacks=False))
+        qos_profile = self._overridable(qos_profile, kwargs)
         pub = super().create_lifecycle_publisher(msg_type, topic, qos_profile, **kwargs)
         self._endpoints.append(('publisher', pub, next(self._serials)))
         return pub
@@ -94,6 +121,7 @@ class CheckedEndpoints:
         """Create a subscription as rclpy does, without the default event handlers."""
         kwargs.setdefault('event_callbacks',
                           SubscriptionEventCallbacks(use_default_callbacks=False))
+        qos_profile = self._overridable(qos_profile, kwargs)
         sub = super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
         self._endpoints.append(('subscription', sub, next(self._serials)))
         return sub

@@ -19,8 +19,8 @@ A node's module imports rclpy, numpy and scipy, which takes a few tenths of a se
 until ``rclpy.init`` installs its handlers Python's defaults would end the process with a
 KeyboardInterrupt traceback (SIGINT) or the signal's exit status (SIGTERM).  This module
 has no heavy imports; its handlers are in place before the node's module is imported.  A
-signal before ``rclpy.init`` is noted (SIGNALLED), not raised: the imports finish and the
-process exits 0, from :func:`run` after the import or from
+signal before ``rclpy.init`` is noted (:mod:`~marine_dp.ros.signal_state`), not raised:
+the imports finish and the process exits 0, from :func:`run` after the import or from
 :func:`marine_dp.ros.io.run_nodes` right after ``rclpy.init``.  Later ones are rclpy's
 (which shuts the context down; ``run_nodes`` then ends quietly).  Only the first
 milliseconds of the interpreter's own start, before any of the package runs, are not
@@ -33,8 +33,7 @@ import importlib
 import signal
 import sys
 
-if __name__ == '__main__':  # python -m: one module, so run_nodes() finds SIGNALLED here
-    sys.modules.setdefault('marine_dp.ros.entry', sys.modules[__name__])
+from marine_dp.ros import signal_state
 
 NODES = {
     'vessel_sim': 'marine_dp.ros.vessel_sim_node',
@@ -46,18 +45,12 @@ NODES = {
 }
 
 
-#: The first SIGINT or SIGTERM that came before rclpy's handlers were in place, or None.
-SIGNALLED = None
-
-
 def _on_signal(signum, frame):
-    global SIGNALLED
-    io = sys.modules.get('marine_dp.ros.io')  # possibly half imported: getattr
-    if not getattr(io, 'RCLPY_RUNNING', False) and SIGNALLED is None:
+    if not signal_state.RCLPY_RUNNING and signal_state.SIGNALLED is None:
         # Noted, not raised: an exception raised in the middle of an import can come out
         # of it as another (numpy's C extensions made it an ImportError, "PyCapsule_Import
         # could not import module datetime", exit 1).  run() and run_nodes() look at it.
-        SIGNALLED = signum
+        signal_state.SIGNALLED = signum
 
 
 def _install():
@@ -68,7 +61,7 @@ def _install():
 def run(name, args=None):
     """Import and run the node ``name``; return its exit code (0 on an early signal)."""
     module = importlib.import_module(NODES[name])
-    if SIGNALLED is not None:
+    if signal_state.SIGNALLED is not None:
         return 0
     return module.main(args)  # it ends at once if SIGNALLED is set before rclpy.init
 

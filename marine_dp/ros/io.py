@@ -25,7 +25,6 @@ import math
 import operator
 import signal
 import struct
-import sys
 import time
 import weakref
 
@@ -54,6 +53,7 @@ from marine_dp.recording.layout import (
     MARK_SEC as _MARK_SEC, marker as _marker, NotLocated as _NotLocated, place as _place,
     resolve as _resolve)
 from marine_dp.recording.replay import stamp_to_ns, time_ns  # noqa: F401 - ros_io's names
+from marine_dp.ros import rclpy_private, signal_state
 from marine_dp.runtime.inputs import (  # noqa: F401 - the nodes' names for them
     ACHIEVED_TOPIC, DISTURBANCE_TOPIC, GNSS_TOPIC, GROUND_TRUTH_TOPIC, IMU_TOPIC, InputError,
     FEEDFORWARD_TOPIC, ODOM_TOPIC, REFERENCE_TOPIC, seconds_to_ns, SENSOR_STEP_TOPIC,
@@ -1276,7 +1276,7 @@ def declare_schema(node, schema):
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     entries = SCHEMAS[schema]
     names = {p.name for p in entries}
-    given = set(getattr(node, '_parameter_overrides', {}))
+    given = rclpy_private.parameter_override_names(node)
     unknown = sorted(n for n in given - names - set(RCLPY_PARAMETERS)
                      if not n.startswith('qos_overrides.'))
     if unknown:
@@ -1381,10 +1381,6 @@ def exit_on_simulation_done(node):
     node.create_subscription(Empty, SIMULATION_DONE_TOPIC, on_done, LATCHED_QOS)
 
 
-#: True while run_node has rclpy initialised (its signal handlers then end the spin).
-RCLPY_RUNNING = False
-
-
 def _ignore_signals():
     """Ignore SIGINT and SIGTERM from here on: a second signal must not cut the cleanup."""
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -1392,23 +1388,6 @@ def _ignore_signals():
             signal.signal(sig, signal.SIG_IGN)
         except (ValueError, OSError):  # not the main thread
             pass
-
-
-def _tolerate_half_built_executors():
-    """
-    Give rclpy's ``Executor._sigint_gc`` a class default of None.
-
-    A signal after ``rclpy.init`` shuts the context down; an executor built in that moment
-    raises in ``Executor.__init__`` (its guard conditions need a valid context) before it
-    sets ``_sigint_gc``, and ``Executor.__del__``, which reads it, then printed 'Exception
-    ignored ... AttributeError' on stderr (seen once in test_signals; rclpy PR
-    #1178 proposed a hasattr there and was closed).  An executor whose ``__init__`` ended
-    has its own attribute; only a half-built one sees the default, which tells ``__del__``
-    that there is nothing to destroy.
-    """
-    from rclpy.executors import Executor
-    if not hasattr(Executor, '_sigint_gc'):
-        Executor._sigint_gc = None
 
 
 def run_nodes(name, build, args=None, spin=None, make_executor=None, start_errors=(),
@@ -1430,7 +1409,6 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     interrupts (a wait, a publish inside a callback) ends the spin quietly; once the
     context is down, no error of rclpy's is the nodes'.
     """
-    global RCLPY_RUNNING
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.task import Future
@@ -1438,16 +1416,15 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
     # SIGUSR1 prints every thread's stack to stderr: what a process that does not end is
     # doing (a test sends it before giving up on one).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    _tolerate_half_built_executors()
+    rclpy_private.tolerate_half_built_executors()
     context = None
     nodes = []
     code = 0
     try:
         rclpy.init(args=args)
-        RCLPY_RUNNING = True
+        signal_state.RCLPY_RUNNING = True
         context = rclpy.get_default_context()
-        entry = sys.modules.get('marine_dp.ros.entry')
-        if getattr(entry, 'SIGNALLED', None) is not None:  # a signal before rclpy's handlers
+        if signal_state.SIGNALLED is not None:  # a signal before rclpy's handlers
             return 0
         try:
             nodes = list(build())
@@ -1493,7 +1470,7 @@ def run_nodes(name, build, args=None, spin=None, make_executor=None, start_error
             raise
     finally:
         _ignore_signals()
-        RCLPY_RUNNING = False
+        signal_state.RCLPY_RUNNING = False
         for node in nodes:
             if close is not None:
                 try:
