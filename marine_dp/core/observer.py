@@ -518,6 +518,7 @@ class Estimator:
         self.loads = tuple(m for m in (self.wave_drift, self.wind_model) if m is not None)
         self.feedforward_terms = feedforward_terms(params)
         self._ff = self._ff_stamp = None  # the low-passed feedforward and its stamp
+        self._ff_time_constant = params['feedforward.time_constant']
         self.h_ns = int(round(params['control_period'] * 1e9))
         self.last_ns = None         # the stamp of the last estimate
         self.predicted_ns = None    # the time the filter's prediction has reached
@@ -638,7 +639,7 @@ class Estimator:
         raw = self._feedforward_raw(stamp)
         if raw is None:
             return None
-        tc = self.params['feedforward.time_constant']
+        tc = self._ff_time_constant
         if self._ff is None or tc == 0.0:
             self._ff = raw
         else:

@@ -232,8 +232,6 @@ class Supervisor:
             self.level, self.message = ERROR, ('non-finite command suppressed; estimates '
                                                'reset to theta0')
             return np.zeros(3)
-        if feedforward is not None:
-            t = [t[i] - float(feedforward[i]) for i in range(3)]
         level, reasons = OK, []
         law = c.last
         bad = self._implausible()
@@ -242,8 +240,6 @@ class Supervisor:
             c.reset()
             c.last = law
             t = control_from(law, c.theta_hat, c.W).tolist()
-            if feedforward is not None:
-                t = [t[i] - float(feedforward[i]) for i in range(3)]
             self.health.reset()
             level = ERROR
             reasons.append(f'{bad}: estimates reset to theta0')
@@ -263,6 +259,8 @@ class Supervisor:
             reasons.append('adaptation frozen until the tracking error is below half its '
                            'limit')
         self.counts['frozen'] += self.frozen
+        if feedforward is not None:  # off the law's command, whichever made it, then limited
+            t = [t[i] - float(feedforward[i]) for i in range(3)]
         wr = lim.wrench_rows
         self.saturated = False
         for i in range(3):

@@ -16,9 +16,9 @@
 The package's nodes' publishers and subscriptions: QoS overrides, no event handlers, checked.
 
 Every endpoint takes ``QoSOverridingOptions.with_default_policies()``, so a user's params
-file overrides its history, depth and reliability, as ROS 2 defines them (REP 2011-style
-``qos_overrides./<topic>.<publisher|subscription>.<policy>`` parameters, read-only, declared
-when the endpoint is made; ``ros2 param list`` shows them)::
+file overrides its history, depth and reliability by rclpy's read-only parameters
+``qos_overrides./<topic>.<publisher|subscription>.<policy>``, declared when the endpoint is
+made (``ros2 param list`` shows them)::
 
     dp_controller:
       ros__parameters:

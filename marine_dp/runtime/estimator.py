@@ -181,9 +181,9 @@ class EstimatorRuntime:
             return []  # the wrench of the step before is still on its way
         self.tick = None
         events = self._step(stamp)
-        odom = [e for e in events if e[0] in ('odom', 'feedforward')]
-        if odom:
-            self.last_answer = (stamp, odom)
+        answer = [e for e in events if e[0] in ('odom', 'feedforward')]
+        if answer:
+            self.last_answer = (stamp, answer)
         return events
 
     def _step(self, stamp):
