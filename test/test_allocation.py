@@ -4,9 +4,8 @@ import math
 import os
 
 from hypothesis import given, settings, strategies as st
-from marine_dp.core.allocation import (allocator_from_params, Allocator,
-                                       configuration_matrix, LAYOUT_KEYS, layout_from_params,
-                                       POLYGON_SIDES, Thruster)
+from marine_dp.core.allocation import Allocator, configuration_matrix, POLYGON_SIDES, Thruster
+from marine_dp.core.assembly import allocator_from_params, LAYOUT_KEYS, layout_from_params
 from marine_dp.core.errors import ConfigError
 import numpy as np
 import pytest
@@ -173,7 +172,6 @@ def test_the_supply_vessels_layout_is_supply_py_s():
     # Fossen's supply.py since 2024-03: T = [[0, 0, 0, 0, 1, 1], [1, 1, 1, 1, 0, 0],
     # [30, 22, -22, -30, -8, 8]]; its layout of 2022 (mains at -L/2, +L/2) under its name.
     import os
-    from marine_dp.core.allocation import layout_from_params
     from marine_dp.config.files import load_params_file
     from marine_dp.config.schema import validate
     B = configuration_matrix(layout_from_params(supply_params()))
@@ -187,14 +185,12 @@ def test_the_supply_vessels_layout_is_supply_py_s():
 
 
 def test_a_layout_list_of_the_wrong_length_is_refused_naming_it():
-    from marine_dp.core.allocation import layout_from_params
     with pytest.raises(ConfigError) as info:
         layout_from_params(supply_params(**{'thrusters.x': [1.0, 2.0]}))
     assert info.value.name == 'thrusters.x'
 
 
 def test_allocation_unavailable_leaves_a_thruster_out_and_an_unknown_one_is_refused():
-    from marine_dp.core.allocation import layout_from_params
     p = supply_params(**{'allocation.unavailable': ['bow_1']})
     thrusters = layout_from_params(p)
     alloc = allocator_from_params(thrusters, p)

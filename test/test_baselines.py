@@ -2,7 +2,7 @@
 
 from hypothesis import given, settings, strategies as st
 from marine_dp.core.errors import ConfigError
-from marine_dp.core.safety import make_supervisor
+from marine_dp.core.assembly import make_supervisor
 from marine_dp.core.simulation import SampledLoop, Scenario
 import numpy as np
 import pytest

@@ -9,7 +9,8 @@ from marine_dp.cli import capability as cli
 from marine_dp.config.files import load_params_file
 from marine_dp.config.schema import validate
 from marine_dp.core import capability as cap
-from marine_dp.core.allocation import configuration_matrix, layout_from_params, Thruster
+from marine_dp.core.allocation import configuration_matrix, Thruster
+from marine_dp.core.assembly import layout_from_params
 import numpy as np
 import pytest
 

@@ -2,7 +2,8 @@
 The tree's layers: imports only point down (core <- runtime, recording <- ros <- cli).
 
 config/ (the parameter schema) is under them all and imports only core/errors.py, the
-package's leaf; the benchmarks sit over every layer: nothing imports them.
+package's leaf; the benchmarks sit over every layer: nothing imports them.  Inside core, the
+models take typed values; only the assemblies read a parameter's name.
 """
 
 import ast
@@ -97,3 +98,41 @@ def test_the_registry_builds_every_controller_type_the_schema_offers():
     from marine_dp.core.registry import CONTROLLER_TYPES
     (param,) = [p for p in SCHEMAS['dp_controller'] if p.name == 'controller.type']
     assert CONTROLLER_TYPES == tuple(param.choices)
+
+
+#: The modules of core that build models of a node's parameters, or runs of them: the rest
+#: of core takes typed values.
+ASSEMBLIES = ('assembly', 'registry', 'simulation', 'batch', 'evaluation', 'tuning')
+
+
+def parameter_reads(path, names):
+    """Return ``[(line, key)]`` where ``path`` subscripts by a parameter's name."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if not isinstance(node, ast.Subscript):
+            continue
+        key = node.slice
+        if isinstance(key, ast.Constant) and key.value in names:
+            out.append((node.lineno, key.value))
+        elif isinstance(key, ast.JoinedStr) and isinstance(key.values[0], ast.Constant):
+            head = key.values[0].value  # f'thrusters.{key}': a section's name
+            if '.' in head and any(n.startswith(head) for n in names):
+                out.append((node.lineno, head + '...'))
+    return out
+
+
+MODELS = sorted(p for p in (PKG / 'core').glob('*.py') if p.stem not in ASSEMBLIES)
+
+
+@pytest.mark.parametrize('path', MODELS, ids=[p.name for p in MODELS])
+def test_core_models_take_typed_values_never_a_parameter_name(path):
+    from marine_dp.config.schema import SCHEMAS
+    names = {q.name for schema in SCHEMAS.values() for q in schema}
+    assert parameter_reads(path, names) == []
+
+
+def test_the_assemblies_are_where_parameter_names_are_read():
+    from marine_dp.config.schema import SCHEMAS
+    names = {q.name for schema in SCHEMAS.values() for q in schema}
+    reads = {name: parameter_reads(PKG / 'core' / f'{name}.py', names) for name in ASSEMBLIES}
+    assert all(reads.values()), [name for name, r in reads.items() if not r]

@@ -226,10 +226,10 @@ def test_lockstep_waits_for_the_wave_elevation_the_step_counts():
 
 def test_the_drift_model_is_off_and_warns_without_a_fresh_elevation():
     from marine_dp.core.environment import drift_from_elevation
-    from marine_dp.core.observer import Estimator
+    from marine_dp.core.assembly import estimator_from_params
     p = {**scenario().sections['state_estimator'], 'wave_drift.enabled': True,
          'wave_drift.direction': 0.5}
-    est = Estimator(p)
+    est = estimator_from_params(p)
     drift = est.wave_drift
     psi = 0.3
     assert np.all(drift.force(psi, 0) == 0.0)  # no elevation yet
@@ -251,10 +251,10 @@ def test_the_drift_model_is_off_and_warns_without_a_fresh_elevation():
 def test_the_drift_input_moves_the_prediction_as_a_wrench_would():
     # The drift force enters the model's input: a step with it predicts as the step with
     # tau + drift (at the estimated heading) and no gauge does.
-    from marine_dp.core.observer import Estimator
+    from marine_dp.core.assembly import estimator_from_params
     base = scenario().sections['state_estimator']
-    with_model = Estimator({**base, 'wave_drift.enabled': True})
-    without = Estimator(base)
+    with_model = estimator_from_params({**base, 'wave_drift.enabled': True})
+    without = estimator_from_params(base)
     start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))]}
     with_model.step(0, np.zeros(3), {**start, 'wave': [(0, 3.0)]})
     without.step(0, np.zeros(3), start)
@@ -271,12 +271,12 @@ def test_the_wind_model_is_the_simulators_wind_force_of_the_measured_apparent_wi
     # The same formula (core/environment.py wind_force) of the anemometer's reading: in a
     # wind of the simulator's sea, its force at the apparent wind the sea gives is the
     # sea's wind force; held for wind_model.timeout, then zero with a WARN.
-    from marine_dp.core.observer import Estimator
+    from marine_dp.core.assembly import estimator_from_params
     sc = scenario(sim={'environment.sea_state': 'moderate', 'wind.direction': 0.7})
     sea = sc.sea()
     sea.begin_step(0.0, np.array([0.0, 0.0, 0.3, 0.4, -0.2, 0.0]), 0.02)
     assert sea.wind is not None
-    est = Estimator({**sc.sections['state_estimator'], 'wind_model.enabled': True})
+    est = estimator_from_params({**sc.sections['state_estimator'], 'wind_model.enabled': True})
     model = est.wind_model
     apparent = sea.apparent_wind(0.3, 0.4, -0.2)
     start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))]}
@@ -293,14 +293,14 @@ def test_the_wind_model_is_the_simulators_wind_force_of_the_measured_apparent_wi
 
 def test_the_feedforward_is_the_sum_of_the_terms_selected():
     from marine_dp.core.errors import ConfigError
-    from marine_dp.core.observer import Estimator
+    from marine_dp.core.assembly import estimator_from_params
     base = {**scenario().sections['state_estimator'], 'wind_model.enabled': True,
             'wave_drift.enabled': True}
     start = {'gnss': [(0, FIX)], 'imu': [(0, (0.3, 4e-6, None, None))],
              'wave': [(0, 2.0)], 'wind': [(0, (-12.0, 3.0))]}
     parts = {}
     for terms in (('bias',), ('wind',), ('wave_drift',), ('bias', 'wind', 'wave_drift')):
-        est = Estimator({**base, **{f'feedforward.{t}': True for t in terms}})
+        est = estimator_from_params({**base, **{f'feedforward.{t}': True for t in terms}})
         assert est.feedforward(0) is None  # before the filter has started
         est.step(0, np.zeros(3), start)
         est.observer.x[6:9] = [4e3, -2e3, 1e5]  # a bias (NED world frame)
@@ -313,9 +313,10 @@ def test_the_feedforward_is_the_sum_of_the_terms_selected():
     np.testing.assert_allclose(parts[('bias', 'wind', 'wave_drift')],
                                sum(parts[(t,)] for t in ('bias', 'wind', 'wave_drift')))
     assert all(np.linalg.norm(parts[(t,)]) > 1e2 for t in ('bias', 'wind', 'wave_drift'))
-    assert Estimator(base).feedforward(0) is None  # no term: no feedforward
+    assert estimator_from_params(base).feedforward(0) is None  # no term: no feedforward
     # feedforward.time_constant: a first-order low-pass of the sum, once per stamp.
-    est = Estimator({**base, 'feedforward.bias': True, 'feedforward.time_constant': 10.0})
+    est = estimator_from_params({**base, 'feedforward.bias': True,
+                                 'feedforward.time_constant': 10.0})
     est.step(0, np.zeros(3), start)
     assert np.all(est.feedforward(0) == 0.0)  # the bias starts at zero
     est.observer.x[6:9] = [4e3, -2e3, 1e5]
@@ -327,7 +328,7 @@ def test_the_feedforward_is_the_sum_of_the_terms_selected():
                                rtol=1e-9)
     for term, model in (('wind', 'wind_model'), ('wave_drift', 'wave_drift')):
         with pytest.raises(ConfigError, match=f'feedforward.{term}.*{model}.enabled'):
-            Estimator({**base, f'{model}.enabled': False, f'feedforward.{term}': True})
+            estimator_from_params({**base, f'{model}.enabled': False, f'feedforward.{term}': True})
 
 
 def test_lockstep_waits_for_the_apparent_wind_and_answers_with_the_feedforward():

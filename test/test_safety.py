@@ -8,6 +8,7 @@ import pytest
 
 from marine_dp.cli import robustness
 from marine_dp.core import safety
+from marine_dp.core.assembly import safety_limits_from_params
 from marine_dp.core.controller import LAW_PRESETS
 from marine_dp.core.simulation import Scenario
 
@@ -92,7 +93,7 @@ def test_feedforward_comes_off_the_law_before_the_limits(ff, eta):
 
 
 def test_health_monitor_warns_of_a_growing_error(paper):
-    lim = safety.SafetyLimits.from_params(paper.controller_params)
+    lim = safety_limits_from_params(paper.controller_params)
     mon = safety.HealthMonitor(lim)
     steps = int(round(lim.health_window / 0.01))
     for scale in (0.2, 1.0):  # the second window's largest error is 5x the first's

@@ -6,6 +6,7 @@ import os
 from marine_dp.core.errors import ConfigError
 from marine_dp.config.files import load_params_file
 from marine_dp.config.schema import validate
+from marine_dp.core.assembly import sensors_config
 from marine_dp.core.sensors import Sensors
 from marine_dp.runtime.simulator import SimulatorRuntime
 import numpy as np
@@ -36,7 +37,7 @@ def run(sensors, seconds, step=0.01, eta=(1.0, 2.0, 0.5), nu=(0.1, 0.0, 0.02), w
 def test_each_sensor_samples_at_its_rate_on_the_step_grid():
     p = params(**{'sensors.gnss.rate': 2.0, 'sensors.compass.rate': 10.0,
                   'sensors.velocity.enabled': True, 'sensors.velocity.rate': 5.0})
-    got = run(Sensors(p, 0), 10.0)
+    got = run(Sensors(sensors_config(p), 0), 10.0)
     times = {kind: [m.t for _, m in got if m.kind == kind] for kind in
              ('gnss', 'compass', 'velocity')}
     assert times['gnss'] == pytest.approx([0.5 * n for n in range(21)])
@@ -49,14 +50,14 @@ def test_each_sensor_samples_at_its_rate_on_the_step_grid():
 
 def test_latency_delays_delivery_and_keeps_the_time_taken():
     p = params(**{'sensors.gnss.rate': 1.0, 'sensors.gnss.latency': 0.25})
-    got = [(t, m) for t, m in run(Sensors(p, 0), 5.0) if m.kind == 'gnss']
+    got = [(t, m) for t, m in run(Sensors(sensors_config(p), 0), 5.0) if m.kind == 'gnss']
     assert [m.t for _, m in got] == pytest.approx([0.0, 1.0, 2.0, 3.0, 4.0])
     assert [t for t, _ in got] == pytest.approx([0.25, 1.25, 2.25, 3.25, 4.25])
 
 
 def test_no_gnss_inside_a_dropout():
     p = params(**{'sensors.gnss.rate': 1.0, 'sensors.gnss.dropouts': [3.0, 4.0, 12.0, 1.0]})
-    times = [m.t for _, m in run(Sensors(p, 0), 15.0) if m.kind == 'gnss']
+    times = [m.t for _, m in run(Sensors(sensors_config(p), 0), 15.0) if m.kind == 'gnss']
     assert times == pytest.approx([0, 1, 2, 7, 8, 9, 10, 11, 13, 14, 15])
 
 
@@ -65,7 +66,7 @@ def test_noise_bias_and_their_reported_variance():
                   'sensors.gnss.bias_sigma': 2.0, 'sensors.gnss.bias_time_constant': 50.0,
                   'sensors.compass.sigma': 0.01, 'sensors.gyro.enabled': True,
                   'sensors.gyro.sigma': 0.002})
-    got = run(Sensors(p, 3), 4000.0, step=0.1)
+    got = run(Sensors(sensors_config(p), 3), 4000.0, step=0.1)
     x = np.array([m.value[0] for _, m in got if m.kind == 'gnss']) - 1.0
     assert x.std() == pytest.approx(math.hypot(0.5, 2.0), rel=0.15)  # bias + white
     white = np.diff(x) / math.sqrt(2.0)  # the bias barely moves in 0.1 s
@@ -83,7 +84,7 @@ def test_the_measured_pose_carries_the_wave_motion_and_the_heading_wraps():
 
     def wave(t):
         return (0.3 * math.sin(t), -0.2 * math.cos(t), 0.05)
-    got = run(Sensors(p, 0), 5.0, eta=(1.0, 2.0, math.pi - 0.01), wave=wave)
+    got = run(Sensors(sensors_config(p), 0), 5.0, eta=(1.0, 2.0, math.pi - 0.01), wave=wave)
     for _, m in got:
         if m.kind == 'gnss':
             w = wave(m.t)
@@ -98,7 +99,7 @@ def test_the_anemometer_reads_the_apparent_wind_with_its_noise_on_its_own_stream
                       'sensors.wind.enabled': True, 'sensors.wind.rate': 2.0,
                       'sensors.wind.sigma': 0.4})
     apparent = (-9.0, 3.0)
-    plain, with_wind = Sensors(p, 4), Sensors(windy, 4)
+    plain, with_wind = Sensors(sensors_config(p), 4), Sensors(sensors_config(windy), 4)
     got, base = [], []
     for k in range(20001):
         t = k * 0.1
@@ -114,15 +115,16 @@ def test_the_anemometer_reads_the_apparent_wind_with_its_noise_on_its_own_stream
     assert [m.value for m in got if m.kind != 'wind'] == [m.value for m in base]
     # Without a wind callable (no sea): the calm's apparent wind, -u and -v.
     exact = params(**{'sensors.wind.enabled': True, 'sensors.wind.sigma': 0.0})
-    calm = Sensors(exact, 4).sample(0.0, (0.0, 0.0, 0.0), (2.0, -1.0, 0.0), (0.0, 0.0, 0.0))
+    calm = Sensors(sensors_config(exact), 4).sample(0.0, (0.0, 0.0, 0.0), (2.0, -1.0, 0.0),
+                                                    (0.0, 0.0, 0.0))
     assert [m.value for m in calm if m.kind == 'wind'] == [(-2.0, 1.0)]
 
 
 def test_sensors_are_seeded():
     p = params(**{'sensors.gnss.sigma': 1.0, 'sensors.compass.sigma': 0.1})
-    a = [m.value for _, m in run(Sensors(p, 1), 20.0)]
-    assert a == [m.value for _, m in run(Sensors(p, 1), 20.0)]
-    assert a != [m.value for _, m in run(Sensors(p, 2), 20.0)]
+    a = [m.value for _, m in run(Sensors(sensors_config(p), 1), 20.0)]
+    assert a == [m.value for _, m in run(Sensors(sensors_config(p), 1), 20.0)]
+    assert a != [m.value for _, m in run(Sensors(sensors_config(p), 2), 20.0)]
 
 
 @pytest.mark.parametrize('key, value, words', [
@@ -144,7 +146,7 @@ def test_bad_sensor_parameters_are_refused_naming_the_key(key, value, words):
 ])
 def test_sensor_settings_the_schema_cannot_see_are_refused_too(key, value, words):
     with pytest.raises(ConfigError, match=words) as info:
-        Sensors(params(**{key: value}), 0)
+        Sensors(sensors_config(params(**{key: value})), 0)
     assert info.value.name == key
 
 

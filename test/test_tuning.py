@@ -63,7 +63,7 @@ def test_the_closed_loop_poles_of_the_pole_placement_are_where_they_were_put():
 
 
 def test_the_thruster_reach_is_the_layouts():
-    from marine_dp.core.allocation import layout_from_params
+    from marine_dp.core.assembly import layout_from_params
     # Supply vessel: surge two mains (798.72 kN each); sway four tunnels (200 kN each);
     # yaw the tunnels' arms (30 + 22 + 22 + 30 m) and the mains' (2 x 8 m).
     reach = thruster_reach(layout_from_params(vessel(SUPPLY)))

@@ -132,7 +132,7 @@ def sea_figures(figures, config, duration):
     common = {'integration_step': 0.001, 'step_period': 0.001}
 
     def wall(sim):
-        from marine_dp.core.sensors import make_sensors
+        from marine_dp.core.assembly import make_sensors
         sc = Scenario.from_file([config, vessel], {
             'vessel_sim': {**common, **sim}, 'trajectory': {'reference.type': 'setpoint'},
             'dp_controller': {'control_period': 0.001}})
@@ -196,11 +196,11 @@ def allocation_figures(figures, n=500):
 def observer_figures(figures, config, steps=5000):
     """Print the time of one state-estimator step against a bare covariance propagation."""
     import os
-    from marine_dp.core.observer import Estimator
+    from marine_dp.core.assembly import estimator_from_params
     files = [config, os.path.join(os.path.dirname(config), 'vessels', 'supply_vessel.yaml')]
     sc = Scenario.from_file(files, {'state_estimator': {'control_period': 0.02,
                                                         'waves.sea_state': 'moderate'}})
-    est = Estimator(sc.sections['state_estimator'])
+    est = estimator_from_params(sc.sections['state_estimator'])
     rng = np.random.default_rng(1)
     # 50 Hz steps, a 10 Hz compass with gyro and a 1 Hz GNSS, as the tests' vessel.
     schedule = []
@@ -250,7 +250,7 @@ def capability_figures(figures, config):
     from marine_dp.cli.capability import loads_from_params
     from marine_dp.config.files import load_params_file
     from marine_dp.config.schema import validate
-    from marine_dp.core.allocation import layout_from_params
+    from marine_dp.core.assembly import layout_from_params
     p = validate('vessel_sim', load_params_file(vessel)['vessel_sim'])
     thrusters, loads = layout_from_params(p), loads_from_params(p)
     t0 = time.perf_counter()

@@ -81,7 +81,7 @@ def analyse(paths, step=10.0, failures=None, dynamic_allowance=1.0):
 
     """
     from marine_dp.core import capability
-    from marine_dp.core.allocation import layout_from_params
+    from marine_dp.core.assembly import layout_from_params
     if not (math.isfinite(step) and 0.0 < step <= 180.0):
         raise ConfigError('--step', f'must be within (0, 180] degrees, got {step}')
     p = vessel_section(paths)

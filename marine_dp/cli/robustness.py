@@ -41,7 +41,8 @@ from marine_dp.config.files import load_scenario, section
 from marine_dp.config.schema import validate
 from marine_dp.core.controller import LAW_PRESETS
 from marine_dp.core.model import VesselParameters
-from marine_dp.core.safety import HealthMonitor, SafetyLimits
+from marine_dp.core.assembly import safety_limits_from_params
+from marine_dp.core.safety import HealthMonitor
 from marine_dp.core.simulation import metrics, SampledLoop, Scenario
 from marine_dp.core.errors import exits_on_config_error
 
@@ -115,7 +116,7 @@ def run_case(case):
                        supervised=supervised)
     # The law alone is watched by a monitor of its own; supervised, by the supervisor's.
     monitor = (loop.supervisor.health if supervised
-               else HealthMonitor(SafetyLimits.from_params(sc.controller_params)))
+               else HealthMonitor(safety_limits_from_params(sc.controller_params)))
     c = loop.controller
     n = int(round(case['horizon'] / period))
     final_from = n - int(round(case['final_window'] / period))

@@ -385,43 +385,6 @@ class Allocator:
         return res.x if res.success else None
 
 
-LAYOUT_KEYS = ('kinds', 'x', 'y', 'alpha', 'f_max', 'f_min', 'rate', 'azimuth_rate',
-               'time_constant')
-
-
-def layout_from_params(p):
-    """
-    Return the thrusters of validated parameters (``thrusters.*``), or [] for none.
-
-    Raises
-    ------
-    ConfigError
-        A list whose length is not that of ``thrusters.names``, naming it, or a bad
-        thruster (see :class:`Thruster`).
-
-    """
-    names = list(p['thrusters.names'])
-    if names == ['']:
-        return []
-    for key in LAYOUT_KEYS:
-        if len(p[f'thrusters.{key}']) != len(names):
-            raise ConfigError(f'thrusters.{key}', f'must have {len(names)} entries (one per '
-                                                  f'thruster of thrusters.names), got '
-                                                  f'{len(p[f"thrusters.{key}"])}')
-    if len(set(names)) != len(names) or '' in names:
-        raise ConfigError('thrusters.names', f'must be distinct and non-empty, got {names}')
-    out = []
-    for i, name in enumerate(names):
-        def get(key):
-            return p[f'thrusters.{key}'][i]
-        out.append(Thruster(name, get('kinds'), (get('x'), get('y')), get('alpha'),
-                            get('f_max'), get('f_min'), get('rate'), get('azimuth_rate')))
-        if not get('time_constant') > 0.0:
-            raise ConfigError(f'thrusters.{name}.time_constant',
-                              f"must be > 0 s, got {get('time_constant')}")
-    return out
-
-
 class ThrusterDynamics:
     """
     The thrusters as the simulator integrates them: lag, saturation, rate limits, failure.
@@ -476,41 +439,3 @@ class ThrusterDynamics:
             Y += fy
             N += th.lx * fy - th.ly * fx
         return X, Y, N
-
-
-def actuators_from_params(p):
-    """
-    Return the ThrusterDynamics of validated ``vessel_sim`` params, or None for a wrench.
-
-    Raises
-    ------
-    ConfigError
-        ``input: thrusters`` without a layout, or ``thrusters.failure`` without thrusters.
-
-    """
-    if p['input'] != 'thrusters':
-        if p['thrusters.failure']:
-            raise ConfigError('thrusters.failure', "needs input 'thrusters'")
-        return None
-    layout = layout_from_params(p)
-    if not layout:
-        raise ConfigError('thrusters.names', "input 'thrusters' needs a layout")
-    return ThrusterDynamics(layout, p['thrusters.time_constant'], p['thrusters.failure'],
-                            p['thrusters.failure_time'])
-
-
-def allocator_from_params(thrusters, p, period=None):
-    """
-    Return the Allocator of ``thrusters`` with validated ``thrust_allocator`` params.
-
-    The thrusters of ``allocation.unavailable`` are left out from the start.
-    """
-    alloc = Allocator(thrusters, p['allocation.period'] if period is None else period,
-                      p['allocation.slack_weight'], p['allocation.solver'])
-    names = [t.name for t in thrusters]
-    for name in p['allocation.unavailable']:
-        if name and name not in names:
-            raise ConfigError('allocation.unavailable', f'{name!r} is not one of {names}')
-        if name:
-            alloc.fail(name)
-    return alloc

@@ -314,11 +314,3 @@ def _into_ball(columns, bound):
         columns = columns.copy()
         columns[:, over] *= bound / norm[over]
     return columns
-
-
-def du2018_from_params(params):
-    """Build the reconstruction from validated ``dp_controller`` params (``du2018.*``)."""
-    return Du2018(Du2018Gains(params['du2018.k1'], params['du2018.k2'], params['du2018.g'],
-                              params['du2018.l'], params['du2018.q_alpha'],
-                              params['du2018.q_kappa'], params['du2018.alpha_bound'],
-                              params['du2018.kappa_bound']), params['theta0'])

@@ -48,7 +48,6 @@ import math
 
 import numpy as np
 
-from marine_dp.config.sea_states import sea_values
 from marine_dp.core.errors import ConfigError
 
 G = 9.81          # m/s^2
@@ -493,39 +492,3 @@ class Sea:
         if self.wind is None:
             return (-u, -v)
         return self.wind.apparent(psi, u, v)
-
-
-def make_sea(p, params):
-    """
-    Build a fresh :class:`Sea` of validated ``vessel_sim`` parameters, or None.
-
-    None when the vessel is the paper's (no Coriolis, no quadratic damping, no current,
-    wind or waves): the plant then runs the paper's model exactly as before.  Each call
-    gives a new Sea seeded with ``environment.seed``: two simulators of one configuration
-    see the same sea.
-    """
-    from marine_dp.core.model import HullTerms
-    p = sea_values(p)
-    current = wind = waves = None
-    step = None
-    if p['current.step_time'] > 0.0:
-        step = (p['current.step_time'], p['current.step_speed'], p['current.step_direction'])
-    if p['current.speed'] > 0.0 or p['current.speed_sigma'] > 0.0 or step:
-        current = Current(p['current.speed'], p['current.direction'], p['current.speed_sigma'],
-                          p['current.direction_sigma'], p['current.time_constant'],
-                          np.random.default_rng([p['environment.seed'], 1]), step)
-    if p['wind.speed'] > 0.0 or p['wind.gust_sigma'] > 0.0:
-        wind = Wind(p['wind.speed'], p['wind.direction'], p['wind.gust_sigma'],
-                    p['wind.gust_time_constant'], p['wind.coefficients'],
-                    p['wind.frontal_area'], p['wind.lateral_area'], p['length_overall'],
-                    np.random.default_rng([p['environment.seed'], 2]))
-    if p['waves.hs'] > 0.0:
-        waves = Waves(p['waves.hs'], p['waves.tp'], p['waves.gamma'], p['waves.direction'],
-                      p['waves.spreading'], p['waves.components'], p['length_overall'],
-                      p['waves.drift_coefficients'],
-                      np.random.default_rng([p['environment.seed'], 3]))
-    quadratic = p['quadratic_damping']
-    if not (p['coriolis'] or any(quadratic) or current or wind or waves):
-        return None
-    hull = HullTerms(params, p['rigid_body'] if p['coriolis'] else None, quadratic)
-    return Sea(hull, current, wind, waves, p['environment.update_period'])

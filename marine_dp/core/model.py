@@ -390,30 +390,6 @@ class VesselSimulator:
         return np.array([d[0] + e[0], d[1] + e[1], d[2] + e[2]])
 
 
-def vessel_from_params(p):
-    """
-    Build the plant of validated ``vessel_sim`` parameters.
-
-    The one place that reads them: the offline Scenario and the ``vessel_sim`` node both call
-    it, so they simulate the same vessel.
-
-    Returns
-    -------
-    tuple
-        ``(VesselParameters, eta0, nu0, Disturbance)``; ``eta0`` in rad whatever
-        ``initial_yaw_unit`` says.
-
-    """
-    eta0 = np.array(p['initial_eta'], dtype=float)
-    if p['initial_yaw_unit'] == 'deg':
-        eta0[2] = math.radians(eta0[2])
-    disturbance = make_disturbance(p['disturbance.type'], p['disturbance.bias'],
-                                   p['disturbance.amplitude'], p['disturbance.frequency'],
-                                   p['disturbance.phase'])
-    return (VesselParameters(p['mass_matrix'], p['damping_matrix']), eta0,
-            np.array(p['initial_nu'], dtype=float), disturbance)
-
-
 class Disturbance:
     """
     Body-frame disturbance wrench ``d(t)`` of eq. (2): bias plus sums of sinusoids.

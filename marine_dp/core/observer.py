@@ -336,33 +336,6 @@ class Observer:
         return self.P[NU, NU].copy()
 
 
-def wave_model_from_params(p):
-    """
-    Return ``(omega_0, sigma_w)`` of validated ``state_estimator`` params.
-
-    From the named sea state ``waves.sea_state`` (Froude-scaled) or ``waves.hs`` and
-    ``waves.tp``; ``tp`` 0 turns the wave model off (sigma 0).
-    """
-    hs, tp = p['waves.hs'], p['waves.tp']
-    if p['waves.sea_state']:
-        from marine_dp.config.sea_states import named_sea_state
-        sea = named_sea_state(p['waves.sea_state'], p['waves.froude_scale'])
-        hs, tp = sea['waves.hs'], sea['waves.tp']
-    if tp == 0.0:
-        return (1.0, 1.0, 1.0), (0.0, 0.0, 0.0)
-    omega, sigma = wave_tuning(hs, tp, p['waves.length'])
-    return (omega,) * 3, sigma
-
-
-def observer_from_params(p):
-    """Build the Observer of validated ``state_estimator`` params."""
-    omega_0, sigma = wave_model_from_params(p)
-    return Observer(p['model.mass_matrix'], p['model.damping_matrix'],
-                    p['model.quadratic_damping'], p['control_period'], omega_0,
-                    (p['waves.damping'],) * 3, sigma, p['bias.time_constant'], p['bias.noise'],
-                    p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'])
-
-
 #: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity, waves,
 #: wind.
 ORDER = ('gnss', 'imu', 'velocity', 'wave', 'wind')
@@ -451,75 +424,60 @@ class WindModel(_MeasuredLoad):
         return wind_force(self.value, self.coefficients, *self.areas, self.length)
 
 
-def wave_drift_from_params(p):
-    """Build the WaveDrift of validated ``state_estimator`` params, or None if it is off."""
-    if not p['wave_drift.enabled']:
-        return None
-    return WaveDrift(p['wave_drift.coefficients'], p['wave_drift.direction'],
-                     p['waves.length'], int(round(p['wave_drift.timeout'] * 1e9)))
-
-
-def wind_model_from_params(p):
-    """Build the WindModel of validated ``state_estimator`` params, or None if it is off."""
-    if not p['wind_model.enabled']:
-        return None
-    return WindModel(p['wind_model.coefficients'], p['wind_model.frontal_area'],
-                     p['wind_model.lateral_area'], p['waves.length'],
-                     int(round(p['wind_model.timeout'] * 1e9)))
-
-
-def feedforward_terms(p):
-    """
-    Return the terms of ``estimate/feedforward`` the validated params select, in order.
-
-    Raises
-    ------
-    ConfigError
-        ``feedforward.wind`` without ``wind_model.enabled``, ``feedforward.wave_drift``
-        without ``wave_drift.enabled``.
-
-    """
-    for term, model in (('wind', 'wind_model'), ('wave_drift', 'wave_drift')):
-        if p[f'feedforward.{term}'] and not p[f'{model}.enabled']:
-            raise ConfigError(f'feedforward.{term}', f'needs {model}.enabled: true (the '
-                                                     'force it feeds forward is its model\'s)')
-    return tuple(t for t in ('bias', 'wind', 'wave_drift') if p[f'feedforward.{t}'])
-
-
 class Estimator:
     """
     One step of state estimation, as the ``state_estimator`` node and the offline loop run it.
 
     ``step(stamp_ns, tau, pending)`` predicts the Observer to ``stamp_ns`` in whole
     ``control_period`` steps (one per step in lockstep) with the commanded ``tau`` (body FRD),
-    plus with ``wave_drift.enabled`` the drift force of the latest wave elevation
-    (:class:`WaveDrift`) and with ``wind_model.enabled`` the wind force of the latest
-    apparent wind (:class:`WindModel`), applies ``pending`` (``{kind: [(stamp_ns, value)]}``
-    for the kinds of :data:`ORDER`: GNSS ``(xy, variances)``, IMU ``(heading, variance, rate
-    or None, rate variance)``, velocity ``(uv, variances)``, wave ``zeta``, wind ``(x, y)``)
-    in that order, and returns ``(estimate, logs)``:
-    ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)`` or None before the
-    filter has started (it starts at the first GNSS fix and heading), ``logs`` a list of
-    ``(level, message)``.  ``status`` is the ``(level, message)`` after the step:
-    dead reckoning (no fix used for ``dead_reckoning.warn_after`` / ``error_after`` s)
-    is WARN / ERROR, and a drift model without an elevation for ``wave_drift.timeout`` s
-    (a wind model without a wind for ``wind_model.timeout`` s) is WARN (its input is zero
-    then); a filter that rejected ``innovation.reset_after``
-    measurements of a sensor in a row, or went non-finite, restarts at once at the latest
-    GNSS fix and heading (the rejected ones: the filter, not the sensors, is taken to be
-    wrong), with an ERROR, so an estimate is published at every step once the filter has started.
+    plus the force of each measured load it is given (the drift of the latest wave elevation,
+    :class:`WaveDrift`; the wind force of the latest apparent wind, :class:`WindModel`),
+    applies ``pending`` (``{kind: [(stamp_ns, value)]}`` for the kinds of :data:`ORDER`: GNSS
+    ``(xy, variances)``, IMU ``(heading, variance, rate or None, rate variance)``, velocity
+    ``(uv, variances)``, wave ``zeta``, wind ``(x, y)``) in that order, and returns
+    ``(estimate, logs)``: ``estimate`` is ``(eta, nu, pose_covariance, velocity_covariance)``
+    or None before the filter has started (it starts at the first GNSS fix and heading),
+    ``logs`` a list of ``(level, message)``.  ``status`` is the ``(level, message)`` after the
+    step: dead reckoning (no fix used for ``dead_reckoning[0]`` / ``[1]`` s) is WARN / ERROR,
+    and a measured load without a sample within its timeout is WARN (its input is zero then); a
+    filter that rejected the Observer's ``reset_after`` measurements of a sensor in a row, or
+    went non-finite, restarts at once at the latest GNSS fix and heading (the rejected ones:
+    the filter, not the sensors, is taken to be wrong), with an ERROR, so an estimate is
+    published at every step once the filter has started.
+
+    Parameters
+    ----------
+    observer : Observer
+        The filter.
+    control_period : float
+        The prediction step h (s), > 0.
+    dead_reckoning : (float, float)
+        Seconds without a fix used before the status is WARN, and ERROR.
+    wave_drift : WaveDrift, optional
+        The drift model (an input of the filter's model), or None.
+    wind_model : WindModel, optional
+        The wind model, or None.
+    feedforward_terms : tuple of str
+        What :meth:`feedforward` sums, of ``'bias'``, ``'wind'``, ``'wave_drift'``; each
+        model term needs its model.
+    feedforward_time_constant : float
+        The feedforward's first-order low-pass (s), 0 for none.
+
     """
 
-    def __init__(self, params):
-        self.params = params
-        self.observer = observer_from_params(params)
-        self.wave_drift = wave_drift_from_params(params)
-        self.wind_model = wind_model_from_params(params)
+    def __init__(self, observer, control_period, dead_reckoning, wave_drift=None,
+                 wind_model=None, feedforward_terms=(), feedforward_time_constant=0.0):
+        self.observer = observer
+        self.wave_drift, self.wind_model = wave_drift, wind_model
         self.loads = tuple(m for m in (self.wave_drift, self.wind_model) if m is not None)
-        self.feedforward_terms = feedforward_terms(params)
+        for term, model in (('wind', wind_model), ('wave_drift', wave_drift)):
+            if term in feedforward_terms and model is None:
+                raise ValueError(f'feedforward term {term!r} needs its model')
+        self.feedforward_terms = tuple(feedforward_terms)
         self._ff = self._ff_stamp = None  # the low-passed feedforward and its stamp
-        self._ff_time_constant = params['feedforward.time_constant']
-        self.h_ns = int(round(params['control_period'] * 1e9))
+        self._ff_time_constant = float(feedforward_time_constant)
+        self.h_ns = int(round(control_period * 1e9))
+        self.warn_after, self.error_after = (float(v) for v in dead_reckoning)
         self.last_ns = None         # the stamp of the last estimate
         self.predicted_ns = None    # the time the filter's prediction has reached
         self.last_fix_ns = None     # the stamp of the last GNSS fix the filter used
@@ -608,10 +566,9 @@ class Estimator:
 
     def _dead_reckoning(self, stamp):
         age = (stamp - self.last_fix_ns) * 1e-9
-        p = self.params
-        if age > p['dead_reckoning.error_after']:
+        if age > self.error_after:
             self.status = (ERROR, f'dead reckoning: no GNSS fix for {age:.1f} s')
-        elif age > p['dead_reckoning.warn_after']:
+        elif age > self.warn_after:
             self.status = (WARN, f'dead reckoning: no GNSS fix for {age:.1f} s')
         else:
             self.status = (OK, 'estimating')
@@ -625,11 +582,11 @@ class Estimator:
         """
         Return the feedforward wrench at ``stamp`` (ns): N, N, N m, body FRD, or None.
 
-        The sum of the terms ``feedforward.*`` selects (:func:`feedforward_terms`): the
+        The sum of the terms ``feedforward_terms`` selects: the
         bias estimate ``R(psi_hat)^T b_hat``, the wind model's force, the drift model's
         force; the estimate of the environment's wrench on the hull that ``dp_controller``
         (``feedforward.enabled``) takes off its command.  Through a first-order low-pass
-        of ``feedforward.time_constant`` (0: none), so that what the vessel's inertia
+        of ``feedforward_time_constant`` (0: none), so that what the vessel's inertia
         filters anyway (the drift's sum-frequency part, the anemometer's noise) does not
         reach the thrusters.  None when no term is selected or before the filter has
         started.  Called again with the same stamp it returns the same wrench.

@@ -199,23 +199,3 @@ class ReferenceBuffer:
         if used != stamp_ns:
             ref = extrapolate(ref, (stamp_ns - used) * 1e-9)
         return ref, used
-
-
-def make_reference(params):
-    """Build the reference described by validated ``trajectory`` parameters."""
-    kind = params['reference.type']
-    if kind == 'setpoint':
-        return Setpoint(params['reference.setpoint'])
-    if kind == 'waypoints':
-        flat = list(params['reference.waypoints'])
-        if len(flat) % 4 or not flat:
-            raise ConfigError('reference.waypoints', 'must be groups of 4 (t s, north m, east m, '
-                                                     f'yaw rad), got {len(flat)} numbers')
-        return Waypoints(params['reference.setpoint'],
-                         [flat[i:i + 4] for i in range(0, len(flat), 4)],
-                         params['reference.move_time'])
-    amplitude = list(params['reference.amplitude'])
-    if params['reference.yaw_unit'] == 'deg':
-        amplitude[2] = math.radians(amplitude[2])
-    return RampedSinusoid(amplitude, params['reference.frequency'],
-                          params['reference.phase'], params['reference.ramp_rate'])

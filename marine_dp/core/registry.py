@@ -24,7 +24,7 @@ A new controller type is a builder here and a choice of ``controller.type``.
 
 from marine_dp.core.baselines import FixedBackstepping, NonlinearPID, PIDGains
 from marine_dp.core.controller import AdaptiveController, Gains
-from marine_dp.core.du2018 import du2018_from_params
+from marine_dp.core.du2018 import Du2018, Du2018Gains
 from marine_dp.core.errors import ConfigError
 
 
@@ -39,6 +39,14 @@ def _options(params):
                 normalisation=params['adaptation.normalisation'],
                 leakage=params['adaptation.leakage'],
                 e_modification=params['adaptation.e_modification'])
+
+
+def _du2018(params):
+    """Build the reconstruction from validated ``dp_controller`` params (``du2018.*``)."""
+    return Du2018(Du2018Gains(params['du2018.k1'], params['du2018.k2'], params['du2018.g'],
+                              params['du2018.l'], params['du2018.q_alpha'],
+                              params['du2018.q_kappa'], params['du2018.alpha_bound'],
+                              params['du2018.kappa_bound']), params['theta0'])
 
 
 def _paper(params):
@@ -59,7 +67,7 @@ def _pid(params):
 #: 'pid' the nonlinear PID; 'du2018' OUR RECONSTRUCTION of the paper's comparison
 #: controller.
 BUILDERS = {'paper': _paper, 'backstepping': _backstepping, 'pid': _pid,
-            'du2018': du2018_from_params}
+            'du2018': _du2018}
 #: The controllers ``dp_controller`` can run (``controller.type``).
 CONTROLLER_TYPES = tuple(BUILDERS)
 

@@ -44,7 +44,6 @@ import numpy as np
 
 from marine_dp.core.controller import control_from
 from marine_dp.core.errors import NonFiniteInput
-from marine_dp.core.registry import make_controller
 
 OK, WARN, ERROR = 0, 1, 2
 DOF_NAMES = ('x', 'y', 'psi')
@@ -52,7 +51,7 @@ DOF_NAMES = ('x', 'y', 'psi')
 
 class SafetyLimits:
     """
-    The supervisor's limits, from validated ``dp_controller`` parameters.
+    The supervisor's limits (``dp_controller``'s ``safety.*``).
 
     Parameters
     ----------
@@ -84,13 +83,6 @@ class SafetyLimits:
         # of a step otherwise).
         self.wrench_rows = tuple(float(v) for v in self.max_wrench)
         self.error_rows = tuple(float(v) for v in self.max_tracking_error)
-
-    @classmethod
-    def from_params(cls, p):
-        """Build from validated ``dp_controller`` parameters (``safety.*``)."""
-        return cls(p['safety.max_wrench'], p['safety.max_tracking_error'],
-                   p['safety.max_parameter_estimate'], p['safety.max_fourier_weight'],
-                   p['safety.health_window'], p['safety.anti_windup_threshold'])
 
 
 def _beyond(x, limit):
@@ -320,8 +312,3 @@ class Supervisor:
         """Return ``[(key, value)]`` of the counters, for diagnostics."""
         return [('safety: ' + k.replace('_', ' '), str(v)) for k, v in self.counts.items()] + [
             ('adaptation frozen', str(self.frozen).lower())]
-
-
-def make_supervisor(params):
-    """Build the Supervisor and its controller from validated ``dp_controller`` params."""
-    return Supervisor(make_controller(params), SafetyLimits.from_params(params))

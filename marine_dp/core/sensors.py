@@ -40,7 +40,9 @@ motion that a DP controller must not fight):
 """
 
 from collections import deque
+from dataclasses import dataclass
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -95,49 +97,123 @@ class _Schedule:
         return out
 
 
+@dataclass(frozen=True)
+class Channel:
+    """
+    One sensor's sampling and noise.
+
+    Parameters
+    ----------
+    rate : float
+        Samples per second (Hz), > 0 and no faster than the simulator's step.
+    sigma : float
+        Standard deviation of the white noise on each value (the value's units), >= 0.
+    latency : float
+        Delay from the sample's time to its delivery (s), >= 0.
+
+    """
+
+    rate: float
+    sigma: float = 0.0
+    latency: float = 0.0
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """
+    The sensor suite's settings; ``None`` leaves an optional sensor out.
+
+    Parameters
+    ----------
+    step_period : float
+        The simulator's step (s): the grid samples are taken on.
+    gnss, compass : Channel
+        Position (m, NED) and heading (rad).
+    gnss_bias_sigma : float
+        Standard deviation of the GNSS's Gauss-Markov bias per axis (m), >= 0.
+    gnss_bias_time_constant : float
+        Its time constant (s).
+    gnss_dropouts : tuple of (float, float)
+        ``(start, duration)`` pairs (s): no GNSS sample in ``[start, start + duration)``.
+    gyro_sigma : float or None
+        Noise of the yaw-rate gyro that samples with the compass (rad/s); None: no gyro.
+    velocity, wave, wind : Channel or None
+        Body velocity (m/s, FRD; no latency), wave elevation (m, up), apparent wind
+        (m/s, body FRD).
+    prefix : str
+        What the settings are called in an error: ``'{prefix}.gnss.rate'`` and so on.
+
+    """
+
+    step_period: float
+    gnss: Channel
+    compass: Channel
+    gnss_bias_sigma: float = 0.0
+    gnss_bias_time_constant: float = 1.0
+    gnss_dropouts: tuple = ()
+    gyro_sigma: Optional[float] = None
+    velocity: Optional[Channel] = None
+    wave: Optional[Channel] = None
+    wind: Optional[Channel] = None
+    prefix: str = 'sensors'
+
+
 class Sensors:
     """
-    The sensor suite of validated ``vessel_sim`` parameters (``sensors.*``); see the module.
+    The sensor suite of a :class:`SensorConfig`, seeded by ``seed``; see the module.
 
     ``sample(t, eta, nu, wave_motion)`` is called at every simulation step with the true
     state; it returns the measurements delivered at ``t``.
+
+    Raises
+    ------
+    ConfigError
+        A rate, latency or noise out of range, or a dropout of negative duration, named as
+        ``config.prefix`` and the sensor's field (``sensors.gnss.rate``).
+
     """
 
-    def __init__(self, p, seed):
-        step = p['step_period']
-        self.gnss = _Schedule(p['sensors.gnss.rate'], p['sensors.gnss.latency'],
-                              'sensors.gnss', step)
-        self.compass = _Schedule(p['sensors.compass.rate'], p['sensors.compass.latency'],
-                                 'sensors.compass', step)
-        self.velocity = (_Schedule(p['sensors.velocity.rate'], 0.0, 'sensors.velocity', step)
-                         if p['sensors.velocity.enabled'] else None)
-        self.wave = (_Schedule(p['sensors.wave.rate'], p['sensors.wave.latency'],
-                               'sensors.wave', step)
-                     if p['sensors.wave.enabled'] else None)
-        self.wind = (_Schedule(p['sensors.wind.rate'], p['sensors.wind.latency'],
-                               'sensors.wind', step)
-                     if p['sensors.wind.enabled'] else None)
-        self.gyro = p['sensors.gyro.enabled']
-        for key in ('sensors.gnss.sigma', 'sensors.gnss.bias_sigma', 'sensors.compass.sigma',
-                    'sensors.gyro.sigma', 'sensors.velocity.sigma', 'sensors.wave.sigma',
-                    'sensors.wind.sigma'):
-            if not p[key] >= 0.0:
-                raise ConfigError(key, f'must be >= 0, got {p[key]}')
-        self.s_gnss, self.s_bias = p['sensors.gnss.sigma'], p['sensors.gnss.bias_sigma']
-        self.s_psi, self.s_r = p['sensors.compass.sigma'], p['sensors.gyro.sigma']
-        self.s_vel, self.s_wave = p['sensors.velocity.sigma'], p['sensors.wave.sigma']
-        self.s_wind = p['sensors.wind.sigma']
-        drops = list(p['sensors.gnss.dropouts'])
-        if len(drops) % 2 or any(d < 0.0 for d in drops[1::2]):
-            raise ConfigError('sensors.gnss.dropouts', 'must be pairs [start, duration >= 0] '
-                                                       f'(s), got {drops}')
-        self.dropouts = [(drops[i], drops[i] + drops[i + 1]) for i in range(0, len(drops), 2)]
+    def __init__(self, config, seed):
+        c, step = config, config.step_period
+
+        def name(sensor, key):
+            return f'{c.prefix}.{sensor}.{key}'
+
+        def schedule(sensor, latency=None):
+            ch = getattr(c, sensor)
+            if ch is None:
+                return None
+            if not ch.sigma >= 0.0:
+                raise ConfigError(name(sensor, 'sigma'), f'must be >= 0, got {ch.sigma}')
+            return _Schedule(ch.rate, ch.latency if latency is None else latency,
+                             f'{c.prefix}.{sensor}', step)
+
+        self.gnss, self.compass = schedule('gnss'), schedule('compass')
+        self.velocity = schedule('velocity', 0.0)
+        self.wave, self.wind = schedule('wave'), schedule('wind')
+        self.gyro = c.gyro_sigma is not None
+        for sensor, value in (('gnss', c.gnss_bias_sigma), ('gyro', c.gyro_sigma)):
+            if value is not None and not value >= 0.0:
+                key = 'bias_sigma' if sensor == 'gnss' else 'sigma'
+                raise ConfigError(name(sensor, key), f'must be >= 0, got {value}')
+
+        def sigma(ch):
+            return 0.0 if ch is None else ch.sigma
+
+        self.s_gnss, self.s_bias = c.gnss.sigma, c.gnss_bias_sigma
+        self.s_psi, self.s_r = c.compass.sigma, c.gyro_sigma or 0.0
+        self.s_vel, self.s_wave, self.s_wind = sigma(c.velocity), sigma(c.wave), sigma(c.wind)
+        drops = [(float(a), float(d)) for a, d in c.gnss_dropouts]
+        if any(not d >= 0.0 for _, d in drops):
+            raise ConfigError(name('gnss', 'dropouts'), 'must be pairs [start, duration >= 0] '
+                                                        f'(s), got {list(c.gnss_dropouts)}')
+        self.dropouts = [(a, a + d) for a, d in drops]
         self._noise = np.random.default_rng([seed, 4])
         self._wave_noise = np.random.default_rng([seed, 6])
         self._wind_noise = np.random.default_rng([seed, 7])
         bias_rng = np.random.default_rng([seed, 5])
-        tc = p['sensors.gnss.bias_time_constant']
-        self.bias = [GaussMarkov(0.0, self.s_bias, tc, bias_rng, 'sensors.gnss.bias')
+        self.bias = [GaussMarkov(0.0, self.s_bias, c.gnss_bias_time_constant, bias_rng,
+                                 name('gnss', 'bias'))
                      for _ in range(2)]
         self._last_t = None
 
@@ -204,8 +280,3 @@ class Sensors:
         if self.wind is not None:
             out += self.wind.deliver(t)
         return out
-
-
-def make_sensors(p):
-    """Build the Sensors of validated ``vessel_sim`` params, or None if they are off."""
-    return Sensors(p, p['environment.seed']) if p['sensors.enabled'] else None

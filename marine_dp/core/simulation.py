@@ -29,17 +29,15 @@ import numpy as np
 
 from marine_dp.config.files import load_scenario, section
 from marine_dp.config.schema import validate
-from marine_dp.core.allocation import actuators_from_params, allocator_from_params
+from marine_dp.core.assembly import (actuators_from_params, allocator_from_params,
+                                     estimator_from_params, make_reference, make_sea,
+                                     make_sensors, make_supervisor, vessel_from_params)
 from marine_dp.core.controller import control_from, evaluate_law, P
-from marine_dp.core.environment import make_sea
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
-from marine_dp.core.model import _plant_rhs, rk4_step, vessel_from_params, VesselSimulator
-from marine_dp.core.observer import Estimator
-from marine_dp.core.reference import extrapolate, make_reference
+from marine_dp.core.model import _plant_rhs, rk4_step, VesselSimulator
+from marine_dp.core.reference import extrapolate
 from marine_dp.core.registry import make_controller
-from marine_dp.core.safety import make_supervisor
-from marine_dp.core.sensors import make_sensors
 
 DOF = ('x', 'y', 'psi')
 
@@ -351,7 +349,7 @@ class SampledLoop:
         self.estimate = None  # the last (eta, nu, pose covariance, velocity covariance)
         if sp['sensors.enabled'] and not sp['publish_odom']:
             self.sensors = make_sensors(sp)
-            self.estimator = Estimator(section(
+            self.estimator = estimator_from_params(section(
                 scenario.sections, 'state_estimator',
                 'vessel_sim runs on its sensors without odometry (sensors.enabled true, '
                 'publish_odom false): the state estimator closes the loop'))

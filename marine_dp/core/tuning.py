@@ -244,7 +244,7 @@ def tune(vessel, natural_period, damping=1.0, integral_ratio=0.1, theta_rate=0.0
         baselines carry the law's required gains too, unused by them).
 
     """
-    from marine_dp.core.allocation import layout_from_params
+    from marine_dp.core.assembly import layout_from_params
     from marine_dp.core.baselines import theta_of_model
     if not (math.isfinite(theta_rate) and theta_rate > 0.0):
         raise ConfigError('theta_rate', f'must be > 0, got {theta_rate}')

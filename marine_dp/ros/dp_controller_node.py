@@ -47,6 +47,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from marine_dp.core import kinematics as kin
 from marine_dp.core import safety
+from marine_dp.core.assembly import make_supervisor
 from marine_dp.ros.diagnostics import clock_error, diagnostic_array, drop_warner, log_event
 from marine_dp.ros.frames import Frames
 from marine_dp.ros.messages import (array_output, reference_points, state_from_odometry,
@@ -82,7 +83,7 @@ class DpControllerNode(ManagedNode):
         self.finished = Finished()
         exit_on_simulation_done(self)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        ParameterGuard(self, 'dp_controller', self.params, safety.make_supervisor,
+        ParameterGuard(self, 'dp_controller', self.params, make_supervisor,
                        self._use_gains)
         self.autostart()
 

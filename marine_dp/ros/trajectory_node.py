@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from marine_dp.core.reference import make_reference
+from marine_dp.core.assembly import make_reference
 from marine_dp.ros.diagnostics import diagnostic_array, drop_warner
 from marine_dp.ros.frames import Frames
 from marine_dp.ros.messages import clock_stamp, reference_output

@@ -23,7 +23,7 @@ command (the last safe one) with an ERROR status.
 """
 
 from marine_dp.core import safety
-from marine_dp.core.allocation import allocator_from_params, layout_from_params
+from marine_dp.core.assembly import allocator_from_params, layout_from_params
 from marine_dp.core.errors import ConfigError
 from marine_dp.runtime.inputs import InputCounter, WRENCH_TOPIC
 

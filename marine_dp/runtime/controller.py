@@ -50,6 +50,7 @@ Every step goes through the safety :class:`~marine_dp.core.safety.Supervisor`.
 import numpy as np
 
 from marine_dp.core import safety
+from marine_dp.core.assembly import make_supervisor
 from marine_dp.core.reference import ReferenceBuffer, Setpoint
 from marine_dp.runtime.inputs import (
     ACHIEVED_TOPIC, FEEDFORWARD_TOPIC, format_stamp_pairs, InputCounter, ODOM_TOPIC,
@@ -84,7 +85,7 @@ class ControllerRuntime:
 
     def __init__(self, params, warn=None, error=None):
         self.params = params
-        self.supervisor = safety.make_supervisor(params)
+        self.supervisor = make_supervisor(params)
         self.lockstep = params['time_mode'] == 'lockstep'
         self.odom = InputCounter(ODOM_TOPIC, warn, error)
         self.ref = InputCounter(REFERENCE_TOPIC, warn, error)

@@ -42,7 +42,8 @@ is WARN (ERROR): dead reckoning.
 import numpy as np
 
 from marine_dp.core import safety
-from marine_dp.core.observer import Estimator, ORDER
+from marine_dp.core.assembly import estimator_from_params
+from marine_dp.core.observer import ORDER
 from marine_dp.runtime.inputs import (GNSS_TOPIC, IMU_TOPIC, InputCounter, seconds_to_ns,
                                       SENSOR_STEP_TOPIC, VELOCITY_TOPIC, WAVE_TOPIC,
                                       WIND_TOPIC, WRENCH_TOPIC)
@@ -60,7 +61,7 @@ class EstimatorRuntime:
 
     def __init__(self, params, warn=None, error=None):
         self.params = params
-        self.estimator = Estimator(params)
+        self.estimator = estimator_from_params(params)
         self.lockstep = params['time_mode'] == 'lockstep'
         self.inputs = {'gnss': InputCounter(GNSS_TOPIC, warn, error),
                        'imu': InputCounter(IMU_TOPIC, warn, error),

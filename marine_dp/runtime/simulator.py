@@ -57,11 +57,10 @@ has stayed so for START_SETTLE wall seconds.
 import numpy as np
 
 from marine_dp.core import safety
-from marine_dp.core.allocation import actuators_from_params
-from marine_dp.core.environment import make_sea
+from marine_dp.core.assembly import (actuators_from_params, make_sea, make_sensors,
+                                     vessel_from_params)
 from marine_dp.core.errors import ConfigError, PlantDiverged
-from marine_dp.core.model import vessel_from_params, VesselSimulator
-from marine_dp.core.sensors import make_sensors
+from marine_dp.core.model import VesselSimulator
 from marine_dp.runtime.inputs import (
     format_stamp_pairs, InputCounter, seconds_to_ns, WRENCH_TOPIC)
 from marine_dp.runtime.recorders import RecorderProgress
