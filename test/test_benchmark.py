@@ -13,7 +13,8 @@ def test_the_json_holds_each_figure_with_its_baseline_and_target(tmp_path):
     assert doc['schema'] == 1 and doc['machine']['cpus'] >= 1
     figures = doc['figures']
     assert set(figures) == {'batch.sim_s_per_wall_s', 'batch.ratio_to_pool',
-                            'batch.final_state_difference'}
+                            'batch.final_state_difference', 'batch.allocation_us_per_run',
+                            'batch.allocation_difference'}
     speed = figures['batch.sim_s_per_wall_s']
     assert speed['value'] > 0 and speed['baseline'] > 0 and speed['unit']
     ratio = figures['batch.ratio_to_pool']
@@ -21,6 +22,9 @@ def test_the_json_holds_each_figure_with_its_baseline_and_target(tmp_path):
     assert abs(ratio['value'] - speed['value'] / speed['baseline']) < 1e-9 * ratio['value']
     # The batch and the pool ran the same runs: their final states agree to rounding.
     assert figures['batch.final_state_difference']['value'] < 1e-9
+    # The batch allocation and the per-run DAQP allocated the same wrenches alike.
+    assert figures['batch.allocation_difference']['value'] < 1e-9
+    assert figures['batch.allocation_us_per_run']['baseline'] > 0
 
 
 def test_a_ratio_is_the_median_of_interleaved_pairs():

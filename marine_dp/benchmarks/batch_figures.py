@@ -94,3 +94,46 @@ def batch_figures(figures, config, runs, duration, workers):
     return {'batch_sim_s_per_wall_s': out['batch']['sim_s_per_wall_s'],
             'pool_sim_s_per_wall_s': out['pool']['sim_s_per_wall_s'], 'ratio': ratio,
             'final_state_difference': diff}
+
+
+def allocation_figures(figures, runs=200, steps=100, seed=0):
+    """Print (and return) the batch allocation's time per run against per-run DAQP's."""
+    from marine_dp.config.files import default_config, load_params_file
+    from marine_dp.config.schema import validate
+    from marine_dp.core.assembly import allocator_from_params, layout_from_params
+    from marine_dp.core.batch_allocation import BatchAllocator
+    import os
+    path = os.path.join(os.path.dirname(default_config()), 'vessels', 'supply_vessel.yaml')
+    p = validate('thrust_allocator', load_params_file(path)['thrust_allocator'])
+    thrusters = layout_from_params(p)
+    singles = [allocator_from_params(thrusters, p) for _ in range(runs)]
+    batch = BatchAllocator(allocator_from_params(thrusters, p), runs)
+    reach = np.abs(batch.B) @ batch.f_max
+    rng = np.random.default_rng(seed)
+    taus, tau = [], np.zeros((runs, 3))
+    for _ in range(steps):  # slowly moving wrenches, up to 1.5 times the reach per DOF
+        tau = 0.9 * tau + 0.1 * rng.uniform(-1.0, 1.0, (runs, 3)) * reach * rng.choice(
+            [0.05, 0.3, 1.5], (runs, 1))
+        taus.append(tau)
+    t_batch = t_single = worst = 0.0
+    slack = 0
+    for tau in taus:
+        t0 = time.perf_counter()
+        u, _ = batch.allocate(tau)
+        t_batch += time.perf_counter() - t0
+        slack += int(batch.slack.sum())
+        t0 = time.perf_counter()
+        want = np.array([a.allocate(tau[i]).u for i, a in enumerate(singles)])
+        t_single += time.perf_counter() - t0
+        worst = max(worst, float(np.max(np.abs(u - want) / batch.f_max)))
+    per_run, baseline = (t_batch / (runs * steps) * 1e6, t_single / (runs * steps) * 1e6)
+    share = slack / (runs * steps)
+    print(f'Batch allocation (the supply vessel, {runs} runs x {steps} steps, '
+          f'{100 * share:.0f} % beyond reach): {per_run:.1f} us per run against per-run '
+          f'DAQP {baseline:.1f} us (x{baseline / per_run:.1f}); largest difference '
+          f'{worst:.2g} of f_max')
+    figures.add('batch.allocation_us_per_run', per_run, 'us', baseline=baseline,
+                note=f'baseline: per-run DAQP on the same wrenches; {runs} runs, '
+                f'{100 * share:.0f} % beyond reach')
+    figures.add('batch.allocation_difference', worst, 'of f_max')
+    return {'us_per_run': per_run, 'baseline_us': baseline, 'difference': worst}

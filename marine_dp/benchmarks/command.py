@@ -34,6 +34,9 @@ the single-run loop, side by side on the same machine with the same workers, for
 ``--batch-runs`` (200) runs of ``--batch-duration`` (300) s of Section 5 (each run its own
 start offset and disturbance phases): aggregate simulated seconds per wall second of each,
 their ratio (target: at least 10), and the largest difference of their final states.
+Then the batch allocation (``core/batch_allocation.py``) of ``--batch-runs`` runs of the
+supply vessel against each run's own DAQP allocation of the same wrenches: microseconds
+per run of each and the largest difference of their commands.
 
 Targets are reported, never asserted: the exit code is 0 whatever the figures.
 """
@@ -42,7 +45,7 @@ import argparse
 import os
 import sys
 
-from marine_dp.benchmarks.batch_figures import batch_figures
+from marine_dp.benchmarks.batch_figures import allocation_figures, batch_figures
 from marine_dp.benchmarks.core_figures import core_figures
 from marine_dp.benchmarks.figures import Figures, table
 from marine_dp.benchmarks.ros_figures import ros_figures
@@ -78,6 +81,7 @@ def main(argv=None):
     try:
         if args.batch:
             batch_figures(figures, config, args.batch_runs, args.batch_duration, args.workers)
+            allocation_figures(figures, args.batch_runs)
         else:
             if not args.ros_only:
                 core_figures(figures, config, duration)

@@ -107,6 +107,21 @@ def azimuth_vertices(f_max):
     return float(f_max) * np.column_stack([np.cos(th), np.sin(th)])
 
 
+def fixed_window(previous, f_min, step):
+    """
+    Return ``(low, high)``: the bounds of a fixed thruster's next scaled thrust.
+
+    In units of its ``f_max``: within ``[f_min, 1]`` and ``step`` (``rate dt / f_max``) of
+    the ``previous`` command; where the previous command lies beyond the range (a limit
+    changed), ``high`` is ``low``.  Floats or arrays (one entry per thruster or run).
+    """
+    if isinstance(previous, np.ndarray):
+        low = np.maximum(f_min, previous - step)
+        return low, np.maximum(low, np.minimum(1.0, previous + step))
+    low = max(f_min, previous - step)  # one run's float: builtins are 10 times faster
+    return low, max(low, min(1.0, previous + step))
+
+
 def configuration_matrix(thrusters):
     """Return B (3 x n_u) of the extended formulation: ``tau = B u``."""
     cols = []
@@ -232,9 +247,8 @@ class Allocator:
                 add([(i, -math.sin(a2)), (i + 1, math.cos(a2))], -np.inf,
                     0.0 if on else np.inf)
             else:
-                p = self.u[i] / fm
-                low, high = max(t.f_min / fm, p - step), min(1.0, p + step)
-                add([(i, 1.0)], 0.0 if dead else low, 0.0 if dead else max(low, high))
+                low, high = fixed_window(self.u[i] / fm, t.f_min / fm, step)
+                add([(i, 1.0)], 0.0 if dead else low, 0.0 if dead else high)
             i += t.width
         return (np.array(r), np.array(c), np.array(d, float), np.array(lo, float),
                 np.array(hi, float))
@@ -284,9 +298,8 @@ class Allocator:
                 if worst > apothem:
                     v[i:i + 2] *= apothem / worst
             else:
-                low = max(t.f_min / fm, prev[0] - step)
-                high = min(1.0, prev[0] + step)
-                v[i] = min(max(v[i], low), max(low, high))
+                low, high = fixed_window(prev[0], t.f_min / fm, step)
+                v[i] = min(max(v[i], low), high)
             i += w
         return v * self.f_max
 
