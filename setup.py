@@ -27,6 +27,7 @@ TEST_TOOLS = [
     'pytest',
     'pytest-xdist',  # the README's test command: two workers (-n 2 --dist loadfile)
     'distributed',  # marine_dp_evaluate --scheduler: the LocalCluster test
+    'cryptography',  # the TLS LocalCluster test's certificates (test_cluster_tls.py)
     'hypothesis',
     'flake8',
     'pydocstyle',

@@ -33,6 +33,7 @@ import math
 import os
 import sys
 
+from marine_dp.cli import cluster
 from marine_dp.core.errors import ConfigError, exits_on_config_error
 
 
@@ -224,7 +225,8 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
             'files': [os.path.abspath(f) for f in files], 'criteria': criteria.as_dict(),
             'choices': l3.CHOICES, 'cases': out,
             'cost': {'wall_s': wall, 'trials': runs, 'workers': workers,
-                     'scheduler': scheduler or '', 'wall_s_per_direction': wall / n_dir}}
+                     'scheduler': getattr(scheduler, 'address', scheduler) or '',
+                     'wall_s_per_direction': wall / n_dir}}
 
 
 def table_text(result, level3_result=None):
@@ -350,10 +352,10 @@ def main(argv=None):
     l3.add_argument('--heading-limit', type=float, default=3.0, help='deg (default 3)')
     l3.add_argument('--bisections', type=int, default=5)
     l3.add_argument('--workers', type=int, default=os.cpu_count() or 1)
-    l3.add_argument('--scheduler', default=None, metavar='ADDRESS',
-                    help='a Dask distributed scheduler, as marine_dp_evaluate takes')
+    cluster.add_arguments(l3)
     l3.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
+    scheduler = cluster.scheduler_of(args)
     criteria = Criteria(args.position_limit, args.heading_limit, args.warmup, args.duration,
                         args.seeds, args.bisections) if args.level3 else None
     result = analyse(args.vessel, args.step, args.failure, args.dynamic_allowance)
@@ -361,7 +363,7 @@ def main(argv=None):
     third = None
     if args.level3:
         third = level3(args.vessel, result, criteria, args.controller, args.scenario,
-                       args.workers, args.scheduler, not args.no_progress, args.params_file)
+                       args.workers, scheduler, not args.no_progress, args.params_file)
         written.append(_write_json(args.output, 'level3.json', third))
     print(table_text(result, third))
     if not args.no_plot:

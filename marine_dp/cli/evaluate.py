@@ -24,8 +24,9 @@ bar, and writes ``results.json`` (every run's metrics), ``report.md`` (per scena
 metric the mean, standard deviation and 95 % interval per controller, and the winner),
 ``report.json`` (the same), box plots of the main metrics per controller and a footprint
 plot per scenario.  ``--scheduler ADDRESS`` runs the trials on a Dask distributed cluster
-instead.  A run's numbers depend only on its (scenario, controller, seed): the same with
-any number of workers, here or on a cluster.
+instead (``tls://`` with ``--tls-ca-file``, ``--tls-cert``, ``--tls-key``:
+:mod:`marine_dp.cli.cluster`).  A run's numbers depend only on its (scenario, controller,
+seed): the same with any number of workers, here or on a cluster.
 """
 
 import argparse
@@ -33,6 +34,7 @@ import json
 import os
 import sys
 
+from marine_dp.cli import cluster
 from marine_dp.core.errors import ConfigError, exits_on_config_error
 from marine_dp.core.evaluation import load_suite, run_trial, summary
 
@@ -72,17 +74,20 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trial, desc='trial
     """
     Run ``fn(job)`` of each of ``jobs``; return their results (in no particular order).
 
-    On the Dask distributed scheduler at ``scheduler`` (an address) if given, else in a
-    process pool when ``workers`` > 1, else here.  ``fn`` is a module-level function (the
-    pool and Dask send it by name).
+    On the Dask distributed scheduler ``scheduler`` (a :class:`~marine_dp.cli.cluster.
+    Scheduler`, or a ``tcp://`` address) if given, else in a process pool when ``workers``
+    > 1, else here.  ``fn`` is a module-level function (the pool and Dask send it by name).
     """
     from tqdm import tqdm
     bar = tqdm(total=len(jobs), desc=desc, unit='run', disable=not progress,
                file=sys.stderr)
     results = []
     if scheduler:
-        from distributed import as_completed, Client
-        with Client(scheduler) as client:
+        from distributed import as_completed
+        from marine_dp.cli.cluster import Scheduler
+        if isinstance(scheduler, str):
+            scheduler = Scheduler(scheduler)
+        with scheduler.client() as client:
             for future in as_completed(client.map(fn, jobs, pure=False)):
                 results.append(future.result())
                 bar.update()
@@ -257,9 +262,7 @@ def main(argv=None):
     parser.add_argument('--duration', type=float, default=None,
                         help="override every scenario's duration (s)")
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
-    parser.add_argument('--scheduler', default='',
-                        help='a Dask distributed scheduler address (tcp://host:8786): run the '
-                             "trials on its cluster (pip install 'marine_dp[cluster]')")
+    cluster.add_arguments(parser)
     parser.add_argument('--output', default='evaluation')
     parser.add_argument('--no-progress', action='store_true')
     parser.add_argument('--no-figures', action='store_true')
@@ -277,7 +280,8 @@ def main(argv=None):
         if not jobs:
             raise ConfigError('--controllers', f'{controllers} match no controller of '
                                                f'{scenarios}')
-        results = run_all(jobs, args.workers, not args.no_progress, args.scheduler)
+        results = run_all(jobs, args.workers, not args.no_progress,
+                          cluster.scheduler_of(args))
     except ConfigError as exc:
         print(f'marine_dp_evaluate: {exc}', file=sys.stderr)
         return 2
