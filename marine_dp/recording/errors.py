@@ -22,3 +22,9 @@ class BagError(Exception):
         super().__init__(f'{path}: {problem}')
         self.path = str(path)
         self.problem = problem
+
+
+def reason(exc):
+    """Return an exception's type and first line: what a BagError says of a library's error."""
+    text = str(exc).strip()
+    return f'{type(exc).__name__}: {text.splitlines()[0]}' if text else type(exc).__name__

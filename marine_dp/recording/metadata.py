@@ -22,7 +22,8 @@ import os
 
 import yaml
 
-from marine_dp.recording.reader import summary_of
+from marine_dp.recording.errors import BagError
+
 
 ROSBAG2_VERSION = 9
 ROS_DISTRO = 'jazzy'
@@ -88,35 +89,98 @@ def write_metadata_yaml(directory, meta):
         f.write(dump_yaml({'rosbag2_bagfile_information': meta}))
 
 
-def metadata_of_files(directory, names):
-    """Return the rosbag2 metadata of the closed MCAP files ``names`` of a bag directory."""
-    files, topics = [], {}
-    start = end = None
-    compression = 'none'
-    for name in names:
-        summary = summary_of(os.path.join(directory, name))
-        stats = summary.statistics
-        count = stats.message_count if stats else 0
-        f_start = stats.message_start_time if count else None
-        f_end = stats.message_end_time if count else None
-        files.append({'path': name, 'start_ns': f_start, 'end_ns': f_end, 'count': count})
-        if count:
-            start = f_start if start is None else min(start, f_start)
-            end = f_end if end is None else max(end, f_end)
-        for index in summary.chunk_indexes:
-            compression = index.compression or compression
-        counts = stats.channel_message_counts if stats else {}
-        for cid, ch in summary.channels.items():
-            t = topics.setdefault(ch.topic, {
-                'type': summary.schemas[ch.schema_id].name,
-                'qos': offered_profiles(ch.metadata.get('offered_qos_profiles')),
-                'hash': ch.metadata.get('topic_type_hash', ''), 'count': 0})
-            t['count'] += counts.get(cid, 0)
-    return bag_metadata(files, topics, start, end, compression)
+def offered_profiles(value, where='metadata'):
+    """
+    Offered QoS profiles from metadata: a YAML text (channel metadata) or a list.
 
+    Raises
+    ------
+    BagError
+        ``where`` (the file it came from) if the value is not YAML or not a list of
+        profiles (mappings).
 
-def offered_profiles(value):
-    """Offered QoS profiles from metadata: a YAML text (channel metadata) or a list."""
+    """
     if isinstance(value, str):
-        value = yaml.safe_load(value) if value else []
-    return value or []
+        try:
+            value = yaml.safe_load(value) if value else []
+        except yaml.YAMLError as exc:
+            raise BagError(where, 'offered_qos_profiles is not YAML '
+                                  f'({_first_line(exc)})') from None
+    value = value or []
+    if not isinstance(value, list) or not all(isinstance(q, dict) for q in value):
+        raise BagError(where, f'offered_qos_profiles must be a list of profiles, got '
+                              f'{type(value).__name__}')
+    return value
+
+
+def _first_line(exc):
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def _field(meta_path, info, key, kind, nonnegative=False):
+    """Return ``info[key]`` (a dotted key) if it is a ``kind``, else raise naming it."""
+    value = info
+    for part in key.split('.'):
+        value = value.get(part) if isinstance(value, dict) else None
+    if kind is int and isinstance(value, bool) or not isinstance(value, kind):
+        raise BagError(meta_path, f'{key} must be {kind.__name__}, got {value!r:.40}')
+    if nonnegative and value < 0:
+        raise BagError(meta_path, f'{key} must be >= 0, got {value}')
+    return value
+
+
+def read_metadata_yaml(meta_path):
+    """
+    Return the ``rosbag2_bagfile_information`` of ``metadata.yaml``, checked.
+
+    The fields this package reads are checked for their types: the storage (mcap), the
+    files (names inside the bag's directory, each there), the start, duration and count,
+    and per topic its name, type and message count and its offered QoS (YAML).
+
+    Raises
+    ------
+    BagError
+        ``meta_path`` and what is wrong: not UTF-8, not YAML, not rosbag2 metadata, or the
+        field that is missing or of the wrong type.
+
+    """
+    try:
+        with open(meta_path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        raise BagError(meta_path, f'is not YAML ({_first_line(exc)})') from None
+    except UnicodeDecodeError:
+        raise BagError(meta_path, 'is not UTF-8 text') from None
+    except OSError as exc:
+        raise BagError(meta_path, f'cannot be read ({exc.strerror or exc})') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict) or not info:
+        raise BagError(meta_path, 'is not rosbag2 metadata')
+    if info.get('storage_identifier') != 'mcap':
+        raise BagError(meta_path, f'storage {info.get("storage_identifier")!r:.40} is not mcap')
+    directory = os.path.dirname(os.path.abspath(meta_path))
+    files = _field(meta_path, info, 'relative_file_paths', list)
+    if not files:
+        raise BagError(meta_path, 'relative_file_paths names no file')
+    for name in files:
+        if not isinstance(name, str) or os.path.isabs(name) or os.path.normpath(
+                name).startswith('..'):
+            raise BagError(meta_path, f'relative_file_paths: {name!r:.60} is not a file name '
+                                      'inside the bag')
+        if not os.path.isfile(os.path.join(directory, name)):
+            raise BagError(meta_path, f'names {name}, which does not exist')
+    _field(meta_path, info, 'starting_time.nanoseconds_since_epoch', int)
+    _field(meta_path, info, 'duration.nanoseconds', int, nonnegative=True)
+    _field(meta_path, info, 'message_count', int, nonnegative=True)
+    topics = info.get('topics_with_message_count', [])
+    if not isinstance(topics, list):
+        raise BagError(meta_path, 'topics_with_message_count must be a list')
+    for i, t in enumerate(topics):
+        where = f'topics_with_message_count[{i}]'
+        if not isinstance(t, dict):
+            raise BagError(meta_path, f'{where} must be a mapping')
+        _field(meta_path, t, 'topic_metadata.name', str)
+        _field(meta_path, t, 'topic_metadata.type', str)
+        _field(meta_path, t, 'message_count', int, nonnegative=True)
+        offered_profiles(t['topic_metadata'].get('offered_qos_profiles'), meta_path)
+    return info

@@ -21,9 +21,8 @@ One file or split, in log-time order, each message with its schema.
 import os
 import struct
 
-import yaml
-
-from marine_dp.recording.errors import BagError
+from marine_dp.recording.errors import BagError, reason
+from marine_dp.recording.metadata import read_metadata_yaml
 from marine_dp.recording.serde import schema_decoder
 
 
@@ -43,12 +42,7 @@ def bag_files(path):
     if os.path.isdir(path):
         meta = os.path.join(path, 'metadata.yaml')
         if os.path.exists(meta):
-            with open(meta, encoding='utf-8') as f:
-                info = (yaml.safe_load(f) or {}).get('rosbag2_bagfile_information')
-            if not info:
-                raise BagError(meta, 'is not rosbag2 metadata')
-            if info.get('storage_identifier') != 'mcap':
-                raise BagError(meta, f'storage {info.get("storage_identifier")!r} is not mcap')
+            info = read_metadata_yaml(meta)
             return [os.path.join(path, f) for f in info['relative_file_paths']], info
         files = split_files(path)
         if not files:
@@ -96,6 +90,7 @@ def summary_of(mcap_path):
         with open(mcap_path, 'rb') as f:
             if f.read(8) != b'\x89MCAP0\r\n':
                 raise BagError(mcap_path, 'is not an MCAP file (bad magic)')
+            _check_lengths(mcap_path, f)
             f.seek(0)
             reader = make_reader(f)
             header = reader.get_header()
@@ -105,12 +100,40 @@ def summary_of(mcap_path):
                                   'run `marine_dp_bag repair` on the bag') from None
     except OSError as exc:
         raise BagError(mcap_path, f'cannot be read ({exc.strerror or exc})') from None
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: B902 - a hostile file: whatever mcap made of it
+        raise BagError(mcap_path, f'is corrupt ({reason(exc)})') from None
     if summary is None:
         raise BagError(mcap_path, 'has no summary (the writer did not close it: truncated);'
                                   ' run `marine_dp_bag repair` on the bag')
     if header.profile != 'ros2':
         raise BagError(mcap_path, f'MCAP profile {header.profile!r} is not ros2')
     return summary
+
+
+def _check_lengths(path, f):
+    """
+    Refuse a record whose length points past the end of the file, before mcap reads it.
+
+    The top-level records are walked from the magic to the footer by their opcode and
+    length (9 bytes each: the records themselves are skipped), so a length of 2^60 is
+    refused here rather than allocated by a reader; a file that ends inside a record (a
+    killed writer's) is refused alike, for repair.
+    """
+    size = os.fstat(f.fileno()).st_size
+    pos = 8
+    f.seek(pos)
+    while pos + 9 <= size:
+        opcode, length = _RECORD.unpack(f.read(9))
+        if length > size - pos - 9:
+            raise BagError(path, f'the record at byte {pos} (opcode {opcode:#04x}) claims '
+                                 f'{length} bytes, past the end of the file ({size} bytes): '
+                                 'truncated or corrupt; run `marine_dp_bag repair` on the bag')
+        if opcode == 0x02:  # the footer
+            return
+        pos += 9 + length
+        f.seek(pos)
 
 
 class Bag:
@@ -143,7 +166,11 @@ class Bag:
                                          f'{ch.message_encoding!r} is not cdr')
                 if ch.topic not in self.topics:
                     self.topics[ch.topic] = schema.name
-                    self.definitions[ch.topic] = schema.data.decode('utf-8')
+                    try:
+                        self.definitions[ch.topic] = schema.data.decode('utf-8')
+                    except UnicodeDecodeError:
+                        raise BagError(path, f'topic {ch.topic}: its message definition is '
+                                             'not UTF-8 text') from None
                     self.channels[cid] = ch
                     self.schemas[schema.id] = schema
             stats = summary.statistics
@@ -182,14 +209,31 @@ class Bag:
         definition, numpy arrays for arrays of numbers, ``int`` for ``byte``.
         """
         decoders = {}  # one per schema: topics of one type share it
+        where = self.path if len(self.paths) == 1 else os.path.dirname(self.path)
         for m in self.messages(topics):
             dec = decoders.get(m.schema.id)
-            if dec is None:
-                dec = decoders[m.schema.id] = schema_decoder(m.schema)
-            yield m, dec(m.data)
+            try:
+                if dec is None:
+                    dec = decoders[m.schema.id] = schema_decoder(m.schema)
+                msg = dec(m.data)
+            except Exception as exc:  # noqa: B902 - a hostile file: any decode error
+                raise BagError(where, f'topic {m.topic}: the message at log time '
+                                      f'{m.log_time} ns does not decode as {m.schema.name} '
+                                      f'({reason(exc)})') from None
+            yield m, msg
 
     @staticmethod
     def _file_messages(path, topics):
+        """Yield one file's messages (:meth:`_file_messages_of`); a corrupt one: BagError."""
+        try:
+            yield from Bag._file_messages_of(path, topics)
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: B902 - a hostile file: whatever mcap made of it
+            raise BagError(path, f'is corrupt ({reason(exc)})') from None
+
+    @staticmethod
+    def _file_messages_of(path, topics):
         """
         Yield one file's messages in log-time order, ties in file order (mcap's order).
 

@@ -21,10 +21,9 @@ original kept as ``.damaged``, or into a new bag directory.
 
 import os
 
-import yaml
-
 from marine_dp.recording.errors import BagError
-from marine_dp.recording.metadata import metadata_of_files, write_metadata_yaml
+from marine_dp.recording.metadata import (bag_metadata, dump_yaml, offered_profiles,
+                                          write_metadata_yaml)
 from marine_dp.recording.reader import bag_files, split_files, summary_of
 from marine_dp.recording.writer import BagWriter
 
@@ -71,8 +70,10 @@ def repair(path, output=None):
         except BagError:
             complete[p] = False
     meta = os.path.join(target, 'metadata.yaml')
-    if output is None and os.path.exists(meta) and not all(complete.values()):
-        os.replace(meta, meta + '.damaged')
+    old_meta = None  # in place: the metadata.yaml before (a rebuilt file's writer rewrites it)
+    if output is None and os.path.exists(meta):
+        with open(meta, 'rb') as f:
+            old_meta = f.read()
     kept, rebuilt, unreadable = [], [], []
     for p in paths:
         name = os.path.basename(p)
@@ -92,9 +93,27 @@ def repair(path, output=None):
             rebuilt.append(name)
         kept.append(name)
     info = metadata_of_files(target, kept)
+    if old_meta is not None and old_meta != dump_yaml(
+            {'rosbag2_bagfile_information': info}).encode('utf-8'):
+        with open(meta + '.damaged', 'wb') as f:  # kept, unless it is the new one
+            f.write(old_meta)
     write_metadata_yaml(target, info)
     return {'messages': info['message_count'], 'topics': len(info['topics_with_message_count']),
             'path': target, 'files': kept, 'rebuilt': rebuilt, 'unreadable': unreadable}
+
+
+class _Bounded:
+    """A file whose reads stop at its end: a record length of 2^60 reads what is there."""
+
+    def __init__(self, f):
+        self.f, self.size = f, os.fstat(f.fileno()).st_size
+
+    def read(self, n=-1):
+        left = max(0, self.size - self.f.tell())
+        return self.f.read(left if n is None or n < 0 else min(n, left))
+
+    def tell(self):
+        return self.f.tell()
 
 
 def _rebuild_file(mcap_path, directory, in_place):
@@ -105,7 +124,7 @@ def _rebuild_file(mcap_path, directory, in_place):
     try:
         with open(mcap_path, 'rb') as f:
             try:
-                for record in StreamReader(f, skip_magic=False).records:
+                for record in StreamReader(_Bounded(f), skip_magic=False).records:
                     if isinstance(record, Schema):
                         schemas[record.id] = record
                     elif isinstance(record, Channel):
@@ -126,13 +145,44 @@ def _rebuild_file(mcap_path, directory, in_place):
         schema = schemas.get(ch.schema_id)
         if schema is None:
             continue
-        qos_text = ch.metadata.get('offered_qos_profiles', '')
-        writer.add_topic(ch.topic, schema.name, (yaml.safe_load(qos_text) if qos_text else []),
-                         ch.metadata.get('topic_type_hash', ''),
-                         definition=schema.data.decode('utf-8'))
+        try:
+            qos = offered_profiles(ch.metadata.get('offered_qos_profiles', ''), mcap_path)
+            definition = schema.data.decode('utf-8')
+        except (BagError, UnicodeDecodeError):
+            continue  # a damaged channel record: its topic's messages cannot be kept
+        writer.add_topic(ch.topic, schema.name, qos, ch.metadata.get('topic_type_hash', ''),
+                         definition=definition)
         by_channel[cid] = ch.topic
     messages.sort(key=lambda m: m.log_time)
     for m in messages:
         if m.channel_id in by_channel:
             writer.write(by_channel[m.channel_id], m.data, m.log_time, m.publish_time, m.sequence)
     writer.close()
+
+
+def metadata_of_files(directory, names):
+    """Return the rosbag2 metadata of the closed MCAP files ``names`` of a bag directory."""
+    files, topics = [], {}
+    start = end = None
+    compression = 'none'
+    for name in names:
+        summary = summary_of(os.path.join(directory, name))
+        stats = summary.statistics
+        count = stats.message_count if stats else 0
+        f_start = stats.message_start_time if count else None
+        f_end = stats.message_end_time if count else None
+        files.append({'path': name, 'start_ns': f_start, 'end_ns': f_end, 'count': count})
+        if count:
+            start = f_start if start is None else min(start, f_start)
+            end = f_end if end is None else max(end, f_end)
+        for index in summary.chunk_indexes:
+            compression = index.compression or compression
+        counts = stats.channel_message_counts if stats else {}
+        for cid, ch in summary.channels.items():
+            t = topics.setdefault(ch.topic, {
+                'type': summary.schemas[ch.schema_id].name,
+                'qos': offered_profiles(ch.metadata.get('offered_qos_profiles'),
+                                        os.path.join(directory, name)),
+                'hash': ch.metadata.get('topic_type_hash', ''), 'count': 0})
+            t['count'] += counts.get(cid, 0)
+    return bag_metadata(files, topics, start, end, compression)

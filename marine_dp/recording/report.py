@@ -44,7 +44,7 @@ import numpy as np
 from marine_dp.core import kinematics as kin
 from marine_dp.core.controller import THETA_NAMES
 from marine_dp.core.simulation import DOF, metrics
-from marine_dp.recording.errors import BagError
+from marine_dp.recording.errors import BagError, reason
 from marine_dp.recording.reader import open_bag
 from marine_dp.recording.serde import cdr_codec, schema_decoder
 from marine_dp.recording.layout import field_steps, read_columns, resolve
@@ -139,6 +139,14 @@ class Run:
     def __init__(self, path):
         self.path = os.path.abspath(path)
         self.name = os.path.basename(self.path.rstrip(os.sep))
+        try:
+            self._read(path)
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: B902 - a hostile bag: whatever its content made of it
+            raise BagError(path, f'is not a readable marine_dp run ({reason(exc)})') from None
+
+    def _read(self, path):
         bag = open_bag(path)
         rows = {k: [] for k in ('odom', 'ref', 'wrench', 'z2', 'theta', 'dhat', 'dist',
                                 'truth', 'gnss', 'wind', 'drift', 'elevation',

@@ -19,6 +19,9 @@ The live nodes decode their per-step inputs with it (:mod:`marine_dp.ros.seriali
 a bag's reader and the report decode recorded messages with it, by each bag's own schemas.
 """
 
+import contextlib
+import io
+
 
 def cdr_decoder(type_name, definition):
     """
@@ -60,9 +63,13 @@ def schema_decoder(schema):
     end, where rclpy's ``serialize_message`` can leave 8).
     """
     from mcap_ros2.decoder import DecoderFactory
+
+    def fallback():
+        with contextlib.redirect_stderr(io.StringIO()):  # its parser prints, then raises
+            return DecoderFactory().decoder_for('cdr', schema)
     decode = cdr_decoder(schema.name, schema.data.decode('utf-8'))
     if decode is None:
-        return DecoderFactory().decoder_for('cdr', schema)
+        return fallback()
     other = []
 
     def decode_any(data):
@@ -70,6 +77,6 @@ def schema_decoder(schema):
             return decode(data)
         except Exception:  # noqa: B902 - mcap_ros2's decoder has the last word
             if not other:
-                other.append(DecoderFactory().decoder_for('cdr', schema))
+                other.append(fallback())
             return other[0](data)
     return decode_any
