@@ -147,7 +147,7 @@ def _run(main, argv):
 
 
 def _read_all(argv):
-    """What the player does with a bag: open it, then decode every message."""
+    """Open a bag and decode every message, as the player does."""
     from marine_dp.recording.errors import BagError
     from marine_dp.recording.reader import open_bag
     try:
@@ -201,7 +201,7 @@ def child(cases_json, command, work):
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """A bag of the paper's loop, recorded by run_paper (three nodes in lockstep)."""
+    """Record a bag of the paper's loop with run_paper (three nodes in lockstep)."""
     out = tmp_path_factory.mktemp('recorded')
     done = subprocess.run([sys.executable, '-m', 'marine_dp.cli.paper_run', '--harmonics', '5',
                            '--duration', '1', '--output', str(out / 'run')],
