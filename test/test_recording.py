@@ -417,6 +417,47 @@ def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
         _shut_down(executors, loop, rec)
 
 
+def test_wait_for_matched_holds_the_first_report_for_the_reference_publisher(
+        tmp_path, ros_contexts):
+    # A trajectory discovered late lost a recorder its first references: with
+    # wait_for_matched: [reference] the first report waits for it, but the progress does
+    # not step with the references (they go ahead in batches).
+    from nav_msgs.msg import Odometry
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Header
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    ctx, other = ros_contexts(), ros_contexts()
+    rec = RecorderNode(context=ctx, parameter_overrides=parameter_overrides(
+        {'output': str(tmp_path / 'bag'), 'use_sim_time': True, 'source_timestamps': False,
+         'wait_for_matched': ['reference']}))
+    loop = rclpy.create_node('loop', context=other)
+    reports = []
+    loop.create_subscription(Header, RECORDER_PROGRESS_TOPIC,
+                             lambda m: reports.append(stamp_to_ns(m.stamp)), PROGRESS_QOS)
+    for kind, name in ((Odometry, 'odom'), (Clock, '/clock'), (WrenchStamped, 'wrench')):
+        loop.create_publisher(kind, name, STREAM_QOS)
+    executors = [make_executor('single', ctx), make_executor('single', other)]
+    executors[0].add_node(rec)
+    executors[1].add_node(loop)
+
+    def spin(seconds, until=lambda: False):
+        end = time.monotonic() + seconds
+        while not until() and time.monotonic() < end:
+            for ex in executors:
+                ex.spin_once(timeout_sec=0.01)
+    try:
+        assert rec.match_first == ['/clock', '/odom', '/reference', '/wrench']
+        assert '/reference' not in rec._stepped and '/reference' not in rec.unwritten
+        spin(20.0, lambda: rec.unmatched(rec.match_first) == ['/reference: no publisher'])
+        spin(1.0)
+        assert reports == [] and not rec.connected
+        loop.create_publisher(MultiDOFJointTrajectory, 'reference', STREAM_QOS)
+        spin(20.0, lambda: reports)
+        assert reports == [-1] and rec.connected
+    finally:
+        _shut_down(executors, loop, rec)
+
+
 def _shut_down(executors, loop, *recorders):
     """End a recorder test: the executors, the test's loop node, then each recorder's bag."""
     for ex in executors:

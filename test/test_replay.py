@@ -105,8 +105,11 @@ def test_replay_of_a_bag_recorded_across_processes_reproduces_the_wrenches(tmp_p
     def stop(procs):
         return {p.module: (p.stop(), p.lines) for p in procs}
 
+    # wait_for_matched: a recorder that discovered the trajectory late lost its first
+    # references (a loaded machine: 1.6 s of them).
     rec = Process('marine_dp.ros.recorder_node',
-                  ['--ros-args', '-p', f'output:={orig}', '-p', 'use_sim_time:=true'], env)
+                  ['--ros-args', '-p', f'output:={orig}', '-p', 'use_sim_time:=true',
+                   '-p', 'wait_for_matched:=[reference]'], env)
     others = [Process('marine_dp.ros.trajectory_node', ros, env),
               Process('marine_dp.ros.dp_controller_node', ros, env)]
     sim = Process('marine_dp.ros.vessel_sim_node',

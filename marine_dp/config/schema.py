@@ -676,6 +676,12 @@ SCHEMAS['recorder'] = [
           'for before its first step) goes out only once each of these recorded topics has a '
           'matched publisher and every publisher the graph shows on a recorded topic is '
           "matched; [''] waits for the second alone", read_only=True),
+    Param('wait_for_matched', [''],
+          'With publish_progress: recorded topics that must also have a matched publisher '
+          'before the first report, though the progress does not step with them (the '
+          "trajectory's references, sent ahead in batches), so that a publisher discovered "
+          "late loses none of its first messages: [reference] for a loop with a trajectory; "
+          "[''] for none", read_only=True),
     Param('source_timestamps', True,
           'Take the publish time from the message info (the DDS source timestamp); false '
           "uses the receive time: rclpy 7.1's EventsExecutor fails on message-info "

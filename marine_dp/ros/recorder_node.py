@@ -28,11 +28,12 @@ written, -1 ns before the first step; frame_id :func:`progress_id`), every PROGR
 clocks and within PROGRESS_FLUSH wall seconds of a change: a lockstep ``vessel_sim`` in
 another process waits for it (``recorder_window``), and so does a lockstep replay
 (``marine_dp_player --lockstep``), so the recorder is never so far behind that its history
-overflows.  The first report (-1 ns) goes out once the
-recorder is connected: each recorded topic of ``wait_for_publishers`` has a matched publisher
-and every publisher the graph shows on a recorded topic is matched, so a simulator that waits
-for it does not start while a message of the loop could still pass the recorder by.  The
-progress stays -1 until a message of each of those topics is written: the simulator holds
+overflows.  The first report (-1 ns) goes out once the recorder is connected: each
+recorded topic of ``wait_for_publishers`` and of ``wait_for_matched`` (``[reference]`` for a
+loop with a trajectory) has a matched publisher and every publisher the graph shows on a
+recorded topic is matched, so a simulator that waits for it does not start while a message
+of the loop could still pass the recorder by.  The progress stays -1 until a message of
+each topic of ``wait_for_publishers`` is written: the simulator holds
 its second step, and sends the first again, until the recorder has the whole first step
 (a publisher's side of a match is not in the recorder's graph).  With
 ``max_bag_size`` or ``max_bag_duration`` the bag is split into ``<name>_<i>.mcap`` files as
@@ -171,6 +172,10 @@ class RecorderNode(CheckedEndpoints, Node):
         listed = {self.resolve_topic_name(t) for t in p['wait_for_publishers'] if t}
         self.waits_for = sorted(t for t in listed
                                 if t in self.wanted or p['all_topics'])
+        # The topics whose publisher the first report also waits for, without stepping.
+        also = {self.resolve_topic_name(t) for t in p['wait_for_matched'] if t}
+        self.match_first = sorted(set(self.waits_for) | {
+            t for t in also if t in self.wanted or p['all_topics']})
         # The progress is the stamp through which /clock and every stamped topic of
         # wait_for_publishers (the loop's: odom, wrench) are written (:meth:`progress_ns`).
         self._stepped = set(self.waits_for) | {'/clock'}
@@ -293,7 +298,7 @@ class RecorderNode(CheckedEndpoints, Node):
         and say what is missing after CONNECT_WARN s.
         """
         if not self.connected:
-            missing = self.unmatched(self.waits_for)
+            missing = self.unmatched(self.match_first)
             if not missing:
                 self.connected = True
                 self.get_logger().info('connected (every publisher of a recorded topic '
@@ -304,7 +309,8 @@ class RecorderNode(CheckedEndpoints, Node):
                 self._said_waiting = True
                 self.get_logger().warn(
                     f'not connected after {CONNECT_WARN:g} s, so a lockstep vessel_sim waits: '
-                    f'{"; ".join(missing)} (wait_for_publishers: {self.waits_for})')
+                    f'{"; ".join(missing)} (wait_for_publishers: {self.waits_for}, '
+                    f'wait_for_matched: {self.match_first})')
             return
         if self.progress_ns() != self._reported_ns:
             self.publish_progress()
