@@ -365,6 +365,25 @@ def test_a_peer_that_can_never_match_does_not_hold_the_start(paper_config, tmp_p
     assert open_bag(bag).message_counts()['/odom'] == 200
 
 
+def _spinning(*pairs):
+    """
+    Return ``(executors, spin)`` for ``(context, node)`` pairs, one executor each.
+
+    ``spin(seconds, until)`` spins them all in turn until ``until()`` or the time is up.
+    """
+    executors = []
+    for ctx, node in pairs:
+        executors.append(make_executor('single', ctx))
+        executors[-1].add_node(node)
+
+    def spin(seconds, until=lambda: False):
+        end = time.monotonic() + seconds
+        while not until() and time.monotonic() < end:
+            for ex in executors:
+                ex.spin_once(timeout_sec=0.01)
+    return executors, spin
+
+
 def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
         tmp_path, ros_contexts, monkeypatch):
     # Its first report (-1 ns) starts a lockstep vessel_sim in another process: before it,
@@ -389,15 +408,7 @@ def test_the_recorder_reports_only_once_every_publisher_of_the_loop_is_matched(
                         lambda text, **kw: (warned.append(text), real_warn(text))[1])
     loop.create_publisher(Odometry, 'odom', STREAM_QOS)
     loop.create_publisher(Clock, '/clock', STREAM_QOS)
-    executors = [make_executor('single', ctx), make_executor('single', other)]
-    executors[0].add_node(rec)
-    executors[1].add_node(loop)
-
-    def spin(seconds, until=lambda: False):
-        end = time.monotonic() + seconds
-        while not until() and time.monotonic() < end:
-            for ex in executors:
-                ex.spin_once(timeout_sec=0.01)
+    executors, spin = _spinning((ctx, rec), (other, loop))
     try:
         assert rec.waits_for == ['/clock', '/odom', '/wrench']
         spin(20.0, lambda: warned)
@@ -436,15 +447,7 @@ def test_wait_for_matched_holds_the_first_report_for_the_reference_publisher(
                              lambda m: reports.append(stamp_to_ns(m.stamp)), PROGRESS_QOS)
     for kind, name in ((Odometry, 'odom'), (Clock, '/clock'), (WrenchStamped, 'wrench')):
         loop.create_publisher(kind, name, STREAM_QOS)
-    executors = [make_executor('single', ctx), make_executor('single', other)]
-    executors[0].add_node(rec)
-    executors[1].add_node(loop)
-
-    def spin(seconds, until=lambda: False):
-        end = time.monotonic() + seconds
-        while not until() and time.monotonic() < end:
-            for ex in executors:
-                ex.spin_once(timeout_sec=0.01)
+    executors, spin = _spinning((ctx, rec), (other, loop))
     try:
         assert rec.match_first == ['/clock', '/odom', '/reference', '/wrench']
         assert '/reference' not in rec._stepped and '/reference' not in rec.unwritten
