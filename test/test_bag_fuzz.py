@@ -243,7 +243,7 @@ def test_a_hostile_bag_is_read_or_refused_in_one_line(recorded, tmp_path, comman
     refused = sum(r['code'] == 2 for r in results)
     print(f'{command}: {len(results)} hostile bags, {refused} refused, '
           f'{len(results) - refused} read')
-    assert refused > 0  # the mutations are hostile: most are refused
+    assert refused > 0  # the mutations are hostile: some are refused by every command
 
 
 def test_the_mutator_makes_what_it_says(tmp_path):

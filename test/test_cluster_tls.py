@@ -10,6 +10,7 @@ import pytest
 
 def _pki(directory, name):
     """Write a CA and one certificate it signed (for every role); return their paths."""
+    from ipaddress import ip_address
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
@@ -27,8 +28,7 @@ def _pki(directory, name):
         if not ca:
             builder = builder.add_extension(
                 x509.SubjectAlternativeName([x509.DNSName('localhost'),
-                                             x509.IPAddress(__import__('ipaddress')
-                                                            .ip_address('127.0.0.1'))]),
+                                             x509.IPAddress(ip_address('127.0.0.1'))]),
                 critical=False)
         return builder.sign(issuer_key, hashes.SHA256())
 
@@ -128,7 +128,7 @@ def test_a_tls_scheduler_without_certificates_anywhere_is_refused(capsys):
     assert 'marine_dp_evaluate: --tls-ca-file: missing' in err and 'Dask configuration' in err
 
 
-def test_an_unreachable_scheduler_is_one_line_naming_it(capsys):
+def test_an_unreachable_scheduler_is_one_line_naming_it():
     scheduler = cluster.Scheduler('tcp://127.0.0.1:9', timeout=1)
     with pytest.raises(ConfigError, match='cannot connect to tcp://127.0.0.1:9') as info:
         scheduler.client()
@@ -154,6 +154,7 @@ def test_dask_s_own_scheduler_and_worker_over_tls_as_the_docs_start_them(tmp_pat
     import subprocess
     import sys
     import time
+    from distributed import Security
     dask = shutil.which('dask') or os.path.join(os.path.dirname(sys.executable), 'dask')
     pki, stranger = _pki(tmp_path, 'cluster'), _pki(tmp_path, 'stranger')
     with socket.socket() as s:
@@ -169,7 +170,7 @@ def test_dask_s_own_scheduler_and_worker_over_tls_as_the_docs_start_them(tmp_pat
         procs.append(subprocess.Popen([dask, 'worker', address, '--nworkers', '2',
                                        '--nthreads', '1', '--no-dashboard', *files],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        client = cluster.Scheduler(address, __import__('distributed').Security(
+        client = cluster.Scheduler(address, Security(
             tls_ca_file=pki['ca'], tls_client_cert=pki['cert'], tls_client_key=pki['key'],
             require_encryption=True), timeout=30).client()
         with client:

@@ -208,7 +208,7 @@ class BatchAllocator:
         if not runs >= 1:
             raise ConfigError('runs', f'a batch needs at least one run, got {runs}')
         a = allocator
-        self.thrusters, self.dt = a.thrusters, a.dt
+        self.thrusters = a.thrusters
         self.B, self.E, self.f_max, self.tau_scale = a.B, a.E, a.f_max, a.tau_scale
         self.Q = np.diag(1.0 / a.weights)
         self.normals = facet_normals(self.E)

@@ -138,8 +138,7 @@ class SensorConfig:
     gyro_sigma : float or None
         Noise of the yaw-rate gyro that samples with the compass (rad/s); None: no gyro.
     velocity, wave, wind : Channel or None
-        Body velocity (m/s, FRD; no latency), wave elevation (m, up), apparent wind
-        (m/s, body FRD).
+        Body velocity (m/s, FRD), wave elevation (m, up), apparent wind (m/s, body FRD).
     prefix : str
         What the settings are called in an error: ``'{prefix}.gnss.rate'`` and so on.
 
@@ -179,17 +178,16 @@ class Sensors:
         def name(sensor, key):
             return f'{c.prefix}.{sensor}.{key}'
 
-        def schedule(sensor, latency=None):
+        def schedule(sensor):
             ch = getattr(c, sensor)
             if ch is None:
                 return None
             if not ch.sigma >= 0.0:
                 raise ConfigError(name(sensor, 'sigma'), f'must be >= 0, got {ch.sigma}')
-            return _Schedule(ch.rate, ch.latency if latency is None else latency,
-                             f'{c.prefix}.{sensor}', step)
+            return _Schedule(ch.rate, ch.latency, f'{c.prefix}.{sensor}', step)
 
         self.gnss, self.compass = schedule('gnss'), schedule('compass')
-        self.velocity = schedule('velocity', 0.0)
+        self.velocity = schedule('velocity')
         self.wave, self.wind = schedule('wave'), schedule('wind')
         self.gyro = c.gyro_sigma is not None
         for sensor, value in (('gnss', c.gnss_bias_sigma), ('gyro', c.gyro_sigma)):
