@@ -48,6 +48,8 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/config/vessels', glob('config/vessels/*.yaml')),
         ('share/' + package_name + '/config/controllers', glob('config/controllers/*.yaml')),
+        ('share/' + package_name + '/config/controllers/integral_ratio',
+         glob('config/controllers/integral_ratio/*.yaml')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
         ('share/' + package_name + '/config/environment', glob('config/environment/*.yaml')),
         ('share/' + package_name + '/config/middleware', glob('config/middleware/*.xml')),
@@ -87,6 +89,7 @@ setup(
             'marine_dp_tune = marine_dp.cli.tune:main',
             'marine_dp_capability = marine_dp.cli.capability:main',
             'marine_dp_soak = marine_dp.cli.soak:main',
+            'marine_dp_restart = marine_dp.cli.restart:main',
         ],
     },
 )

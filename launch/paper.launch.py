@@ -17,9 +17,11 @@ The paper's Section 5 loop: vessel_sim, trajectory and dp_controller, one proces
 
 ``ros2 launch marine_dp paper.launch.py`` runs it in real time on vessel_sim's clock (the
 other nodes on ``use_sim_time``); ``time_mode:=lockstep`` runs it deterministic and as fast
-as the processes go; ``record:=true`` adds the recorder (an MCAP bag at ``bag``).  The
-nodes end when vessel_sim's run of ``duration`` s is over; the launch ends the recorder 1 s
-later (SIGINT: it closes its bag).
+as the processes go; ``record:=true`` adds the recorder (an MCAP bag at ``bag``);
+``respawn:=true`` starts dp_controller again ``respawn_delay`` s after a crash, and
+``snapshot:=FILE`` lets it resume what it had learned (``snapshot.file``).  The nodes end
+when vessel_sim's run of ``duration`` s is over; the launch ends the recorder 1 s later
+(SIGINT: it closes its bag).
 """
 
 from launch import LaunchDescription
@@ -31,6 +33,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
+from marine_dp.ros.launch_actions import controller_arguments, controller_node
 
 
 def generate_launch_description():
@@ -68,6 +71,7 @@ def generate_launch_description():
                               description='Record the run to an MCAP bag'),
         DeclareLaunchArgument('bag', default_value='',
                               description="The bag's path (default: runs/<date>_<time>)"),
+        *controller_arguments(),
         IncludeLaunchDescription(
             PathJoinSubstitution([FindPackageShare('marine_dp'), 'launch', 'recorder.launch.py']),
             condition=IfCondition(record),
@@ -75,8 +79,7 @@ def generate_launch_description():
         Node(package='marine_dp', executable='trajectory', output='screen',
              parameters=[params_file, {'time_mode': time_mode, 'publish_period': period,
                                        'use_sim_time': realtime}]),
-        Node(package='marine_dp', executable='dp_controller', output='screen',
-             parameters=[params_file, {'time_mode': time_mode, 'control_period': period,
+        controller_node([params_file, {'time_mode': time_mode, 'control_period': period,
                                        'use_sim_time': realtime}]),
         simulator,
         RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[TimerAction(

@@ -24,8 +24,10 @@ simulator's wave gauge and the estimator's drift model on it (docs/estimation.md
 ``wind_feedforward:=true`` adds the simulator's anemometer, the estimator's wind model on
 it and the controller's feedforward of the wind force (docs/estimation.md, Feedforward).  In
 real time the others run on vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.
-The nodes end when vessel_sim's run of ``duration`` s is over; the launch ends the
-recorder 1 s later.
+``respawn:=true`` starts dp_controller again ``respawn_delay`` s after a crash (real time),
+and ``snapshot:=FILE`` lets the restarted controller resume what it had learned
+(``snapshot.file``, docs/nodes.md).  The nodes end when vessel_sim's run of ``duration`` s
+is over; the launch ends the recorder 1 s later.
 """
 
 from launch import LaunchDescription
@@ -37,6 +39,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
+from marine_dp.ros.launch_actions import controller_arguments, controller_node
 
 
 def generate_launch_description():
@@ -57,10 +60,12 @@ def generate_launch_description():
              PathJoinSubstitution([config, 'scenarios', 'station_keeping.yaml']),
              PathJoinSubstitution([config, 'controllers', controller])]
 
-    def follower(executable, **values):
+    def values(**more):
+        return {'time_mode': time_mode, 'use_sim_time': realtime, **more}
+
+    def follower(executable, **more):
         return Node(package='marine_dp', executable=executable, output='screen',
-                    parameters=[*files, {'time_mode': time_mode, 'use_sim_time': realtime,
-                                         **values}])
+                    parameters=[*files, values(**more)])
     simulator = Node(
         package='marine_dp', executable='vessel_sim', output='screen',
         parameters=[*files, {'time_mode': time_mode, 'environment.sea_state': sea_state,
@@ -90,6 +95,7 @@ def generate_launch_description():
                               description='Record the run to an MCAP bag'),
         DeclareLaunchArgument('bag', default_value='',
                               description="The bag's path (default: runs/<date>_<time>)"),
+        *controller_arguments(),
         IncludeLaunchDescription(
             PathJoinSubstitution([FindPackageShare('marine_dp'), 'launch', 'recorder.launch.py']),
             condition=IfCondition(record),
@@ -100,7 +106,7 @@ def generate_launch_description():
                                        'wind_model.enabled': wind_ff,
                                        'feedforward.wind': wind_ff}),
         follower('thrust_allocator'),
-        follower('dp_controller', **{'feedforward.enabled': wind_ff}),
+        controller_node([*files, values(**{'feedforward.enabled': wind_ff})]),
         simulator,
         RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[TimerAction(
             period=1.0, actions=[EmitEvent(event=Shutdown(reason='vessel_sim is done'))])])),

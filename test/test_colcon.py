@@ -17,7 +17,7 @@ EXECUTABLES = ('vessel_sim', 'trajectory', 'dp_controller', 'thrust_allocator', 
                'marine_dp_recorder',
                'marine_dp_player', 'marine_dp_report', 'marine_dp_bag', 'run_paper',
                'reproduce_paper', 'marine_dp_benchmark', 'marine_dp_robustness',
-               'marine_dp_realtime', 'marine_dp_capability')
+               'marine_dp_realtime', 'marine_dp_capability', 'marine_dp_restart')
 
 
 def colcon():
@@ -317,6 +317,126 @@ def test_ros2_launch_paper_in_real_time_on_the_simulators_clock(workspace, tmp_p
     assert 'use_sim_time' not in out and 'dropped' not in out, out  # one clock for all
     from marine_dp.recording.reader import open_bag
     assert sum(1 for _ in open_bag(bag).messages(topics=['/wrench'])) >= 250
+
+
+def _descendants(pid):
+    """Return ``{pid: command line}`` of every process below ``pid`` (from /proc)."""
+    parents = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                with open(f'/proc/{entry}/stat') as f:
+                    parents[int(entry)] = int(f.read().rsplit(')', 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    below, todo = {}, [pid]
+    while todo:
+        parent = todo.pop()
+        for child, p in parents.items():
+            if p == parent:
+                try:
+                    with open(f'/proc/{child}/cmdline') as f:
+                        below[child] = f.read().replace('\0', ' ')
+                except OSError:
+                    continue
+                todo.append(child)
+    return below
+
+
+def _snapshot_stamp(path):
+    """Return the stamp (s) of the snapshot at ``path``, or -1 if there is none yet."""
+    import json
+    try:
+        with open(path) as f:
+            return json.load(f)['stamp_ns'] * 1e-9
+    except (OSError, ValueError, KeyError):
+        return -1.0
+
+
+def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
+        workspace, tmp_path):
+    # The paper's loop in real time; dp_controller is SIGKILLed twice: at 12 s with its
+    # snapshot there (the restart resumes it), at 24 s with the snapshot removed first (the
+    # restart starts from theta0, as one without snapshot.file does).
+    import signal
+    from marine_dp.recording.reader import open_bag
+    from marine_dp.recording.report import Run
+    snap, bag = tmp_path / 'controller.json', tmp_path / 'respawn'
+    script = (f'source {ROS2_SETUP} && source {workspace / "install" / "setup.bash"} && '
+              'exec ros2 launch marine_dp paper.launch.py rate:=100.0 duration:=40.0 '
+              f'respawn:=true respawn_delay:=1.0 snapshot:={snap} record:=true bag:={bag}')
+    if not os.path.exists(ROS2_SETUP):
+        pytest.skip('the ros2 command line is not installed here')
+    env = {**os.environ, 'PATH': BIN + os.pathsep + os.environ.get('PATH', ''),
+           'PYTHONUNBUFFERED': '1'}
+    log = tmp_path / 'launch.log'
+    proc = subprocess.Popen(['bash', '-c', script], env=env, cwd=workspace,
+                            stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+    killed = []
+    try:
+        for at, remove in ((12.0, False), (24.0, True)):
+            deadline = time.time() + 90
+            while _snapshot_stamp(snap) < at and time.time() < deadline:
+                time.sleep(0.02)
+            assert _snapshot_stamp(snap) >= at, log.read_text()
+            if remove:
+                os.unlink(snap)
+            controllers = [pid for pid, cmd in _descendants(proc.pid).items()
+                           if 'lib/marine_dp/dp_controller' in cmd]
+            assert len(controllers) == 1, _descendants(proc.pid)
+            os.kill(controllers[0], signal.SIGKILL)
+            killed.append(controllers[0])
+        assert proc.wait(timeout=120) == 0, log.read_text()
+    finally:
+        if proc.poll() is None:  # a failure above: the launch ends its nodes on SIGINT
+            left = _descendants(proc.pid)
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            for pid in left:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+    out = log.read_text()
+    for pid in killed:
+        assert f'process has died [pid {pid}, exit code -9' in out, out
+    assert out.count('[vessel_sim]: no wrench for 0.5') == 2, out
+    assert out.count('at zero: using it again') == 2, out
+    assert f'snapshot.file {snap}: resumed the adaptive estimates' in out, out
+    assert out.count(f'snapshot.file {snap}: none yet, starting from theta0') == 2, out
+    assert 'Traceback' not in out, out
+    # What /diagnostics said: the simulator's two zero-wrench intervals, the controller's
+    # start from its snapshot.
+    said = {}
+    for _, msg in open_bag(bag).decoded(topics=['/diagnostics']):
+        for status in msg.status:
+            for kv in status.values:
+                said.setdefault(kv.key, set()).add(kv.value)
+    starts = said['snapshot at start']
+    assert any(v.startswith('resumed (') for v in starts), starts
+    assert any(v.startswith('no snapshot yet at') for v in starts), starts
+    assert '2' in said['wrench timeouts'], said['wrench timeouts']
+    # The loop is closed again after the second restart and the vessel is back: over the
+    # last 5 s every step has its wrench and the error is below 5 cm.  (How much the
+    # snapshot saves is measured offline over seeds and kill times, marine_dp_restart: a
+    # recorder finds a restarted controller's publisher seconds late, so this bag cannot
+    # time a restart.)
+    run = Run(bag)
+    answered = ~np.isnan(run.tau[:, 0])
+    error = np.hypot(run.z1[:, 0], run.z1[:, 1])
+    assert answered[-500:].all(), answered[-500:].mean()
+    assert error[-500:].max() < 0.05, error[-500:].max()
+
+
+def test_ros2_launch_refuses_a_respawn_delay_that_is_not_seconds(workspace):
+    rc, out = ros2(workspace, 'launch', 'marine_dp', 'paper.launch.py', 'respawn_delay:=soon',
+                   'duration:=1.0')
+    assert rc != 0, out
+    assert "respawn_delay: must be a number of seconds, got 'soon'" in out, out
+    assert 'process started' not in out, out  # refused before any node, none left behind
 
 
 def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):

@@ -973,6 +973,30 @@ def test_controller_refuses_bad_run_time_changes_and_keeps_running(ros_context, 
         ctl.destroy_node()
 
 
+def test_the_controller_applies_gains_only_when_one_of_its_parameters_changes(
+        ros_context, paper_config):
+    # rclpy declares a qos_overrides.* parameter for every publisher it makes, through the
+    # set-parameters callbacks: none of them is a gain, and the start logs no 'gains updated'.
+    applied = []
+
+    class Counting(DpControllerNode):
+        def _use_gains(self, merged, built):
+            applied.append(sorted(merged))
+            super()._use_gains(merged, built)
+
+    ctl = Counting(context=ros_context, parameter_overrides=node_overrides(
+        paper_config, 'dp_controller', time_mode='lockstep'))
+    try:
+        assert ctl.has_parameter('qos_overrides./wrench.publisher.depth')
+        assert applied == []
+        assert ctl.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
+        assert applied == []
+        assert ctl.set_parameters([Parameter('k2', value=[5.0, 5.0, 5.0])])[0].successful
+        assert len(applied) == 1
+    finally:
+        ctl.destroy_node()
+
+
 def test_parameters_are_declared_with_descriptors(ros_context, paper_config):
     ctl = controller_node(ros_context, paper_config)
     try:

@@ -7,7 +7,8 @@ import sys
 import xml.etree.ElementTree as ET
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-ROS_NAMES = {'rclpy', 'rcl_interfaces', 'ament_index_python', 'builtin_interfaces',
+ROS_NAMES = {'rclpy', 'rcl_interfaces', 'ament_index_python', 'builtin_interfaces', 'launch',
+             'launch_ros',
              'rosidl_runtime_py', 'rosidl_adapter', 'rosidl_parser'}
 #: Python imports and their rosdep keys.
 PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',

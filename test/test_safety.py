@@ -36,6 +36,41 @@ def test_implausible_but_finite_estimates_are_reset_and_named(supervisor, paper)
     assert supervisor.counts['implausible'] == 1
 
 
+@pytest.mark.filterwarnings('error::RuntimeWarning')
+@settings(max_examples=60, deadline=None)
+@given(big=st.floats(1e100, 1.7976931348623157e308), sign=st.sampled_from([1.0, -1.0]),
+       where=st.sampled_from(['eta', 'nu']), row=st.integers(0, 2))
+def test_a_finite_state_no_vessel_has_is_refused_and_keeps_the_estimates(big, sign, where,
+                                                                         row):
+    # A pose or velocity of 1e100 and above (finite, so the decoders pass it): the law's
+    # products would overflow to NaN; it is refused before, as NaN is, with no warning.
+    paper, sup = _shared()
+    _step(sup, paper, t=1.0)  # something learned
+    theta, W = sup.controller.theta_hat.copy(), sup.controller.W.copy()
+    state = {'eta': [1.0, -1.0, 1.0], 'nu': [0.0, 0.0, 0.0]}
+    state[where][row] = sign * big
+    before = sup.counts['non_finite']
+    tau = sup.step(0.01, np.array(state['eta']), np.array(state['nu']), paper.reference(1.0))
+    if where == 'eta' and row == 2:  # a heading wraps: any finite yaw is a heading
+        assert np.all(np.isfinite(tau))
+        return
+    assert not np.any(tau) and sup.counts['non_finite'] == before + 1
+    assert sup.message == 'non-finite input refused: zero wrench'
+    np.testing.assert_array_equal(sup.controller.theta_hat, theta)
+    np.testing.assert_array_equal(sup.controller.W, W)
+
+
+_SHARED = []
+
+
+def _shared():
+    """Return the paper's scenario and one supervisor, made once (hypothesis's examples)."""
+    if not _SHARED:
+        paper = Scenario.from_file(CONFIG)
+        _SHARED.extend([paper, paper.supervisor()])
+    return _SHARED
+
+
 @pytest.mark.filterwarnings('ignore::RuntimeWarning')  # overflow on purpose
 def test_non_finite_estimates_give_zero_and_a_reset(supervisor, paper):
     supervisor.controller.W[0, 0] = math.inf

@@ -36,6 +36,19 @@ def test_the_checked_in_controller_files_are_what_the_command_writes(path, tmp_p
             assert got == f.read(), f'{name}{suffix}.yaml: run marine_dp_tune again'
 
 
+@pytest.mark.parametrize('ratio', ['0.05', '0.025'])
+def test_the_integral_ratio_study_files_are_what_the_command_writes(ratio, tmp_path):
+    # config/scenarios/integral_ratio.yaml compares these with the suite's (ratio 0.1).
+    name = 'supply_vessel_r' + ratio.replace('.', '')
+    assert tune_cli.main([SUPPLY, '--period', '60', '--integral-ratio', ratio, '--name', name,
+                          '--output-dir', str(tmp_path)]) == 0
+    for suffix in ('', '_pid'):
+        got = (tmp_path / f'{name}{suffix}.yaml').read_text()
+        with open(os.path.join(ROOT, 'controllers', 'integral_ratio',
+                               f'{name}{suffix}.yaml')) as f:
+            assert got == f.read(), f'{name}{suffix}.yaml: run marine_dp_tune again'
+
+
 def test_the_law_linearised_in_station_keeping_is_the_pid():
     # tau ~ -K2 nu - (K2 K1 + 1 + g) z1 - g K1 int z1 (core/tuning.py): the law's K_p, K_i
     # and K_d equal the PID's of the same pole placement.

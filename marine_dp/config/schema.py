@@ -526,6 +526,19 @@ SCHEMAS = {
         Param('feedforward.timeout', 1.0,
               'Realtime: a feedforward older than this (s, node clock) is not used (zero, '
               'WARN)', positive=True, read_only=True),
+        Param('snapshot.file', '',
+              "Where to keep a snapshot of the controller's adaptive estimates (theta_hat, "
+              'the Fourier weights; the PID: its integral), written atomically every '
+              'snapshot.period; at start a snapshot there of the same vessel and controller '
+              'configuration, at most snapshot.max_age old, is resumed instead of theta0 '
+              "(a controller restarted after a crash); its directory is made if missing; '' "
+              'keeps none', read_only=True),
+        Param('snapshot.period', 5.0,
+              'How often the snapshot is written (s, the steps\' stamps)', positive=True,
+              read_only=True),
+        Param('snapshot.max_age', 60.0,
+              'A snapshot older than this (s, wall clock) is not resumed', positive=True,
+              read_only=True),
     ],
 }
 

@@ -50,6 +50,8 @@ from marine_dp.core.kinematics import wrap_angle
 class FixedBackstepping(AdaptiveController):
     """The paper's law without adaptation: theta_hat = theta0 always, no Fourier terms."""
 
+    state_names = ()  # it learns nothing
+
     def __init__(self, gains, theta0, **kwargs):
         if gains.h != 0:
             raise ConfigError('harmonics', 'must be 0 for controller.type backstepping (it '
@@ -105,6 +107,7 @@ class NonlinearPID:
     """
 
     theta_names = THETA_NAMES
+    state_names = ('xi',)  # its integral (m s, m s, rad s)
 
     def __init__(self, gains, theta0):
         self.gains = gains

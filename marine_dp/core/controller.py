@@ -65,6 +65,11 @@ P = 9
 
 THETA_NAMES = ('m11', 'm22', 'm23', 'm33', 'd11', 'd22', 'd23', 'd32', 'd33')
 
+#: A tracking error (m, m/s) or a term of the regressor Y_d beyond this is no vessel's
+#: state: the law refuses it as it refuses NaN (NonFiniteInput), before its products can
+#: overflow (the estimates are held within the safety limits, far below).
+_BEYOND = 1e100
+
 #: Named laws as ``dp_controller`` overrides: the paper's unmodified law, and the package's
 #: default (the e-modification of ``adaptation.e_modification``; docs/robustness.md, Robustness).
 LAW_PRESETS = {'paper': {'adaptation.e_modification': 0.0}, 'default': {}}
@@ -424,7 +429,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     Raises
     ------
     NonFiniteInput
-        If an input holds NaN or Inf; nothing has been computed then.
+        If an input holds NaN or Inf, or (one run) the tracking errors or the terms of
+        Y_d lie beyond 1e100 (no vessel's: their products would overflow); nothing has
+        changed then.
 
     Notes
     -----
@@ -461,6 +468,13 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     out.tau_feedback = stack(out_feedback)
     parts = _body_from_floats(d2, v0, v1, v2, w[0], w[1], w[2])
     b1, b2, b3, a1, a2, a3 = parts
+    if one:
+        u = _BEYOND  # errors and regressor this large are no vessel's: refused, as NaN is
+        if not (-u < z1[0] < u and -u < z1[1] < u and -u < z[0] < u and -u < z[1] < u
+                and -u < z[2] < u and -u < b1 < u and -u < b2 < u and -u < b3 < u
+                and -u < a1 < u and -u < a2 < u and -u < a3 < u):
+            raise NonFiniteInput(f'the tracking errors or the reference are beyond {u:g}: '
+                                 f'z1 = {list(z1)}, z2 = {list(z)}, Y_d parts = {list(parts)}')
     out.yd_parts, out._Yd = parts, None
     if one:  # into the workspace
         work = work or Workspace(gains.h)
@@ -542,6 +556,8 @@ class AdaptiveController:
     INTEGRATIONS = INTEGRATIONS
     theta_names = THETA_NAMES
     TAU_USES = TAU_USES
+    #: What the controller learns: its adaptive state (:func:`adaptive_state`).
+    state_names = ('theta_hat', 'W')
 
     def __init__(self, gains, theta0=None, integration='forward_euler',
                  tau_uses='after_update', normalisation=0.0, leakage=0.0, e_modification=0.0):
@@ -648,3 +664,64 @@ class AdaptiveController:
                 return np.zeros(3)
             phi = self.last.phi
         return self.W.T @ phi
+
+
+def adaptive_state(controller):
+    """
+    Return a copy of what ``controller`` has learned.
+
+    Parameters
+    ----------
+    controller : AdaptiveController, NonlinearPID or Du2018
+        Any controller with ``state_names``: the attributes it adapts.
+
+    Returns
+    -------
+    dict
+        ``{name: numpy.ndarray}``, one entry per name of ``controller.state_names``
+        (the paper's law: ``theta_hat`` (9,) and ``W`` (3 (2h + 1), 3); the PID: its
+        integral ``xi`` (3,), m s, m s, rad s).
+
+    """
+    return {name: np.array(getattr(controller, name), dtype=float)
+            for name in controller.state_names}
+
+
+def restore_adaptive_state(controller, state):
+    """
+    Set what ``controller`` has learned to ``state``, checked first.
+
+    Parameters
+    ----------
+    controller : AdaptiveController, NonlinearPID or Du2018
+        The controller to set (in place).
+    state : dict
+        ``{name: array_like}`` as :func:`adaptive_state` returns.
+
+    Raises
+    ------
+    ValueError
+        Naming the entry that is missing, extra, of another shape or not finite; the
+        controller is untouched then.
+
+    """
+    names = tuple(controller.state_names)
+    if set(state) != set(names):
+        raise ValueError(f'holds {sorted(state)}, the controller learns {sorted(names)}')
+    values = {}
+    for name in names:
+        have = np.shape(getattr(controller, name))
+        try:
+            value = np.array(state[name], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f'{name} is not an array of numbers') from None
+        if value.shape != have:
+            raise ValueError(f'{name} has shape {value.shape}, the controller {have}')
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f'{name} holds a non-finite value')
+        values[name] = value
+    for name, value in values.items():
+        setattr(controller, name, value)
+    if hasattr(controller, '_last_rates'):
+        controller._last_rates = None
+    controller.last = None

@@ -175,6 +175,7 @@ class Du2018:
     """
 
     theta_names = THETA_NAMES
+    state_names = ('theta_hat', 'W', 'filters')
     weights_label = ('du2018 reconstruction: kappa_hat, rows vec Xi (12 filter states x '
                      '[p, q_jk, r_jk]), one column per DOF')
 

@@ -226,7 +226,7 @@ class Supervisor:
             return np.zeros(3)
         level, reasons = OK, []
         law = c.last
-        bad = self._implausible()
+        bad = self.implausible()
         if bad:
             self.counts['implausible'] += 1
             c.reset()
@@ -269,7 +269,7 @@ class Supervisor:
         self.message = '; '.join(reasons) if reasons else 'tracking'
         return np.array(t)
 
-    def _implausible(self):
+    def implausible(self):
         """Name the first estimate beyond its plausibility limit, or return ''."""
         c, lim = self.controller, self.limits
         th = c.theta_hat

@@ -316,11 +316,16 @@ class SampledLoop:
         ``{k: j}``: step k's reference is step j's extrapolated to it
         (:func:`~marine_dp.core.reference.extrapolate`), as ``dp_controller`` does in
         realtime when a reference is late.
+    restart : ControllerRestart, optional
+        The controller dies and is started again
+        (:class:`~marine_dp.core.restart.ControllerRestart`): from its kill time the
+        plant gets the last wrench, then zero; from its restart time a fresh controller,
+        from theta0 or from its last snapshot, answers.
 
     """
 
     def __init__(self, scenario, control_period=None, integration_step=None, supervised=True,
-                 held=None, reference_from=None):
+                 held=None, reference_from=None, restart=None):
         self.scenario = scenario
         self.period = (scenario.controller_params['control_period']
                        if control_period is None else float(control_period))
@@ -328,9 +333,10 @@ class SampledLoop:
                 if integration_step is None else integration_step)
         self.plant = VesselSimulator(scenario.params, scenario.eta0, scenario.nu0,
                                      scenario.disturbance, step, sea=scenario.sea())
-        self.supervisor = scenario.supervisor()
-        self.controller = self.supervisor.controller
-        self._step = self.supervisor.step if supervised else self.controller.step
+        self.supervised = supervised
+        self._use(scenario.supervisor())
+        self.restart = restart
+        self._sent = np.zeros(3)  # with restart: the last wrench the controller sent
         self.k = 0
         self.held = dict(held or {})
         self.reference_from = dict(reference_from or {})
@@ -373,6 +379,21 @@ class SampledLoop:
         """Time of the current sample (s): ``k * period``, free of accumulated rounding."""
         return self.k * self.period
 
+    def _use(self, supervisor):
+        """Step ``supervisor`` (and its controller) from now on."""
+        self.supervisor = supervisor
+        self.controller = supervisor.controller
+        self._step = supervisor.step if self.supervised else self.controller.step
+
+    def _dead(self, k):
+        """With a restart: return the wrench the plant gets while the controller is down."""
+        kill, back, zero_from, _ = self.restart.steps(self.period)
+        if k == back:
+            self._use(self.restart.restarted(self.scenario.supervisor()))
+        if not kill <= k < back:
+            return None
+        return self._sent if k < zero_from else np.zeros(3)
+
     def _estimate(self, eta, nu):
         """Sample the sensors, step the estimator; return its (eta, nu), or None."""
         plant, stamp = self.plant, self.k * self._period_ns
@@ -411,16 +432,23 @@ class SampledLoop:
             ref = extrapolate(self.scenario.reference(j * self.period), (k - j) * self.period)
         else:
             ref = self.scenario.reference(t)
+        down = None if self.restart is None else self._dead(k)
         if self.estimator is None:
-            tau = self._step(self.period, eta, nu, ref)
+            tau = down if down is not None else self._step(self.period, eta, nu, ref)
         else:  # the controller acts on the estimate; eta, nu stay the truth (recorded)
             est = self._estimate(eta, nu)
-            if self.feedforward:
+            if down is not None:
+                tau = down  # the estimator keeps the last wrench it was sent
+            elif self.feedforward:
                 tau = self.supervisor.step(self.period, *est, ref,
                                            feedforward=self._feedforward)
             else:
                 tau = self._step(self.period, *est, ref)
-            self._tau = tau
+            if down is None:
+                self._tau = tau
+        if self.restart is not None and down is None:
+            self._sent = tau
+            self.restart.after_step(k, self.controller, self.period)
         self.plant.t = t
         applied = tau
         if self.held:
@@ -456,13 +484,16 @@ class SampledLoop:
         if waves:
             rec['wave'] = np.empty((n, 3))
         c, dist = self.controller, self.scenario.disturbance
+        true_error = self.estimator is not None or self.restart is not None
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
+            if self.restart is not None:
+                c = self.controller  # the new one after the restart
             law = c.last
             rec['t'][k] = t
             rec['eta'][k], rec['nu'][k], rec['eta_d'][k] = eta, nu, ref[0]
             rec['z1'][k], rec['z2'][k], rec['tau'][k] = law.z1, law.z2, tau
-            if self.estimator is not None:  # the true error, not the law's (on the estimate)
+            if true_error:  # the true error, not the law's (on the estimate; or stale)
                 rec['z1'][k] = eta - ref[0]
                 rec['z1'][k, 2] = wrap_angle(rec['z1'][k, 2])
             rec['d'][k] = self.plant.lumped_disturbance(t) if self.plant.sea else dist.values(t)

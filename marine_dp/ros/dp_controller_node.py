@@ -34,6 +34,9 @@ goes backwards or a wrong frame id is dropped and counted.  With
 ``exit_on_simulation_done`` (the default) the node exits with code 0 when the simulator
 says on ``simulation_done`` that its run is over.
 
+With ``snapshot.file`` it keeps its adaptive estimates there and resumes them when it
+starts again (:mod:`marine_dp.runtime.snapshot`); the line it logs at start says whether.
+
 A lifecycle node (:mod:`marine_dp.ros.lifecycle`): with ``autostart`` (the default) it
 configures and activates itself; inactive, it publishes no wrench (one zero wrench on
 deactivate in realtime) and drops its inputs, counted under 'inactive'.
@@ -92,6 +95,11 @@ class DpControllerNode(ManagedNode):
         p = self.params
         self.runtime = ControllerRuntime(p, drop_warner(self),
                                          clock_error(self))
+        outcome, line = self.runtime.snapshot_message
+        if outcome == 'refused':
+            self.get_logger().warning(line)
+        elif outcome != 'off':
+            self.get_logger().info(line)
         self.frames = Frames(p)
         # The wrench and the tuning topics are published serialized, their changing fields
         # written into fixed bytes (SerializedOutput).

@@ -116,9 +116,11 @@ class ParameterGuard:
     def _on_set(self, params):
         merged = dict(self.values)
         names = {p.name for p in SCHEMAS[self.schema]}
-        for param in params:
-            if param.name not in names:
-                continue  # use_sim_time and the like: rclpy's own
+        ours = [param for param in params if param.name in names]
+        if not ours:  # use_sim_time, the qos_overrides.* a publisher declares: rclpy's own
+            self._pending = None
+            return SetParametersResult(successful=True)
+        for param in ours:
             merged[param.name] = param.value
         try:
             merged = validate(self.schema, merged)

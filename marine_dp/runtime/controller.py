@@ -40,6 +40,10 @@ The ``dp_controller`` protocol: which odometry to answer, with which reference, 
   the environment wrench, body FRD) is taken off the command.  In lockstep a step waits for
   the feedforward of its own stamp, as for its reference; in realtime the latest is used,
   and one older than ``feedforward.timeout`` (or none yet) is not: the law alone, WARN.
+* ``snapshot.file``: the adaptive estimates are written there every ``snapshot.period``
+  (atomically, :mod:`marine_dp.runtime.snapshot`), and resumed at start when the snapshot
+  there is of this vessel and configuration: a controller restarted after a crash goes on
+  from what it had learned.  :attr:`ControllerRuntime.snapshot_message` says what it did.
 * ``actuation_feedback``: the allocator's achieved wrench of a command (same stamp) goes
   to the supervisor's anti-windup; in lockstep a step is answered only once the achieved
   wrench of the step before has come, so the estimates see the same history as offline.
@@ -55,6 +59,7 @@ from marine_dp.core.reference import ReferenceBuffer, Setpoint
 from marine_dp.runtime.inputs import (
     ACHIEVED_TOPIC, FEEDFORWARD_TOPIC, format_stamp_pairs, InputCounter, ODOM_TOPIC,
     REFERENCE_TOPIC, seconds_to_ns)
+from marine_dp.runtime.snapshot import SnapshotKeeper
 
 _HOUR_NS = 3600 * 10 ** 9
 #: Realtime: each /diagnostics report names the steps without the reference of their own
@@ -86,6 +91,9 @@ class ControllerRuntime:
     def __init__(self, params, warn=None, error=None):
         self.params = params
         self.supervisor = make_supervisor(params)
+        self.snapshot = SnapshotKeeper(params)
+        #: ``(outcome, line)``: what the start did with ``snapshot.file``, for the log.
+        self.snapshot_message = self.snapshot.resume(self.supervisor)
         self.lockstep = params['time_mode'] == 'lockstep'
         self.odom = InputCounter(ODOM_TOPIC, warn, error)
         self.ref = InputCounter(REFERENCE_TOPIC, warn, error)
@@ -365,6 +373,9 @@ class ControllerRuntime:
         if self.steps % self.params['tuning_decimation'] == 0 and self.controller.last:
             events.append(('tuning', stamp))
         self.steps += 1
+        failed = self.snapshot.after_step(self.controller, stamp, self.steps)
+        if failed:
+            events.append(('log', safety.WARN, failed))
         return events
 
     def diagnostics(self):
@@ -390,7 +401,7 @@ class ControllerRuntime:
         values = self.odom.status_values() + self.ref.status_values() + feedback + [
             ('controller steps', str(self.steps)), *self.supervisor.status_values(),
             ('harmonics', str(self.controller.gains.h)),
-            ('time mode', self.params['time_mode'])]
+            ('time mode', self.params['time_mode']), *self.snapshot.status_values()]
         if not self.lockstep:
             values += [('references extrapolated', str(self.extrapolated)),
                        (EXTRAPOLATED_KEY, format_stamp_pairs(self.extrapolated_from))]
