@@ -114,6 +114,7 @@ def test_an_old_snapshot_is_refused(paper, keep):
     ('[1, 2, 3]', 'is not a snapshot (no format line of one)'),
     (b'\xff\xfe\x00', 'is not a snapshot (not JSON'),
     ('x' * (2 << 20), 'is over 1048576 bytes'),
+    ('[' * 200000 + ']' * 200000, 'is not a snapshot (nested too deep)'),
 ])
 def test_a_file_that_is_not_a_snapshot_is_refused(keep, text, reason):
     mode = 'wb' if isinstance(text, bytes) else 'w'

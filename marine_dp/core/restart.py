@@ -27,8 +27,12 @@ given the last wrench the controller sent.
 
 import math
 
+import numpy as np
+
 from marine_dp.core.controller import adaptive_state, restore_adaptive_state
 from marine_dp.core.errors import ConfigError
+from marine_dp.core.evaluation import trial_scenario
+from marine_dp.core.simulation import SampledLoop
 
 
 class ControllerRestart:
@@ -118,9 +122,6 @@ def restart_trial(scenario, controller, seed, kill_time, downtime=3.5, hold_time
         reference), and ``rms_before`` over the ``window`` s before the kill.
 
     """
-    import numpy as np
-    from marine_dp.core.evaluation import trial_scenario
-    from marine_dp.core.simulation import SampledLoop
     restart = ControllerRestart(kill_time, kill_time + downtime, hold_time, snapshot_period)
     loop = SampledLoop(trial_scenario(scenario, controller, seed), restart=restart)
     trace = loop.run(kill_time + window)

@@ -190,6 +190,8 @@ def read(path, params, now=None):
         doc = json.loads(data.decode('utf-8'))
     except (UnicodeDecodeError, ValueError) as exc:
         raise SnapshotRefused(f'is not a snapshot (not JSON: {exc})') from None
+    except RecursionError:
+        raise SnapshotRefused('is not a snapshot (nested too deep)') from None
     if not isinstance(doc, dict) or doc.get('format') != FORMAT:
         raise SnapshotRefused('is not a snapshot (no format line of one)')
     if doc.get('version') != VERSION:
