@@ -497,3 +497,70 @@ def test_the_estimator_model_in_a_file_is_its_vessel(name):
         assert est['waves.length'] == sim['length_overall']  # the wind model's L_oa too
         for key in ('coefficients', 'frontal_area', 'lateral_area'):
             assert est[f'wind_model.{key}'] == sim[f'wind.{key}']
+
+
+# --- a load that steps: the bias widened -------------------------------------------------
+
+def test_white_innovations_are_seldom_a_load_change_and_a_step_is_found_a_window_on():
+    from marine_dp.core.bias_reset import BiasReset
+    rng = np.random.default_rng(0)
+    S = np.diag([0.25, 0.3])
+    reset = BiasReset(60.0, 20.0, [1e5, 1e5, 2e6])
+    white = [reset.take(rng.normal(0.0, np.sqrt(np.diag(S))), S, 1.0) for _ in range(20000)]
+    # q beyond 20 has a chance of 4.5e-5 for a chi-square with 2 dof: about 1 in 20000 fixes
+    # if they were independent (the mean's are not).
+    print(f'white innovations: {sum(white)} detections in 20000 fixes')
+    assert sum(white) <= 5
+    reset.restart()
+    step = [reset.take(np.array([1.0, 0.0]) + rng.normal(0.0, 0.5, 2), S, 1.0)
+            for _ in range(120)]
+    assert step.index(True) == 59  # at the first fix a window after the start
+    assert reset.statistic > 100.0
+    assert sum(step) == 2  # and one window after that: the mean starts again from zero
+    assert reset.detections == sum(white) + 2
+
+
+@pytest.mark.parametrize('name, value, what', [
+    ('window', 0.0, 'bias.reset.window: must be > 0 s'),
+    ('threshold', -1.0, 'bias.reset.threshold: must be > 0'),
+    ('sigma', [1.0, 0.0, 1.0], 'bias.reset.sigma: must be 3 values > 0'),
+    ('sigma', [1.0, 1.0], 'bias.reset.sigma: must be 3 values > 0')])
+def test_a_bad_bias_reset_is_refused_by_name(name, value, what):
+    from marine_dp.core.bias_reset import BiasReset
+    from marine_dp.core.errors import ConfigError
+    args = {'window': 60.0, 'threshold': 20.0, 'sigma': [1.0, 1.0, 1.0], name: value}
+    with pytest.raises(ConfigError, match=what):
+        BiasReset(**args)
+
+
+def current_step_run(seed, reset, step=True):
+    from marine_dp.core.evaluation import dp_metrics
+    sim = {'environment.seed': seed, 'initial_eta': [0.0, 0.0, 0.0]}
+    if step:
+        sim.update({'current.step_time': 150.0, 'current.step_speed': 0.5,
+                    'current.step_direction': math.pi / 2})
+    loop = SampledLoop(scenario(sim, {'bias.reset.enabled': reset}))
+    out = dp_metrics(loop.run(300.0), 150.0 if step else 0.0, score_from=60.0)
+    found = loop.estimator.observer.bias_reset
+    return out, (found.detections if found else 0)
+
+
+@pytest.mark.slow
+def test_the_bias_follows_a_current_that_turns_and_is_not_widened_in_station_keeping():
+    # The suite's current step (0.5 m/s from the bow to the beam at 150 s) on the tuned
+    # law, seeds 0 and 1 paired: the footprint with the detector against without; and in
+    # the moderate sea without the step, seeds 0-2, no detection in 300 s.
+    from marine_dp.cli import process_pool
+    runs = [(s, on, True) for s in (0, 1) for on in (False, True)]
+    runs += [(s, True, False) for s in (0, 1, 2)]
+    with process_pool(2) as pool:
+        got = dict(zip(runs, pool.map(current_step_run, *zip(*runs))))
+    for seed in (0, 1):
+        (off, _), (on, found) = got[(seed, False, True)], got[(seed, True, True)]
+        print(f'seed {seed}: footprint {off["footprint_p95"]:.3f} -> {on["footprint_p95"]:.3f} '
+              f'm, max y {off["max_excursion_y"]:.3f} -> {on["max_excursion_y"]:.3f} m, '
+              f'{found} detections')
+        assert found >= 1
+        assert on['footprint_p95'] < 0.8 * off['footprint_p95']
+    for seed in (0, 1, 2):
+        assert got[(seed, True, False)][1] == 0

@@ -104,6 +104,16 @@ state_estimator:
       length: 76.2
     bias:
       noise: [1000.0, 1000.0, 100000.0]
+      # A load change found in the GNSS innovations widens the bias (docs/estimation.md, A
+      # load that steps): sigma about the change a 0.4 m/s current makes on the beam
+      # (D_v v = 1e5 N) and its yaw moment; the window and bound chosen on the suite's
+      # current step against no detection in its moderate-sea station keeping.  Off here:
+      # scenarios/bias_reset.yaml measures it (marine_dp_evaluate --suite).
+      reset:
+        enabled: false
+        window: 60.0
+        threshold: 20.0
+        sigma: [100000.0, 100000.0, 2000000.0]
     wave_drift:
       coefficients: [0.05, 0.2, 0.02]
     wind_model:

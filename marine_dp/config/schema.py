@@ -576,6 +576,21 @@ SCHEMAS['state_estimator'] = _COMMON + [
           'Process noise intensity of the bias force (N/sqrt(s), N/sqrt(s), N m/sqrt(s)): '
           'how fast the unmodelled forces may change', lengths=(3,), positive=True,
           read_only=True, required=True),
+    Param('bias.reset.enabled', False,
+          "Widen the bias's covariance when the GNSS innovations' mean over "
+          'bias.reset.window says the load changed (a current that turns), so that the bias '
+          'follows it sooner; measured, with what it costs, in docs/estimation.md (A load '
+          'that steps)',
+          read_only=True),
+    Param('bias.reset.window', 60.0,
+          "Time constant of the innovations' mean (s), and the least time between two "
+          'detections', positive=True, high=3600.0, read_only=True),
+    Param('bias.reset.threshold', 20.0,
+          "Detection bound on the mean's normalised square (chi-square, 2 dof; 20 is "
+          'beyond its 99.99 % point)', positive=True, read_only=True),
+    Param('bias.reset.sigma', [1.0e5, 1.0e5, 1.0e6],
+          "Standard deviations added to the bias at a detection (N, N, N m; NED): about "
+          'the load change to follow', lengths=(3,), positive=True, read_only=True),
     Param('wave_drift.enabled', False,
           'Add the wave drift force of the measured wave elevation (sensors/wave_elevation) '
           "to the model's input: Newman's approximation with wave_drift.coefficients",

@@ -29,6 +29,7 @@ import numpy as np
 
 from marine_dp.config.sea_states import named_sea_state, sea_values
 from marine_dp.core.allocation import Allocator, Thruster, ThrusterDynamics
+from marine_dp.core.bias_reset import BiasReset
 from marine_dp.core.environment import Current, Sea, Waves, Wind
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import HullTerms, make_disturbance, VesselParameters
@@ -245,7 +246,15 @@ def observer_from_params(p):
     return Observer(p['model.mass_matrix'], p['model.damping_matrix'],
                     p['model.quadratic_damping'], p['control_period'], omega_0,
                     (p['waves.damping'],) * 3, sigma, p['bias.time_constant'], p['bias.noise'],
-                    p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'])
+                    p['velocity_noise'], p['innovation.gate'], p['innovation.reset_after'],
+                    bias_reset_from_params(p))
+
+
+def bias_reset_from_params(p):
+    """Build the BiasReset of validated ``state_estimator`` params, or None if it is off."""
+    if not p['bias.reset.enabled']:
+        return None
+    return BiasReset(p['bias.reset.window'], p['bias.reset.threshold'], p['bias.reset.sigma'])
 
 
 def wave_drift_from_params(p):

@@ -124,12 +124,16 @@ class Observer:
         NIS above which a measurement is rejected.
     divergence_count : int
         Rejections in a row that reset the filter.
+    bias_reset : BiasReset, optional
+        The detector of a load change in the GNSS innovations, whose detections widen the
+        bias's covariance (:mod:`~marine_dp.core.bias_reset`); None: the bias moves at
+        ``bias_noise`` alone.
 
     """
 
     def __init__(self, M, D, quadratic_damping, period, omega_0, wave_damping, wave_sigma,
                  bias_time_constant, bias_noise, velocity_noise, innovation_gate=DEFAULT_GATE,
-                 divergence_count=5):
+                 divergence_count=5, bias_reset=None):
         M, D = np.asarray(M, float).reshape(3, 3), np.asarray(D, float).reshape(3, 3)
         self.Dq = np.asarray(quadratic_damping, float)
         if self.Dq.shape != (3,) or np.any(self.Dq < 0.0):
@@ -184,6 +188,9 @@ class Observer:
         self.initialised = False
         self.rejected_in_a_row = {}  # per measurement kind
         self.counts = {'updates': 0, 'rejected': 0}
+        self.bias_reset = bias_reset
+        self._since_fix = 0.0  # s predicted since the last GNSS fix taken
+        self._innovation = None  # (nu_z, S) of the last update
 
     # --- state ------------------------------------------------------------------------
 
@@ -230,6 +237,9 @@ class Observer:
         self.P = np.diag(p)
         self.initialised = True
         self.rejected_in_a_row = {}
+        self._since_fix = 0.0
+        if self.bias_reset is not None:
+            self.bias_reset.restart()
 
     # --- the filter -------------------------------------------------------------------
 
@@ -263,6 +273,7 @@ class Observer:
         P = F @ self.P @ F.T
         P += self.Q
         self.P = 0.5 * (P + P.T)
+        self._since_fix += h
 
     def _update(self, kind, rows, z, var, angle=False):
         """
@@ -290,6 +301,7 @@ class Observer:
             det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
             Sinv = np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det
         nis = float(nu_z @ Sinv @ nu_z)
+        self._innovation = (nu_z, S)
         if not math.isfinite(nis) or nis > self.gate:
             self.counts['rejected'] += 1
             self.rejected_in_a_row[kind] = self.rejected_in_a_row.get(kind, 0) + 1
@@ -307,8 +319,19 @@ class Observer:
         return [i, 12 + i] if self.wave_on[i] else [i]
 
     def update_position(self, xy, variance):
-        """Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2); return (nis, ok)."""
-        return self._update('position', [self._xi2(0), self._xi2(1)], xy, variance)
+        """
+        Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2); return (nis, ok).
+
+        An accepted fix's innovation goes to ``bias_reset``, if any; a detection adds its
+        ``added`` to the bias's covariance.
+        """
+        nis, ok = self._update('position', [self._xi2(0), self._xi2(1)], xy, variance)
+        reset = self.bias_reset
+        if ok and reset is not None and self._since_fix > 0.0:
+            if reset.take(*self._innovation, self._since_fix):
+                self.P[BIAS, BIAS] += reset.added
+            self._since_fix = 0.0
+        return nis, ok
 
     def update_heading(self, psi, variance):
         """Take a compass heading (rad, NED) with its variance; return (nis, ok)."""
@@ -624,6 +647,8 @@ class Estimator:
         obs = self.observer
         values = [(f'{k} rejected (innovation)', str(n)) for k, n in self.rejected.items()]
         values.append(('resets', str(self.resets)))
+        if obs.bias_reset is not None:
+            values.append(('load changes (bias widened)', str(obs.bias_reset.detections)))
         if obs.initialised:
             sd = np.sqrt(np.diag(obs.pose_covariance()))
             values += [('position sigma (m)', f'{math.hypot(sd[0], sd[1]):.4g}'),

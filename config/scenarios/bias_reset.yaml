@@ -1,0 +1,47 @@
+# What the quick bias buys and costs (docs/estimation.md, A load that steps): a suite for
+# marine_dp_evaluate --suite, in suite.yaml's form.  The three tuned controllers of the
+# supply vessel, each with the state estimator's bias.reset off (the suite's columns) and
+# on (the vessel file's window, threshold and sigma), on three scenarios of the suite.
+#   marine_dp_evaluate --suite config/scenarios/bias_reset.yaml --runs 10 --workers 2
+scenarios:
+  station_keeping_moderate:
+    description: 'The supply vessel holding the origin on thrusters, sensors and observer'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate}
+      state_estimator: {waves.sea_state: moderate}
+    duration: 300.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: &reset
+      paper: {files: [controllers/supply_vessel.yaml]}
+      backstepping: {files: [controllers/supply_vessel_backstepping.yaml]}
+      pid: {files: [controllers/supply_vessel_pid.yaml]}
+      paper_reset: {files: [controllers/supply_vessel.yaml],
+                    overrides: {state_estimator: {bias.reset.enabled: true}}}
+      backstepping_reset: {files: [controllers/supply_vessel_backstepping.yaml],
+                           overrides: {state_estimator: {bias.reset.enabled: true}}}
+      pid_reset: {files: [controllers/supply_vessel_pid.yaml],
+                  overrides: {state_estimator: {bias.reset.enabled: true}}}
+  station_keeping_rough:
+    description: 'Station keeping in the rough sea'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: rough}
+      state_estimator: {waves.sea_state: rough}
+    duration: 300.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *reset
+  current_step:
+    description: 'Station keeping in the moderate sea; at 150 s its 0.5 m/s current turns from the bow to the beam'
+    files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]
+    overrides:
+      vessel_sim: {environment.sea_state: moderate, current.step_time: 150.0,
+                   current.step_speed: 0.5, current.step_direction: 1.5707963267948966}
+      state_estimator: {waves.sea_state: moderate}
+    duration: 300.0
+    step_time: 150.0
+    score_from: 60.0
+    pose_sigma: [1.0, 1.0, 0.02]
+    controllers: *reset

@@ -1,0 +1,121 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+A load change found in the GNSS innovations: the bias covariance widened (a quick bias).
+
+The DP filter's bias ``b`` moves slowly, on purpose: a fast bias lets the wave motion
+through to the thrusters (docs/estimation.md). So when the load itself steps, as when the
+current turns, the bias lags it for minutes, and so do the velocity and position estimates
+every controller acts on. A consistent filter's innovations are white, of covariance
+``S``; after a step of the load they keep one sign.
+
+:class:`BiasReset` keeps the exponential mean ``m`` of the accepted GNSS innovations
+``nu_k`` (m, NED), of time constant ``T`` (``window``, s)::
+
+    a_k = 1 - exp(-dt_k / T),    m_k = m_{k-1} + a_k (nu_k - m_{k-1}),
+
+and, alike, the mean ``S_bar`` of their covariances.  For white innovations of covariance
+``S`` at a constant ``a``, ``m`` has covariance ``a / (2 - a) S``, so
+
+    q = m^T (a / (2 - a) S_bar)^-1 m
+
+is about chi-square with 2 dof.  Once ``q`` exceeds ``threshold`` (and at least one
+window has passed since the start or the last detection), the caller adds
+``diag(sigma^2)`` to the bias's covariance: the next fixes then move the bias, at the
+Kalman gain that covariance gives, towards the new load; ``m`` starts again from zero.
+Nothing else of the filter changes. Innovations that stay white seldom cross the bound
+(none in the moderate sea's station keeping, in ``test_observer`` and on the suite's seeds);
+the rough sea's are not white, and there it fires (docs/estimation.md, A load that steps).
+"""
+
+import math
+
+import numpy as np
+
+from marine_dp.core.errors import ConfigError
+
+
+class BiasReset:
+    """
+    The detector of a load change; see the module docstring.
+
+    Parameters
+    ----------
+    window : float
+        ``T`` (s), > 0: the time constant of the innovations' mean, and the shortest time
+        between two detections.
+    threshold : float
+        The bound on ``q`` (chi-square, 2 dof), > 0.
+    sigma : array_like, shape (3,)
+        Standard deviations added to the bias at a detection (N, N, N m; NED), > 0.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``bias.reset.*`` and the problem.
+
+    """
+
+    def __init__(self, window, threshold, sigma):
+        if not window > 0.0:
+            raise ConfigError('bias.reset.window', f'must be > 0 s, got {window}')
+        if not threshold > 0.0:
+            raise ConfigError('bias.reset.threshold', f'must be > 0, got {threshold}')
+        sigma = np.asarray(sigma, float)
+        if sigma.shape != (3,) or not np.all(sigma > 0.0):
+            raise ConfigError('bias.reset.sigma', f'must be 3 values > 0, got {sigma}')
+        self.window, self.threshold = float(window), float(threshold)
+        #: What a detection adds to the bias block of the covariance, shape (3, 3).
+        self.added = np.diag(sigma * sigma)
+        self.detections = 0
+        self.restart()
+
+    def restart(self):
+        """Forget the innovations (the filter started again); keep the count."""
+        self.mean = np.zeros(2)
+        self.covariance = None
+        self.since = 0.0  # s since the start or the last detection
+        self.statistic = 0.0  # the last q
+
+    def take(self, innovation, covariance, dt):
+        """
+        Take one accepted GNSS innovation; return True when a load change is detected.
+
+        Parameters
+        ----------
+        innovation : array_like, shape (2,)
+            ``nu_k`` (m, NED): the fix less the filter's predicted measurement.
+        covariance : array_like, shape (2, 2)
+            ``S_k`` (m^2): the innovation's covariance.
+        dt : float
+            Seconds since the previous fix the filter took, > 0.
+
+        """
+        a = 1.0 - math.exp(-dt / self.window)
+        S = np.asarray(covariance, float)
+        self.mean = self.mean + a * (np.asarray(innovation, float) - self.mean)
+        self.covariance = S if self.covariance is None else self.covariance + a * (
+            S - self.covariance)
+        self.since += dt
+        if self.since < self.window:
+            return False
+        m = self.mean
+        self.statistic = float(m @ np.linalg.solve(self.covariance * (a / (2.0 - a)), m))
+        if not self.statistic > self.threshold:
+            return False
+        self.detections += 1
+        self.mean = np.zeros(2)
+        self.since = 0.0
+        return True
