@@ -518,17 +518,24 @@ def test_white_innovations_are_seldom_a_load_change_and_a_step_is_found_a_window
     assert reset.statistic > 100.0
     assert sum(step) == 2  # and one window after that: the mean starts again from zero
     assert reset.detections == sum(white) + 2
+    # What a detection adds: the horizontal position's and velocity's variances, the bias's.
+    assert reset.added.tolist() == [0.0] * 6 + [1e10, 1e10, 4e12]
+    widened = BiasReset(60.0, 20.0, [1e5, 1e5, 2e6], 1.0, 0.2).added
+    assert widened.tolist() == pytest.approx([1.0, 1.0, 0.0, 0.04, 0.04, 0.0, 1e10, 1e10, 4e12])
 
 
 @pytest.mark.parametrize('name, value, what', [
     ('window', 0.0, 'bias.reset.window: must be > 0 s'),
     ('threshold', -1.0, 'bias.reset.threshold: must be > 0'),
     ('sigma', [1.0, 0.0, 1.0], 'bias.reset.sigma: must be 3 values > 0'),
-    ('sigma', [1.0, 1.0], 'bias.reset.sigma: must be 3 values > 0')])
+    ('sigma', [1.0, 1.0], 'bias.reset.sigma: must be 3 values > 0'),
+    ('position_sigma', -0.1, 'bias.reset.position_sigma: must be >= 0'),
+    ('velocity_sigma', float('nan'), 'bias.reset.velocity_sigma: must be >= 0')])
 def test_a_bad_bias_reset_is_refused_by_name(name, value, what):
     from marine_dp.core.bias_reset import BiasReset
     from marine_dp.core.errors import ConfigError
-    args = {'window': 60.0, 'threshold': 20.0, 'sigma': [1.0, 1.0, 1.0], name: value}
+    args = {'window': 60.0, 'threshold': 20.0, 'sigma': [1.0, 1.0, 1.0],
+            'position_sigma': 1.0, 'velocity_sigma': 0.2, name: value}
     with pytest.raises(ConfigError, match=what):
         BiasReset(**args)
 
@@ -560,7 +567,10 @@ def test_the_bias_follows_a_current_that_turns_and_is_not_widened_in_station_kee
         print(f'seed {seed}: footprint {off["footprint_p95"]:.3f} -> {on["footprint_p95"]:.3f} '
               f'm, max y {off["max_excursion_y"]:.3f} -> {on["max_excursion_y"]:.3f} m, '
               f'{found} detections')
-        assert found >= 1
+        # One detection: the widened filter settles on the new load without a swing that
+        # would set it off again (the bias widened alone fired 3 and 2 times here).
+        assert found == 1
         assert on['footprint_p95'] < 0.8 * off['footprint_p95']
+        assert on['max_excursion_y'] < off['max_excursion_y']
     for seed in (0, 1, 2):
         assert got[(seed, True, False)][1] == 0

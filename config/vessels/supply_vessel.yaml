@@ -114,6 +114,8 @@ state_estimator:
         window: 60.0
         threshold: 20.0
         sigma: [100000.0, 100000.0, 2000000.0]
+        position_sigma: 1.0
+        velocity_sigma: 0.2
     wave_drift:
       coefficients: [0.05, 0.2, 0.02]
     wind_model:

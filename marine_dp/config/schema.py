@@ -577,7 +577,8 @@ SCHEMAS['state_estimator'] = _COMMON + [
           'how fast the unmodelled forces may change', lengths=(3,), positive=True,
           read_only=True, required=True),
     Param('bias.reset.enabled', False,
-          "Widen the bias's covariance when the GNSS innovations' mean over "
+          "Widen the covariance of the bias, position and velocity when the GNSS "
+          "innovations' mean over "
           'bias.reset.window says the load changed (a current that turns), so that the bias '
           'follows it sooner; measured, with what it costs, in docs/estimation.md (A load '
           'that steps)',
@@ -591,6 +592,12 @@ SCHEMAS['state_estimator'] = _COMMON + [
     Param('bias.reset.sigma', [1.0e5, 1.0e5, 1.0e6],
           "Standard deviations added to the bias at a detection (N, N, N m; NED): about "
           'the load change to follow', lengths=(3,), positive=True, read_only=True),
+    Param('bias.reset.position_sigma', 1.0,
+          'Standard deviation added to the horizontal position at a detection (m)',
+          low=0.0, read_only=True),
+    Param('bias.reset.velocity_sigma', 0.2,
+          'Standard deviation added to the horizontal velocity at a detection (m/s)',
+          low=0.0, read_only=True),
     Param('wave_drift.enabled', False,
           'Add the wave drift force of the measured wave elevation (sensors/wave_elevation) '
           "to the model's input: Newman's approximation with wave_drift.coefficients",

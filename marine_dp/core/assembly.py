@@ -254,7 +254,8 @@ def bias_reset_from_params(p):
     """Build the BiasReset of validated ``state_estimator`` params, or None if it is off."""
     if not p['bias.reset.enabled']:
         return None
-    return BiasReset(p['bias.reset.window'], p['bias.reset.threshold'], p['bias.reset.sigma'])
+    return BiasReset(p['bias.reset.window'], p['bias.reset.threshold'], p['bias.reset.sigma'],
+                     p['bias.reset.position_sigma'], p['bias.reset.velocity_sigma'])
 
 
 def wave_drift_from_params(p):

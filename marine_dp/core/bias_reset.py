@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-A load change found in the GNSS innovations: the bias covariance widened (a quick bias).
+A load change found in the GNSS innovations: the filter's LF covariance widened (a quick bias).
 
 The DP filter's bias ``b`` moves slowly, on purpose: a fast bias lets the wave motion
 through to the thrusters (docs/estimation.md). So when the load itself steps, as when the
@@ -32,12 +32,17 @@ and, alike, the mean ``S_bar`` of their covariances.  For white innovations of c
     q = m^T (a / (2 - a) S_bar)^-1 m
 
 is about chi-square with 2 dof.  Once ``q`` exceeds ``threshold`` (and at least one
-window has passed since the start or the last detection), the caller adds
-``diag(sigma^2)`` to the bias's covariance: the next fixes then move the bias, at the
-Kalman gain that covariance gives, towards the new load; ``m`` starts again from zero.
-Nothing else of the filter changes. Innovations that stay white seldom cross the bound
-(none in the moderate sea's station keeping, in ``test_observer`` and on the suite's seeds);
-the rough sea's are not white, and there it fires (docs/estimation.md, A load that steps).
+window has passed since the start or the last detection), the caller adds ``added`` to
+the low-frequency block of the covariance: ``sigma^2`` to the bias's variances, and
+``position_sigma^2`` and ``velocity_sigma^2`` to those of the horizontal position and
+velocity, which lag the load as the bias does.  The next fixes then move all three
+towards the new load at the gains that covariance gives; ``m`` starts again from zero.
+Nothing else of the filter changes.  Widening the bias alone makes it overshoot (the
+filter explains the position it missed by a force alone, through a double integrator:
+nearly three times the load on one run).  Innovations that stay white seldom cross the
+bound (none in the moderate sea's station keeping, in ``test_observer`` and on the
+suite's seeds); the rough sea's are not white, and there it fires (docs/estimation.md,
+A load that steps).
 """
 
 import math
@@ -60,6 +65,9 @@ class BiasReset:
         The bound on ``q`` (chi-square, 2 dof), > 0.
     sigma : array_like, shape (3,)
         Standard deviations added to the bias at a detection (N, N, N m; NED), > 0.
+    position_sigma, velocity_sigma : float
+        Standard deviations added to the horizontal position (m, NED) and velocity (m/s,
+        body) at a detection, >= 0.
 
     Raises
     ------
@@ -68,7 +76,7 @@ class BiasReset:
 
     """
 
-    def __init__(self, window, threshold, sigma):
+    def __init__(self, window, threshold, sigma, position_sigma=0.0, velocity_sigma=0.0):
         if not window > 0.0:
             raise ConfigError('bias.reset.window', f'must be > 0 s, got {window}')
         if not threshold > 0.0:
@@ -76,9 +84,15 @@ class BiasReset:
         sigma = np.asarray(sigma, float)
         if sigma.shape != (3,) or not np.all(sigma > 0.0):
             raise ConfigError('bias.reset.sigma', f'must be 3 values > 0, got {sigma}')
+        for name, value in (('position_sigma', position_sigma),
+                            ('velocity_sigma', velocity_sigma)):
+            if not value >= 0.0:
+                raise ConfigError(f'bias.reset.{name}', f'must be >= 0, got {value}')
         self.window, self.threshold = float(window), float(threshold)
-        #: What a detection adds to the bias block of the covariance, shape (3, 3).
-        self.added = np.diag(sigma * sigma)
+        p, v = float(position_sigma) ** 2, float(velocity_sigma) ** 2
+        #: What a detection adds to the variances of ``[eta, nu, b]`` (the filter's first
+        #: nine states), shape (9,).
+        self.added = np.concatenate([[p, p, 0.0, v, v, 0.0], sigma * sigma])
         self.detections = 0
         self.restart()
 

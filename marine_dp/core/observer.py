@@ -126,8 +126,8 @@ class Observer:
         Rejections in a row that reset the filter.
     bias_reset : BiasReset, optional
         The detector of a load change in the GNSS innovations, whose detections widen the
-        bias's covariance (:mod:`~marine_dp.core.bias_reset`); None: the bias moves at
-        ``bias_noise`` alone.
+        covariance of the low-frequency states (:mod:`~marine_dp.core.bias_reset`); None:
+        the bias moves at ``bias_noise`` alone.
 
     """
 
@@ -323,13 +323,13 @@ class Observer:
         Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2); return (nis, ok).
 
         An accepted fix's innovation goes to ``bias_reset``, if any; a detection adds its
-        ``added`` to the bias's covariance.
+        ``added`` to the variances of the pose, velocity and bias.
         """
         nis, ok = self._update('position', [self._xi2(0), self._xi2(1)], xy, variance)
         reset = self.bias_reset
         if ok and reset is not None and self._since_fix > 0.0:
             if reset.take(*self._innovation, self._since_fix):
-                self.P[BIAS, BIAS] += reset.added
+                self.P[:9, :9] += np.diag(reset.added)
             self._since_fix = 0.0
         return nis, ok
 
