@@ -180,6 +180,9 @@ class Bag:
                     start, stats.message_start_time)
                 end = stats.message_end_time if end is None else max(end, stats.message_end_time)
                 for cid, n in stats.channel_message_counts.items():
+                    if cid not in summary.channels:
+                        raise BagError(path, f'is corrupt: its statistics count channel {cid}, '
+                                             'which its summary does not have')
                     topic = summary.channels[cid].topic
                     self._counts[topic] = self._counts.get(topic, 0) + n
         self.statistics = SimpleNamespace(message_count=total, message_start_time=start or 0,
