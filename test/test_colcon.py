@@ -407,6 +407,10 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
     assert out.count('(wrench_timeout 0.5 s): zero wrench until one comes') == 2, out
     assert out.count('at zero: using it again') == 2, out
     assert out.count(f'snapshot.file {snap}: resumed the adaptive estimates') == 2, out
+    # The controller that exits cleanly at the run's end is not started again.
+    starts = [line for line in out.splitlines()
+              if '[dp_controller-' in line and 'process started with pid' in line]
+    assert len(starts) == 3, out
     assert out.count(f'snapshot.file {snap}: none yet, starting from theta0') == 1, out
     assert 'Traceback' not in out, out
     # What /diagnostics said: the simulator's two zero-wrench intervals, the controller's
