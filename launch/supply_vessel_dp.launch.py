@@ -22,7 +22,9 @@ the controller file ``controllers/<controller>.yaml``; ``sea_state`` sets the se
 simulator and of the estimator's wave model alike; ``wave_gauge:=true`` adds the
 simulator's wave gauge and the estimator's drift model on it (docs/estimation.md);
 ``wind_feedforward:=true`` adds the simulator's anemometer, the estimator's wind model on
-it and the controller's feedforward of the wind force (docs/estimation.md, Feedforward).  In
+it and the controller's feedforward of the wind force (docs/estimation.md, Feedforward);
+``quick_bias:=true`` the estimator's detector of a load change (``bias.reset.enabled``,
+docs/estimation.md, A load that steps).  In
 real time the others run on vessel_sim's clock; ``time_mode:=lockstep`` is deterministic.
 ``respawn:=true`` starts dp_controller again ``respawn_delay`` s after a crash (real time),
 and ``snapshot:=FILE`` lets the restarted controller resume what it had learned
@@ -50,6 +52,7 @@ def generate_launch_description():
     record = LaunchConfiguration('record')
     wave_gauge = LaunchConfiguration('wave_gauge')
     wind_ff = LaunchConfiguration('wind_feedforward')
+    quick_bias = LaunchConfiguration('quick_bias')
     realtime = PythonExpression(["'", time_mode, "' == 'realtime'"])
     subscribers = PythonExpression(
         ["2 if '", time_mode, "' == 'realtime' and '", record, "'.lower() == 'true' else 1"])
@@ -89,6 +92,8 @@ def generate_launch_description():
         DeclareLaunchArgument('wind_feedforward', default_value='false',
                               choices=['true', 'false'],
                               description='An anemometer, the wind model and its feedforward'),
+        DeclareLaunchArgument('quick_bias', default_value='false', choices=['true', 'false'],
+                              description="The estimator's detector of a load change"),
         DeclareLaunchArgument('duration', default_value='300.0',
                               description='Simulated seconds before every node ends'),
         DeclareLaunchArgument('record', default_value='false', choices=['true', 'false'],
@@ -104,7 +109,8 @@ def generate_launch_description():
         follower('state_estimator', **{'waves.sea_state': sea_state,
                                        'wave_drift.enabled': wave_gauge,
                                        'wind_model.enabled': wind_ff,
-                                       'feedforward.wind': wind_ff}),
+                                       'feedforward.wind': wind_ff,
+                                       'bias.reset.enabled': quick_bias}),
         follower('thrust_allocator'),
         controller_node([*files, values(**{'feedforward.enabled': wind_ff})]),
         simulator,

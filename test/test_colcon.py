@@ -442,19 +442,25 @@ def test_ros2_launch_refuses_a_respawn_delay_that_is_not_seconds(workspace):
     assert 'process started' not in out, out  # refused before any node, none left behind
 
 
-def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace):
+def test_ros2_launch_supply_vessel_dp_runs_the_five_nodes_to_the_end(workspace, tmp_path):
     # With the wave gauge and the wind feedforward: vessel_sim starts only once the
     # estimator has subscribed to them, and each lockstep step of the controller waits for
     # the estimator's estimate/feedforward of its stamp (a run without it does not end).
+    # quick_bias:=true reaches the estimator: its /diagnostics count the load changes.
+    from marine_dp.recording.reader import open_bag
+    bag = tmp_path / 'supply'
     rc, out = ros2(workspace, 'launch', 'marine_dp', 'supply_vessel_dp.launch.py',
                    'time_mode:=lockstep', 'duration:=5.0', 'controller:=supply_vessel_pid',
                    'sea_state:=rough', 'wave_gauge:=true', 'wind_feedforward:=true',
-                   timeout=180)
+                   'quick_bias:=true', 'record:=true', f'bag:={bag}', timeout=180)
     assert rc == 0, out
     assert 'simulated 5.0 s: done (250 lockstep steps' in out, out
     for node in ('state_estimator', 'dp_controller', 'trajectory'):
         assert f'[{node}]: the simulator says its run is done: exiting' in out, out
     assert 'ERROR' not in out and 'Traceback' not in out, out
+    said = {kv.key: kv.value for _, msg in open_bag(bag).decoded(topics=['/diagnostics'])
+            for status in msg.status for kv in status.values}
+    assert said.get('load changes (bias widened)') == '0', said
 
 
 def three_ros2_runs(ws, duration, followers=''):

@@ -524,7 +524,44 @@ def test_white_innovations_are_seldom_a_load_change_and_a_step_is_found_a_window
     assert widened.tolist() == pytest.approx([1.0, 1.0, 0.0, 0.04, 0.04, 0.0, 1e10, 1e10, 4e12])
 
 
+def coloured_innovations(reset, seed, fixes, sigma=0.15, step_at=None):
+    """Feed ``reset`` white GNSS innovations plus a 120 s Gauss-Markov error; return its q."""
+    rng = np.random.default_rng(seed)
+    S = np.diag([0.25, 0.3])
+    phi, slow, found = math.exp(-1.0 / 120.0), np.zeros(2), []
+    for k in range(fixes):
+        slow = phi * slow + math.sqrt(1.0 - phi * phi) * sigma * rng.normal(size=2)
+        step = np.array([1.0, 0.0]) if step_at is not None and k >= step_at else 0.0
+        if reset.take(slow + step + rng.normal(0.0, np.sqrt(np.diag(S))), S, 1.0):
+            found.append(k)
+    return found
+
+
+def test_the_spread_keeps_a_coloured_error_from_firing_and_a_step_is_still_found():
+    # Innovations with a slow error of 0.15 m beside the white 0.5 m (the filter's S does
+    # not know it): the plain statistic crosses its bound, the one normalised by the mean's
+    # own spread does not; a step of 1 m after 1200 s is found by both within a window.
+    from marine_dp.core.bias_reset import BiasReset
+    plain = coloured_innovations(BiasReset(60.0, 20.0, [1e5, 1e5, 2e6]), 0, 20000)
+    spread = coloured_innovations(
+        BiasReset(60.0, 20.0, [1e5, 1e5, 2e6], spread_window=600.0, spread_gate=5.0), 0, 20000)
+    print(f'coloured innovations: {len(plain)} detections, {len(spread)} with the spread')
+    assert len(plain) > 20
+    assert len(spread) == 0
+    reset = BiasReset(60.0, 20.0, [1e5, 1e5, 2e6], spread_window=600.0, spread_gate=5.0)
+    found = coloured_innovations(reset, 2, 1300, step_at=1200)
+    # (This seed fires twice before the step, at 445 and 561 s, while the spread has less
+    # than two thirds of its weight.)
+    after = [k for k in found if k >= 1200]
+    assert after and after[0] < 1260, found
+    white = BiasReset(60.0, 20.0, [1e5, 1e5, 2e6], spread_window=600.0)
+    assert coloured_innovations(white, 1, 20000, sigma=0.0) == []
+
+
 @pytest.mark.parametrize('name, value, what', [
+    ('spread_window', -1.0, 'bias.reset.spread_window: must be a finite number >= 0 s'),
+    ('spread_window', float('inf'), 'bias.reset.spread_window: must be a finite number'),
+    ('spread_gate', 0.0, 'bias.reset.spread_gate: must be > 0'),
     ('window', 0.0, 'bias.reset.window: must be > 0 s'),
     ('threshold', -1.0, 'bias.reset.threshold: must be > 0'),
     ('sigma', [1.0, 0.0, 1.0], 'bias.reset.sigma: must be 3 values > 0'),

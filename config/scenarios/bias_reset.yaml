@@ -1,8 +1,19 @@
 # What the quick bias buys and costs (docs/estimation.md, A load that steps): a suite for
 # marine_dp_evaluate --suite, in suite.yaml's form.  The three tuned controllers of the
 # supply vessel, each with the state estimator's bias.reset off (the suite's columns) and
-# on (the vessel file's window, threshold and sigma), on three scenarios of the suite.
+# on: _reset the vessel file's window, threshold and sigma without the spread; _spread
+# with the statistic normalised by the innovations' own spread too (the vessel file's
+# bias.reset.spread_window); _ff with the bias estimate fed forward (feedforward.bias),
+# alone and with the _spread detector.
 #   marine_dp_evaluate --suite config/scenarios/bias_reset.yaml --runs 10 --workers 2
+# What the columns override (anchors only: marine_dp_evaluate reads scenarios).
+settings:
+  plain: &plain {bias.reset.enabled: true, bias.reset.spread_window: 0.0}
+  spread: &spread {bias.reset.enabled: true, bias.reset.spread_window: 600.0}
+  ff: &ff {feedforward.bias: true}
+  spread_ff: &spread_ff {bias.reset.enabled: true, bias.reset.spread_window: 600.0,
+                         feedforward.bias: true}
+  ff_on: &ff_on {feedforward.enabled: true}
 scenarios:
   station_keeping_moderate:
     description: 'The supply vessel holding the origin on thrusters, sensors and observer'
@@ -18,11 +29,38 @@ scenarios:
       backstepping: {files: [controllers/supply_vessel_backstepping.yaml]}
       pid: {files: [controllers/supply_vessel_pid.yaml]}
       paper_reset: {files: [controllers/supply_vessel.yaml],
-                    overrides: {state_estimator: {bias.reset.enabled: true}}}
+                    overrides: {state_estimator: *plain}}
       backstepping_reset: {files: [controllers/supply_vessel_backstepping.yaml],
-                           overrides: {state_estimator: {bias.reset.enabled: true}}}
+                           overrides: {state_estimator: *plain}}
       pid_reset: {files: [controllers/supply_vessel_pid.yaml],
-                  overrides: {state_estimator: {bias.reset.enabled: true}}}
+                  overrides: {state_estimator: *plain}}
+      paper_spread:
+        files: [controllers/supply_vessel.yaml]
+        overrides: {state_estimator: *spread}
+      paper_ff:
+        files: [controllers/supply_vessel.yaml]
+        overrides: {state_estimator: *ff, dp_controller: *ff_on}
+      paper_spread_ff:
+        files: [controllers/supply_vessel.yaml]
+        overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
+      backstepping_spread:
+        files: [controllers/supply_vessel_backstepping.yaml]
+        overrides: {state_estimator: *spread}
+      backstepping_ff:
+        files: [controllers/supply_vessel_backstepping.yaml]
+        overrides: {state_estimator: *ff, dp_controller: *ff_on}
+      backstepping_spread_ff:
+        files: [controllers/supply_vessel_backstepping.yaml]
+        overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
+      pid_spread:
+        files: [controllers/supply_vessel_pid.yaml]
+        overrides: {state_estimator: *spread}
+      pid_ff:
+        files: [controllers/supply_vessel_pid.yaml]
+        overrides: {state_estimator: *ff, dp_controller: *ff_on}
+      pid_spread_ff:
+        files: [controllers/supply_vessel_pid.yaml]
+        overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
   station_keeping_rough:
     description: 'Station keeping in the rough sea'
     files: [paper.yaml, vessels/supply_vessel.yaml, scenarios/station_keeping.yaml]

@@ -107,7 +107,9 @@ state_estimator:
       # A load change found in the GNSS innovations widens the bias (docs/estimation.md, A
       # load that steps): sigma about the change a 0.4 m/s current makes on the beam
       # (D_v v = 1e5 N) and its yaw moment; the window and bound chosen on the suite's
-      # current step against no detection in its moderate-sea station keeping.  Off here:
+      # current step against no detection in its moderate-sea station keeping; the spread
+      # (600 s) keeps the rough sea's coloured innovations from setting it off in most
+      # runs.  Off here (supply_vessel_dp.launch.py quick_bias:=true turns it on):
       # scenarios/bias_reset.yaml measures it (marine_dp_evaluate --suite).
       reset:
         enabled: false
@@ -116,6 +118,8 @@ state_estimator:
         sigma: [100000.0, 100000.0, 2000000.0]
         position_sigma: 1.0
         velocity_sigma: 0.2
+        spread_window: 600.0
+        spread_gate: 5.0
     wave_drift:
       coefficients: [0.05, 0.2, 0.02]
     wind_model:

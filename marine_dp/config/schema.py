@@ -598,6 +598,13 @@ SCHEMAS['state_estimator'] = _COMMON + [
     Param('bias.reset.velocity_sigma', 0.2,
           'Standard deviation added to the horizontal velocity at a detection (m/s)',
           low=0.0, read_only=True),
+    Param('bias.reset.spread_window', 0.0,
+          "Time constant (s) of the innovations' mean's own spread, added to its "
+          'covariance in the detection statistic (a sea whose innovations are not white); '
+          '0: left out', low=0.0, high=86400.0, read_only=True),
+    Param('bias.reset.spread_gate', 5.0,
+          "The fixes whose statistic is below it enter the mean's spread", positive=True,
+          read_only=True),
     Param('wave_drift.enabled', False,
           'Add the wave drift force of the measured wave elevation (sensors/wave_elevation) '
           "to the model's input: Newman's approximation with wave_drift.coefficients",

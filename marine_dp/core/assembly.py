@@ -255,7 +255,8 @@ def bias_reset_from_params(p):
     if not p['bias.reset.enabled']:
         return None
     return BiasReset(p['bias.reset.window'], p['bias.reset.threshold'], p['bias.reset.sigma'],
-                     p['bias.reset.position_sigma'], p['bias.reset.velocity_sigma'])
+                     p['bias.reset.position_sigma'], p['bias.reset.velocity_sigma'],
+                     p['bias.reset.spread_window'], p['bias.reset.spread_gate'])
 
 
 def wave_drift_from_params(p):

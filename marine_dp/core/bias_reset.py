@@ -31,7 +31,16 @@ and, alike, the mean ``S_bar`` of their covariances.  For white innovations of c
 
     q = m^T (a / (2 - a) S_bar)^-1 m
 
-is about chi-square with 2 dof.  Once ``q`` exceeds ``threshold`` (and at least one
+is about chi-square with 2 dof.  A sea whose innovations are not white (the rough sea's:
+the wave model's error) moves ``m`` more than that, so with ``spread_window`` ``T_s`` > 0
+the bound is put on
+
+    q = m^T (a / (2 - a) S_bar + C)^-1 m,    C_k = C_{k-1} + b_k (m_k m_k^T - C_{k-1}),
+
+with ``b_k = 1 - exp(-dt_k / T_s)`` and ``C`` normalised by the sum of its weights: the mean
+of ``m m^T`` over the fixes whose ``q`` was below ``spread_gate``, so that the step itself
+does not enter it.  For white innovations ``C`` tends to about ``a / (2 - a) S``, which
+halves ``q``.  Once ``q`` exceeds ``threshold`` (and at least one
 window has passed since the start or the last detection), the caller adds ``added`` to
 the low-frequency block of the covariance: ``sigma^2`` to the bias's variances, and
 ``position_sigma^2`` and ``velocity_sigma^2`` to those of the horizontal position and
@@ -41,8 +50,8 @@ Nothing else of the filter changes.  Widening the bias alone makes it overshoot 
 filter explains the position it missed by a force alone, through a double integrator:
 nearly three times the load on one run).  Innovations that stay white seldom cross the
 bound (none in the moderate sea's station keeping, in ``test_observer`` and on the
-suite's seeds); the rough sea's are not white, and there it fires (docs/estimation.md,
-A load that steps).
+suite's seeds); the rough sea's are not white, and there the plain statistic fires in 8
+runs of 10 and the spread's in 4 (docs/estimation.md, A load that steps).
 """
 
 import math
@@ -68,6 +77,10 @@ class BiasReset:
     position_sigma, velocity_sigma : float
         Standard deviations added to the horizontal position (m, NED) and velocity (m/s,
         body) at a detection, >= 0.
+    spread_window : float
+        ``T_s`` (s), >= 0: the time constant of the mean's own spread ``C``; 0 leaves it out.
+    spread_gate : float
+        The fixes whose ``q`` is below it, > 0, enter ``C``.
 
     Raises
     ------
@@ -76,7 +89,8 @@ class BiasReset:
 
     """
 
-    def __init__(self, window, threshold, sigma, position_sigma=0.0, velocity_sigma=0.0):
+    def __init__(self, window, threshold, sigma, position_sigma=0.0, velocity_sigma=0.0,
+                 spread_window=0.0, spread_gate=5.0):
         if not window > 0.0:
             raise ConfigError('bias.reset.window', f'must be > 0 s, got {window}')
         if not threshold > 0.0:
@@ -88,7 +102,13 @@ class BiasReset:
                             ('velocity_sigma', velocity_sigma)):
             if not value >= 0.0:
                 raise ConfigError(f'bias.reset.{name}', f'must be >= 0, got {value}')
+        if not (spread_window >= 0.0 and math.isfinite(spread_window)):
+            raise ConfigError('bias.reset.spread_window',
+                              f'must be a finite number >= 0 s, got {spread_window}')
+        if not spread_gate > 0.0:
+            raise ConfigError('bias.reset.spread_gate', f'must be > 0, got {spread_gate}')
         self.window, self.threshold = float(window), float(threshold)
+        self.spread_window, self.spread_gate = float(spread_window), float(spread_gate)
         p, v = float(position_sigma) ** 2, float(velocity_sigma) ** 2
         #: What a detection adds to the variances of ``[eta, nu, b]`` (the filter's first
         #: nine states), shape (9,).
@@ -102,6 +122,8 @@ class BiasReset:
         self.covariance = None
         self.since = 0.0  # s since the start or the last detection
         self.statistic = 0.0  # the last q
+        self.spread = np.zeros((2, 2))  # C times the sum of its weights
+        self.spread_weight = 0.0
 
     def take(self, innovation, covariance, dt):
         """
@@ -123,10 +145,20 @@ class BiasReset:
         self.covariance = S if self.covariance is None else self.covariance + a * (
             S - self.covariance)
         self.since += dt
+        m = self.mean
+        bound = self.covariance * (a / (2.0 - a))
+        if self.spread_window > 0.0:
+            if self.spread_weight > 0.0:
+                bound = bound + self.spread / self.spread_weight
+            self.statistic = float(m @ np.linalg.solve(bound, m))
+            if self.statistic < self.spread_gate:
+                b = 1.0 - math.exp(-dt / self.spread_window)
+                self.spread = self.spread + b * (np.outer(m, m) - self.spread)
+                self.spread_weight += b * (1.0 - self.spread_weight)
         if self.since < self.window:
             return False
-        m = self.mean
-        self.statistic = float(m @ np.linalg.solve(self.covariance * (a / (2.0 - a)), m))
+        if self.spread_window <= 0.0:
+            self.statistic = float(m @ np.linalg.solve(bound, m))
         if not self.statistic > self.threshold:
             return False
         self.detections += 1
