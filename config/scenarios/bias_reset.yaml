@@ -4,7 +4,9 @@
 # on: _reset the vessel file's window, threshold and sigma without the spread; _spread
 # with the statistic normalised by the innovations' own spread too (the vessel file's
 # bias.reset.spread_window); _ff with the bias estimate fed forward (feedforward.bias),
-# alone and with the _spread detector.
+# alone and with the _spread detector; _r0025 the law and the PID tuned with a quarter of
+# Fossen's integral ratio (controllers/integral_ratio/, docs/tuning.md), so that the
+# observer's bias carries the integral.
 #   marine_dp_evaluate --suite config/scenarios/bias_reset.yaml --runs 10 --workers 2
 # What the columns override (anchors only: marine_dp_evaluate reads scenarios).
 settings:
@@ -60,6 +62,16 @@ scenarios:
         overrides: {state_estimator: *ff, dp_controller: *ff_on}
       pid_spread_ff:
         files: [controllers/supply_vessel_pid.yaml]
+        overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
+      paper_r0025:
+        files: [controllers/integral_ratio/supply_vessel_r0025.yaml]
+      pid_r0025:
+        files: [controllers/integral_ratio/supply_vessel_r0025_pid.yaml]
+      paper_r0025_spread_ff:
+        files: [controllers/integral_ratio/supply_vessel_r0025.yaml]
+        overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
+      pid_r0025_spread_ff:
+        files: [controllers/integral_ratio/supply_vessel_r0025_pid.yaml]
         overrides: {state_estimator: *spread_ff, dp_controller: *ff_on}
   station_keeping_rough:
     description: 'Station keeping in the rough sea'
