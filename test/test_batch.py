@@ -1,5 +1,7 @@
 """The batch engine (core/batch.py): N runs as arrays, each equal to its single run."""
 
+import os
+
 from marine_dp.benchmarks.batch_figures import batch_overrides
 from marine_dp.core.batch import BatchLoop
 from marine_dp.core.controller import LAW_PRESETS
@@ -83,3 +85,37 @@ def test_runs_the_supervisor_would_act_on_are_flagged():
     peak = np.abs(out['tau'][:, :, 0]).max(axis=0)
     assert peak[0] < 80.0 < peak[1]  # measured 55 and 97 N
     assert loop.supervisor_needed.tolist() == [False, True]
+
+
+def supply_vessel_in_a_sea(seed, **sim):
+    """Return the suite's station keeping of the supply vessel, the law fed the truth."""
+    files = [os.path.join(os.path.dirname(CONFIG), f) for f in (
+        'paper.yaml', 'vessels/supply_vessel.yaml', 'scenarios/station_keeping.yaml',
+        'controllers/supply_vessel.yaml')]
+    return Scenario.from_file(files, {'vessel_sim': {
+        'environment.sea_state': 'moderate', 'environment.seed': seed,
+        'sensors.enabled': False, 'input': 'wrench', 'initial_eta': [0.0, 0.0, 0.0], **sim}})
+
+
+@pytest.mark.parametrize('sim', [
+    {},                                                         # the moderate sea
+    {'current.step_time': 20.0, 'current.step_speed': 0.5,      # its current turns
+     'current.step_direction': 1.5707963267948966},
+])
+def test_every_run_of_a_batch_in_a_sea_is_its_own_single_run(sim):
+    # Current, gusty wind, waves and their drift, Coriolis and quadratic damping: each run
+    # its own sea (seeds 0-2), the hull terms as arrays.
+    scenarios = [supply_vessel_in_a_sea(seed, **sim) for seed in (0, 1, 2)]
+    out = BatchLoop(scenarios).run(40.0)
+    finals = []
+    for j, sc in enumerate(scenarios):
+        trace = single(sc, 40.0)
+        scale = np.abs(trace.tau).max(axis=0)
+        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
+        print(f'seed {j}: wrench differs by {diff / scale} of its scale')
+        assert np.all(diff <= 1e-9 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        finals.append(trace.eta[-1])
+    # Three seas, not one: the surge differs (the waves and wind come from the bow, so the
+    # sway is nearly the same for each).
+    assert np.ptp(np.array(finals)[:, 0]) > 0.1

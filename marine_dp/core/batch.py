@@ -22,12 +22,14 @@ and the disturbance (``model._disturbance_values``) are the single run's own fun
 given arrays with one entry per run instead of floats, so there is one formula of each.
 A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
 
-What may differ between the runs: the initial pose and velocity and the disturbance (bias,
-amplitudes, frequencies, phases); everything else (vessel, reference, controller and its
-gains, periods) is shared, and a batch of scenarios that differ there is refused naming
-the parameter.  Not in a batch: a sea, sensors or thrusters (their models step one run),
-and controllers other than the paper's law and its unadapted form (``controller.type``
-``paper`` and ``backstepping``).
+What may differ between the runs: the initial pose and velocity, the disturbance (bias,
+amplitudes, frequencies, phases) and the seeds (the sea's); everything else (vessel, sea
+state, reference, controller and its gains, periods) is shared, and a batch of scenarios
+that differ there is refused naming the parameter.  A sea (current, wind, waves, the hull
+terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`): the plant, fed the
+true state as with vessel_sim's ``publish_odom``.  Not yet in a batch: sensors and the
+state estimator, thrusters (their models step one run), and controllers other than the
+paper's law and its unadapted form (``controller.type`` ``paper`` and ``backstepping``).
 
 The supervisor is not run (it is a per-run policy with resets); instead each run records
 whether it ever needed it (:attr:`BatchLoop.supervisor_needed`: a wrench beyond
@@ -37,6 +39,7 @@ non-finite value), so a batch can be screened and such runs re-run singly.
 
 import numpy as np
 
+from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import _plant_rk4, BatchDisturbance
@@ -87,9 +90,9 @@ class BatchLoop:
         _check_shared(scenarios)
         sc = scenarios[0]
         sp = sc.sim_params
-        if sc.sea() is not None or sp['sensors.enabled'] or sp['input'] == 'thrusters':
-            raise ConfigError('vessel_sim', 'the batch engine runs the paper\'s plant only: no '
-                                            'sea, sensors or thrusters')
+        if sp['sensors.enabled'] or sp['input'] == 'thrusters':
+            raise ConfigError('vessel_sim', 'the batch engine runs the plant fed the true '
+                                            'state: no sensors or thrusters')
         self.controller = sc.controller()
         if not isinstance(self.controller, AdaptiveController):
             raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
@@ -108,6 +111,10 @@ class BatchLoop:
         start = np.array([np.concatenate([s.eta0, s.nu0]) for s in scenarios])
         self.x = [start[:, i].copy() for i in range(6)]
         self.disturbance = BatchDisturbance([s.disturbance for s in scenarios])
+        seas = [s.sea() for s in scenarios]
+        self.sea = None if seas[0] is None else BatchSea(seas)
+        if self.sea is not None:
+            self.sea.begin_step(0.0, self.x, self.h)  # the sea at the start, as the plant's
         lim = sc.controller_params
         self._wrench_limit = np.array(lim['safety.max_wrench'])
         self._error_limit = np.array(lim['safety.max_tracking_error'])
@@ -132,9 +139,10 @@ class BatchLoop:
                                    | np.any(np.abs(law.z1) > self._error_limit, axis=1)
                                    | ~np.all(np.isfinite(tau), axis=1))
         u = [tau[:, 0], tau[:, 1], tau[:, 2]]
-        x, h, params = self.x, self.h, self.scenario.params
+        x, h, params, sea = self.x, self.h, self.scenario.params, self.sea
         for i in range(self.substeps):
-            x = _plant_rk4(x, t + i * h, h, u, params, self.disturbance)
+            extra = None if sea is None else sea.begin_step(t + i * h, x, h)
+            x = _plant_rk4(x, t + i * h, h, u, params, self.disturbance, extra)
         self.x = x
         self.k += 1
         return t, eta, nu, ref, tau

@@ -297,25 +297,56 @@ class Waves:
 
     def drift(self, t, psi):
         """Return the second-order drift wrench ``[X, Y, N]`` (N, N, N m), body FRD."""
-        beta_rel = self.direction + math.pi - psi  # the waves' going-to angle off the bow
-        carrier = self.amplitude * np.cos(self.omega * t + self.phase)
-        scale = RHO_WATER * G * self.L
-        out = []
-        for coeff, shape in zip(self._coefficients(), drift_shapes(beta_rel)):
-            out.append(scale * coeff * _signed_square(carrier * np.sqrt(np.abs(shape)), shape))
-        return tuple(out)
+        return drift_wrench(self.amplitude, self.omega, self.phase, self.direction,
+                            self.drift_coefficients(), self.L, t, psi)
 
     def mean_drift(self, psi):
         """Return the mean drift wrench (N, N, N m), body FRD: the average of ``drift``."""
         return mean_drift_force(0.5 * self.amplitude ** 2, self.direction + math.pi - psi,
                                 (self.cdx, self.cdy, self.cdn), self.L)
 
-    def _coefficients(self):
+    def drift_coefficients(self):
+        """Return ``(c_dx, c_dy, c_dn L)``: what multiplies the shapes of the drift."""
         return self.cdx, self.cdy, self.cdn * self.L
 
     def significant_height(self):
         """Return 4 sqrt(m0) of the realised components (m)."""
         return 4.0 * math.sqrt(float(np.sum(0.5 * self.amplitude ** 2)))
+
+
+def drift_wrench(amplitude, omega, phase, direction, coefficients, length, t, psi):
+    """
+    Return Newman's drift wrench ``[X, Y, N]`` (N, N, N m), body FRD (see :class:`Waves`).
+
+    Parameters
+    ----------
+    amplitude, omega, phase, direction : numpy.ndarray, shape (n,) or (N, n)
+        The components' ``a_i`` (m), ``omega_i`` (rad/s), ``phi_i`` and coming-from
+        directions (rad, NED); one row per run for a batch of N runs.
+    coefficients : (float, float, float)
+        ``c_dx``, ``c_dy``, ``c_dn L``.
+    length : float
+        ``L`` (m).
+    t : float
+        s.
+    psi : float or numpy.ndarray, shape (N, 1)
+        Heading (rad).
+
+    Returns
+    -------
+    tuple of 3 floats, or of 3 arrays of shape (N,)
+
+    """
+    beta_rel = direction + math.pi - psi  # the waves' going-to angle off the bow
+    carrier = amplitude * np.cos(omega * t + phase)
+    scale = RHO_WATER * G * length
+    return tuple(scale * coeff * _signed_square(carrier * np.sqrt(np.abs(shape)), shape)
+                 for coeff, shape in zip(coefficients, drift_shapes(beta_rel)))
+
+
+def environment_sum(wind, waves):
+    """Return the environment's wrench, wind plus wave drift (three values each)."""
+    return (wind[0] + waves[0], wind[1] + waves[1], wind[2] + waves[2])
 
 
 def drift_shapes(beta_rel):
@@ -388,7 +419,10 @@ def drift_from_elevation(zeta, beta_rel, coefficients, length):
 def _signed_square(root, shape):
     """Newman's square, each sign of the drift coefficient on its own (spread seas)."""
     pos, neg = shape > 0, shape < 0
-    return float(np.sum(root[pos]) ** 2 - np.sum(root[neg]) ** 2)
+    if root.ndim == 1:
+        return float(np.sum(root[pos]) ** 2 - np.sum(root[neg]) ** 2)
+    return (np.sum(np.where(pos, root, 0.0), axis=-1) ** 2
+            - np.sum(np.where(neg, root, 0.0), axis=-1) ** 2)
 
 
 def _spread(rng, s, n):
@@ -437,6 +471,19 @@ class Sea:
         self._tau_env = (0.0, 0.0, 0.0)
 
     def _update(self, t, x):
+        self.update_current_and_wind(t, x)
+        if self.waves is not None:
+            self.tau_waves = self.waves.drift(t, x[2])
+        self._tau_env = environment_sum(self.tau_wind, self.tau_waves)
+
+    def update_current_and_wind(self, t, x):
+        """
+        Advance the current and the gusts to ``t`` and take the wind force at state ``x``.
+
+        Part of the update :meth:`begin_step` makes when it is due; a batch of runs
+        (:class:`~marine_dp.core.batch_sea.BatchSea`) calls it for each run and takes the
+        wave drift of all runs at once.
+        """
         h = self.update_period
         if self.current is not None:
             if t > 0.0:
@@ -447,16 +494,20 @@ class Sea:
             if t > 0.0:
                 self.wind.step(h)
             self.tau_wind = self.wind.force(x[2], x[3], x[4])
-        if self.waves is not None:
-            self.tau_waves = self.waves.drift(t, x[2])
-        w, v = self.tau_wind, self.tau_waves
-        self._tau_env = (w[0] + v[0], w[1] + v[1], w[2] + v[2])
+
+    def due(self, t):
+        """Return True if the slowly varying parts are to be updated at ``t`` (s)."""
+        return t >= self._next - 1e-12
+
+    def schedule_after(self, t):
+        """Set the next update to the first multiple of ``update_period`` after ``t``."""
+        self._next = (math.floor(t / self.update_period + 1e-9) + 1) * self.update_period
 
     def begin_step(self, t, x, h):
         """Update what is due at ``t`` (state ``x``); return ``extra(x)`` for the RK4 stages."""
-        if t >= self._next - 1e-12:
+        if self.due(t):
             self._update(t, x)
-            self._next = (math.floor(t / self.update_period + 1e-9) + 1) * self.update_period
+            self.schedule_after(t)
         return self.extra_now
 
     def extra_now(self, x):
@@ -464,6 +515,11 @@ class Sea:
         e = self.hull.wrench(x, self._current_ne)
         te = self._tau_env
         return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
+
+    @property
+    def tau_env(self):
+        """Return the wind and wave drift wrench held now (N, N, N m), body FRD."""
+        return self._tau_env
 
     def current_force(self, x):
         """

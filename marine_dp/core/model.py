@@ -233,22 +233,23 @@ class HullTerms:
         self.D = tuple(float(v) for v in params.D.ravel())
         self._ma = tuple(float(v) for v in self.M_A.ravel())
 
-    def wrench(self, x, current_ne):
+    def wrench(self, x, current_ne, cos=math.cos, sin=math.sin, fabs=abs):
         """
         Return ``d'`` of the class docstring without tau_env, body FRD (N, N, N m).
 
         ``x`` the state (6 floats), ``current_ne`` the current's world velocity
-        ``(north, east)`` (m/s).
+        ``(north, east)`` (m/s).  A batch of runs passes arrays, one entry per run, with
+        ``cos``, ``sin`` and ``fabs`` of numpy.
         """
-        c, s = math.cos(x[2]), math.sin(x[2])
+        c, s = cos(x[2]), sin(x[2])
         u, v, r = x[3], x[4], x[5]
         uc = c * current_ne[0] + s * current_ne[1]
         vc = -s * current_ne[0] + c * current_ne[1]
         ur, vr = u - uc, v - vc
         D = self.D
-        out0 = -(D[0] * uc + D[1] * vc) + self.qu * abs(ur) * ur
-        out1 = -(D[3] * uc + D[4] * vc) + self.qv * abs(vr) * vr
-        out2 = -(D[6] * uc + D[7] * vc) + self.qr * abs(r) * r
+        out0 = -(D[0] * uc + D[1] * vc) + self.qu * fabs(ur) * ur
+        out1 = -(D[3] * uc + D[4] * vc) + self.qv * fabs(vr) * vr
+        out2 = -(D[6] * uc + D[7] * vc) + self.qr * fabs(r) * r
         if self.coriolis:
             m, xg = self.m, self.xg
             # C_RB(nu) nu

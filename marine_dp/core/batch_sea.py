@@ -1,0 +1,86 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The sea of a batch of runs: each run's own Sea for the current and the wind, the rest as arrays.
+
+A :class:`~marine_dp.core.environment.Sea` has two parts.  The slowly varying one (the
+current's and the gusts' Gauss-Markov processes, the wind force, the wave drift) is
+updated every ``environment.update_period`` and held between.  :class:`BatchSea` keeps
+each run's own Sea and, when an update is due, advances its current and gusts and takes
+its wind force one run after the other (``Sea.update_current_and_wind``), so every run
+draws its random numbers in its single run's order, from its single run's generators;
+the wave drift of all runs is one call of ``drift_wrench`` on their components stacked
+as (N, n) arrays.  The fast part, the hull terms and the current through the relative
+velocity, is evaluated at every RK4 stage: :meth:`extra_now` evaluates
+``HullTerms.wrench`` once for all runs, on arrays.  So there is one formula of each.
+"""
+
+import numpy as np
+
+from marine_dp.core.environment import drift_wrench, environment_sum
+
+
+class BatchSea:
+    """
+    The seas of N runs (see the module docstring).
+
+    Parameters
+    ----------
+    seas : sequence of Sea
+        One per run, fresh (as ``Scenario.sea()`` gives them), of one vessel and one
+        ``environment.update_period``; they may differ in their seeds.
+
+    """
+
+    def __init__(self, seas):
+        self.seas = list(seas)
+        self.hull = self.seas[0].hull
+        self.n = len(self.seas)
+        waves = [sea.waves for sea in self.seas]
+        self.waves = None
+        if waves[0] is not None:
+            w = waves[0]
+            self.waves = {name: np.array([getattr(v, name) for v in waves])
+                          for name in ('amplitude', 'omega', 'phase', 'direction')}
+            self._wave_constants = (w.drift_coefficients(), w.L)
+        self._current = (np.zeros(self.n), np.zeros(self.n))
+        self._env = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.n))
+
+    def begin_step(self, t, x, h):
+        """
+        Update what is due at ``t``; return ``extra(x)`` for the RK4 stages.
+
+        ``x`` is the batch's state, six arrays of shape (N,).
+        """
+        if self.seas[0].due(t):  # one update period for all
+            for i, sea in enumerate(self.seas):
+                sea.update_current_and_wind(t, [xj[i] for xj in x])
+                sea.schedule_after(t)
+            current = np.array([sea.current_world() for sea in self.seas])
+            wind = np.array([sea.tau_wind for sea in self.seas])
+            self._current = (current[:, 0], current[:, 1])
+            waves = (0.0, 0.0, 0.0)
+            if self.waves is not None:
+                w = self.waves
+                waves = drift_wrench(w['amplitude'], w['omega'], w['phase'], w['direction'],
+                                     *self._wave_constants, t, x[2][:, None])
+            self._env = environment_sum((wind[:, 0], wind[:, 1], wind[:, 2]), waves)
+        return self.extra_now
+
+    def extra_now(self, x):
+        """Return the hull, current and environment wrench ``d'`` of every run at ``x``."""
+        e = self.hull.wrench(x, self._current, np.cos, np.sin, np.abs)
+        te = self._env
+        return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
