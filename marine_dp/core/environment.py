@@ -516,11 +516,6 @@ class Sea:
         te = self._tau_env
         return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
 
-    @property
-    def tau_env(self):
-        """Return the wind and wave drift wrench held now (N, N, N m), body FRD."""
-        return self._tau_env
-
     def current_force(self, x):
         """
         Return the current's part of the environmental force on the vessel (body FRD).
