@@ -368,7 +368,7 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
                     '(../shared/tools/install-ros2-cli VENV)')
     snap, bag = tmp_path / 'controller.json', tmp_path / 'respawn'
     script = (f'source {ROS2_SETUP} && source {workspace / "install" / "setup.bash"} && '
-              'exec ros2 launch marine_dp paper.launch.py rate:=100.0 duration:=40.0 '
+              'exec ros2 launch marine_dp paper.launch.py rate:=100.0 duration:=50.0 '
               f'respawn:=true respawn_delay:=1.0 snapshot:={snap} record:=true bag:={bag}')
     env = {**os.environ, 'PATH': BIN + os.pathsep + os.environ.get('PATH', ''),
            'PYTHONUNBUFFERED': '1'}
