@@ -4,7 +4,7 @@ import json
 import math
 import os
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 from marine_dp.cli import capability as cli
 from marine_dp.config.files import load_params_file
 from marine_dp.config.schema import validate
@@ -173,6 +173,11 @@ def test_for_any_mirrored_layout_failures_lower_and_mirror_directions_agree(spec
 
 @settings(max_examples=25, deadline=None)
 @given(st.lists(thruster, min_size=2, max_size=5), st.floats(0.0, 360.0))
+# Found by hypothesis: the first tunnel's line lies in the azimuth's plane, which is a plane
+# only to rounding (x = 1.6e-13 m), and qhull dropped corners of that sliver.
+@example([('tunnel', 0.0, 1.0, 1.0, 88768.0, -0.0),
+          ('azimuth', 1.62011877544305e-13, 1.0, 0.0, 10000.0, -0.0),
+          ('tunnel', 1.0, 1.0, 1.0, 10000.0, -0.0)], 0.0)
 def test_for_any_layout_the_load_is_held_below_the_limit_and_not_above(specs, deg):
     # Each allocation problem solved on its own (feasible above): the limit is where
     # balance is lost, to 1e-3 m/s, for layouts of any shape.

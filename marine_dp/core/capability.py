@@ -142,6 +142,37 @@ class Loads:
         return self.factor * np.array([wind[i] + current[i] + drift[i] for i in range(3)])
 
 
+def _span(points):
+    """
+    Return ``(rank, U)``: the dimension of the span of ``points`` (n, 3) and its basis (3, rank).
+
+    Singular values below 1e-9 of the largest do not count: a set thinner than that is flat.
+    """
+    _, sv, vt = np.linalg.svd(points, full_matrices=True)
+    rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1e-300)))
+    return rank, vt[:rank].T
+
+
+def _extreme_points(points, hull_of, hull_error):
+    """
+    Return the indices of the points (n, 3, with the origin in their hull) that span it.
+
+    Within the span (:func:`_span`): the hull's vertices in 3-D, in a plane or on a line.
+    A set only rounding away from a plane is a plane: qhull, given such a sliver, may drop
+    corners of the plane's polygon, and the sums with the next thruster would lose them.
+    """
+    rank, U = _span(np.vstack([points, np.zeros(3)]))
+    y = points @ U
+    if rank == 0:
+        return np.array([0])
+    if rank == 1:
+        return np.unique([np.argmin(y[:, 0]), np.argmax(y[:, 0])])
+    try:
+        return hull_of(y).vertices
+    except hull_error:  # qhull refuses a set its own tolerance finds flat: keep them all
+        return np.arange(len(points))
+
+
 class Attainable:
     """
     The wrenches a thruster layout can give (body FRD), a convex polytope, failures zero.
@@ -177,15 +208,10 @@ class Attainable:
         points = np.zeros((1, 3))
         for corners in pieces:
             points = (points[:, None, :] + (corners / self.scale)[None, :, :]).reshape(-1, 3)
-            try:
-                points = points[ConvexHull(points).vertices]
-            except QhullError:  # flat so far: keep every sum until the set has volume
-                pass
+            points = points[_extreme_points(points, ConvexHull, QhullError)]
         # The span of the set: it holds the origin (every thruster can give zero).
         points = np.vstack([points, np.zeros(3)])
-        _, sv, vt = np.linalg.svd(points, full_matrices=True)
-        rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1e-300)))
-        U = vt[:rank].T
+        rank, U = _span(points)
         self.flat = rank < 3
         self.R = np.eye(3) - U @ U.T if self.flat else np.zeros((3, 3))
         y = points @ U
