@@ -58,7 +58,7 @@ def test_every_run_of_a_batch_is_its_own_single_run():
 
 @pytest.mark.parametrize('overrides, key', [
     ({'dp_controller': CONTROLLERS['pid']}, 'controller.type'),
-    ({'vessel_sim': {'sensors.enabled': True}}, 'vessel_sim'),
+    ({'vessel_sim': {'input': 'thrusters'}}, 'vessel_sim.input'),
 ])
 def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
     with pytest.raises(ConfigError) as info:
@@ -119,3 +119,58 @@ def test_every_run_of_a_batch_in_a_sea_is_its_own_single_run(sim):
     # Three seas, not one: the surge differs (the waves and wind come from the bow, so the
     # sway is nearly the same for each).
     assert np.ptp(np.array(finals)[:, 0]) > 0.1
+
+
+def supply_vessel_on_its_sensors(seed, sim=None, estimator=None):
+    """Return the suite's station keeping of the supply vessel, the law fed the estimate."""
+    files = [os.path.join(os.path.dirname(CONFIG), f) for f in (
+        'paper.yaml', 'vessels/supply_vessel.yaml', 'scenarios/station_keeping.yaml',
+        'controllers/supply_vessel.yaml')]
+    return Scenario.from_file(files, {
+        'vessel_sim': {'environment.sea_state': 'moderate', 'environment.seed': seed,
+                       'input': 'wrench', 'initial_eta': [0.5 * seed, -0.3, 0.01],
+                       **(sim or {})},
+        'state_estimator': {'waves.sea_state': 'moderate', **(estimator or {})}})
+
+
+@pytest.mark.parametrize('sim, estimator', [
+    ({}, {}),                                                           # the suite's sensors
+    ({'current.step_time': 10.0, 'current.step_speed': 0.5,             # the quick bias on
+      'current.step_direction': 1.5707963267948966},
+     {'bias.reset.enabled': True, 'bias.reset.window': 10.0, 'bias.reset.threshold': 2.0}),
+    ({'sensors.wave.enabled': True, 'sensors.wave.latency': 0.2,        # the drift model
+      'environment.sea_state': 'rough'},
+     {'wave_drift.enabled': True, 'waves.sea_state': 'rough'}),
+    ({'sensors.gnss.dropouts': [10.0, 8.0], 'sensors.gnss.bias_sigma': 0.3,
+      'sensors.velocity.enabled': True, 'sensors.velocity.sigma': 0.05}, {}),
+    ({}, {'innovation.gate': 1.0, 'innovation.reset_after': 2}),        # restarts, run by run
+])
+def test_every_run_of_a_batch_on_its_sensors_is_its_own_single_run(sim, estimator):
+    scenarios = [supply_vessel_on_its_sensors(seed, sim, estimator) for seed in (0, 1, 2)]
+    loop = BatchLoop(scenarios)
+    out = loop.run(30.0)
+    finals = []
+    for j, sc in enumerate(scenarios):
+        trace = single(sc, 30.0)
+        scale = np.abs(trace.tau).max(axis=0)
+        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
+        print(f'seed {j}: wrench differs by {diff / scale} of its scale')
+        assert np.all(diff <= 1e-9 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        assert np.abs(out['z1'][:, j] - trace.z1).max() <= 1e-9  # the true error, both
+        finals.append(trace.eta[-1])
+    assert np.ptp(np.array(finals), axis=0).max() > 0.05
+    est = loop.estimator
+    if estimator.get('bias.reset.enabled'):
+        assert all(r.detections >= 1 for r in est.observer.bias_resets)
+    if 'innovation.gate' in estimator:  # each run restarts on its own rejections
+        print('restarts per run', est.resets)
+        assert np.all(est.resets > 0) and len(set(est.resets.tolist())) > 1
+
+
+def test_the_wind_model_is_refused_in_a_batch():
+    sc = supply_vessel_on_its_sensors(0, {'sensors.wind.enabled': True},
+                                      {'wind_model.enabled': True})
+    with pytest.raises(ConfigError) as info:
+        BatchLoop([sc])
+    assert info.value.name == 'state_estimator.wind_model.enabled'

@@ -26,10 +26,13 @@ What may differ between the runs: the initial pose and velocity, the disturbance
 amplitudes, frequencies, phases) and the seeds (the sea's); everything else (vessel, sea
 state, reference, controller and its gains, periods) is shared, and a batch of scenarios
 that differ there is refused naming the parameter.  A sea (current, wind, waves, the hull
-terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`): the plant, fed the
-true state as with vessel_sim's ``publish_odom``.  Not yet in a batch: sensors and the
-state estimator, thrusters (their models step one run), and controllers other than the
-paper's law and its unadapted form (``controller.type`` ``paper`` and ``backstepping``).
+terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`), and so do the
+sensors (:class:`~marine_dp.core.sensors.Sensors` of the runs' seeds) and the state
+estimator (:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vessel_sim's
+``sensors.enabled`` and ``publish_odom`` false the law acts on each run's estimate, as
+``SampledLoop`` does.  Not yet in a batch: thrusters (their models step one run), the
+estimator's wind model, and controllers other than the paper's law and its unadapted form
+(``controller.type`` ``paper`` and ``backstepping``).
 
 The supervisor is not run (it is a per-run policy with resets); instead each run records
 whether it ever needed it (:attr:`BatchLoop.supervisor_needed`: a wrench beyond
@@ -39,10 +42,17 @@ non-finite value), so a batch can be screened and such runs re-run singly.
 
 import numpy as np
 
+from marine_dp.config.files import section
+from marine_dp.core.assembly import (bias_reset_from_params, estimator_from_params,
+                                     sensors_config)
+from marine_dp.core.batch_estimation import BatchEstimator
 from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.errors import ConfigError
+from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rk4, BatchDisturbance
+from marine_dp.core.observer import pending_of
+from marine_dp.core.sensors import Sensors
 
 #: Sections whose parameters every run of a batch must share, but for these names.
 _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'disturbance.bias',
@@ -90,9 +100,9 @@ class BatchLoop:
         _check_shared(scenarios)
         sc = scenarios[0]
         sp = sc.sim_params
-        if sp['sensors.enabled'] or sp['input'] == 'thrusters':
-            raise ConfigError('vessel_sim', 'the batch engine runs the plant fed the true '
-                                            'state: no sensors or thrusters')
+        if sp['input'] == 'thrusters':
+            raise ConfigError('vessel_sim.input', "'thrusters' does not run in a batch (yet): "
+                                                  "the plant takes the wrench ('wrench')")
         self.controller = sc.controller()
         if not isinstance(self.controller, AdaptiveController):
             raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
@@ -120,11 +130,41 @@ class BatchLoop:
         self._error_limit = np.array(lim['safety.max_tracking_error'])
         self.supervisor_needed = np.zeros(self.n, bool)
         self.k = 0
+        self.sensors = self.estimator = None
+        if sp['sensors.enabled'] and not sp['publish_odom']:
+            self.sensors = Sensors(sensors_config(sp),
+                                   [s.sim_params['environment.seed'] for s in scenarios])
+            p = section(sc.sections, 'state_estimator',
+                        'vessel_sim runs on its sensors without odometry (sensors.enabled '
+                        'true, publish_odom false): the state estimator closes the loop')
+            est = estimator_from_params(p)
+            resets = (None if est.observer.bias_reset is None
+                      else [bias_reset_from_params(p) for _ in scenarios])
+            self.estimator = BatchEstimator(est, self.n, resets)
+            self._period_ns = int(round(self.period * 1e9))
+            self._tau = np.zeros((self.n, 3))
 
     @property
     def t(self):
         """Time of the current sample (s)."""
         return self.k * self.period
+
+    def _estimate(self):
+        """Sample every run's sensors, step the estimator; return its (eta, nu), (N, 3) each."""
+        k, x, sea = self.k, self.x, self.sea
+        # The plant's time as SampledLoop's VesselSimulator keeps it (the last start + period).
+        ts = 0.0 if k == 0 else (k - 1) * self.period + self.period
+        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, x[2]))
+        elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
+        wind = None if sea is None else (lambda: sea.apparent_wind(x[2], x[3], x[4]))
+        stamp = k * self._period_ns
+        pending = pending_of(self.sensors.sample(ts, x[0:3], x[3:6], wave, elevation, wind),
+                             stamp, ts)
+        estimate = self.estimator.step(stamp, self._tau, pending)
+        if estimate is None:
+            raise ConfigError('state_estimator', f'no GNSS fix and heading by t = {ts} s: '
+                                                 'the estimator cannot start')
+        return estimate
 
     def step(self):
         """Run one control period of every run; return ``(t, eta, nu, reference, tau)``."""
@@ -132,7 +172,11 @@ class BatchLoop:
         eta = np.array(self.x[0:3]).T
         nu = np.array(self.x[3:6]).T
         ref = self.scenario.reference(t)
-        tau = self.controller.step(self.period, eta, nu, ref)
+        if self.estimator is None:
+            tau = self.controller.step(self.period, eta, nu, ref)
+        else:  # the law acts on the estimate; eta, nu stay the truth (recorded)
+            tau = self.controller.step(self.period, *self._estimate(), ref)
+            self._tau = tau
         law = self.controller.last
         # (NaN compares False: the isfinite term catches it.)
         self.supervisor_needed |= (np.any(np.abs(tau) > self._wrench_limit, axis=1)
@@ -163,8 +207,11 @@ class BatchLoop:
                'z1': np.empty((n, self.n, 3)), 'tau': np.empty((n, self.n, 3)),
                'theta_hat': np.empty((n, self.n, self.controller.theta0.size))}
         for k in range(n):
-            t, eta, nu, _, tau = self.step()
+            t, eta, nu, ref, tau = self.step()
             out['t'][k], out['eta'][k], out['nu'][k], out['tau'][k] = t, eta, nu, tau
             out['z1'][k] = self.controller.last.z1
+            if self.estimator is not None:  # the true error, not the law's (on the estimate)
+                out['z1'][k] = eta - ref[0]
+                out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             out['theta_hat'][k] = self.controller.theta_hat
         return out

@@ -22,14 +22,17 @@ each run's own Sea and, when an update is due, advances its current and gusts an
 its wind force one run after the other (``Sea.update_current_and_wind``), so every run
 draws its random numbers in its single run's order, from its single run's generators;
 the wave drift of all runs is one call of ``drift_wrench`` on their components stacked
-as (N, n) arrays.  The fast part, the hull terms and the current through the relative
-velocity, is evaluated at every RK4 stage: :meth:`extra_now` evaluates
-``HullTerms.wrench`` once for all runs, on arrays.  So there is one formula of each.
+as (N, n) arrays, and so are the first-order wave motion and the elevation the sensors
+see (``wave_motion``, ``wave_elevation``).  The fast part, the hull terms and the current
+through the relative velocity, is evaluated at every RK4 stage: :meth:`extra_now`
+evaluates ``HullTerms.wrench`` once for all runs, on arrays.  So there is one formula of
+each.
 """
 
 import numpy as np
 
-from marine_dp.core.environment import drift_wrench, environment_sum
+from marine_dp.core.environment import (drift_wrench, environment_sum, wave_elevation,
+                                        wave_motion)
 
 
 class BatchSea:
@@ -53,7 +56,9 @@ class BatchSea:
         if waves[0] is not None:
             w = waves[0]
             self.waves = {name: np.array([getattr(v, name) for v in waves])
-                          for name in ('amplitude', 'omega', 'phase', 'direction')}
+                          for name in ('amplitude', 'omega', 'phase', 'direction', 'k',
+                                       '_cos', '_sin')}
+            self.waves['amplitude_rao'] = np.array([v.amplitude * v.rao for v in waves])
             self._wave_constants = (w.drift_coefficients(), w.L)
         self._current = (np.zeros(self.n), np.zeros(self.n))
         self._env = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.n))
@@ -84,3 +89,23 @@ class BatchSea:
         e = self.hull.wrench(x, self._current, np.cos, np.sin, np.abs)
         te = self._env
         return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
+
+    def wave_motion(self, t, psi):
+        """Return every run's first-order wave motion ``[x, y, psi]`` (NED; 3 arrays (N,))."""
+        if self.waves is None:
+            return (0.0, 0.0, 0.0)
+        w = self.waves
+        return wave_motion(w['amplitude_rao'], w['omega'], w['phase'], w['_cos'], w['_sin'],
+                           w['k'], w['direction'], t, psi[:, None])
+
+    def elevation(self, t):
+        """Return the wave elevation at every run's vessel (m, up; (N,)), 0 without waves."""
+        if self.waves is None:
+            return 0.0
+        w = self.waves
+        return wave_elevation(w['amplitude'], w['omega'], w['phase'], t)
+
+    def apparent_wind(self, psi, u, v):
+        """Return every run's apparent wind (m/s, body FRD): two arrays (N,), run by run."""
+        a = np.array([sea.apparent_wind(psi[i], u[i], v[i]) for i, sea in enumerate(self.seas)])
+        return a[:, 0], a[:, 1]

@@ -285,15 +285,13 @@ class Waves:
 
     def elevation(self, t):
         """Return the wave elevation zeta(t) (m) at the origin."""
-        return float(np.dot(self.amplitude, np.cos(self.omega * t + self.phase)))
+        return float(wave_elevation(self.amplitude, self.omega, self.phase, t))
 
     def motion(self, t, psi):
         """Return the first-order wave-frequency motion ``[x, y, psi]`` (m, m, rad), NED."""
-        c = self.amplitude * self.rao * np.cos(self.omega * t + self.phase)
-        beta_rel = self.direction + math.pi - psi
-        s = self.amplitude * self.rao * np.sin(self.omega * t + self.phase)
-        yaw = 0.5 * self.k * np.sin(2.0 * beta_rel)
-        return (float(np.dot(c, self._cos)), float(np.dot(c, self._sin)), float(np.dot(s, yaw)))
+        return tuple(float(m) for m in wave_motion(
+            self.amplitude * self.rao, self.omega, self.phase, self._cos, self._sin,
+            self.k, self.direction, t, psi))
 
     def drift(self, t, psi):
         """Return the second-order drift wrench ``[X, Y, N]`` (N, N, N m), body FRD."""
@@ -312,6 +310,38 @@ class Waves:
     def significant_height(self):
         """Return 4 sqrt(m0) of the realised components (m)."""
         return 4.0 * math.sqrt(float(np.sum(0.5 * self.amplitude ** 2)))
+
+
+def _rows_dot(a, b):
+    """Return the dot product of 1-D ``a, b``, or of each row of 2-D ones, shape (N,)."""
+    return np.dot(a, b) if a.ndim == 1 else np.einsum('ij,ij->i', a, b)
+
+
+def wave_elevation(amplitude, omega, phase, t):
+    """
+    Return ``zeta(t) = sum_i a_i cos(omega_i t + phi_i)`` (m, up) at the origin.
+
+    ``amplitude``, ``omega``, ``phase``: the components' (n,), or (N, n) for N runs (then
+    the result has shape (N,)); ``t`` (s).
+    """
+    return _rows_dot(amplitude, np.cos(omega * t + phase))
+
+
+def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, k, direction, t, psi):
+    """
+    Return the first-order wave-frequency motion ``[x, y, psi]`` (m, m, rad), NED.
+
+    See :class:`Waves`.  ``amplitude_rao`` is ``a_i exp(-k_i L / 4)`` (m);
+    ``towards_cos``, ``towards_sin`` the going-to unit vector of each component (NED);
+    ``k`` the wave numbers (rad/m); ``direction`` where each comes from (rad, NED); all of
+    shape (n,), or (N, n) for N runs; ``t`` (s); ``psi`` the heading (rad): a float, or
+    shape (N, 1).  Returns three floats, or three arrays of shape (N,).
+    """
+    c = amplitude_rao * np.cos(omega * t + phase)
+    beta_rel = direction + math.pi - psi
+    s = amplitude_rao * np.sin(omega * t + phase)
+    yaw = 0.5 * k * np.sin(2.0 * beta_rel)
+    return _rows_dot(c, towards_cos), _rows_dot(c, towards_sin), _rows_dot(s, yaw)
 
 
 def drift_wrench(amplitude, omega, phase, direction, coefficients, length, t, psi):
@@ -413,7 +443,7 @@ def drift_from_elevation(zeta, beta_rel, coefficients, length):
     cdx, cdy, cdn = coefficients
     scale = RHO_WATER * G * length * zeta * zeta
     sx, sy, sn = drift_shapes(beta_rel)
-    return (float(scale * cdx * sx), float(scale * cdy * sy), float(scale * cdn * length * sn))
+    return scale * cdx * sx, scale * cdy * sy, scale * cdn * length * sn
 
 
 def _signed_square(root, shape):

@@ -93,8 +93,127 @@ def wave_tuning(hs, tp, length):
 
 
 def _body_bias(c, s, bx, by, bn):
-    """Return ``R(psi)^T b`` of a world-frame bias ``(bx, by, bn)``, ``c, s = cos, sin psi``."""
-    return np.array([c * bx + s * by, -s * bx + c * by, bn])
+    """
+    Return ``R(psi)^T b`` of a world-frame bias ``(bx, by, bn)``, ``c, s = cos, sin psi``.
+
+    Floats give shape (3,); arrays of shape (N,) give (N, 3), one row per run.
+    """
+    return np.stack([c * bx + s * by, -s * bx + c * by, bn + 0.0 * c], axis=-1)
+
+
+def ekf_predict(obs, x, P, tau):
+    """
+    Return the prediction ``(x, P)`` over one step ``h`` of a batch of filters.
+
+    The one formula of :meth:`Observer.predict` (a single filter is a batch of one).
+
+    Parameters
+    ----------
+    obs : Observer
+        The filter whose model and noise the batch shares.
+    x : numpy.ndarray, shape (N, 15)
+        The states (see the module docstring), one row per run.
+    P : numpy.ndarray, shape (N, 15, 15)
+        Their covariances.
+    tau : numpy.ndarray, shape (N, 3)
+        The commanded wrench (N, N, N m; body FRD) of each run.
+
+    Returns
+    -------
+    x, P : numpy.ndarray, shapes (N, 15) and (N, 15, 15)
+        New arrays; the inputs are not changed.
+
+    """
+    h = obs.h
+    psi, u, v, r = x[:, 2], x[:, 3], x[:, 4], x[:, 5]
+    bx, by = x[:, 6], x[:, 7]
+    c, s = np.cos(psi), np.sin(psi)
+    nu = x[:, NU]
+    quad = obs.Dq * np.abs(nu)
+    # R(psi)^T b (the bias force in the body frame) and its derivative in psi.
+    bb = _body_bias(c, s, bx, by, x[:, 8])
+    dbb = np.stack([-s * bx + c * by, -c * bx - s * by, 0.0 * c], axis=-1)
+    Mh = obs._Mh
+    F = np.repeat(obs._F[None], len(x), axis=0)
+    F[:, 0, 2] = h * (-s * u - c * v)
+    F[:, 1, 2] = h * (c * u - s * v)
+    F[:, 0, 3], F[:, 0, 4], F[:, 1, 3], F[:, 1, 4] = h * c, -h * s, h * s, h * c
+    F[:, NU, 2] = dbb @ Mh.T
+    rot = np.stack([np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)], axis=1)
+    F[:, 3:6, 6:8] = Mh[:, :2] @ rot
+    F[:, NU, NU] = obs._F_nunu - Mh * (2.0 * quad)[:, None, :]  # d(D_q |nu| nu)/d nu
+    nu_dot = (tau + bb - quad * nu) @ obs.Minv.T - nu @ obs.MinvD.T
+    new = np.empty_like(x)
+    new[:, 0] = x[:, 0] + h * (c * u - s * v)
+    new[:, 1] = x[:, 1] + h * (s * u + c * v)
+    new[:, 2] = x[:, 2] + h * r
+    new[:, NU] = nu + h * nu_dot
+    new[:, BIAS] = obs.bias_decay * x[:, BIAS]
+    new[:, 9:] = x[:, 9:] @ obs.Phi_w.T
+    P = F @ P @ F.transpose(0, 2, 1)
+    P += obs.Q
+    return new, 0.5 * (P + P.transpose(0, 2, 1))
+
+
+def ekf_update(gate, x, P, rows, z, var, angle=False):
+    """
+    Return one measurement update of a batch of filters.
+
+    The one formula of :meth:`Observer._update` (a single filter is a batch of one): the
+    measurement ``z_k = sum of x[rows[k]] + noise(var[k])``, ``k < m <= 2``.
+
+    Parameters
+    ----------
+    gate : float
+        The NIS above which a measurement is rejected (and the run's state kept).
+    x, P : numpy.ndarray, shapes (N, 15) and (N, 15, 15)
+        The states and covariances.
+    rows : list of lists of int
+        Per measured value, the state rows whose sum it measures.
+    z : numpy.ndarray, shape (N, m)
+        The measurements (the rows' units).
+    var : sequence of m floats or arrays of shape (N,)
+        Their variances.
+    angle : bool
+        The innovation of the first value is an angle (wrapped to [-pi, pi)).
+
+    Returns
+    -------
+    nis : numpy.ndarray, shape (N,)
+        The normalised innovation squared.
+    ok : numpy.ndarray of bool, shape (N,)
+        Accepted: finite and within the gate.
+    x, P : numpy.ndarray
+        The updated states and covariances (a rejected run's unchanged).
+    innovation, S : numpy.ndarray, shapes (N, m) and (N, m, m)
+        The innovation and its covariance.
+
+    """
+    # P H^T, column k the sum of P's columns rows[k]; S = H P H^T + R.
+    PHt = np.stack([P[:, :, idx[0]] if len(idx) == 1 else P[:, :, idx[0]] + P[:, :, idx[1]]
+                    for idx in rows], axis=2)
+    S = np.stack([PHt[:, idx, :].sum(axis=1) for idx in rows], axis=1)
+    nu_z = np.empty(z.shape)
+    for k, idx in enumerate(rows):
+        S[:, k, k] += var[k]
+        nu_z[:, k] = z[:, k] - sum(x[:, i] for i in idx)
+    if angle:
+        nu_z[:, 0] = wrap_angle(nu_z[:, 0])
+    if len(rows) == 1:
+        Sinv = 1.0 / S
+    else:
+        det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+        adjugate = np.stack([np.stack([S[:, 1, 1], -S[:, 0, 1]], axis=-1),
+                             np.stack([-S[:, 1, 0], S[:, 0, 0]], axis=-1)], axis=1)
+        Sinv = adjugate / det[:, None, None]
+    nis = np.einsum('nk,nkl,nl->n', nu_z, Sinv, nu_z)
+    ok = np.isfinite(nis) & (nis <= gate)
+    K = PHt @ Sinv
+    new_x = x + (K @ nu_z[:, :, None])[:, :, 0]
+    new_P = P - K @ PHt.transpose(0, 2, 1)  # P - K S K^T
+    new_P = 0.5 * (new_P + new_P.transpose(0, 2, 1))
+    return (nis, ok, np.where(ok[:, None], new_x, x), np.where(ok[:, None, None], new_P, P),
+            nu_z, S)
 
 
 class Observer:
@@ -230,50 +349,28 @@ class Observer:
         self.x[ETA] = eta
         if nu is not None:
             self.x[NU] = nu
-        p = np.concatenate([np.asarray(eta_variance, float), np.ones(3),
-                            np.maximum(self.bias_scale, 1e-9) ** 2,
-                            (np.maximum(self.wave_sigma, 1e-9) / self.omega_0) ** 2,
-                            np.maximum(self.wave_sigma, 1e-9) ** 2])
-        self.P = np.diag(p)
+        self.P = np.diag(self.start_variance(eta_variance))
         self.initialised = True
         self.rejected_in_a_row = {}
         self._since_fix = 0.0
         if self.bias_reset is not None:
             self.bias_reset.restart()
 
+    def start_variance(self, eta_variance):
+        """Return the diagonal (15,) of the covariance :meth:`start` gives."""
+        return np.concatenate([np.asarray(eta_variance, float), np.ones(3),
+                               np.maximum(self.bias_scale, 1e-9) ** 2,
+                               (np.maximum(self.wave_sigma, 1e-9) / self.omega_0) ** 2,
+                               np.maximum(self.wave_sigma, 1e-9) ** 2])
+
     # --- the filter -------------------------------------------------------------------
 
     def predict(self, tau):
         """Advance the estimate by one step ``h`` with the commanded ``tau`` (body FRD)."""
-        x, h = self.x, self.h
-        psi = x[2]
-        c, s = math.cos(psi), math.sin(psi)
-        u, v, r = x[3], x[4], x[5]
-        bx, by = x[6], x[7]
-        quad = self.Dq * np.abs(x[NU])
-        # R(psi)^T b (the bias force in the body frame) and its derivative in psi.
-        bb = _body_bias(c, s, bx, by, x[8])
-        dbb = np.array([-s * bx + c * by, -c * bx - s * by, 0.0])
-        F, Mh = self._F, self._Mh
-        F[0, 2] = h * (-s * u - c * v)
-        F[1, 2] = h * (c * u - s * v)
-        F[0, 3], F[0, 4], F[1, 3], F[1, 4] = h * c, -h * s, h * s, h * c
-        F[NU, 2] = Mh @ dbb
-        F[3:6, 6:8] = Mh[:, :2] @ np.array([[c, s], [-s, c]])
-        F[NU, NU] = self._F_nunu - Mh * (2.0 * quad)  # d(D_q |nu| nu)/d nu = 2 D_q |nu|
-        nu_dot = self.Minv @ (np.asarray(tau, float) + bb - quad * x[NU]) - self.MinvD @ x[NU]
-        new = np.empty(N_STATE)
-        new[0] = x[0] + h * (c * u - s * v)
-        new[1] = x[1] + h * (s * u + c * v)
-        new[2] = x[2] + h * r
-        new[NU] = x[NU] + h * nu_dot
-        new[BIAS] = self.bias_decay * x[BIAS]
-        new[9:] = self.Phi_w @ x[9:]
-        self.x = new
-        P = F @ self.P @ F.T
-        P += self.Q
-        self.P = 0.5 * (P + P.T)
-        self._since_fix += h
+        x, P = ekf_predict(self, self.x[None], self.P[None],
+                           np.asarray(tau, float).reshape(1, 3))
+        self.x, self.P = x[0], P[0]
+        self._since_fix += self.h
 
     def _update(self, kind, rows, z, var, angle=False):
         """
@@ -281,36 +378,16 @@ class Observer:
 
         Returns the NIS and whether the measurement was accepted.
         """
-        P, x = self.P, self.x
-        m = len(rows)
-        # P H^T, column k the sum of P's columns rows[k]; S = H P H^T + R.
-        PHt = np.empty((N_STATE, m))
-        for k, idx in enumerate(rows):
-            PHt[:, k] = P[:, idx[0]] if len(idx) == 1 else P[:, idx[0]] + P[:, idx[1]]
-        S = np.empty((m, m))
-        nu_z = np.empty(m)
-        for k, idx in enumerate(rows):
-            S[k] = PHt[idx].sum(axis=0)
-            S[k, k] += var[k]
-            nu_z[k] = z[k] - sum(x[i] for i in idx)
-        if angle:
-            nu_z[0] = wrap_angle(nu_z[0])
-        if m == 1:
-            Sinv = np.array([[1.0 / S[0, 0]]])
-        else:
-            det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
-            Sinv = np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det
-        nis = float(nu_z @ Sinv @ nu_z)
-        self._innovation = (nu_z, S)
-        if not math.isfinite(nis) or nis > self.gate:
+        nis, ok, x, P, nu_z, S = ekf_update(self.gate, self.x[None], self.P[None], rows,
+                                            np.asarray(z, float).reshape(1, -1), var, angle)
+        nis = float(nis[0])
+        self._innovation = (nu_z[0], S[0])
+        if not ok[0]:
             self.counts['rejected'] += 1
             self.rejected_in_a_row[kind] = self.rejected_in_a_row.get(kind, 0) + 1
             return nis, False
         self.rejected_in_a_row[kind] = 0
-        K = PHt @ Sinv
-        self.x = x + K @ nu_z
-        P = P - K @ PHt.T  # P - K S K^T
-        self.P = 0.5 * (P + P.T)
+        self.x, self.P = x[0], P[0]
         self.counts['updates'] += 1
         return nis, True
 
@@ -362,6 +439,29 @@ class Observer:
 #: The order a step applies measurements in: GNSS, heading (and yaw rate), velocity, waves,
 #: wind.
 ORDER = ('gnss', 'imu', 'velocity', 'wave', 'wind')
+
+
+def pending_of(measurements, stamp, t):
+    """
+    Return the sensors' ``measurements`` delivered at ``t`` (s) as an Estimator's ``pending``.
+
+    ``stamp`` (ns) is the step's stamp at ``t``; each measurement is stamped with the time it
+    was taken (``stamp`` less its age).  Its values are floats, or arrays of a batch.
+    """
+    pending = {kind: [] for kind in ORDER}
+    for m in measurements:
+        at = stamp - int(round((t - m.t) * 1e9))
+        if m.kind == 'gnss':
+            pending['gnss'].append((at, (m.value, m.variance)))
+        elif m.kind == 'compass':
+            pending['imu'].append((at, (m.value[0], m.variance[0], m.rate, m.rate_variance)))
+        elif m.kind == 'wave':
+            pending['wave'].append((at, m.value[0]))
+        elif m.kind == 'wind':
+            pending['wind'].append((at, m.value))
+        else:
+            pending['velocity'].append((at, (m.value, m.variance)))
+    return pending
 
 
 class _MeasuredLoad:

@@ -51,6 +51,39 @@ from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 
 
+class RunStreams:
+    """
+    The random streams of N runs, one generator each, drawn as one array per call.
+
+    ``standard_normal()`` returns shape (N,): entry i is the next draw of run i's generator,
+    the value its single run draws at that point.  Each generator is read ahead in blocks
+    of ``block`` (a block of draws equals as many single draws, numpy's Generator fills an
+    array one value after the other), so a batch costs one call per run every ``block``
+    draws.  Only this object may draw from the generators.
+    """
+
+    def __init__(self, generators, block=256):
+        self.generators = list(generators)
+        self.block = int(block)
+        self._buffer = np.empty((len(self.generators), 0))
+        self._next = 0
+
+    def standard_normal(self):
+        """Return the next standard normal draw of every run, shape (N,)."""
+        if self._next == self._buffer.shape[1]:
+            self._buffer = np.array([g.standard_normal(self.block) for g in self.generators])
+            self._next = 0
+        self._next += 1
+        return self._buffer[:, self._next - 1]
+
+
+def _streams(seed, stream):
+    """Return the generator of ``[seed, stream]``, or RunStreams of a sequence of seeds."""
+    if np.ndim(seed) == 0:
+        return np.random.default_rng([seed, stream])
+    return RunStreams(np.random.default_rng([s, stream]) for s in seed)
+
+
 class Measurement:
     """
     One sensor sample.
@@ -162,7 +195,11 @@ class Sensors:
     The sensor suite of a :class:`SensorConfig`, seeded by ``seed``; see the module.
 
     ``sample(t, eta, nu, wave_motion)`` is called at every simulation step with the true
-    state; it returns the measurements delivered at ``t``.
+    state; it returns the measurements delivered at ``t``.  With a sequence of N seeds it
+    is the sensors of N runs of one configuration (a batch): the same samples at the same
+    times, each run's noise from its own seed's streams (:class:`RunStreams`), the values
+    of each measurement arrays of shape (N,), and ``eta``, ``nu`` and the wave inputs
+    given as sequences of such arrays.
 
     Raises
     ------
@@ -206,10 +243,10 @@ class Sensors:
             raise ConfigError(name('gnss', 'dropouts'), 'must be pairs [start, duration >= 0] '
                                                         f'(s), got {list(c.gnss_dropouts)}')
         self.dropouts = [(a, a + d) for a, d in drops]
-        self._noise = np.random.default_rng([seed, 4])
-        self._wave_noise = np.random.default_rng([seed, 6])
-        self._wind_noise = np.random.default_rng([seed, 7])
-        bias_rng = np.random.default_rng([seed, 5])
+        self._noise = _streams(seed, 4)
+        self._wave_noise = _streams(seed, 6)
+        self._wind_noise = _streams(seed, 7)
+        bias_rng = _streams(seed, 5)
         self.bias = [GaussMarkov(0.0, self.s_bias, c.gnss_bias_time_constant, bias_rng,
                                  name('gnss', 'bias'))
                      for _ in range(2)]

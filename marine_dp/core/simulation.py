@@ -36,6 +36,7 @@ from marine_dp.core.controller import control_from, evaluate_law, P
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rhs, rk4_step, VesselSimulator
+from marine_dp.core.observer import pending_of
 from marine_dp.core.reference import extrapolate
 from marine_dp.core.registry import make_controller
 
@@ -401,20 +402,7 @@ class SampledLoop:
         wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, eta[2]))
         elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
         wind = None if sea is None else (lambda: sea.apparent_wind(eta[2], nu[0], nu[1]))
-        pending = {'gnss': [], 'imu': [], 'velocity': [], 'wave': [], 'wind': []}
-        for m in self.sensors.sample(ts, eta, nu, wave, elevation, wind):
-            at = stamp - int(round((ts - m.t) * 1e9))
-            if m.kind == 'gnss':
-                pending['gnss'].append((at, (m.value, m.variance)))
-            elif m.kind == 'compass':
-                pending['imu'].append((at, (m.value[0], m.variance[0], m.rate,
-                                            m.rate_variance)))
-            elif m.kind == 'wave':
-                pending['wave'].append((at, m.value[0]))
-            elif m.kind == 'wind':
-                pending['wind'].append((at, m.value))
-            else:
-                pending['velocity'].append((at, (m.value, m.variance)))
+        pending = pending_of(self.sensors.sample(ts, eta, nu, wave, elevation, wind), stamp, ts)
         self.estimate, _ = self.estimator.step(stamp, self._tau, pending)
         if self.estimate is None:
             raise ConfigError('state_estimator', f'no GNSS fix and heading by t = {ts} s: '
