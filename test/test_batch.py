@@ -58,7 +58,7 @@ def test_every_run_of_a_batch_is_its_own_single_run():
 
 @pytest.mark.parametrize('overrides, key', [
     ({'dp_controller': CONTROLLERS['pid']}, 'controller.type'),
-    ({'vessel_sim': {'input': 'thrusters'}}, 'vessel_sim.input'),
+    ({'dp_controller': {'feedforward.enabled': True}}, 'feedforward.enabled'),
 ])
 def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
     with pytest.raises(ConfigError) as info:
@@ -174,3 +174,46 @@ def test_the_wind_model_is_refused_in_a_batch():
     with pytest.raises(ConfigError) as info:
         BatchLoop([sc])
     assert info.value.name == 'state_estimator.wind_model.enabled'
+
+
+def supply_vessel_supervised(seed, controller='supply_vessel', sim=None, law=None):
+    """Return the suite's station keeping on thrusters, sensors and observer, supervised."""
+    files = [os.path.join(os.path.dirname(CONFIG), f) for f in (
+        'paper.yaml', 'vessels/supply_vessel.yaml', 'scenarios/station_keeping.yaml',
+        f'controllers/{controller}.yaml')]
+    return Scenario.from_file(files, {
+        'vessel_sim': {'environment.sea_state': 'moderate', 'environment.seed': seed,
+                       'initial_eta': [0.6 * seed, -0.3, 0.01], **(sim or {})},
+        'state_estimator': {'waves.sea_state': 'moderate'},
+        'dp_controller': law or {}})
+
+
+@pytest.mark.parametrize('controller, sim, law, latch', [
+    ('supply_vessel', {}, {}, 'saturated'),                             # the suite's column
+    ('supply_vessel_backstepping', {'current.step_time': 10.0,          # its current turns
+                                    'current.step_speed': 0.5,
+                                    'current.step_direction': 1.5707963267948966}, {},
+     'actuator_limited'),
+    ('supply_vessel', {'thrusters.failure': 'main_port',                # a thruster fails
+                       'thrusters.failure_time': 10.0}, {}, 'actuator_limited'),
+    ('supply_vessel', {}, {'safety.max_tracking_error': [1.0, 1.0, 0.05]}, 'frozen'),
+    ('supply_vessel', {}, {'safety.max_fourier_weight': 1e4}, 'implausible'),
+])
+def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, law, latch):
+    # Thrusters, allocation, sensors, observer and the supervisor, each run its own.
+    scenarios = [supply_vessel_supervised(seed, controller, sim, law) for seed in (0, 1, 2)]
+    loop = BatchLoop(scenarios, supervised=True)
+    out = loop.run(30.0)
+    f_max = max(t.f_max for t in loop.actuators.thrusters)
+    for j, sc in enumerate(scenarios):
+        trace = SampledLoop(sc).run(30.0)
+        scale = np.abs(trace.tau).max(axis=0)
+        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
+        print(f'seed {j}: wrench differs by {diff / scale} of its scale')
+        assert np.all(diff <= 1e-9 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        assert np.abs(out['thrust'][:, j] - trace.thrust).max() <= 1e-9 * f_max
+        assert np.array_equal(out['limited'][:, j], trace.limited)
+    counts = loop.supervisor.counts[latch]
+    print(f'{latch} per run', counts)
+    assert counts.sum() > 0  # the safe state is exercised

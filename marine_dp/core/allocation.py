@@ -398,6 +398,13 @@ class Allocator:
         return res.x if res.success else None
 
 
+def _clip(x, low, high):
+    """Return ``x`` within ``[low, high]``: a float, or an array element by element."""
+    if isinstance(x, np.ndarray):
+        return np.minimum(np.maximum(x, low), high)
+    return min(max(x, low), high)
+
+
 class ThrusterDynamics:
     """
     The thrusters as the simulator integrates them: lag, saturation, rate limits, failure.
@@ -409,7 +416,9 @@ class ThrusterDynamics:
     named ``failure`` is stuck at zero thrust whatever it is commanded.
 
     ``step(t, h)`` advances by ``h`` seconds at time ``t`` and returns the wrench the
-    thrusters produce (body FRD, N, N, N m).
+    thrusters produce (body FRD, N, N, N m).  The thrusts and angles are floats, or arrays
+    of shape (N,) for N runs of one layout (a batch: :meth:`set_command` given (N, n)
+    commands); the formula is the same.
     """
 
     def __init__(self, thrusters, time_constants, failure='', failure_time=0.0):
@@ -424,8 +433,16 @@ class ThrusterDynamics:
         self.command = [(0.0, t.alpha) for t in thrusters]
 
     def set_command(self, thrusts, angles):
-        """Hold new commanded thrusts (N) and azimuth angles (rad, FRD) until the next."""
-        self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]
+        """
+        Hold new commanded thrusts (N) and azimuth angles (rad, FRD) until the next.
+
+        One value per thruster, or (N, n) arrays of N runs.
+        """
+        if np.ndim(thrusts) == 2:
+            thrusts, angles = np.asarray(thrusts, float), np.asarray(angles, float)
+            self.command = [(thrusts[:, i], angles[:, i]) for i in range(thrusts.shape[1])]
+        else:
+            self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]
 
     def step(self, t, h):
         """Advance the thrusters by ``h`` s from ``t``; return the wrench they produce."""
@@ -436,18 +453,19 @@ class ThrusterDynamics:
                 f_c = 0.0
                 self.thrust[i] = 0.0
             low = 0.0 if th.kind == 'azimuth' else th.f_min
-            f_c = min(max(f_c, low), th.f_max)
+            f_c = _clip(f_c, low, th.f_max)
             lag = math.exp(-h / self.T[i])
             target = f_c + (self.thrust[i] - f_c) * lag
             step = th.rate * h
-            f = self.thrust[i] + min(max(target - self.thrust[i], -step), step)
-            self.thrust[i] = min(max(f, low), th.f_max)
+            f = self.thrust[i] + _clip(target - self.thrust[i], -step, step)
+            self.thrust[i] = _clip(f, low, th.f_max)
             if th.kind == 'azimuth':
                 turn = (a_c - self.angle[i] + math.pi) % (2.0 * math.pi) - math.pi
                 limit = th.azimuth_rate * h
-                self.angle[i] += min(max(turn, -limit), limit)
+                self.angle[i] = self.angle[i] + _clip(turn, -limit, limit)
             a, f = self.angle[i], self.thrust[i]
-            fx, fy = f * math.cos(a), f * math.sin(a)
+            trig = (np.cos, np.sin) if isinstance(a, np.ndarray) else (math.cos, math.sin)
+            fx, fy = f * trig[0](a), f * trig[1](a)
             X += fx
             Y += fy
             N += th.lx * fy - th.ly * fx

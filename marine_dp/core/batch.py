@@ -30,22 +30,29 @@ terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`), and so do 
 sensors (:class:`~marine_dp.core.sensors.Sensors` of the runs' seeds) and the state
 estimator (:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vessel_sim's
 ``sensors.enabled`` and ``publish_odom`` false the law acts on each run's estimate, as
-``SampledLoop`` does.  Not yet in a batch: thrusters (their models step one run), the
-estimator's wind model, and controllers other than the paper's law and its unadapted form
-(``controller.type`` ``paper`` and ``backstepping``).
+``SampledLoop`` does.  On thrusters (vessel_sim ``input: thrusters``) the wrench of every
+run is allocated at once (:class:`~marine_dp.core.batch_allocation.BatchAllocator`, equal
+to each run's DAQP to its tolerance; fixed-direction layouts: an azimuth is refused) and
+the thrusters' dynamics step (N, n) arrays (``ThrusterDynamics``, the single run's).  Not
+yet in a batch: the estimator's wind model, and controllers other than the paper's law
+and its unadapted form (``controller.type`` ``paper`` and ``backstepping``).
 
-The supervisor is not run (it is a per-run policy with resets); instead each run records
-whether it ever needed it (:attr:`BatchLoop.supervisor_needed`: a wrench beyond
-``safety.max_wrench``, a tracking error beyond ``safety.max_tracking_error``, or a
-non-finite value), so a batch can be screened and such runs re-run singly.
+With ``supervised`` the law steps through every run's safety supervisor (its resets,
+holds and clipping as masks: :class:`~marine_dp.core.batch_safety.BatchSupervisor`), as
+``SampledLoop`` does by default.  Without, each run records whether it ever needed it
+(:attr:`BatchLoop.supervisor_needed`: a wrench beyond ``safety.max_wrench``, a tracking
+error beyond ``safety.max_tracking_error``, or a non-finite value).
 """
 
 import numpy as np
 
 from marine_dp.config.files import section
-from marine_dp.core.assembly import (bias_reset_from_params, estimator_from_params,
+from marine_dp.core.assembly import (actuators_from_params, allocator_from_params,
+                                     bias_reset_from_params, estimator_from_params,
                                      sensors_config)
+from marine_dp.core.batch_allocation import BatchAllocator
 from marine_dp.core.batch_estimation import BatchEstimator
+from marine_dp.core.batch_safety import BatchSupervisor
 from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.errors import ConfigError
@@ -83,6 +90,10 @@ class BatchLoop:
         One per run; they may differ only in the start and the disturbance.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
+    supervised : bool
+        Step the law through the safety supervisor of every run
+        (:class:`~marine_dp.core.batch_safety.BatchSupervisor`), as ``SampledLoop``'s
+        default and ``dp_controller`` do; False (the default here) runs the law alone.
 
     Attributes
     ----------
@@ -94,16 +105,15 @@ class BatchLoop:
 
     """
 
-    def __init__(self, scenarios, control_period=None, integration_step=None):
+    def __init__(self, scenarios, control_period=None, integration_step=None,
+                 supervised=False):
         if not scenarios:
             raise ConfigError('scenarios', 'a batch needs at least one run')
         _check_shared(scenarios)
         sc = scenarios[0]
         sp = sc.sim_params
-        if sp['input'] == 'thrusters':
-            raise ConfigError('vessel_sim.input', "'thrusters' does not run in a batch (yet): "
-                                                  "the plant takes the wrench ('wrench')")
-        self.controller = sc.controller()
+        single = sc.supervisor()
+        self.controller = single.controller
         if not isinstance(self.controller, AdaptiveController):
             raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
                                                  ' does not run in a batch (paper, backstepping '
@@ -116,8 +126,13 @@ class BatchLoop:
         self.substeps = max(1, int(round(self.period / step)))
         self.h = self.period / self.substeps
         c = self.controller
-        c.theta_hat = np.tile(c.theta0, (self.n, 1))
-        c.W = np.zeros((self.n,) + c.W.shape)
+        self.supervisor = BatchSupervisor(single, self.n) if supervised else None
+        if not supervised:
+            c.theta_hat = np.tile(c.theta0, (self.n, 1))
+            c.W = np.zeros((self.n,) + c.W.shape)
+        if sc.controller_params['feedforward.enabled']:
+            raise ConfigError('feedforward.enabled', 'does not run in a batch (yet)')
+        self.feedback = supervised and sc.controller_params['actuation_feedback']
         start = np.array([np.concatenate([s.eta0, s.nu0]) for s in scenarios])
         self.x = [start[:, i].copy() for i in range(6)]
         self.disturbance = BatchDisturbance([s.disturbance for s in scenarios])
@@ -130,6 +145,15 @@ class BatchLoop:
         self._error_limit = np.array(lim['safety.max_tracking_error'])
         self.supervisor_needed = np.zeros(self.n, bool)
         self.k = 0
+        # On thrusters: the allocator of every run at once (fixed-direction layouts), and
+        # the thrusters' dynamics on (N, n) arrays, as SampledLoop runs them one run.
+        self.actuators = actuators_from_params(sp)
+        self.allocator = None
+        if self.actuators is not None:
+            single = allocator_from_params(self.actuators.thrusters,
+                                           sc.sections['thrust_allocator'], self.period)
+            self.allocator = BatchAllocator(single, self.n)
+            self._angles = np.tile([t.alpha for t in self.actuators.thrusters], (self.n, 1))
         self.sensors = self.estimator = None
         if sp['sensors.enabled'] and not sp['publish_odom']:
             self.sensors = Sensors(sensors_config(sp),
@@ -172,10 +196,11 @@ class BatchLoop:
         eta = np.array(self.x[0:3]).T
         nu = np.array(self.x[3:6]).T
         ref = self.scenario.reference(t)
+        step = self.controller.step if self.supervisor is None else self.supervisor.step
         if self.estimator is None:
-            tau = self.controller.step(self.period, eta, nu, ref)
+            tau = step(self.period, eta, nu, ref)
         else:  # the law acts on the estimate; eta, nu stay the truth (recorded)
-            tau = self.controller.step(self.period, *self._estimate(), ref)
+            tau = step(self.period, *self._estimate(), ref)
             self._tau = tau
         law = self.controller.last
         # (NaN compares False: the isfinite term catches it.)
@@ -183,8 +208,16 @@ class BatchLoop:
                                    | np.any(np.abs(law.z1) > self._error_limit, axis=1)
                                    | ~np.all(np.isfinite(tau), axis=1))
         u = [tau[:, 0], tau[:, 1], tau[:, 2]]
+        actuators = self.actuators
+        if actuators is not None:
+            thrust, self.achieved = self.allocator.allocate(tau)
+            if self.feedback:  # the anti-windup, as dp_controller reads wrench/achieved
+                self.supervisor.report_actuation(tau, self.achieved)
+            actuators.set_command(thrust, self._angles)
         x, h, params, sea = self.x, self.h, self.scenario.params, self.sea
         for i in range(self.substeps):
+            if actuators is not None:
+                u = list(actuators.step(t + i * h, h))
             extra = None if sea is None else sea.begin_step(t + i * h, x, h)
             x = _plant_rk4(x, t + i * h, h, u, params, self.disturbance, extra)
         self.x = x
@@ -196,7 +229,8 @@ class BatchLoop:
         Run every run for ``duration`` s; return a dict of arrays (n samples, N runs, ...).
 
         Keys ``t`` (n,), ``eta``, ``nu``, ``z1``, ``tau`` (n, N, 3), ``theta_hat``
-        (n, N, 9); None with ``record`` False.
+        (n, N, 9), on thrusters ``thrust`` (n, N, thrusters: the commands); None with
+        ``record`` False.
         """
         n = int(round(duration / self.period))
         if not record:
@@ -206,6 +240,9 @@ class BatchLoop:
         out = {'t': np.empty(n), 'eta': np.empty((n, self.n, 3)), 'nu': np.empty((n, self.n, 3)),
                'z1': np.empty((n, self.n, 3)), 'tau': np.empty((n, self.n, 3)),
                'theta_hat': np.empty((n, self.n, self.controller.theta0.size))}
+        if self.actuators is not None:
+            out['thrust'] = np.empty((n, self.n, len(self.actuators.thrusters)))
+            out['limited'] = np.empty((n, self.n), bool)
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
             out['t'][k], out['eta'][k], out['nu'][k], out['tau'][k] = t, eta, nu, tau
@@ -214,4 +251,11 @@ class BatchLoop:
                 out['z1'][k] = eta - ref[0]
                 out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             out['theta_hat'][k] = self.controller.theta_hat
+            if self.actuators is not None:
+                out['thrust'][k] = self.allocator.u
+                saturated = (False if self.supervisor is None
+                             else self.supervisor.saturated)
+                size = np.maximum(np.linalg.norm(tau, axis=1), 1e-9)
+                out['limited'][k] = saturated | (
+                    np.linalg.norm(tau - self.achieved, axis=1) > 1e-6 * size)
         return out

@@ -604,8 +604,10 @@ class AdaptiveController:
             Measured NED pose and FRD velocity.
         reference : tuple
             ``(eta_d, eta_d_dot, eta_d_ddot)``.
-        adapt : bool
-            False holds the estimates (the safety supervisor's frozen adaptation).
+        adapt : bool, or numpy.ndarray of bool, shape (N,)
+            False holds the estimates (the safety supervisor's frozen adaptation); in a
+            batch (``eta`` of shape (N, 3)) one per run, held where False (forward-Euler
+            integration only).
 
         Raises
         ------
@@ -628,6 +630,10 @@ class AdaptiveController:
         law = evaluate_law(eta, nu, *reference, self.theta_hat, self.W, self.gains,
                            self.theta0, self.normalisation, self.leakage, self.e_modification,
                            work)
+        if isinstance(adapt, np.ndarray):  # a batch's, one per run
+            if adapt.any() and not adapt.all():
+                return self._step_some(dt, law, adapt)
+            adapt = bool(adapt.all())
         if self.tau_uses == 'before_update' or not adapt:
             tau = control_from(law, self.theta_hat, self.W)
             if not adapt:
@@ -650,6 +656,20 @@ class AdaptiveController:
             tau = control_from(law, self.theta_hat, self.W)
         self.last = law
         return tau
+
+    def _step_some(self, dt, law, adapt):
+        """Step a batch whose runs ``adapt`` (N,) adapt and whose others hold."""
+        if self.integration == 'trapezoidal':
+            raise ConfigError('discretisation.integration', "a batch holds some runs' "
+                                                            'estimates by forward Euler only')
+        before = control_from(law, self.theta_hat, self.W)
+        self.theta_hat = np.where(adapt[:, None], self.theta_hat + dt * law.theta_rate,
+                                  self.theta_hat)
+        self.W = np.where(adapt[:, None, None], self.W + dt * law.W_rate, self.W)
+        self.last = law
+        if self.tau_uses == 'before_update':
+            return before
+        return np.where(adapt[:, None], control_from(law, self.theta_hat, self.W), before)
 
     def retune(self, other):
         """Take the gains and robustness terms of ``other`` (built from new parameters)."""

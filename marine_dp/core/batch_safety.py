@@ -1,0 +1,128 @@
+# Copyright 2026 marine_dp authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The safety supervisor of N runs at once: its safe states as masks, run by run.
+
+:class:`BatchSupervisor` is :class:`~marine_dp.core.safety.Supervisor`'s step for a batch
+of the paper's law (an :class:`~marine_dp.core.controller.AdaptiveController` stepping
+(N, 3) arrays), in the same order (see :mod:`marine_dp.core.safety`): a run whose command
+is not finite gets zero and its estimates back at theta0; a run whose estimates are beyond
+their plausibility limits is reset and commanded from theta0; a run whose tracking error
+is beyond its limit has its adaptation frozen until every error is below half the limit;
+every run's command is clipped to ``safety.max_wrench``, and a clipped command, or one the
+thrusters fell short of (:meth:`report_actuation`), holds that run's estimates on the next
+sample.  Each decision is a boolean array (N,), so runs go in and out of their safe states
+on their own; the estimates of the runs that hold are kept by the controller's
+``adapt`` mask.  The health monitor's warnings (a status, not an action) are not kept.
+"""
+
+import numpy as np
+
+from marine_dp.core.controller import control_from
+from marine_dp.core.errors import ConfigError
+
+
+class BatchSupervisor:
+    """
+    The safety supervisor of N runs (see the module docstring).
+
+    Parameters
+    ----------
+    supervisor : Supervisor
+        A fresh single supervisor: its controller (whose estimates become (N, 9) and
+        (N, 3 (2h + 1), 3)) and its limits are the batch's.
+    runs : int
+        N.
+
+    Attributes
+    ----------
+    frozen, saturated, actuator_limited : numpy.ndarray of bool, shape (N,)
+        Each run's latches, as the single supervisor's.
+    counts : dict of numpy.ndarray of int, shape (N,)
+        ``non_finite``, ``implausible``, ``frozen``, ``saturated``, ``actuator_limited``.
+
+    """
+
+    def __init__(self, supervisor, runs):
+        self.controller, self.limits = supervisor.controller, supervisor.limits
+        if self.controller.integration == 'trapezoidal':
+            raise ConfigError('discretisation.integration', "'trapezoidal' does not run "
+                                                            'supervised in a batch')
+        self.n = int(runs)
+        c = self.controller
+        c.theta_hat = np.tile(c.theta0, (self.n, 1))
+        c.W = np.zeros((self.n,) + c.W.shape)
+        self.frozen = np.zeros(self.n, bool)
+        self.saturated = np.zeros(self.n, bool)
+        self.actuator_limited = np.zeros(self.n, bool)
+        self.counts = {k: np.zeros(self.n, int) for k in (
+            'non_finite', 'implausible', 'frozen', 'saturated', 'actuator_limited')}
+
+    def _reset(self, runs):
+        """Set the estimates of ``runs`` (bool, (N,)) back to theta0 and zero weights."""
+        c = self.controller
+        c.theta_hat = np.where(runs[:, None], c.theta0, c.theta_hat)
+        c.W = np.where(runs[:, None, None], 0.0, c.W)
+
+    def step(self, dt, eta, nu, reference):
+        """Return every run's tau (N, 3; body FRD), finite and within the limits."""
+        c, lim = self.controller, self.limits
+        # A run with a non-finite input gets zero and keeps its estimates, as the single
+        # supervisor (the controller refuses it before the estimates): evaluated at zero.
+        bad_input = ~(np.all(np.isfinite(eta), axis=1) & np.all(np.isfinite(nu), axis=1))
+        if bad_input.any():
+            eta = np.where(bad_input[:, None], 0.0, eta)
+            nu = np.where(bad_input[:, None], 0.0, nu)
+        hold = self.frozen | self.saturated | self.actuator_limited | bad_input
+        with np.errstate(over='ignore', invalid='ignore'):
+            tau = c.step(dt, eta, nu, reference, adapt=~hold)
+        law = c.last
+        non_finite = ~np.all(np.isfinite(tau), axis=1) & ~bad_input
+        if non_finite.any():
+            self._reset(non_finite)
+        theta, W = c.theta_hat, c.W
+        bad = ((np.abs(theta).max(axis=1) > lim.max_parameter_estimate)
+               | ((np.abs(W).max(axis=(1, 2)) > lim.max_fourier_weight) if W[0].size
+                  else np.zeros(self.n, bool)))
+        bad &= ~non_finite & ~bad_input
+        if bad.any():
+            self._reset(bad)
+            tau = np.where(bad[:, None], control_from(law, c.theta_hat, c.W), tau)
+        z1 = np.abs(law.z1)
+        er = lim.max_tracking_error
+        over = np.any(z1 > er, axis=1)
+        release = self.frozen & np.all(z1 < 0.5 * er, axis=1)
+        live = ~(non_finite | bad_input)  # the runs that went on past the first check
+        self.frozen = np.where(live, over | (self.frozen & ~release), self.frozen)
+        self.counts['frozen'] += live & self.frozen
+        wr = lim.max_wrench
+        clipped = np.clip(tau, -wr, wr)
+        self.saturated = np.where(bad_input, self.saturated,
+                                  live & np.any((tau > wr) | (tau < -wr), axis=1))
+        self.counts['saturated'] += self.saturated & ~bad_input
+        self.counts['non_finite'] += non_finite | bad_input
+        self.counts['implausible'] += bad
+        return np.where(live[:, None], clipped, 0.0)
+
+    def report_actuation(self, commanded, achieved):
+        """Tell every run's supervisor what its thrusters gave of its command (N, 3)."""
+        limit = self.limits.anti_windup_threshold
+        if limit <= 0.0:
+            self.actuator_limited[:] = False
+            return
+        size = np.sqrt(np.sum(commanded * commanded, axis=1))
+        r = commanded - achieved
+        self.actuator_limited = np.sqrt(np.sum(r * r, axis=1)) > limit * np.maximum(size, 1e-9)
+        self.counts['actuator_limited'] += self.actuator_limited
