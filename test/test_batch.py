@@ -25,6 +25,7 @@ def single(sc, duration, period=None):
       'discretisation.integration': 'trapezoidal', 'adaptation.normalisation': 1.0,
       'adaptation.leakage': 0.01}, None),
     ({'harmonics': 0, **CONTROLLERS['backstepping']}, None),             # unadapted
+    (CONTROLLERS['pid'], None),                                         # the PID
     ({'control_period': 0.01}, 0.01),                                   # 10 plant steps a sample
 ])
 def test_a_batch_of_one_is_the_single_run_loop(changes, period):
@@ -57,7 +58,7 @@ def test_every_run_of_a_batch_is_its_own_single_run():
 
 
 @pytest.mark.parametrize('overrides, key', [
-    ({'dp_controller': CONTROLLERS['pid']}, 'controller.type'),
+    ({'dp_controller': CONTROLLERS['du2018']}, 'controller.type'),
     ({'dp_controller': {'feedforward.enabled': True}}, 'feedforward.enabled'),
 ])
 def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
@@ -198,6 +199,10 @@ def supply_vessel_supervised(seed, controller='supply_vessel', sim=None, law=Non
                        'thrusters.failure_time': 10.0}, {}, 'actuator_limited'),
     ('supply_vessel', {}, {'safety.max_tracking_error': [1.0, 1.0, 0.05]}, 'frozen'),
     ('supply_vessel', {}, {'safety.max_fourier_weight': 1e4}, 'implausible'),
+    ('supply_vessel_pid', {'current.step_time': 10.0, 'current.step_speed': 0.5,  # the PID
+                           'current.step_direction': 1.5707963267948966}, {},
+     'actuator_limited'),
+    ('supply_vessel_pid', {}, {'safety.max_tracking_error': [1.0, 1.0, 0.05]}, 'frozen'),
 ])
 def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, law, latch):
     # Thrusters, allocation, sensors, observer and the supervisor, each run its own.

@@ -37,8 +37,6 @@ returns tau (body FRD), ``last`` holds the sample's ``z1``, ``z2``, ``tau_feedba
   adaptation: a clipped or short-fallen command, a tracking error beyond its limit.
 """
 
-import math
-
 import numpy as np
 
 from marine_dp.core.controller import AdaptiveController, LawSample, P, THETA_NAMES
@@ -94,6 +92,57 @@ def theta_of_model(M, D):
     return [M[0, 0], M[1, 1], M[1, 2], M[2, 2], D[0, 0], D[1, 1], D[1, 2], D[2, 1], D[2, 2]]
 
 
+def pid_law(gains, M, D, eta, nu, reference, xi, dt, adapt):
+    """
+    Return ``(e, z2, xi, tau)`` of the nonlinear PID for N runs (see the module docstring).
+
+    Parameters
+    ----------
+    gains : PIDGains
+        ``kp``, ``ki``, ``kd`` and ``integral_limit``.
+    M, D : numpy.ndarray, shape (3, 3)
+        The feedforward's nominal model.
+    eta, nu : numpy.ndarray, shape (N, 3)
+        Pose (NED) and velocity (FRD) of each run.
+    reference : tuple of 3 array_like, shape (3,)
+        ``(eta_d, eta_d_dot, eta_d_ddot)``, shared by the runs.
+    xi : numpy.ndarray, shape (N, 3)
+        The integrals (m s, m s, rad s); not changed.
+    dt : float
+        s.
+    adapt : numpy.ndarray of bool, shape (N,)
+        Where False, the run's integral is held.
+
+    Returns
+    -------
+    e, z2 : numpy.ndarray, shape (N, 3)
+        The pose error (NED, yaw wrapped) and the velocity error (FRD).
+    xi : numpy.ndarray, shape (N, 3)
+        The new integrals, within ``gains.integral_limit``.
+    tau : numpy.ndarray, shape (N, 3)
+        N, N, N m; body FRD.
+
+    """
+    eta_d, eta_d_dot, eta_d_ddot = (np.asarray(v, float) for v in reference)
+    psi, r = eta[:, 2], nu[:, 2]
+    c, s = np.cos(psi), np.sin(psi)
+    zero, one = 0.0 * c, 1.0 + 0.0 * c
+    RT = np.stack([np.stack([c, s, zero], -1), np.stack([-s, c, zero], -1),
+                   np.stack([zero, zero, one], -1)], axis=1)
+    e = eta - eta_d
+    e[:, 2] = wrap_angle(e[:, 2])
+    nu_d = RT @ eta_d_dot
+    S = np.stack([np.stack([zero, -r, zero], -1), np.stack([r, zero, zero], -1),
+                  np.stack([zero, zero, zero], -1)], axis=1)
+    nu_d_dot = RT @ eta_d_ddot - (S @ nu_d[:, :, None])[:, :, 0]
+    integrated = np.clip(xi + dt * e, -gains.integral_limit, gains.integral_limit)
+    xi = np.where(adapt[:, None], integrated, xi)
+    z2 = nu - nu_d
+    feedback = (RT @ (gains.kp * e + gains.ki * xi)[:, :, None])[:, :, 0]
+    tau = nu_d_dot @ M.T + nu_d @ D.T - feedback - gains.kd * z2
+    return e, z2, xi, tau
+
+
 class NonlinearPID:
     """
     The nonlinear PID with feedforward; see the module docstring.
@@ -142,25 +191,26 @@ class NonlinearPID:
         NonFiniteInput
             If an input holds NaN or Inf; the integral is untouched then.
 
+        Notes
+        -----
+        In a batch ``eta``, ``nu`` are (N, 3), ``xi`` is (N, 3) and ``adapt`` may be one
+        bool per run (N,): :func:`pid_law`, of which the single run is a batch of one.
+
         """
         eta_d, eta_d_dot, eta_d_ddot = reference
         for name, v in (('eta', eta), ('nu', nu), ('eta_d', eta_d), ('eta_d_dot', eta_d_dot),
                         ('eta_d_ddot', eta_d_ddot)):
-            if not all(math.isfinite(x) for x in v):
-                raise NonFiniteInput(f'{name} holds a non-finite value: {list(v)}')
-        g = self.gains
-        psi, r = float(eta[2]), float(nu[2])
-        c, s = math.cos(psi), math.sin(psi)
-        RT = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-        e = np.array(eta, float) - np.array(eta_d, float)
-        e[2] = wrap_angle(e[2])
-        nu_d = RT @ np.asarray(eta_d_dot, float)
-        S = np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        nu_d_dot = RT @ np.asarray(eta_d_ddot, float) - S @ nu_d
-        if adapt:
-            self.xi = np.clip(self.xi + dt * e, -g.integral_limit, g.integral_limit)
-        z2 = np.asarray(nu, float) - nu_d
-        tau = (self.M @ nu_d_dot + self.D @ nu_d - RT @ (g.kp * e + g.ki * self.xi)
-               - g.kd * z2)
+            if not np.all(np.isfinite(v)):
+                raise NonFiniteInput(f'{name} holds a non-finite value: {np.asarray(v)}')
+        batch = np.ndim(eta) == 2
+        if not batch:  # a batch of one
+            eta, nu = np.asarray(eta, float)[None], np.asarray(nu, float)[None]
+            self.xi = self.xi[None]
+        if not isinstance(adapt, np.ndarray):
+            adapt = np.full(len(eta), bool(adapt))
+        e, z2, self.xi, tau = pid_law(self.gains, self.M, self.D, eta, nu, reference, self.xi,
+                                      dt, adapt)
+        if not batch:
+            e, z2, self.xi, tau = e[0], z2[0], self.xi[0], tau[0]
         self.last = LawSample(e, z2, tau, np.zeros((3, P)), np.zeros(3))
         return tau

@@ -34,8 +34,9 @@ estimator (:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vesse
 run is allocated at once (:class:`~marine_dp.core.batch_allocation.BatchAllocator`, equal
 to each run's DAQP to its tolerance; fixed-direction layouts: an azimuth is refused) and
 the thrusters' dynamics step (N, n) arrays (``ThrusterDynamics``, the single run's).  Not
-yet in a batch: the estimator's wind model, and controllers other than the paper's law
-and its unadapted form (``controller.type`` ``paper`` and ``backstepping``).
+yet in a batch: the estimator's wind model, the feedforward, and controllers other than
+the paper's law, its unadapted form and the PID (``controller.type`` ``paper``,
+``backstepping`` and ``pid``).
 
 With ``supervised`` the law steps through every run's safety supervisor (its resets,
 holds and clipping as masks: :class:`~marine_dp.core.batch_safety.BatchSupervisor`), as
@@ -52,7 +53,8 @@ from marine_dp.core.assembly import (actuators_from_params, allocator_from_param
                                      sensors_config)
 from marine_dp.core.batch_allocation import BatchAllocator
 from marine_dp.core.batch_estimation import BatchEstimator
-from marine_dp.core.batch_safety import BatchSupervisor
+from marine_dp.core.baselines import NonlinearPID
+from marine_dp.core.batch_safety import BatchSupervisor, tile_state
 from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.errors import ConfigError
@@ -114,10 +116,10 @@ class BatchLoop:
         sp = sc.sim_params
         single = sc.supervisor()
         self.controller = single.controller
-        if not isinstance(self.controller, AdaptiveController):
+        if not isinstance(self.controller, (AdaptiveController, NonlinearPID)):
             raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
                                                  ' does not run in a batch (paper, backstepping '
-                                                 'do)')
+                                                 'and pid do)')
         self.scenario = sc
         self.n = len(scenarios)
         self.period = (sc.controller_params['control_period']
@@ -128,8 +130,7 @@ class BatchLoop:
         c = self.controller
         self.supervisor = BatchSupervisor(single, self.n) if supervised else None
         if not supervised:
-            c.theta_hat = np.tile(c.theta0, (self.n, 1))
-            c.W = np.zeros((self.n,) + c.W.shape)
+            tile_state(c, self.n)
         if sc.controller_params['feedforward.enabled']:
             raise ConfigError('feedforward.enabled', 'does not run in a batch (yet)')
         self.feedback = supervised and sc.controller_params['actuation_feedback']

@@ -17,7 +17,8 @@ The safety supervisor of N runs at once: its safe states as masks, run by run.
 
 :class:`BatchSupervisor` is :class:`~marine_dp.core.safety.Supervisor`'s step for a batch
 of the paper's law (an :class:`~marine_dp.core.controller.AdaptiveController` stepping
-(N, 3) arrays), in the same order (see :mod:`marine_dp.core.safety`): a run whose command
+(N, 3) arrays) or of the PID (:class:`~marine_dp.core.baselines.NonlinearPID`), in the
+same order (see :mod:`marine_dp.core.safety`): a run whose command
 is not finite gets zero and its estimates back at theta0; a run whose estimates are beyond
 their plausibility limits is reset and commanded from theta0; a run whose tracking error
 is beyond its limit has its adaptation frozen until every error is below half the limit;
@@ -30,8 +31,23 @@ on their own; the estimates of the runs that hold are kept by the controller's
 
 import numpy as np
 
-from marine_dp.core.controller import control_from
+from marine_dp.core.controller import AdaptiveController, control_from
 from marine_dp.core.errors import ConfigError
+
+
+def tile_state(controller, runs):
+    """
+    Give a fresh ``controller`` one copy of its state per run; return the single start.
+
+    Its estimates and what it adapts (``theta_hat``, ``W`` and ``state_names``: the
+    paper's law's, the PID's integral ``xi``) become arrays with a leading axis of
+    ``runs``; the returned ``{name: array}`` is each one's start (theta0, zeros).
+    """
+    names = dict.fromkeys(('theta_hat', 'W') + tuple(controller.state_names))
+    start = {name: np.array(getattr(controller, name), float) for name in names}
+    for name, value in start.items():
+        setattr(controller, name, np.repeat(value[None], runs, axis=0))
+    return start
 
 
 class BatchSupervisor:
@@ -42,7 +58,8 @@ class BatchSupervisor:
     ----------
     supervisor : Supervisor
         A fresh single supervisor: its controller (whose estimates become (N, 9) and
-        (N, 3 (2h + 1), 3)) and its limits are the batch's.
+        (N, 3 (2h + 1), 3), a PID's integral (N, 3): :func:`tile_state`) and its limits
+        are the batch's.
     runs : int
         N.
 
@@ -57,13 +74,11 @@ class BatchSupervisor:
 
     def __init__(self, supervisor, runs):
         self.controller, self.limits = supervisor.controller, supervisor.limits
-        if self.controller.integration == 'trapezoidal':
+        if getattr(self.controller, 'integration', '') == 'trapezoidal':
             raise ConfigError('discretisation.integration', "'trapezoidal' does not run "
                                                             'supervised in a batch')
         self.n = int(runs)
-        c = self.controller
-        c.theta_hat = np.tile(c.theta0, (self.n, 1))
-        c.W = np.zeros((self.n,) + c.W.shape)
+        self._initial = tile_state(self.controller, self.n)
         self.frozen = np.zeros(self.n, bool)
         self.saturated = np.zeros(self.n, bool)
         self.actuator_limited = np.zeros(self.n, bool)
@@ -71,10 +86,11 @@ class BatchSupervisor:
             'non_finite', 'implausible', 'frozen', 'saturated', 'actuator_limited')}
 
     def _reset(self, runs):
-        """Set the estimates of ``runs`` (bool, (N,)) back to theta0 and zero weights."""
+        """Set the estimates of ``runs`` (bool, (N,)) back to their start (theta0, zeros)."""
         c = self.controller
-        c.theta_hat = np.where(runs[:, None], c.theta0, c.theta_hat)
-        c.W = np.where(runs[:, None, None], 0.0, c.W)
+        for name, start in self._initial.items():
+            now = getattr(c, name)
+            setattr(c, name, np.where(runs.reshape((-1,) + (1,) * start.ndim), start, now))
 
     def step(self, dt, eta, nu, reference):
         """Return every run's tau (N, 3; body FRD), finite and within the limits."""
@@ -99,7 +115,8 @@ class BatchSupervisor:
         bad &= ~non_finite & ~bad_input
         if bad.any():
             self._reset(bad)
-            tau = np.where(bad[:, None], control_from(law, c.theta_hat, c.W), tau)
+            if isinstance(c, AdaptiveController):  # a baseline's Yd and phi are zero
+                tau = np.where(bad[:, None], control_from(law, c.theta_hat, c.W), tau)
         z1 = np.abs(law.z1)
         er = lim.max_tracking_error
         over = np.any(z1 > er, axis=1)
