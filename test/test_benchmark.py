@@ -8,13 +8,16 @@ from marine_dp.benchmarks import command, figures as bench_figures, ros_figures
 def test_the_json_holds_each_figure_with_its_baseline_and_target(tmp_path):
     path = tmp_path / 'figures.json'
     assert command.main(['--batch', '--batch-runs', '4', '--batch-duration', '0.2',
-                         '--workers', '2', '--json', str(path)]) == 0
+                         '--stack-duration', '1.0', '--memory-runs', '8', '--workers', '2',
+                         '--json', str(path)]) == 0
     doc = json.loads(path.read_text())
     assert doc['schema'] == 1 and doc['machine']['cpus'] >= 1
     figures = doc['figures']
     assert set(figures) == {'batch.sim_s_per_wall_s', 'batch.ratio_to_pool',
                             'batch.final_state_difference', 'batch.allocation_us_per_run',
-                            'batch.allocation_difference'}
+                            'batch.allocation_difference', 'batch.stack_sim_s_per_wall_s',
+                            'batch.stack_ratio_to_pool', 'batch.stack_wrench_difference',
+                            'batch.stack_peak_memory', 'batch.stack_memory_per_run'}
     speed = figures['batch.sim_s_per_wall_s']
     assert speed['value'] > 0 and speed['baseline'] > 0 and speed['unit']
     ratio = figures['batch.ratio_to_pool']
@@ -25,6 +28,9 @@ def test_the_json_holds_each_figure_with_its_baseline_and_target(tmp_path):
     # The batch allocation and the per-run DAQP allocated the same wrenches alike.
     assert figures['batch.allocation_difference']['value'] < 1e-9
     assert figures['batch.allocation_us_per_run']['baseline'] > 0
+    # The whole stack: each run's wrench its single run's to rounding.
+    assert figures['batch.stack_wrench_difference']['value'] < 1e-9
+    assert figures['batch.stack_sim_s_per_wall_s']['baseline'] > 0
 
 
 def test_a_ratio_is_the_median_of_interleaved_pairs():

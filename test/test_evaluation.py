@@ -2,6 +2,8 @@
 
 import json
 import math
+import os
+import shutil
 
 from marine_dp.cli import evaluate
 from marine_dp.core.evaluation import (dp_metrics, load_suite, seeded_sections,
@@ -103,6 +105,42 @@ def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
     assert a[0]['metrics'] != a[1]['metrics']  # the seeds differ
     report = (tmp_path / 'a' / 'report.md').read_text()
     assert '## station_keeping_moderate' in report and 'footprint_p95 (m)' in report
+
+
+@pytest.mark.slow
+def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path, capsys):
+    # Two scenarios of the suite, shortened: the supply vessel on thrusters, sensors and
+    # observer through the current's turn (moved to 65 s), and the paper's scenario, whose
+    # reconstruction of Du et al. (2018) the batch engine does not run (it says so).
+    args = ['--scenarios', 'current_step,paper_section5', '--runs', '3', '--duration', '75',
+            '--no-progress', '--no-figures', '--workers', '2']
+    shutil.copytree(os.path.dirname(CONFIG), tmp_path / 'config')
+    suite = tmp_path / 'config' / 'scenarios' / 'suite.yaml'
+    text = suite.read_text()
+    assert 'current.step_time: 150.0' in text
+    suite.write_text(text.replace('step_time: 150.0', 'step_time: 65.0'))  # and its score
+    for engine in ('batch', 'single'):
+        assert evaluate.main(args + ['--suite', str(suite), '--engine', engine,
+                                     '--output', str(tmp_path / engine)]) == 0
+    err = capsys.readouterr().err
+    assert "paper_section5, du2018: one run at a time (controller.type: 'du2018'" in err
+    batch = json.loads((tmp_path / 'batch' / 'results.json').read_text())
+    single = json.loads((tmp_path / 'single' / 'results.json').read_text())
+    assert len(batch) == len(single) == 3 * 3 + 3 * 4
+    worst = 0.0
+    for b, s in zip(batch, single):
+        assert (b['scenario'], b['controller'], b['seed']) == (
+            s['scenario'], s['controller'], s['seed'])
+        assert b['engine'] == ('single' if b['controller'] == 'du2018' else 'batch')
+        assert s['engine'] == 'single'
+        for key, want in s['metrics'].items():
+            got = b['metrics'][key]
+            if want is None or math.isnan(want):
+                assert got is None or math.isnan(got), key
+                continue
+            worst = max(worst, abs(got - want) / max(abs(want), 1e-12))
+    print(f'worst relative difference of a metric: {worst:.2e}')
+    assert worst <= 1e-9
 
 
 def test_evaluate_refuses_an_unknown_scenario(capsys):

@@ -137,3 +137,85 @@ def allocation_figures(figures, runs=200, steps=100, seed=0):
                 f'{100 * share:.0f} % beyond reach')
     figures.add('batch.allocation_difference', worst, 'of f_max')
     return {'us_per_run': per_run, 'baseline_us': baseline, 'difference': worst}
+
+
+def _stack_scenarios(seeds):
+    """Return the suite's station keeping in the moderate sea, the package's law, per seed."""
+    from marine_dp.core.evaluation import load_suite, trial_scenario
+    sc = load_suite()['station_keeping_moderate']
+    return [trial_scenario(sc, sc['controllers']['paper'], seed) for seed in seeds]
+
+
+def _stack_batch(seeds, duration):
+    """Run the seeds as one supervised batch; return their wrenches (n, N, 3)."""
+    from marine_dp.core.batch import BatchLoop
+    return BatchLoop(_stack_scenarios(seeds), supervised=True).run(duration)['tau']
+
+
+def _stack_single(seeds, duration):
+    """Run the seeds one after the other (SampledLoop); return their wrenches (n, N, 3)."""
+    return np.stack([SampledLoop(sc).run(duration).tau for sc in _stack_scenarios(seeds)],
+                    axis=1)
+
+
+def _stack_memory(runs, duration):
+    """Return the peak resident memory (bytes) of this process before and after a batch."""
+    import resource
+    from marine_dp.core.batch import BatchLoop
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    loop = BatchLoop(_stack_scenarios(range(runs)), supervised=True)
+    loop.run(duration, record=False)
+    return before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def stack_figures(figures, runs, duration, workers, memory_runs=1000):
+    """
+    Print (and return) the whole stack's batch throughput against the process pool's.
+
+    The suite's station keeping of the supply vessel in the moderate sea (sea, sensors,
+    state estimator, thrusters and allocation, the supervised law), ``runs`` seeds of
+    ``duration`` s: each worker a batch of its share, against the same shares run one
+    after the other; the largest difference of a run's wrench from its single run's, in
+    units of that run's wrench scale per DOF; and the peak memory of a batch of
+    ``memory_runs`` runs (record off) in a fresh worker, per run.
+    """
+    from marine_dp.cli import process_pool
+    seeds = list(range(runs))
+    shares = [seeds[i::workers] for i in range(workers)]
+    walls, taus = {}, {}
+    print(f'The whole stack in a batch against a process pool of the single-run loop: '
+          f'{runs} runs of {duration:g} s (the suite\'s station keeping in the moderate sea, '
+          f'the supervised law), {workers} workers each')
+    for name, fn in (('batch', _stack_batch), ('pool', _stack_single)):
+        t0 = time.perf_counter()
+        with process_pool(workers) as pool:
+            parts = list(pool.map(fn, shares, [duration] * workers))
+        walls[name] = time.perf_counter() - t0
+        tau = np.empty((parts[0].shape[0], runs, 3))
+        for share, part in zip(shares, parts):
+            tau[:, share] = part
+        taus[name] = tau
+        print(f'  {name:5s}: {walls[name]:8.1f} s wall, '
+              f'{runs * duration / walls[name]:8.1f} simulated s per wall s')
+    ratio = walls['pool'] / walls['batch']
+    scale = np.maximum(np.abs(taus['pool']).max(axis=0), 1e-300)  # (runs, 3)
+    diff = float((np.abs(taus['batch'] - taus['pool']).max(axis=0) / scale).max())
+    with process_pool(1) as pool:
+        before, after = pool.submit(_stack_memory, memory_runs, 1.0).result()
+    per_run = (after - before) / memory_runs
+    print(f'  ratio batch / pool: {ratio:.1f} (target >= 10: {verdict(ratio >= 10.0)}); '
+          f'largest difference of a wrench: {diff:.3g} of its scale (target <= 1e-9: '
+          f'{verdict(diff <= 1e-9)})')
+    print(f'  a batch of {memory_runs} runs: peak resident memory {after / 2 ** 20:.0f} MiB '
+          f'({per_run / 1024:.0f} KiB per run above the {before / 2 ** 20:.0f} MiB before it; '
+          f'target <= 2048 MiB: {verdict(after <= 2 ** 31)})')
+    figures.add('batch.stack_sim_s_per_wall_s', runs * duration / walls['batch'],
+                'simulated s / wall s', baseline=runs * duration / walls['pool'],
+                note=f'baseline: a process pool of the single-run loop; {runs} runs of '
+                f'{duration:g} s of the supply vessel\'s full stack, {workers} workers')
+    figures.add('batch.stack_ratio_to_pool', ratio, '1', target=10.0, better='higher')
+    figures.add('batch.stack_wrench_difference', diff, 'of the wrench scale', target=1e-9)
+    figures.add('batch.stack_peak_memory', after / 2 ** 20, 'MiB', target=2048.0,
+                note=f'a batch of {memory_runs} runs, record off, in a fresh process')
+    figures.add('batch.stack_memory_per_run', per_run / 1024, 'KiB')
+    return {'ratio': ratio, 'difference': diff, 'peak_memory': after, 'per_run': per_run}

@@ -36,7 +36,13 @@ start offset and disturbance phases): aggregate simulated seconds per wall secon
 their ratio (target: at least 10), and the largest difference of their final states.
 Then the batch allocation (``core/batch_allocation.py``) of ``--batch-runs`` runs of the
 supply vessel against each run's own DAQP allocation of the same wrenches: microseconds
-per run of each and the largest difference of their commands.
+per run of each and the largest difference of their commands.  Then the whole stack:
+``--batch-runs`` seeds of the suite's station keeping of the supply vessel in the moderate
+sea (sea, sensors, state estimator, thrusters and allocation, the supervised law) of
+``--stack-duration`` (30) s, a batch per worker against the same shares run singly
+(target: at least 10 times), the largest difference of a run's wrench from its single
+run's (target: 1e-9 of its scale), and the peak memory of a batch of ``--memory-runs``
+(1000) runs (target: 2 GiB) with its share per run.
 
 Targets are reported, never asserted: the exit code is 0 whatever the figures.
 """
@@ -45,7 +51,8 @@ import argparse
 import os
 import sys
 
-from marine_dp.benchmarks.batch_figures import allocation_figures, batch_figures
+from marine_dp.benchmarks.batch_figures import (allocation_figures, batch_figures,
+                                                stack_figures)
 from marine_dp.benchmarks.core_figures import core_figures
 from marine_dp.benchmarks.figures import Figures, table
 from marine_dp.benchmarks.ros_figures import ros_figures
@@ -65,6 +72,8 @@ def main(argv=None):
                         help='instead: the batch engine against a process pool')
     parser.add_argument('--batch-runs', type=int, default=200)
     parser.add_argument('--batch-duration', type=float, default=300.0)
+    parser.add_argument('--stack-duration', type=float, default=30.0)
+    parser.add_argument('--memory-runs', type=int, default=1000)
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--json', metavar='FILE', default=None,
                         help='also write every figure, its baseline and target to FILE')
@@ -82,6 +91,8 @@ def main(argv=None):
         if args.batch:
             batch_figures(figures, config, args.batch_runs, args.batch_duration, args.workers)
             allocation_figures(figures, args.batch_runs)
+            stack_figures(figures, args.batch_runs, args.stack_duration, args.workers,
+                          args.memory_runs)
         else:
             if not args.ros_only:
                 core_figures(figures, config, duration)

@@ -16,12 +16,17 @@
 Which controller wins, where: N seeded runs per (scenario, controller), with statistics.
 
 ``marine_dp_evaluate [--suite FILE] [--scenarios A,B] [--controllers X,Y] [--runs N]
-[--duration S] [--workers W] [--output DIR]`` runs every trial of the suite
+[--duration S] [--workers W] [--engine batch|single] [--output DIR]`` runs every trial of
+the suite
 (``config/scenarios/suite.yaml``: scenarios as params files, each with the controllers it
 compares) offline, seed ``0..N-1`` each (the environment's seed: wave phases, gusts,
 current, sensor noise; and the initial pose's offset), in a process pool with a progress
-bar, and writes ``results.json`` (every run's metrics), ``report.md`` (per scenario and
-metric the mean, standard deviation and 95 % interval per controller, and the winner),
+bar (a task per (scenario, controller) and ``--batch-size`` seeds: the batch engine steps
+them together, :class:`~marine_dp.core.batch.BatchLoop`, each run equal to its single run
+to rounding; a pair the batch engine does not run, and every pair with ``--engine
+single``, runs one seed after the other, and the output says which), and writes
+``results.json`` (every run's metrics and engine), ``report.md`` (per scenario and metric
+the mean, standard deviation and 95 % interval per controller, and the winner),
 ``report.json`` (the same), box plots of the main metrics per controller and a footprint
 plot per scenario.  ``--scheduler ADDRESS`` runs the trials on a Dask distributed cluster
 instead (``tls://`` with ``--tls-ca-file``, ``--tls-cert``, ``--tls-key``:
@@ -36,7 +41,7 @@ import sys
 
 from marine_dp.cli import cluster
 from marine_dp.core.errors import ConfigError, exits_on_config_error
-from marine_dp.core.evaluation import load_suite, run_trial, summary
+from marine_dp.core.evaluation import load_suite, run_trials, summary
 
 #: The metrics the report ranks by (lower is better), with their units.
 HEADLINE = {'footprint_p95': 'm', 'footprint_total_p95': 'm', 'wave_floor_p95': 'm',
@@ -47,30 +52,43 @@ HEADLINE = {'footprint_p95': 'm', 'footprint_total_p95': 'm', 'wave_floor_p95': 
 TRACK_EVERY = 50
 
 
-def _trial(args):
-    scenario, controller, seed, duration, name, cname = args
+#: Seeds of one (scenario, controller) a task runs at most (a batch's memory: about 6 MB
+#: per run of 300 s at 50 Hz).
+BATCH_SIZE = 25
+
+
+def _trials(args):
+    """Run a task's seeds; return ``(rows, engine note)``: rows as ``run_all`` gives them."""
+    scenario, controller, seeds, duration, name, cname, engine = args
     try:
-        metrics, track = run_trial(scenario, controller, seed, duration,
-                                   TRACK_EVERY if seed == 0 else 0)
-    except ConfigError as exc:  # name the trial as well as the parameter
-        raise ConfigError(f'{name}, {cname}, seed {seed}: {exc.name}', exc.problem) from None
-    return name, cname, seed, metrics, track
+        rows, fallback = run_trials(scenario, controller, seeds, duration, TRACK_EVERY,
+                                    engine)
+    except ConfigError as exc:  # name the trials as well as the parameter
+        raise ConfigError(f'{name}, {cname}, seeds {seeds[0]}-{seeds[-1]}: {exc.name}',
+                          exc.problem) from None
+    used = 'single' if engine == 'single' or fallback is not None else 'batch'
+    note = None if fallback is None else f'{name}, {cname}: one run at a time ({fallback})'
+    return [(name, cname, seed, metrics, track, used) for seed, metrics, track in rows], note
 
 
-def trials(suite, scenarios, controllers, runs, duration):
-    """Return the list of trial arguments (scenario, controller, seed, ...)."""
+def trials(suite, scenarios, controllers, runs, duration, engine='batch',
+           batch_size=BATCH_SIZE):
+    """Return the tasks: (scenario, controller, seeds, duration, names, engine) each."""
     out = []
     for name in scenarios:
         sc = suite[name]
         for cname in sc['controllers']:
             if controllers and cname not in controllers:
                 continue
-            for seed in range(runs):
-                out.append((sc, sc['controllers'][cname], seed, duration, name, cname))
+            size = batch_size if engine == 'batch' else 1
+            for first in range(0, runs, size):
+                seeds = list(range(first, min(runs, first + size)))
+                out.append((sc, sc['controllers'][cname], seeds, duration, name, cname,
+                            engine))
     return out
 
 
-def run_all(jobs, workers, progress=True, scheduler=None, fn=_trial, desc='trials'):
+def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='tasks'):
     """
     Run ``fn(job)`` of each of ``jobs``; return their results (in no particular order).
 
@@ -79,7 +97,7 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trial, desc='trial
     > 1, else here.  ``fn`` is a module-level function (the pool and Dask send it by name).
     """
     from tqdm import tqdm
-    bar = tqdm(total=len(jobs), desc=desc, unit='run', disable=not progress,
+    bar = tqdm(total=len(jobs), desc=desc, unit='task', disable=not progress,
                file=sys.stderr)
     results = []
     if scheduler:
@@ -108,7 +126,7 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trial, desc='trial
 def per_seed(results):
     """Return ``{scenario: {controller: {seed: metrics}}}``."""
     out = {}
-    for name, cname, seed, metrics, _ in results:
+    for name, cname, seed, metrics, *_ in results:
         out.setdefault(name, {}).setdefault(cname, {})[seed] = metrics
     return out
 
@@ -262,6 +280,11 @@ def main(argv=None):
     parser.add_argument('--duration', type=float, default=None,
                         help="override every scenario's duration (s)")
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--engine', default='batch', choices=('batch', 'single'),
+                        help="'batch' steps a task's seeds together (default), 'single' "
+                             'runs them one at a time')
+    parser.add_argument('--batch-size', type=int, default=BATCH_SIZE,
+                        help=f'seeds per task of the batch engine (default {BATCH_SIZE})')
     cluster.add_arguments(parser)
     parser.add_argument('--output', default='evaluation')
     parser.add_argument('--no-progress', action='store_true')
@@ -275,22 +298,27 @@ def main(argv=None):
                 raise ConfigError('--scenarios', f'{s!r} is not one of {list(suite)}')
         if args.runs < 1:
             raise ConfigError('--runs', f'must be >= 1, got {args.runs}')
+        if args.batch_size < 1:
+            raise ConfigError('--batch-size', f'must be >= 1, got {args.batch_size}')
         controllers = [c for c in args.controllers.split(',') if c]
-        jobs = trials(suite, scenarios, controllers, args.runs, args.duration)
+        jobs = trials(suite, scenarios, controllers, args.runs, args.duration, args.engine,
+                      args.batch_size)
         if not jobs:
             raise ConfigError('--controllers', f'{controllers} match no controller of '
                                                f'{scenarios}')
-        results = run_all(jobs, args.workers, not args.no_progress,
-                          cluster.scheduler_of(args))
+        done = run_all(jobs, args.workers, not args.no_progress, cluster.scheduler_of(args))
     except ConfigError as exc:
         print(f'marine_dp_evaluate: {exc}', file=sys.stderr)
         return 2
+    results = [row for rows, _ in done for row in rows]
+    for note in sorted({note for _, note in done if note}):
+        print(f'marine_dp_evaluate: {note}', file=sys.stderr)
     results.sort(key=lambda r: (scenarios.index(r[0]), r[1], r[2]))
     stats = aggregate(results)
     os.makedirs(args.output, exist_ok=True)
     with open(os.path.join(args.output, 'results.json'), 'w', encoding='utf-8') as f:
-        json.dump([{'scenario': r[0], 'controller': r[1], 'seed': r[2], 'metrics': r[3]}
-                   for r in results], f, indent=1)
+        json.dump([{'scenario': r[0], 'controller': r[1], 'seed': r[2], 'engine': r[5],
+                    'metrics': r[3]} for r in results], f, indent=1)
     with open(os.path.join(args.output, 'report.json'), 'w', encoding='utf-8') as f:
         json.dump(stats, f, indent=1)
     seeds = per_seed(results)

@@ -42,6 +42,11 @@ def _flatten(prefix, tree, out):
     return out
 
 
+#: PyYAML's safe loader on libyaml's parser where PyYAML has it (the same documents and
+#: values, several times faster: a scenario reads four or five files), else in Python.
+SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def load_params_file(path):
     """
     Read a ROS 2 params file into ``{node_name: {dotted_param: value}}``.
@@ -58,7 +63,7 @@ def load_params_file(path):
     """
     try:
         with open(path, encoding='utf-8') as f:
-            doc = yaml.safe_load(f)
+            doc = yaml.load(f, Loader=SAFE_LOADER)
     except OSError as exc:
         raise ConfigError(str(path), f'cannot be read ({exc.strerror})') from None
     except yaml.YAMLError as exc:

@@ -57,7 +57,7 @@ from marine_dp.core.baselines import NonlinearPID
 from marine_dp.core.batch_safety import BatchSupervisor, tile_state
 from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rk4, BatchDisturbance
 from marine_dp.core.observer import pending_of
@@ -77,9 +77,9 @@ def _check_shared(scenarios):
             for name, value in values.items():
                 if (name not in skip and not name.endswith('seed')
                         and sc.sections[node].get(name) != value):
-                    raise ConfigError(f'{node}.{name}', 'differs between the runs of a batch '
-                                                        '(only the start and the disturbance '
-                                                        'may)')
+                    raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
+                                                       '(only the start and the disturbance '
+                                                       'may)')
 
 
 class BatchLoop:
@@ -117,9 +117,9 @@ class BatchLoop:
         single = sc.supervisor()
         self.controller = single.controller
         if not isinstance(self.controller, (AdaptiveController, NonlinearPID)):
-            raise ConfigError('controller.type', f'{sc.controller_params["controller.type"]!r}'
-                                                 ' does not run in a batch (paper, backstepping '
-                                                 'and pid do)')
+            raise NotInBatch('controller.type', f'{sc.controller_params["controller.type"]!r}'
+                                                ' does not run in a batch (paper, backstepping '
+                                                'and pid do)')
         self.scenario = sc
         self.n = len(scenarios)
         self.period = (sc.controller_params['control_period']
@@ -132,7 +132,7 @@ class BatchLoop:
         if not supervised:
             tile_state(c, self.n)
         if sc.controller_params['feedforward.enabled']:
-            raise ConfigError('feedforward.enabled', 'does not run in a batch (yet)')
+            raise NotInBatch('feedforward.enabled', 'does not run in a batch (yet)')
         self.feedback = supervised and sc.controller_params['actuation_feedback']
         start = np.array([np.concatenate([s.eta0, s.nu0]) for s in scenarios])
         self.x = [start[:, i].copy() for i in range(6)]
@@ -230,8 +230,9 @@ class BatchLoop:
         Run every run for ``duration`` s; return a dict of arrays (n samples, N runs, ...).
 
         Keys ``t`` (n,), ``eta``, ``nu``, ``z1``, ``tau`` (n, N, 3), ``theta_hat``
-        (n, N, 9), on thrusters ``thrust`` (n, N, thrusters: the commands); None with
-        ``record`` False.
+        (n, N, 9), on thrusters ``thrust`` (n, N, thrusters: the commands) and ``limited``
+        (n, N), in a sea with waves ``wave`` (n, N, 3: the first-order wave motion); None
+        with ``record`` False.
         """
         n = int(round(duration / self.period))
         if not record:
@@ -244,6 +245,9 @@ class BatchLoop:
         if self.actuators is not None:
             out['thrust'] = np.empty((n, self.n, len(self.actuators.thrusters)))
             out['limited'] = np.empty((n, self.n), bool)
+        waves = self.sea is not None and self.sea.waves is not None
+        if waves:
+            out['wave'] = np.empty((n, self.n, 3))
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
             out['t'][k], out['eta'][k], out['nu'][k], out['tau'][k] = t, eta, nu, tau
@@ -252,6 +256,8 @@ class BatchLoop:
                 out['z1'][k] = eta - ref[0]
                 out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             out['theta_hat'][k] = self.controller.theta_hat
+            if waves:
+                out['wave'][k] = np.array(self.sea.wave_motion(t, eta[:, 2])).T
             if self.actuators is not None:
                 out['thrust'][k] = self.allocator.u
                 saturated = (False if self.supervisor is None

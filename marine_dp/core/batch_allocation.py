@@ -50,7 +50,7 @@ per-run solver).
 import numpy as np
 
 from marine_dp.core.allocation import fixed_window
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, NotInBatch
 
 #: The gradient's norm (in units of the scaled wrench) below which lam is the solution.
 TOLERANCE = 1e-12
@@ -196,15 +196,15 @@ class BatchAllocator:
 
     Raises
     ------
-    ConfigError
+    NotInBatch
         ``thrusters.kinds`` with an azimuth (its limits are not a box).
 
     """
 
     def __init__(self, allocator, runs):
         if any(t.kind == 'azimuth' for t in allocator.thrusters):
-            raise ConfigError('thrusters.kinds', 'an azimuth layout is allocated run by run '
-                                                 '(its polygon and cone are not a box)')
+            raise NotInBatch('thrusters.kinds', 'an azimuth layout is allocated run by run '
+                                                '(its polygon and cone are not a box)')
         if not runs >= 1:
             raise ConfigError('runs', f'a batch needs at least one run, got {runs}')
         a = allocator

@@ -32,7 +32,7 @@ messages (a batch returns the estimate; the counts are kept per run).
 
 import numpy as np
 
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import NotInBatch
 from marine_dp.core.observer import BIAS, ekf_predict, ekf_update, ETA, NU, N_STATE
 
 
@@ -191,15 +191,15 @@ class BatchEstimator:
 
     Raises
     ------
-    ConfigError
+    NotInBatch
         ``state_estimator.wind_model.enabled``: the wind model does not run in a batch.
 
     """
 
     def __init__(self, estimator, runs, bias_resets=None):
         if estimator.wind_model is not None:
-            raise ConfigError('state_estimator.wind_model.enabled', 'the wind model does not '
-                                                                    'run in a batch (yet)')
+            raise NotInBatch('state_estimator.wind_model.enabled', 'the wind model does not '
+                                                                   'run in a batch (yet)')
         self.n = int(runs)
         self.observer = BatchObserver(estimator.observer, runs, bias_resets)
         self.wave_drift = estimator.wave_drift

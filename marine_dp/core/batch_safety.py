@@ -32,7 +32,7 @@ on their own; the estimates of the runs that hold are kept by the controller's
 import numpy as np
 
 from marine_dp.core.controller import AdaptiveController, control_from
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import NotInBatch
 
 
 def tile_state(controller, runs):
@@ -75,8 +75,8 @@ class BatchSupervisor:
     def __init__(self, supervisor, runs):
         self.controller, self.limits = supervisor.controller, supervisor.limits
         if getattr(self.controller, 'integration', '') == 'trapezoidal':
-            raise ConfigError('discretisation.integration', "'trapezoidal' does not run "
-                                                            'supervised in a batch')
+            raise NotInBatch('discretisation.integration', "'trapezoidal' does not run "
+                                                           'supervised in a batch')
         self.n = int(runs)
         self._initial = tile_state(self.controller, self.n)
         self.frozen = np.zeros(self.n, bool)

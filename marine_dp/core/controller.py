@@ -57,7 +57,7 @@ import numpy as np
 
 from marine_dp.config.schema import INTEGRATIONS, TAU_USES
 from marine_dp.core import kinematics as kin
-from marine_dp.core.errors import ConfigError, NonFiniteInput, require_finite
+from marine_dp.core.errors import ConfigError, NonFiniteInput, NotInBatch, require_finite
 
 
 #: Number of uncertain parameters: four distinct entries of M, five of D.
@@ -660,8 +660,8 @@ class AdaptiveController:
     def _step_some(self, dt, law, adapt):
         """Step a batch whose runs ``adapt`` (N,) adapt and whose others hold."""
         if self.integration == 'trapezoidal':
-            raise ConfigError('discretisation.integration', "a batch holds some runs' "
-                                                            'estimates by forward Euler only')
+            raise NotInBatch('discretisation.integration', "a batch holds some runs' "
+                                                           'estimates by forward Euler only')
         before = control_from(law, self.theta_hat, self.W)
         self.theta_hat = np.where(adapt[:, None], self.theta_hat + dt * law.theta_rate,
                                   self.theta_hat)

@@ -30,6 +30,10 @@ class ConfigError(ValueError):
         return type(self), (self.name, self.problem)
 
 
+class NotInBatch(ConfigError):
+    """A configuration the batch engine does not run (yet): run it one run at a time."""
+
+
 class PlantDiverged(ArithmeticError):
     """The simulated plant's state is no longer finite: the simulator stops rather than lie."""
 

@@ -27,7 +27,7 @@ import os
 
 import numpy as np
 
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.simulation import DOF, metrics
 
 #: Per DOF, the band a settled error stays within (m, m, rad).
@@ -224,6 +224,57 @@ def trial_scenario(scenario, controller, seed):
     elif controller.get('nominal_model'):
         raise ConfigError('nominal_model', f"{controller['nominal_model']!r} is not 'vessel'")
     return sc
+
+
+class _RunOfBatch:
+    """Run ``j`` of a BatchLoop's record: the fields dp_metrics reads, as a Trace has them."""
+
+    def __init__(self, out, j):
+        self.t, self.z1, self.tau = out['t'], out['z1'][:, j], out['tau'][:, j]
+        for name in ('thrust', 'limited', 'wave'):
+            setattr(self, name, out[name][:, j] if name in out else None)
+
+
+def run_trials(scenario, controller, seeds, duration=None, track_every=0, engine='batch'):
+    """
+    Run the trials ``seeds`` of one (scenario, controller) offline; return a list.
+
+    One ``(seed, metrics, track)`` per seed, as :func:`run_trial` gives them (``track``
+    of seed 0 only, None for the others).  ``engine`` ``'batch'`` steps the seeds together
+    (:class:`~marine_dp.core.batch.BatchLoop`, supervised: each run equals its single run to
+    rounding); a configuration the batch engine does not run
+    (:class:`~marine_dp.core.errors.NotInBatch`) and ``'single'`` run them one at a time.
+    The second element of the return is None, or the NotInBatch that sent the trials to the
+    single engine.
+    """
+    seeds = list(seeds)
+    duration = scenario['duration'] if duration is None else duration
+    if engine not in ('batch', 'single'):
+        raise ConfigError('--engine', f"{engine!r} is not 'batch' or 'single'")
+    fallback = None
+    if engine == 'batch':
+        from marine_dp.core.batch import BatchLoop
+        scs = [trial_scenario(scenario, controller, seed) for seed in seeds]
+        try:
+            loop = BatchLoop(scs, supervised=True)
+        except NotInBatch as exc:
+            fallback = exc
+        else:
+            out = loop.run(duration)
+            rows = []
+            for j, seed in enumerate(seeds):
+                run = _RunOfBatch(out, j)
+                track = (run.z1[::track_every, :2].tolist()
+                         if track_every and seed == 0 else None)
+                rows.append((seed, dp_metrics(run, scenario['step_time'],
+                                              score_from=scenario['score_from']), track))
+            return rows, None
+    rows = []
+    for seed in seeds:
+        metrics, track = run_trial(scenario, controller, seed, duration,
+                                   track_every if seed == 0 else 0)
+        rows.append((seed, metrics, track))
+    return rows, fallback
 
 
 def run_trial(scenario, controller, seed, duration=None, track_every=0):
