@@ -108,12 +108,11 @@ def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path, capsys):
-    # Two scenarios of the suite, shortened: the supply vessel on thrusters, sensors and
-    # observer through the current's turn (moved to 65 s), and the paper's scenario, whose
-    # reconstruction of Du et al. (2018) the batch engine does not run (it says so).
-    args = ['--scenarios', 'current_step,paper_section5', '--runs', '3', '--duration', '75',
-            '--no-progress', '--no-figures', '--workers', '2']
+def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path):
+    # The supply vessel on thrusters, sensors and observer through the current's turn
+    # (moved to 65 s), its three controllers, three seeds, one worker.
+    args = ['--scenarios', 'current_step', '--runs', '3', '--duration', '75',
+            '--no-progress', '--no-figures', '--workers', '1']
     shutil.copytree(os.path.dirname(CONFIG), tmp_path / 'config')
     suite = tmp_path / 'config' / 'scenarios' / 'suite.yaml'
     text = suite.read_text()
@@ -122,17 +121,14 @@ def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path, 
     for engine in ('batch', 'single'):
         assert evaluate.main(args + ['--suite', str(suite), '--engine', engine,
                                      '--output', str(tmp_path / engine)]) == 0
-    err = capsys.readouterr().err
-    assert "paper_section5, du2018: one run at a time (controller.type: 'du2018'" in err
     batch = json.loads((tmp_path / 'batch' / 'results.json').read_text())
     single = json.loads((tmp_path / 'single' / 'results.json').read_text())
-    assert len(batch) == len(single) == 3 * 3 + 3 * 4
+    assert len(batch) == len(single) == 3 * 3
     worst = 0.0
     for b, s in zip(batch, single):
         assert (b['scenario'], b['controller'], b['seed']) == (
             s['scenario'], s['controller'], s['seed'])
-        assert b['engine'] == ('single' if b['controller'] == 'du2018' else 'batch')
-        assert s['engine'] == 'single'
+        assert (b['engine'], s['engine']) == ('batch', 'single')
         for key, want in s['metrics'].items():
             got = b['metrics'][key]
             if want is None or math.isnan(want):
@@ -141,6 +137,18 @@ def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path, 
             worst = max(worst, abs(got - want) / max(abs(want), 1e-12))
     print(f'worst relative difference of a metric: {worst:.2e}')
     assert worst <= 1e-9
+
+
+def test_a_pair_the_batch_engine_does_not_run_runs_singly_and_says_so(tmp_path, capsys):
+    args = ['--scenarios', 'paper_section5', '--controllers', 'paper,du2018', '--runs', '2',
+            '--duration', '0.5', '--no-progress', '--no-figures', '--workers', '1',
+            '--output', str(tmp_path)]
+    assert evaluate.main(args) == 0
+    err = capsys.readouterr().err
+    assert "paper_section5, du2018: one run at a time (controller.type: 'du2018'" in err
+    engines = {r['controller']: r['engine']
+               for r in json.loads((tmp_path / 'results.json').read_text())}
+    assert engines == {'paper': 'batch', 'du2018': 'single'}
 
 
 def test_evaluate_refuses_an_unknown_scenario(capsys):

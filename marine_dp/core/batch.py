@@ -78,8 +78,8 @@ def _check_shared(scenarios):
                 if (name not in skip and not name.endswith('seed')
                         and sc.sections[node].get(name) != value):
                     raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
-                                                       '(only the start and the disturbance '
-                                                       'may)')
+                                                       '(only the start, the disturbance and '
+                                                       'the seeds may)')
 
 
 class BatchLoop:
@@ -89,7 +89,7 @@ class BatchLoop:
     Parameters
     ----------
     scenarios : sequence of Scenario
-        One per run; they may differ only in the start and the disturbance.
+        One per run; they may differ only in the start, the disturbance and the seeds.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
     supervised : bool

@@ -18,9 +18,10 @@ State estimation for N runs at once: the DP extended Kalman filter of a batch.
 The runs of a batch share their sensors' configuration, so their measurements come at the
 same times (:class:`~marine_dp.core.sensors.Sensors` of a sequence of seeds) and differ
 only in value.  :class:`BatchObserver` keeps every run's state (N, 15) and covariance
-(N, 15, 15) and steps them with the single filter's own formulas
+(N, 15, 15) and steps them with the filter's formulas on arrays
 (:func:`~marine_dp.core.observer.ekf_predict`, :func:`~marine_dp.core.observer.ekf_update`;
-a single filter is a batch of one).  What is decided run by run (a measurement beyond the
+the single filter keeps their scalar form for its speed, and test_batch holds the two
+equal run by run).  What is decided run by run (a measurement beyond the
 innovation gate, a load change the bias reset finds, a divergence and its restart) is a
 mask, not a branch.  :class:`BatchEstimator` is
 :class:`~marine_dp.core.observer.Estimator`'s step on it: the prediction to the stamp with
