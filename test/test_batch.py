@@ -122,16 +122,22 @@ def test_every_run_of_a_batch_in_a_sea_is_its_own_single_run(sim):
     assert np.ptp(np.array(finals)[:, 0]) > 0.1
 
 
-def supply_vessel_on_its_sensors(seed, sim=None, estimator=None):
-    """Return the suite's station keeping of the supply vessel, the law fed the estimate."""
+def supply_vessel(seed, controller='supply_vessel', sim=None, estimator=None, law=None,
+                  thrusters=True):
+    """
+    Return the suite's station keeping of the supply vessel, the law fed the estimate.
+
+    On its thrusters, or (``thrusters`` False) with the wrench applied as commanded.
+    """
     files = [os.path.join(os.path.dirname(CONFIG), f) for f in (
         'paper.yaml', 'vessels/supply_vessel.yaml', 'scenarios/station_keeping.yaml',
-        'controllers/supply_vessel.yaml')]
+        f'controllers/{controller}.yaml')]
     return Scenario.from_file(files, {
         'vessel_sim': {'environment.sea_state': 'moderate', 'environment.seed': seed,
-                       'input': 'wrench', 'initial_eta': [0.5 * seed, -0.3, 0.01],
-                       **(sim or {})},
-        'state_estimator': {'waves.sea_state': 'moderate', **(estimator or {})}})
+                       'initial_eta': [0.5 * seed, -0.3, 0.01],
+                       **({} if thrusters else {'input': 'wrench'}), **(sim or {})},
+        'state_estimator': {'waves.sea_state': 'moderate', **(estimator or {})},
+        'dp_controller': law or {}})
 
 
 @pytest.mark.parametrize('sim, estimator', [
@@ -147,7 +153,8 @@ def supply_vessel_on_its_sensors(seed, sim=None, estimator=None):
     ({}, {'innovation.gate': 1.0, 'innovation.reset_after': 2}),        # restarts, run by run
 ])
 def test_every_run_of_a_batch_on_its_sensors_is_its_own_single_run(sim, estimator):
-    scenarios = [supply_vessel_on_its_sensors(seed, sim, estimator) for seed in (0, 1, 2)]
+    scenarios = [supply_vessel(seed, sim=sim, estimator=estimator, thrusters=False)
+                 for seed in (0, 1, 2)]
     loop = BatchLoop(scenarios)
     out = loop.run(30.0)
     finals = []
@@ -170,23 +177,11 @@ def test_every_run_of_a_batch_on_its_sensors_is_its_own_single_run(sim, estimato
 
 
 def test_the_wind_model_is_refused_in_a_batch():
-    sc = supply_vessel_on_its_sensors(0, {'sensors.wind.enabled': True},
-                                      {'wind_model.enabled': True})
+    sc = supply_vessel(0, sim={'sensors.wind.enabled': True},
+                       estimator={'wind_model.enabled': True}, thrusters=False)
     with pytest.raises(ConfigError) as info:
         BatchLoop([sc])
     assert info.value.name == 'state_estimator.wind_model.enabled'
-
-
-def supply_vessel_supervised(seed, controller='supply_vessel', sim=None, law=None):
-    """Return the suite's station keeping on thrusters, sensors and observer, supervised."""
-    files = [os.path.join(os.path.dirname(CONFIG), f) for f in (
-        'paper.yaml', 'vessels/supply_vessel.yaml', 'scenarios/station_keeping.yaml',
-        f'controllers/{controller}.yaml')]
-    return Scenario.from_file(files, {
-        'vessel_sim': {'environment.sea_state': 'moderate', 'environment.seed': seed,
-                       'initial_eta': [0.6 * seed, -0.3, 0.01], **(sim or {})},
-        'state_estimator': {'waves.sea_state': 'moderate'},
-        'dp_controller': law or {}})
 
 
 @pytest.mark.parametrize('controller, sim, law, latch', [
@@ -206,7 +201,7 @@ def supply_vessel_supervised(seed, controller='supply_vessel', sim=None, law=Non
 ])
 def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, law, latch):
     # Thrusters, allocation, sensors, observer and the supervisor, each run its own.
-    scenarios = [supply_vessel_supervised(seed, controller, sim, law) for seed in (0, 1, 2)]
+    scenarios = [supply_vessel(seed, controller, sim, law=law) for seed in (0, 1, 2)]
     loop = BatchLoop(scenarios, supervised=True)
     out = loop.run(30.0)
     f_max = max(t.f_max for t in loop.actuators.thrusters)

@@ -779,6 +779,25 @@ def test_trajectory_lockstep_answers_every_clock_with_its_stamp(paper):
     assert rt.on_clock(8 * MS) == [[(8 * MS, 0.008)]]
 
 
+def test_trajectory_lockstep_diagnostics_follow_the_clock_stamps_not_the_wall(paper):
+    params = {**paper.trajectory_params, 'diagnostics_period': 0.5}
+    rt = TrajectoryRuntime({**params, 'time_mode': 'lockstep'}, False)
+    due = []
+    for k in range(0, 2000, 7):  # as the node: answer the clock, then ask
+        rt.on_clock(k * MS)
+        if rt.diagnostics_due(k * MS):
+            due.append(k)
+    assert due == [0, 504, 1008, 1512]  # the first clock a period or more after the last
+    assert rt.timer_diagnostics(now=123) is None  # nothing to report that a clock has not
+    rt.clock.drop('stamp_invalid', 'a test')
+    assert rt.timer_diagnostics(now=123) == 1995 * MS  # a drop: the timer says it, stamped
+    rt.diagnostics()                                   # at the last clock; once said, quiet
+    assert rt.timer_diagnostics(now=123) is None
+    realtime = TrajectoryRuntime({**params, 'time_mode': 'realtime'}, True)
+    assert not any(realtime.diagnostics_due(k * MS) for k in range(0, 2000, 7))  # a timer
+    assert realtime.timer_diagnostics(now=123) == 123
+
+
 def test_trajectory_lockstep_sends_the_next_steps_reference_ahead(paper):
     rt = TrajectoryRuntime({**paper.trajectory_params, 'time_mode': 'lockstep',
                             'lockstep_batch': 1}, False)

@@ -18,6 +18,7 @@ The batch engine's figure.
 ``core/batch.py`` against a process pool of the single-run loop, on the same workers.
 """
 
+import functools
 import math
 import time
 
@@ -59,28 +60,44 @@ def _batch_runs(config, overrides, duration):
     return list(np.stack(loop.x, axis=-1))
 
 
+def _pool_race(contenders, shares, runs, duration, workers):
+    """
+    Time each ``(name, fn)`` of ``contenders`` on a fresh pool of ``workers``; print it.
+
+    ``fn(share, duration)`` runs on each of ``shares`` (``runs`` runs in all).  Returns
+    ``{name: (wall s, [fn's result per share])}``.
+    """
+    from marine_dp.cli import process_pool
+    out = {}
+    for name, fn in contenders:
+        t0 = time.perf_counter()
+        with process_pool(workers) as pool:
+            parts = list(pool.map(fn, shares, [duration] * len(shares)))
+        wall = time.perf_counter() - t0
+        out[name] = (wall, parts)
+        print(f'  {name:5s}: {wall:8.1f} s wall, {runs * duration / wall:8.1f} simulated s '
+              'per wall s')
+    return out
+
+
 def batch_figures(figures, config, runs, duration, workers):
     """Print (and return) the batch engine's throughput against the process pool's."""
-    from marine_dp.cli import process_pool
     overrides = batch_overrides(runs)
-    # Both split the runs into the same contiguous shares, one per worker.
+    # Both split the runs into the same shares, every workers-th run one worker's.
     shares = [overrides[i::workers] for i in range(workers)]
     out = {}
     print(f'Batch engine against a process pool of the single-run loop: {runs} runs of '
           f'{duration:g} s (Section 5 at 1 kHz, each its own start and disturbance phases), '
           f'{workers} workers each')
-    for name, fn in (('batch', _batch_runs), ('pool', _single_runs)):
-        t0 = time.perf_counter()
-        with process_pool(workers) as pool:
-            parts = list(pool.map(fn, [config] * workers, shares, [duration] * workers))
-        wall = time.perf_counter() - t0
+    raced = _pool_race([('batch', functools.partial(_batch_runs, config)),
+                        ('pool', functools.partial(_single_runs, config))],
+                       shares, runs, duration, workers)
+    for name, (wall, parts) in raced.items():
         finals = [None] * runs
         for i, part in enumerate(parts):
             finals[i::workers] = part
         out[name] = {'wall_s': wall, 'sim_s_per_wall_s': runs * duration / wall,
                      'finals': np.array(finals)}
-        print(f'  {name:5s}: {wall:8.1f} s wall, {runs * duration / wall:8.1f} simulated s '
-              'per wall s')
     ratio = out['batch']['sim_s_per_wall_s'] / out['pool']['sim_s_per_wall_s']
     diff = float(np.abs(out['batch']['finals'] - out['pool']['finals']).max())
     print(f'  ratio batch / pool: {ratio:.1f} (target >= 10: {verdict(ratio >= 10.0)}); '
@@ -186,17 +203,14 @@ def stack_figures(figures, runs, duration, workers, memory_runs=1000):
     print(f'The whole stack in a batch against a process pool of the single-run loop: '
           f'{runs} runs of {duration:g} s (the suite\'s station keeping in the moderate sea, '
           f'the supervised law), {workers} workers each')
-    for name, fn in (('batch', _stack_batch), ('pool', _stack_single)):
-        t0 = time.perf_counter()
-        with process_pool(workers) as pool:
-            parts = list(pool.map(fn, shares, [duration] * workers))
-        walls[name] = time.perf_counter() - t0
+    raced = _pool_race([('batch', _stack_batch), ('pool', _stack_single)], shares, runs,
+                       duration, workers)
+    for name, (wall, parts) in raced.items():
+        walls[name] = wall
         tau = np.empty((parts[0].shape[0], runs, 3))
         for share, part in zip(shares, parts):
             tau[:, share] = part
         taus[name] = tau
-        print(f'  {name:5s}: {walls[name]:8.1f} s wall, '
-              f'{runs * duration / walls[name]:8.1f} simulated s per wall s')
     ratio = walls['pool'] / walls['batch']
     scale = np.maximum(np.abs(taus['pool']).max(axis=0), 1e-300)  # (runs, 3)
     diff = float((np.abs(taus['batch'] - taus['pool']).max(axis=0) / scale).max())

@@ -104,6 +104,8 @@ class BatchLoop:
     controller : AdaptiveController
         Its ``theta_hat`` (N, 9) and ``W`` (N, 3 (2h+1), 3) hold every run's estimates.
     supervisor_needed : numpy.ndarray of bool, shape (N,)
+        Unsupervised: whether each run ever needed the supervisor (the module docstring).
+        Supervised: all False (the supervisor acted).
 
     """
 
@@ -203,11 +205,11 @@ class BatchLoop:
         else:  # the law acts on the estimate; eta, nu stay the truth (recorded)
             tau = step(self.period, *self._estimate(), ref)
             self._tau = tau
-        law = self.controller.last
-        # (NaN compares False: the isfinite term catches it.)
-        self.supervisor_needed |= (np.any(np.abs(tau) > self._wrench_limit, axis=1)
-                                   | np.any(np.abs(law.z1) > self._error_limit, axis=1)
-                                   | ~np.all(np.isfinite(tau), axis=1))
+        if self.supervisor is None:  # (NaN compares False: the isfinite term catches it.)
+            law = self.controller.last
+            self.supervisor_needed |= (np.any(np.abs(tau) > self._wrench_limit, axis=1)
+                                       | np.any(np.abs(law.z1) > self._error_limit, axis=1)
+                                       | ~np.all(np.isfinite(tau), axis=1))
         u = [tau[:, 0], tau[:, 1], tau[:, 2]]
         actuators = self.actuators
         if actuators is not None:

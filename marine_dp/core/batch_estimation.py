@@ -34,7 +34,7 @@ messages (a batch returns the estimate; the counts are kept per run).
 import numpy as np
 
 from marine_dp.core.errors import NotInBatch
-from marine_dp.core.observer import BIAS, ekf_predict, ekf_update, ETA, NU, N_STATE
+from marine_dp.core.observer import ekf_predict, ekf_update, ETA, NU, N_STATE
 
 
 class BatchObserver:
@@ -109,8 +109,9 @@ class BatchObserver:
         self.x, self.P = ekf_predict(self.model, self.x, self.P, tau)
         self._since_fix += self.model.h
 
-    def _update(self, kind, rows, z, var, angle=False):
+    def _update(self, kind, z, var, angle=False):
         """Update every run with its measurement ``z`` (N, m); return (nis, ok) arrays."""
+        rows = self.model.measured_rows(kind)
         nis, ok, self.x, self.P, nu_z, S = ekf_update(self.gate, self.x, self.P, rows,
                                                       np.stack(z, axis=-1), var, angle)
         self.counts['rejected'] += ~ok
@@ -127,8 +128,7 @@ class BatchObserver:
         As :meth:`Observer.update_position`, run by run: an accepted fix's innovation goes
         to the run's bias reset, whose detection widens that run's covariance.
         """
-        nis, ok = self._update('position', [self.model._xi2(0), self.model._xi2(1)], xy,
-                               variance)
+        nis, ok = self._update('position', xy, variance)
         if self.bias_resets is not None:
             nu_z, S = self._innovation
             for i in np.flatnonzero(ok & (self._since_fix > 0.0)):
@@ -140,15 +140,15 @@ class BatchObserver:
 
     def update_heading(self, psi, variance):
         """Take every run's compass heading (N,) (rad, NED); return (nis, ok)."""
-        return self._update('heading', [self.model._xi2(2)], [psi], [variance], angle=True)
+        return self._update('heading', [psi], [variance], angle=True)
 
     def update_yaw_rate(self, r, variance):
         """Take every run's gyro yaw rate (N,) (rad/s, FRD); return (nis, ok)."""
-        return self._update('yaw_rate', [[5]], [r], [variance])
+        return self._update('yaw_rate', [r], [variance])
 
     def update_velocity(self, uv, variance):
         """Take every run's body velocity ``uv`` (two arrays (N,), m/s, FRD)."""
-        return self._update('velocity', [[3], [4]], uv, variance)
+        return self._update('velocity', uv, variance)
 
     @property
     def diverged(self):
@@ -161,13 +161,6 @@ class BatchObserver:
     def finite(self):
         """Return, per run, whether its state and covariance are finite."""
         return np.all(np.isfinite(self.x), axis=1) & np.all(np.isfinite(self.P), axis=(1, 2))
-
-    def body_bias(self):
-        """Return the bias estimates in the body frame, ``R(psi_hat)^T b_hat``, (N, 3)."""
-        psi, b = self.x[:, 2], self.x[:, BIAS]
-        c, s = np.cos(psi), np.sin(psi)
-        return np.stack([c * b[:, 0] + s * b[:, 1], -s * b[:, 0] + c * b[:, 1], b[:, 2]],
-                        axis=-1)
 
 
 class BatchEstimator:

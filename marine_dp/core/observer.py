@@ -98,7 +98,9 @@ def _body_bias(c, s, bx, by, bn):
 
     Floats give shape (3,); arrays of shape (N,) give (N, 3), one row per run.
     """
-    return np.stack([c * bx + s * by, -s * bx + c * by, bn + 0.0 * c], axis=-1)
+    if np.ndim(c) == 0:  # the single filter's predict: np.array is the cheaper there
+        return np.array([c * bx + s * by, -s * bx + c * by, bn])
+    return np.stack([c * bx + s * by, -s * bx + c * by, bn], axis=-1)
 
 
 def ekf_predict(obs, x, P, tau):
@@ -402,12 +404,14 @@ class Observer:
         self.P = 0.5 * (P + P.T)
         self._since_fix += h
 
-    def _update(self, kind, rows, z, var, angle=False):
+    def _update(self, kind, z, var, angle=False):
         """
         One measurement update: ``z_k = sum of x[rows[k]] + noise(var[k])``, k < 2.
 
-        Returns the NIS and whether the measurement was accepted.
+        ``rows`` are :meth:`measured_rows` of ``kind``.  Returns the NIS and whether the
+        measurement was accepted.
         """
+        rows = self.measured_rows(kind)
         P, x = self.P, self.x
         m = len(rows)
         # P H^T, column k the sum of P's columns rows[k]; S = H P H^T + R.
@@ -445,6 +449,18 @@ class Observer:
         """Return the state rows of DOF i's measured pose: LF, plus the wave if modelled."""
         return [i, 12 + i] if self.wave_on[i] else [i]
 
+    def measured_rows(self, kind):
+        """
+        Return the state rows each component of a ``kind`` measurement sums.
+
+        ``kind``: 'position' (x, y), 'heading', 'yaw_rate' or 'velocity' (u, v).
+        """
+        if kind == 'position':
+            return [self._xi2(0), self._xi2(1)]
+        if kind == 'heading':
+            return [self._xi2(2)]
+        return {'yaw_rate': [[5]], 'velocity': [[3], [4]]}[kind]
+
     def update_position(self, xy, variance):
         """
         Take a GNSS fix ``[x, y]`` (NED, m) with its variances (m^2); return (nis, ok).
@@ -452,7 +468,7 @@ class Observer:
         An accepted fix's innovation goes to ``bias_reset``, if any; a detection adds its
         ``added`` to the variances of the pose, velocity and bias.
         """
-        nis, ok = self._update('position', [self._xi2(0), self._xi2(1)], xy, variance)
+        nis, ok = self._update('position', xy, variance)
         reset = self.bias_reset
         if ok and reset is not None and self._since_fix > 0.0:
             if reset.take(*self._innovation, self._since_fix):
@@ -462,15 +478,15 @@ class Observer:
 
     def update_heading(self, psi, variance):
         """Take a compass heading (rad, NED) with its variance; return (nis, ok)."""
-        return self._update('heading', [self._xi2(2)], [psi], [variance], angle=True)
+        return self._update('heading', [psi], [variance], angle=True)
 
     def update_yaw_rate(self, r, variance):
         """Take a gyro yaw rate (rad/s, FRD) with its variance; return (nis, ok)."""
-        return self._update('yaw_rate', [[5]], [r], [variance])
+        return self._update('yaw_rate', [r], [variance])
 
     def update_velocity(self, uv, variance):
         """Take a body velocity ``[u, v]`` (m/s, FRD) with its variances; return (nis, ok)."""
-        return self._update('velocity', [[3], [4]], uv, variance)
+        return self._update('velocity', uv, variance)
 
     @property
     def diverged(self):

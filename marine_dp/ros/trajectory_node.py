@@ -69,7 +69,7 @@ class TrajectoryNode(CheckedEndpoints, Node):
         else:
             self.create_timer(self.params['publish_period'], self.on_timer)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(self.params['diagnostics_period'], self.on_diagnostics)
+        self.create_timer(self.params['diagnostics_period'], self.on_diagnostics_timer)
         ParameterGuard(self, 'trajectory', self.params, make_reference,
                        self._use_reference)
 
@@ -97,12 +97,19 @@ class TrajectoryNode(CheckedEndpoints, Node):
         stamp = self._clock_in.take(self.runtime.clock, data, clock_stamp)
         if stamp is not None:
             self.publish(self.runtime.on_clock(stamp))
+            if self.runtime.diagnostics_due(stamp):
+                self.publish_diagnostics(stamp)
 
-    def on_diagnostics(self):
-        """Publish the runtime's status on /diagnostics."""
+    def on_diagnostics_timer(self):
+        """Publish /diagnostics if the runtime says the timer is due one (lockstep: drops)."""
+        stamp = self.runtime.timer_diagnostics(self.get_clock().now().nanoseconds)
+        if stamp is not None:
+            self.publish_diagnostics(stamp)
+
+    def publish_diagnostics(self, stamp):
+        """Publish the runtime's status on /diagnostics, stamped ``stamp`` (ns)."""
         level, message, values = self.runtime.diagnostics()
-        self.diag_pub.publish(diagnostic_array(
-            self, self.get_clock().now().nanoseconds, level, message, values))
+        self.diag_pub.publish(diagnostic_array(self, stamp, level, message, values))
 
     def on_timer(self):
         """Realtime on the wall clock: the reference at now."""

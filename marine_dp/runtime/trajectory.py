@@ -30,6 +30,11 @@ The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
   A repeated clock (the simulator sends its first state again while it waits) is
   answered again: a reference writer that matched the controller late is heard then.
 * realtime on the wall clock: eta_d at the timer's now, t counted from the start.
+
+``/diagnostics`` goes out every ``diagnostics_period`` of the node clock; in lockstep, of
+the ``/clock`` stamps (:meth:`TrajectoryRuntime.diagnostics_due`), as the other nodes', and
+on the timer only to report drops no diagnostics has reported (no valid clock may follow
+them): a lockstep run's count of diagnostics does not depend on the wall clock.
 """
 
 from marine_dp.core import safety
@@ -71,11 +76,39 @@ class TrajectoryRuntime:
         self._sent_ns = None
         self.clock = InputCounter(CLOCK_TOPIC, warn)  # what came on /clock, drops by reason
         self.published = 0
+        self._diag_ns = seconds_to_ns(params['diagnostics_period'])
+        self._next_diag_ns = 0
+        self._reported_drops = 0  # the drops counted in the last diagnostics returned
+
+    def diagnostics_due(self, stamp):
+        """Lockstep: return True if the ``/clock`` stamped ``stamp`` is due a diagnostics."""
+        if not self.lockstep or stamp < self._next_diag_ns:
+            return False
+        self._next_diag_ns = stamp + self._diag_ns
+        return True
+
+    def timer_diagnostics(self, now):
+        """
+        Return the stamp (ns) of the timer's diagnostics at node-clock ``now``, or None.
+
+        Realtime: ``now``.  Lockstep: the last clock's stamp (0 before one), and only when
+        drops are unreported.
+        """
+        if not self.lockstep:
+            return now
+        if self.clock.total_dropped() == self._reported_drops:
+            return None
+        return self._last_clock_ns or 0
 
     def diagnostics(self):
-        """Return ``(level, message, [(key, value)])``: WARN once a /clock was dropped."""
+        """
+        Return ``(level, message, [(key, value)])``: WARN once a /clock was dropped.
+
+        What it returns is taken as reported (see :meth:`timer_diagnostics`).
+        """
         level, message = safety.OK, 'publishing'
-        if self.clock.total_dropped():
+        self._reported_drops = self.clock.total_dropped()
+        if self._reported_drops:
             level, message = safety.WARN, 'dropped bad /clock messages'
         return level, message, self.clock.status_values() + [
             ('references published', str(self.published)),
