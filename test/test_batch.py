@@ -5,7 +5,7 @@ import os
 from marine_dp.benchmarks.batch_figures import batch_overrides
 from marine_dp.core.batch import BatchLoop
 from marine_dp.core.controller import LAW_PRESETS
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.simulation import SampledLoop, Scenario
 import numpy as np
 import pytest
@@ -184,6 +184,20 @@ def test_the_wind_model_is_refused_in_a_batch():
     assert info.value.name == 'state_estimator.wind_model.enabled'
 
 
+def each_run_is_its_supervised_single_run(loop, out, scenarios, duration):
+    """Assert that every run of a supervised batch on thrusters is its single run."""
+    f_max = max(t.f_max for t in loop.actuators.thrusters)
+    for j, sc in enumerate(scenarios):
+        trace = SampledLoop(sc).run(duration)
+        scale = np.abs(trace.tau).max(axis=0)
+        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
+        print(f'run {j}: wrench differs by {diff / scale} of its scale')
+        assert np.all(diff <= 1e-9 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        assert np.abs(out['thrust'][:, j] - trace.thrust).max() <= 1e-9 * f_max
+        assert np.array_equal(out['limited'][:, j], trace.limited)
+
+
 @pytest.mark.parametrize('controller, sim, law, latch', [
     ('supply_vessel', {}, {}, 'saturated'),                             # the suite's column
     ('supply_vessel_backstepping', {'current.step_time': 10.0,          # its current turns
@@ -204,16 +218,47 @@ def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, 
     scenarios = [supply_vessel(seed, controller, sim, law=law) for seed in (0, 1, 2)]
     loop = BatchLoop(scenarios, supervised=True)
     out = loop.run(30.0)
-    f_max = max(t.f_max for t in loop.actuators.thrusters)
-    for j, sc in enumerate(scenarios):
-        trace = SampledLoop(sc).run(30.0)
-        scale = np.abs(trace.tau).max(axis=0)
-        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
-        print(f'seed {j}: wrench differs by {diff / scale} of its scale')
-        assert np.all(diff <= 1e-9 * scale)
-        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
-        assert np.abs(out['thrust'][:, j] - trace.thrust).max() <= 1e-9 * f_max
-        assert np.array_equal(out['limited'][:, j], trace.limited)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
     counts = loop.supervisor.counts[latch]
     print(f'{latch} per run', counts)
     assert counts.sum() > 0  # the safe state is exercised
+
+
+def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():
+    # Level 3's batches: each run its own wind speed and direction (hence waves, current and
+    # the sea the estimator is told), a thruster failed in all, seeds apart.
+    from marine_dp.cli.capability import loads_from_params, vessel_section
+    from marine_dp.core.evaluation import seeded_sections
+    from marine_dp.core.level3 import environment_overrides
+    vessel = [os.path.join(os.path.dirname(CONFIG), 'vessels', 'supply_vessel.yaml')]
+    loads = loads_from_params(vessel_section(vessel))
+    files = [CONFIG, *vessel, *(os.path.join(os.path.dirname(CONFIG), f) for f in (
+        'scenarios/station_keeping.yaml', 'controllers/supply_vessel.yaml'))]
+    scenarios = [Scenario.from_file(files, seeded_sections(
+        environment_overrides(loads, V, deg, 'bow_1'), seed))
+        for V, deg, seed in ((8.0, 0.0, 0), (14.0, 90.0, 1), (20.0, 225.0, 0), (3.0, 300.0, 2))]
+    loop = BatchLoop(scenarios, supervised=True)
+    assert loop.estimator.observer.model.Phi_w.shape == (4, 6, 6)  # a wave model per run
+    out = loop.run(30.0)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
+    # The seas differ: the wind of the 20 m/s run moves it further than the 3 m/s run's.
+    travel = np.abs(out['eta'][-1] - out['eta'][0])[:, :2].max(axis=1)
+    print('travel per run', travel)
+    assert travel[2] > 2.0 * travel[3]
+
+
+def test_only_what_is_asked_is_recorded():
+    scenarios = [supply_vessel(seed) for seed in (0, 1)]
+    full = BatchLoop(scenarios, supervised=True).run(2.0)
+    some = BatchLoop(scenarios, supervised=True).run(2.0, record=('z1', 'limited'))
+    assert set(some) == {'t', 'z1', 'limited'}
+    assert np.array_equal(some['z1'], full['z1'])
+    assert np.array_equal(some['limited'], full['limited'])
+
+
+def test_waves_in_some_runs_of_a_batch_and_not_in_others_are_refused_by_name():
+    calm = supply_vessel(1, sim={'environment.sea_state': '', 'waves.hs': 0.0,
+                                 'current.speed': 0.5})
+    with pytest.raises(NotInBatch) as info:
+        BatchLoop([supply_vessel(0), calm], supervised=True)
+    assert info.value.name == 'vessel_sim.waves.hs'

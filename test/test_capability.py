@@ -267,8 +267,49 @@ def test_level3_gives_the_same_limits_here_on_a_pool_and_on_a_dask_cluster(tmp_p
                 assert (t['wind_speed'] <= lo) == t['held']
 
 
+@pytest.mark.slow
+def test_level3_on_the_batch_engine_gives_the_single_engines_limits(tmp_path, capsys):
+    assert cli.main([*LEVEL3, '--workers', '1', '--engine', 'single',
+                     '--output', str(tmp_path / 'single')]) == 0
+    assert cli.main([*LEVEL3, '--workers', '1', '--output', str(tmp_path / 'batch')]) == 0
+    assert 'one trial at a time' not in capsys.readouterr().err
+    cost = json.loads((tmp_path / 'batch' / 'level3.json').read_text())['cost']
+    assert cost['engine'] == 'batch' and cost['batch_size'] == cli.BATCH_SIZE
+    single, batch = level3_cases(tmp_path / 'single'), level3_cases(tmp_path / 'batch')
+    assert set(single) == set(batch) == {'intact', 'bow_1 failed'}
+    n = 0
+    for case in single:
+        for one, other in zip(single[case]['directions'], batch[case]['directions']):
+            assert one['bracket'] == other['bracket']  # the same search, the same limits
+            for a, b in zip(one['trials'], other['trials']):
+                n += 1
+                assert (a['wind_speed'], a['seed'], a['held']) == (
+                    b['wind_speed'], b['seed'], b['held'])
+                assert b['distance_m'] == pytest.approx(a['distance_m'], rel=1e-9)
+                assert b['heading_deg'] == pytest.approx(a['heading_deg'], rel=1e-9)
+    assert n >= 8
+
+
+def test_trials_the_batch_engine_refuses_run_one_at_a_time_and_say_why():
+    from marine_dp.config.files import default_config
+    from marine_dp.core import level3 as l3
+    config = os.path.dirname(default_config())
+    files = [default_config(), *SUPPLY,
+             os.path.join(config, 'scenarios', 'station_keeping.yaml'),
+             os.path.join(config, 'controllers', 'supply_vessel.yaml'),
+             os.path.join(config, 'scenarios', 'wind_feedforward.yaml')]
+    loads = cli.loads_from_params(cli.vessel_section(SUPPLY))
+    criteria = l3.Criteria(duration=2.0, warmup=1.0)
+    jobs = [(('intact', deg), 10.0, 0, files, l3.environment_overrides(loads, 10.0, deg),
+             criteria) for deg in (0.0, 90.0)]
+    used, results = l3.run_batch_job(jobs)
+    assert 'feedforward.enabled' in used
+    assert results == [l3.run_job(job) for job in jobs]
+
+
 @pytest.mark.parametrize('args, named', [
     (['--seeds', '0'], '--seeds'),
+    (['--batch-size', '0'], '--batch-size'),
     (['--warmup', '2000'], '--warmup'),
     (['--controller', '/nonexistent.yaml'], 'nonexistent.yaml'),
     (['--params-file', '/nowhere/overlay.yaml'], 'overlay.yaml'),

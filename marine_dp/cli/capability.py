@@ -24,8 +24,9 @@ thruster failed in turn (or those named), and writes ``DIR/level1.json`` and the
 ``DIR/capability.png``; it prints the table.  ``--level3`` adds the time-domain limits
 (:mod:`marine_dp.core.level3`) of the intact vessel and of Level 1's worst single failure,
 by bisection rounds on a process pool (``--workers``) or a Dask scheduler
-(``--scheduler``), into ``DIR/level3.json`` and the same plot.  Also ``ros2 run marine_dp
-marine_dp_capability``.
+(``--scheduler``), a round's trials of a case stepped together by the batch engine
+(``--engine single``: one trial a task), into ``DIR/level3.json`` and the same plot.
+Also ``ros2 run marine_dp marine_dp_capability``.
 """
 
 import argparse
@@ -35,6 +36,9 @@ import sys
 
 from marine_dp.cli import cluster
 from marine_dp.core.errors import ConfigError, exits_on_config_error
+
+#: Level 3's trials per task of the batch engine (a round has directions x seeds per case).
+BATCH_SIZE = 64
 
 
 def loads_from_params(p, dynamic_allowance=1.0):
@@ -148,8 +152,22 @@ def default_controller(paths):
     return path if os.path.exists(path) else None
 
 
+def _batches(jobs, workers, batch_size):
+    """
+    Split a round's jobs into the batch engine's tasks: of one case each (its failure).
+
+    A task has at most ``batch_size`` jobs, and about the round's share of a worker.
+    """
+    size = min(batch_size, -(-len(jobs) // max(1, workers)))
+    tasks = []
+    for case in dict.fromkeys(job[0][0] for job in jobs):
+        mine = [job for job in jobs if job[0][0] == case]
+        tasks += [mine[i:i + size] for i in range(0, len(mine), size)]
+    return tasks
+
+
 def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
-           scheduler=None, progress=True, extra=()):
+           scheduler=None, progress=True, extra=(), engine='batch', batch_size=BATCH_SIZE):
     """
     Return the Level-3 result (what level3.json holds) beside a Level-1 ``level1`` result.
 
@@ -157,11 +175,20 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
     bracket ``[0, min(1.25 Level-1 limit, the table's last wind speed)]`` halved
     ``criteria.bisections`` times, every seed a trial (``--workers`` processes, or the Dask
     scheduler at ``scheduler``).  A direction whose Level-1 limit is 0 is 0 without a trial.
+
+    ``engine`` ``'batch'`` (the default) runs a round's trials of a case as batches of up
+    to ``batch_size`` (:func:`~marine_dp.core.level3.run_batch_job`: every direction, wind
+    speed and seed in one batch, each run its own sea), spread over the workers; trials the
+    batch engine refuses run one at a time, said on stderr.  ``'single'``: one trial a task.
     """
     import time
     from marine_dp.cli.evaluate import run_all
     from marine_dp.config.files import default_config, load_params_file
     from marine_dp.core import capability, level3 as l3
+    if engine not in ('batch', 'single'):
+        raise ConfigError('--engine', f"{engine!r} is not 'batch' or 'single'")
+    if batch_size < 1:
+        raise ConfigError('--batch-size', f'must be >= 1, got {batch_size}')
     controller = controller or default_controller(paths)
     if controller is None:
         raise ConfigError('--controller', f'no controllers/ file named after {paths[0]}: '
@@ -184,7 +211,7 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
             v1 = row['limit_wind_speed']
             brackets[case, row['direction_deg']] = {
                 'lo': 0.0, 'hi': min(top, 1.25 * v1), 'level1': v1, 'trials': []}
-    t0, runs = time.perf_counter(), 0
+    t0, runs, refused = time.perf_counter(), 0, set()
     for round_ in range(criteria.bisections + 1):
         # Round 0 tries the top of each bracket; each later round its middle.
         jobs = []
@@ -198,9 +225,17 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
         if not jobs:
             break
         held = {}
-        for key, V, seed, (ok, distance, heading) in run_all(
-                jobs, workers, progress, scheduler, fn=l3.run_job,
-                desc=f'level 3, round {round_ + 1} of {criteria.bisections + 1}'):
+        desc = f'level 3, round {round_ + 1} of {criteria.bisections + 1}'
+        if engine == 'batch':
+            done = []
+            for used, results in run_all(_batches(jobs, workers, batch_size), workers,
+                                         progress, scheduler, fn=l3.run_batch_job, desc=desc):
+                if used != 'batch':
+                    refused.add(used)
+                done += results
+        else:
+            done = run_all(jobs, workers, progress, scheduler, fn=l3.run_job, desc=desc)
+        for key, V, seed, (ok, distance, heading) in done:
             held.setdefault((key, V), []).append(ok)
             brackets[key]['trials'].append({'wind_speed': V, 'seed': seed, 'held': ok,
                                             'distance_m': distance, 'heading_deg': heading})
@@ -208,6 +243,8 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
         for (key, V), oks in held.items():
             brackets[key]['lo' if all(oks) else 'hi'] = V
     wall = time.perf_counter() - t0
+    for why in sorted(refused):
+        print(f'marine_dp_capability: level 3: one trial at a time ({why})', file=sys.stderr)
     scale = math.sqrt(vessel['environment.froude_scale'])
     out = {}
     for (case, deg), b in brackets.items():
@@ -225,6 +262,8 @@ def level3(paths, level1, criteria, controller=None, scenario=None, workers=1,
             'files': [os.path.abspath(f) for f in files], 'criteria': criteria.as_dict(),
             'choices': l3.CHOICES, 'cases': out,
             'cost': {'wall_s': wall, 'trials': runs, 'workers': workers,
+                     'engine': engine if not refused else f'{engine}, in part single',
+                     'batch_size': batch_size if engine == 'batch' else 1,
                      'scheduler': getattr(scheduler, 'address', scheduler) or '',
                      'wall_s_per_direction': wall / n_dir}}
 
@@ -352,6 +391,11 @@ def main(argv=None):
     l3.add_argument('--heading-limit', type=float, default=3.0, help='deg (default 3)')
     l3.add_argument('--bisections', type=int, default=5)
     l3.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    l3.add_argument('--engine', default='batch', choices=('batch', 'single'),
+                    help="'batch' (default): a round's trials of a case stepped together, "
+                         "each its own sea; 'single': one trial at a time")
+    l3.add_argument('--batch-size', type=int, default=BATCH_SIZE,
+                    help=f'trials per task of the batch engine (default {BATCH_SIZE})')
     cluster.add_arguments(l3)
     l3.add_argument('--no-progress', action='store_true')
     args = parser.parse_args(argv)
@@ -363,7 +407,8 @@ def main(argv=None):
     third = None
     if args.level3:
         third = level3(args.vessel, result, criteria, args.controller, args.scenario,
-                       args.workers, scheduler, not args.no_progress, args.params_file)
+                       args.workers, scheduler, not args.no_progress, args.params_file,
+                       args.engine, args.batch_size)
         written.append(_write_json(args.output, 'level3.json', third))
     print(table_text(result, third))
     if not args.no_plot:

@@ -50,7 +50,7 @@ import numpy as np
 from marine_dp.config.files import section
 from marine_dp.core.assembly import (actuators_from_params, allocator_from_params,
                                      bias_reset_from_params, estimator_from_params,
-                                     sensors_config)
+                                     observer_from_params, sensors_config)
 from marine_dp.core.batch_allocation import BatchAllocator
 from marine_dp.core.batch_estimation import BatchEstimator
 from marine_dp.core.baselines import NonlinearPID
@@ -64,9 +64,19 @@ from marine_dp.core.observer import pending_of
 from marine_dp.core.sensors import Sensors
 
 #: Sections whose parameters every run of a batch must share, but for these names.
+#: What the runs of a batch may differ in, besides their seeds: the start, the disturbance,
+#: the sea (its wind, waves and current; each run's own Sea) and the sea the state
+#: estimator is told (its wave model per run: ``batch_estimation.stack_observers``).
 _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'disturbance.bias',
                            'disturbance.amplitude', 'disturbance.frequency',
-                           'disturbance.phase')}
+                           'disturbance.phase', 'environment.sea_state', 'current.speed',
+                           'current.direction', 'current.speed_sigma',
+                           'current.direction_sigma', 'current.time_constant',
+                           'current.step_time', 'current.step_speed', 'current.step_direction',
+                           'wind.speed', 'wind.direction', 'wind.gust_sigma',
+                           'wind.gust_time_constant', 'waves.hs', 'waves.tp', 'waves.gamma',
+                           'waves.direction', 'waves.spreading'),
+            'state_estimator': ('waves.sea_state', 'waves.hs', 'waves.tp')}
 
 
 def _check_shared(scenarios):
@@ -78,8 +88,8 @@ def _check_shared(scenarios):
                 if (name not in skip and not name.endswith('seed')
                         and sc.sections[node].get(name) != value):
                     raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
-                                                       '(only the start, the disturbance and '
-                                                       'the seeds may)')
+                                                       '(only the start, the disturbance, the '
+                                                       'sea and the seeds may)')
 
 
 class BatchLoop:
@@ -89,7 +99,8 @@ class BatchLoop:
     Parameters
     ----------
     scenarios : sequence of Scenario
-        One per run; they may differ only in the start, the disturbance and the seeds.
+        One per run; they may differ only in the start, the disturbance, the sea (wind,
+        waves and current, and the sea the state estimator is told) and the seeds.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
     supervised : bool
@@ -140,6 +151,9 @@ class BatchLoop:
         self.x = [start[:, i].copy() for i in range(6)]
         self.disturbance = BatchDisturbance([s.disturbance for s in scenarios])
         seas = [s.sea() for s in scenarios]
+        if any((sea is None) != (seas[0] is None) for sea in seas):
+            raise NotInBatch('vessel_sim.environment', "the paper's plant in some runs of a "
+                                                       'batch and a sea in others')
         self.sea = None if seas[0] is None else BatchSea(seas)
         if self.sea is not None:
             self.sea.begin_step(0.0, self.x, self.h)  # the sea at the start, as the plant's
@@ -167,7 +181,10 @@ class BatchLoop:
             est = estimator_from_params(p)
             resets = (None if est.observer.bias_reset is None
                       else [bias_reset_from_params(p) for _ in scenarios])
-            self.estimator = BatchEstimator(est, self.n, resets)
+            told = [s.sections['state_estimator'] for s in scenarios]
+            observers = (None if all(q == told[0] for q in told[1:])
+                         else [observer_from_params(q) for q in told])
+            self.estimator = BatchEstimator(est, self.n, resets, observers)
             self._period_ns = int(round(self.period * 1e9))
             self._tau = np.zeros((self.n, 3))
 
@@ -233,38 +250,56 @@ class BatchLoop:
 
         Keys ``t`` (n,), ``eta``, ``nu``, ``z1``, ``tau`` (n, N, 3), ``theta_hat``
         (n, N, 9), on thrusters ``thrust`` (n, N, thrusters: the commands) and ``limited``
-        (n, N), in a sea with waves ``wave`` (n, N, 3: the first-order wave motion); None
-        with ``record`` False.
+        (n, N), in a sea with waves ``wave`` (n, N, 3: the first-order wave motion).
+        ``record``: True for all, False for None, or the keys to keep (with ``t``).
         """
         n = int(round(duration / self.period))
         if not record:
             for _ in range(n):
                 self.step()
             return None
-        out = {'t': np.empty(n), 'eta': np.empty((n, self.n, 3)), 'nu': np.empty((n, self.n, 3)),
-               'z1': np.empty((n, self.n, 3)), 'tau': np.empty((n, self.n, 3)),
-               'theta_hat': np.empty((n, self.n, self.controller.theta0.size))}
+        shapes = {'eta': (3,), 'nu': (3,), 'z1': (3,), 'tau': (3,),
+                  'theta_hat': (self.controller.theta0.size,)}
         if self.actuators is not None:
-            out['thrust'] = np.empty((n, self.n, len(self.actuators.thrusters)))
-            out['limited'] = np.empty((n, self.n), bool)
-        waves = self.sea is not None and self.sea.waves is not None
-        if waves:
-            out['wave'] = np.empty((n, self.n, 3))
+            shapes.update(thrust=(len(self.actuators.thrusters),), limited=())
+        if self.sea is not None and self.sea.waves is not None:
+            shapes['wave'] = (3,)
+        keep = set(shapes) if record is True else set(record) & set(shapes)
+        out = {'t': np.empty(n)}
+        out.update({key: np.empty((n, self.n, *shapes[key]), bool if key == 'limited' else float)
+                    for key in keep})
+        waves = 'wave' in out
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
-            out['t'][k], out['eta'][k], out['nu'][k], out['tau'][k] = t, eta, nu, tau
-            out['z1'][k] = self.controller.last.z1
-            if self.estimator is not None:  # the true error, not the law's (on the estimate)
-                out['z1'][k] = eta - ref[0]
-                out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
-            out['theta_hat'][k] = self.controller.theta_hat
+            out['t'][k] = t
+            for key, value in (('eta', eta), ('nu', nu), ('tau', tau)):
+                if key in out:
+                    out[key][k] = value
+            if 'z1' in out:
+                if self.estimator is None:
+                    out['z1'][k] = self.controller.last.z1
+                else:  # the true error, not the law's (on the estimate)
+                    out['z1'][k] = eta - ref[0]
+                    out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
+            if 'theta_hat' in out:
+                out['theta_hat'][k] = self.controller.theta_hat
             if waves:
                 out['wave'][k] = np.array(self.sea.wave_motion(t, eta[:, 2])).T
-            if self.actuators is not None:
+            if 'thrust' in out:
                 out['thrust'][k] = self.allocator.u
+            if 'limited' in out:
                 saturated = (False if self.supervisor is None
                              else self.supervisor.saturated)
                 size = np.maximum(np.linalg.norm(tau, axis=1), 1e-9)
                 out['limited'][k] = saturated | (
                     np.linalg.norm(tau - self.achieved, axis=1) > 1e-6 * size)
         return out
+
+
+class RunOfBatch:
+    """Run ``j`` of :meth:`BatchLoop.run`'s record: its fields as a Trace has them."""
+
+    def __init__(self, out, j):
+        self.t = out['t']
+        for name in ('eta', 'nu', 'z1', 'tau', 'theta_hat', 'thrust', 'limited', 'wave'):
+            setattr(self, name, out[name][:, j] if name in out else None)

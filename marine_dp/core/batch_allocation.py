@@ -64,6 +64,39 @@ def _gradient(lam, E, Q, t, lo, hi):
     return v @ E.T + lam @ Q.T - t, v
 
 
+#: A Newton system whose determinant is below this share of its trace cubed is solved by
+#: the pseudo-inverse (a free set that does not span the wrench space), else in closed form.
+SINGULAR = 1e-9
+
+
+def _newton(H, g):
+    """
+    Return ``H^+ g`` per run: ``H`` (N, 3, 3) symmetric positive semi-definite, ``g`` (N, 3).
+
+    The adjugate's closed form where ``H`` is well conditioned (the usual case: a
+    quarter of the pseudo-inverse's cost at the batch sizes of a trial), the
+    pseudo-inverse on the rest.
+    """
+    a = H
+    c00 = a[:, 1, 1] * a[:, 2, 2] - a[:, 1, 2] * a[:, 2, 1]
+    c01 = a[:, 1, 2] * a[:, 2, 0] - a[:, 1, 0] * a[:, 2, 2]
+    c02 = a[:, 1, 0] * a[:, 2, 1] - a[:, 1, 1] * a[:, 2, 0]
+    c11 = a[:, 0, 0] * a[:, 2, 2] - a[:, 0, 2] * a[:, 2, 0]
+    c12 = a[:, 0, 1] * a[:, 2, 0] - a[:, 0, 0] * a[:, 2, 1]
+    c22 = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    det = a[:, 0, 0] * c00 + a[:, 0, 1] * c01 + a[:, 0, 2] * c02
+    trace = a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2]
+    good = det > SINGULAR * trace ** 3
+    x0, x1, x2 = g[:, 0], g[:, 1], g[:, 2]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        out = np.stack([c00 * x0 + c01 * x1 + c02 * x2, c01 * x0 + c11 * x1 + c12 * x2,
+                        c02 * x0 + c12 * x1 + c22 * x2], axis=1) / det[:, None]
+    bad = np.flatnonzero(~good)
+    if len(bad):
+        out[bad] = np.einsum('nij,nj->ni', np.linalg.pinv(H[bad], hermitian=True), g[bad])
+    return out
+
+
 def _exact_step(lam, d, E, Q, t, lo, hi):
     """
     Return the step length > 0 that minimises g along ``d`` from ``lam``, per run.
@@ -139,7 +172,7 @@ def solve_box_programme(E, t, lo, hi, Q, lam=None):
         H = np.einsum('ik,nk,jk->nij', E, free, E) + Q
         # Newton on the range of H; while the gradient has a part in its null space (no
         # free thruster moves the gradient there), down that part first: it frees one.
-        newton = np.einsum('nij,nj->ni', np.linalg.pinv(H, hermitian=True), gt)
+        newton = _newton(H, gt)
         null = gt - np.einsum('nij,nj->ni', H, newton)
         stuck = (np.linalg.norm(null, axis=1)
                  > 1e-9 * np.maximum(np.linalg.norm(gt, axis=1), TOLERANCE))
@@ -218,6 +251,7 @@ class BatchAllocator:
         self.dead = np.tile([t.name in a.failed for t in a.thrusters], (runs, 1))
         self.u = np.tile(a.u, (runs, 1))
         self._lam = np.zeros((runs, 3))
+        self._lam_slack = np.zeros((runs, 3))  # the slack programme's, its last solution
         self.slack = np.zeros(runs, bool)  # the last allocation needed the slack programme
 
     def fail(self, name, runs=None):
@@ -253,10 +287,12 @@ class BatchAllocator:
                                                          lam[e])
         self.slack = s = ~exact
         if s.any():
-            v[s], lam[s], done = solve_box_programme(self.E, t[s], lo[s], hi[s], self.Q)
+            v[s], lam[s], done = solve_box_programme(self.E, t[s], lo[s], hi[s], self.Q,
+                                                     self._lam_slack[s])
             if not done.all():
                 raise ArithmeticError(f'the slack programme of {np.sum(~done)} runs did not '
                                       f'converge in {MAX_STEPS} steps')
+            self._lam_slack[s] = lam[s]
         self._lam = np.where(s[:, None], 0.0, lam)
         u = np.clip(v, lo, hi) * self.f_max
         self.u = u

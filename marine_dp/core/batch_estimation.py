@@ -31,10 +31,42 @@ the wind model (``state_estimator.wind_model.enabled``), the feedforward and the
 messages (a batch returns the estimate; the counts are kept per run).
 """
 
+import copy
+
 import numpy as np
 
 from marine_dp.core.errors import NotInBatch
 from marine_dp.core.observer import ekf_predict, ekf_update, ETA, NU, N_STATE
+
+
+def stack_observers(observers):
+    """
+    Return the one filter model of N runs' ``observers`` (an Observer each), for ekf_predict.
+
+    Filters equal in their wave model give the first.  Filters that differ in it (the sea
+    each run's estimator is told: ``omega_0`` and ``wave_sigma``) give a copy of the first
+    with ``_F``, ``Phi_w`` and ``Q`` stacked per run; the rest of the model is the
+    params' and :class:`~marine_dp.core.batch.BatchLoop` has checked it shared.
+
+    Raises
+    ------
+    NotInBatch
+        ``state_estimator.waves.hs``: a DOF's wave model is on in some runs and off in
+        others (the measured rows would differ).
+
+    """
+    first = observers[0]
+    if all(np.array_equal(o.Phi_w, first.Phi_w) and np.array_equal(o.Q, first.Q)
+           for o in observers[1:]):
+        return first
+    if any(not np.array_equal(o.wave_on, first.wave_on) for o in observers[1:]):
+        raise NotInBatch('state_estimator.waves.hs', 'the wave model is on in some runs of '
+                                                     'a batch and off in others')
+    model = copy.copy(first)
+    model._F = np.stack([o._F for o in observers])
+    model.Phi_w = np.stack([o.Phi_w for o in observers])
+    model.Q = np.stack([o.Q for o in observers])
+    return model
 
 
 class BatchObserver:
@@ -43,8 +75,9 @@ class BatchObserver:
 
     Parameters
     ----------
-    observer : Observer
-        The filter every run shares the model, noise and gate of (its own state unused).
+    observer : Observer or sequence of Observer
+        The filter every run shares the model, noise and gate of (its own state unused);
+        or one per run, which may differ in their wave model (:func:`stack_observers`).
     runs : int
         N.
     bias_resets : sequence of BiasReset or None, optional
@@ -64,8 +97,14 @@ class BatchObserver:
     """
 
     def __init__(self, observer, runs, bias_resets=None):
-        self.model = observer
         self.n = int(runs)
+        observers = list(observer) if isinstance(observer, (list, tuple)) else [observer]
+        if len(observers) not in (1, self.n):
+            raise ValueError(f'{len(observers)} observers for {self.n} runs')
+        self.model = stack_observers(observers)
+        # Per run (the start's variances too) only when their wave models differ.
+        self._observers = None if self.model is observers[0] else observers
+        observer = observers[0]
         self.gate = observer.gate
         self.divergence_count = observer.divergence_count
         self.bias_resets = None if bias_resets is None else list(bias_resets)
@@ -95,7 +134,12 @@ class BatchObserver:
         """
         self.x[runs] = 0.0
         self.x[runs, 0:3] = eta[runs]
-        self.P[runs] = np.diag(self.model.start_variance(eta_variance))
+        if self._observers is None:
+            self.P[runs] = np.diag(self.model.start_variance(eta_variance))
+        else:
+            var = np.array([self._observers[i].start_variance(eta_variance)
+                            for i in np.flatnonzero(runs)])
+            self.P[runs] = var[:, :, None] * np.eye(N_STATE)
         self.initialised[runs] = True
         for count in self.rejected_in_a_row.values():
             count[runs] = 0
@@ -175,6 +219,9 @@ class BatchEstimator:
         N.
     bias_resets : sequence of BiasReset or None, optional
         One per run when the estimator's observer has one.
+    observers : sequence of Observer, optional
+        One per run, when the runs' filters differ in their wave model (the sea each is
+        told; :func:`stack_observers`); None: the estimator's.
 
     Attributes
     ----------
@@ -190,12 +237,13 @@ class BatchEstimator:
 
     """
 
-    def __init__(self, estimator, runs, bias_resets=None):
+    def __init__(self, estimator, runs, bias_resets=None, observers=None):
         if estimator.wind_model is not None:
             raise NotInBatch('state_estimator.wind_model.enabled', 'the wind model does not '
                                                                    'run in a batch (yet)')
         self.n = int(runs)
-        self.observer = BatchObserver(estimator.observer, runs, bias_resets)
+        self.observer = BatchObserver(estimator.observer if observers is None
+                                      else list(observers), runs, bias_resets)
         self.wave_drift = estimator.wave_drift
         self.h_ns = estimator.h_ns
         self.predicted_ns = None

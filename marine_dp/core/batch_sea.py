@@ -26,13 +26,15 @@ as (N, n) arrays, and so are the first-order wave motion and the elevation the s
 see (``wave_motion``, ``wave_elevation``).  The fast part, the hull terms and the current
 through the relative velocity, is evaluated at every RK4 stage: :meth:`extra_now`
 evaluates ``HullTerms.wrench`` once for all runs, on arrays.  So there is one formula of
-each.
+each.  The runs may differ in their sea (wind, waves and current), as DP capability's
+Level 3 batches them: only the vessel's constants are shared.
 """
 
 import numpy as np
 
 from marine_dp.core.environment import (drift_wrench, environment_sum, wave_elevation,
                                         wave_motion)
+from marine_dp.core.errors import NotInBatch
 
 
 class BatchSea:
@@ -43,7 +45,13 @@ class BatchSea:
     ----------
     seas : sequence of Sea
         One per run, fresh (as ``Scenario.sea()`` gives them), of one vessel and one
-        ``environment.update_period``; they may differ in their seeds.
+        ``environment.update_period``; they may differ in their seeds and their wind,
+        waves and current, with waves in every run or in none.
+
+    Raises
+    ------
+    NotInBatch
+        ``vessel_sim.waves.hs``: waves in some runs and not in others.
 
     """
 
@@ -52,6 +60,9 @@ class BatchSea:
         self.hull = self.seas[0].hull
         self.n = len(self.seas)
         waves = [sea.waves for sea in self.seas]
+        if any((w is None) != (waves[0] is None) for w in waves):
+            raise NotInBatch('vessel_sim.waves.hs', 'waves in some runs of a batch and not '
+                                                    'in others')
         self.waves = None
         if waves[0] is not None:
             w = waves[0]

@@ -226,15 +226,6 @@ def trial_scenario(scenario, controller, seed):
     return sc
 
 
-class _RunOfBatch:
-    """Run ``j`` of a BatchLoop's record: the fields dp_metrics reads, as a Trace has them."""
-
-    def __init__(self, out, j):
-        self.t, self.z1, self.tau = out['t'], out['z1'][:, j], out['tau'][:, j]
-        for name in ('thrust', 'limited', 'wave'):
-            setattr(self, name, out[name][:, j] if name in out else None)
-
-
 def run_trials(scenario, controller, seeds, duration=None, track_every=0, engine='batch'):
     """
     Run the trials ``seeds`` of one (scenario, controller) offline; return a list.
@@ -253,7 +244,7 @@ def run_trials(scenario, controller, seeds, duration=None, track_every=0, engine
         raise ConfigError('--engine', f"{engine!r} is not 'batch' or 'single'")
     fallback = None
     if engine == 'batch':
-        from marine_dp.core.batch import BatchLoop
+        from marine_dp.core.batch import BatchLoop, RunOfBatch
         scs = [trial_scenario(scenario, controller, seed) for seed in seeds]
         try:
             loop = BatchLoop(scs, supervised=True)
@@ -263,7 +254,7 @@ def run_trials(scenario, controller, seeds, duration=None, track_every=0, engine
             out = loop.run(duration)
             rows = []
             for j, seed in enumerate(seeds):
-                run = _RunOfBatch(out, j)
+                run = RunOfBatch(out, j)
                 track = (run.z1[::track_every, :2].tolist()
                          if track_every and seed == 0 else None)
                 rows.append((seed, dp_metrics(run, scenario['step_time'],

@@ -24,7 +24,7 @@ start or none.  It holds when after ``warmup`` s its low-frequency position stay
 ``position_limit`` m of the setpoint and its heading within ``heading_limit`` deg, to the
 end.  An environment holds when every seed's trial does; the limit per direction is found
 by bisection of ``V`` (:mod:`marine_dp.cli.capability` runs the rounds on a process pool or
-a Dask scheduler).
+a Dask scheduler, a round's trials of a case as batches: :func:`run_batch_job`).
 
 The package's choices (the standard leaves them to the analyst; every result says them):
 :data:`CHOICES` and the defaults of :class:`Criteria`.
@@ -139,10 +139,40 @@ def run_trial(files, overrides, seed, criteria):
     from marine_dp.core.evaluation import seeded_sections
     from marine_dp.core.simulation import SampledLoop, Scenario
     sc = Scenario.from_file(files, seeded_sections(overrides, seed))
-    trace = SampledLoop(sc).run(criteria.duration)
+    return judge(SampledLoop(sc).run(criteria.duration), criteria)
+
+
+def judge(trace, criteria):
+    """Return ``(held, largest distance m, largest heading error deg)`` of a trial's trace."""
     distance, heading = excursions(trace, criteria.warmup)
     held = distance <= criteria.position_limit and heading <= criteria.heading_limit
     return held, distance, heading
+
+
+def run_batch_job(jobs):
+    """
+    Run trials of a bisection round as one batch (the batch engine's task).
+
+    ``jobs``: :func:`run_job`'s, of one case (one failure) and one set of criteria, in any
+    directions, wind speeds and seeds: their seas differ, and each run has its own
+    (:class:`~marine_dp.core.batch.BatchLoop`, supervised; each run equals its single run
+    to rounding).  Returns ``(engine, [run_job's result per job])``: ``engine`` 'batch',
+    or the :class:`~marine_dp.core.errors.NotInBatch` text when the batch engine refused
+    them and they ran one at a time.
+    """
+    from marine_dp.core.batch import BatchLoop, RunOfBatch
+    from marine_dp.core.errors import NotInBatch
+    from marine_dp.core.evaluation import seeded_sections
+    from marine_dp.core.simulation import Scenario
+    criteria = jobs[0][5]
+    try:
+        loop = BatchLoop([Scenario.from_file(files, seeded_sections(overrides, seed))
+                          for _, _, seed, files, overrides, _ in jobs], supervised=True)
+    except NotInBatch as exc:
+        return str(exc), [run_job(job) for job in jobs]
+    out = loop.run(criteria.duration, record=('z1',))
+    return 'batch', [(key, V, seed, judge(RunOfBatch(out, j), criteria))
+                     for j, (key, V, seed, *_) in enumerate(jobs)]
 
 
 def run_job(job):

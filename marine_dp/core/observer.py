@@ -112,7 +112,9 @@ def ekf_predict(obs, x, P, tau):
     Parameters
     ----------
     obs : Observer
-        The filter whose model and noise the batch shares.
+        The filter whose model and noise the batch shares; or its copy whose ``_F``,
+        ``Phi_w`` and ``Q`` are stacked per run, shapes (N, 15, 15), (N, 6, 6) and
+        (N, 15, 15) (runs in different seas: ``batch_estimation.stack_observers``).
     x : numpy.ndarray, shape (N, 15)
         The states (see the module docstring), one row per run.
     P : numpy.ndarray, shape (N, 15, 15)
@@ -136,7 +138,7 @@ def ekf_predict(obs, x, P, tau):
     bb = _body_bias(c, s, bx, by, x[:, 8])
     dbb = np.stack([-s * bx + c * by, -c * bx - s * by, 0.0 * c], axis=-1)
     Mh = obs._Mh
-    F = np.repeat(obs._F[None], len(x), axis=0)
+    F = np.broadcast_to(obs._F, (len(x), N_STATE, N_STATE)).copy()
     F[:, 0, 2] = h * (-s * u - c * v)
     F[:, 1, 2] = h * (c * u - s * v)
     F[:, 0, 3], F[:, 0, 4], F[:, 1, 3], F[:, 1, 4] = h * c, -h * s, h * s, h * c
@@ -151,7 +153,10 @@ def ekf_predict(obs, x, P, tau):
     new[:, 2] = x[:, 2] + h * r
     new[:, NU] = nu + h * nu_dot
     new[:, BIAS] = obs.bias_decay * x[:, BIAS]
-    new[:, 9:] = x[:, 9:] @ obs.Phi_w.T
+    if obs.Phi_w.ndim == 2:
+        new[:, 9:] = x[:, 9:] @ obs.Phi_w.T
+    else:  # per run
+        new[:, 9:] = np.einsum('nij,nj->ni', obs.Phi_w, x[:, 9:])
     P = F @ P @ F.transpose(0, 2, 1)
     P += obs.Q
     return new, 0.5 * (P + P.transpose(0, 2, 1))
