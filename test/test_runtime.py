@@ -786,13 +786,16 @@ def test_trajectory_lockstep_diagnostics_follow_the_clock_stamps_not_the_wall(pa
     for k in range(0, 2000, 7):  # as the node: answer the clock, then ask
         rt.on_clock(k * MS)
         if rt.diagnostics_due(k * MS):
+            rt.diagnostics()  # published
             due.append(k)
     assert due == [0, 504, 1008, 1512]  # the first clock a period or more after the last
-    assert rt.timer_diagnostics(now=123) is None  # nothing to report that a clock has not
-    rt.clock.drop('stamp_invalid', 'a test')
-    assert rt.timer_diagnostics(now=123) == 1995 * MS  # a drop: the timer says it, stamped
-    rt.diagnostics()                                   # at the last clock; once said, quiet
+    assert rt.timer_diagnostics(now=123) is None  # clocks came since: the timer is quiet
+    assert rt.timer_diagnostics(now=123) == 1995 * MS  # they stalled, unreported: it says
+    rt.diagnostics()                                   # so, stamped at the last clock;
+    assert rt.timer_diagnostics(now=123) is None       # once said, quiet
+    rt.clock.drop('stamp_invalid', 'a test')           # a hostile message last
     assert rt.timer_diagnostics(now=123) is None
+    assert rt.timer_diagnostics(now=123) == 1995 * MS
     realtime = TrajectoryRuntime({**params, 'time_mode': 'realtime'}, True)
     assert not any(realtime.diagnostics_due(k * MS) for k in range(0, 2000, 7))  # a timer
     assert realtime.timer_diagnostics(now=123) == 123

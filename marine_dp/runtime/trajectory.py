@@ -33,8 +33,9 @@ The ``trajectory`` protocol: which stamps of eta_d to publish, and when.
 
 ``/diagnostics`` goes out every ``diagnostics_period`` of the node clock; in lockstep, of
 the ``/clock`` stamps (:meth:`TrajectoryRuntime.diagnostics_due`), as the other nodes', and
-on the timer only to report drops no diagnostics has reported (no valid clock may follow
-them): a lockstep run's count of diagnostics does not depend on the wall clock.
+on the timer only when ``/clock`` has stalled with messages no diagnostics has reported
+(the end of the input, hostile messages last): while clocks come, a lockstep run's
+diagnostics do not depend on the wall clock.
 """
 
 from marine_dp.core import safety
@@ -78,7 +79,8 @@ class TrajectoryRuntime:
         self.published = 0
         self._diag_ns = seconds_to_ns(params['diagnostics_period'])
         self._next_diag_ns = 0
-        self._reported_drops = 0  # the drops counted in the last diagnostics returned
+        self._reported = 0  # the /clock messages counted in the last diagnostics returned
+        self._at_tick = 0   # and at the timer's last call
 
     def diagnostics_due(self, stamp):
         """Lockstep: return True if the ``/clock`` stamped ``stamp`` is due a diagnostics."""
@@ -92,13 +94,18 @@ class TrajectoryRuntime:
         Return the stamp (ns) of the timer's diagnostics at node-clock ``now``, or None.
 
         Realtime: ``now``.  Lockstep: the last clock's stamp (0 before one), and only when
-        drops are unreported.
+        no ``/clock`` came since the last call and some are unreported.
         """
         if not self.lockstep:
             return now
-        if self.clock.total_dropped() == self._reported_drops:
+        seen, self._at_tick = self._at_tick, self._seen()
+        if self._at_tick != seen or self._at_tick == self._reported:
             return None
         return self._last_clock_ns or 0
+
+    def _seen(self):
+        """Return the /clock messages taken or dropped so far."""
+        return self.clock.received + self.clock.total_dropped()
 
     def diagnostics(self):
         """
@@ -107,8 +114,8 @@ class TrajectoryRuntime:
         What it returns is taken as reported (see :meth:`timer_diagnostics`).
         """
         level, message = safety.OK, 'publishing'
-        self._reported_drops = self.clock.total_dropped()
-        if self._reported_drops:
+        self._reported = self._seen()
+        if self.clock.total_dropped():
             level, message = safety.WARN, 'dropped bad /clock messages'
         return level, message, self.clock.status_values() + [
             ('references published', str(self.published)),
