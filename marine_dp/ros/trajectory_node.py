@@ -101,7 +101,7 @@ class TrajectoryNode(CheckedEndpoints, Node):
                 self.publish_diagnostics(stamp)
 
     def on_diagnostics_timer(self):
-        """Publish /diagnostics if the runtime says the timer is due one (lockstep: drops)."""
+        """Publish /diagnostics if the runtime says the timer is due one (lockstep: a stall)."""
         stamp = self.runtime.timer_diagnostics(self.get_clock().now().nanoseconds)
         if stamp is not None:
             self.publish_diagnostics(stamp)
