@@ -357,7 +357,8 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
         workspace, tmp_path):
     # The paper's loop in real time; dp_controller is SIGKILLed twice, once its snapshot
     # is of 12 s or later (15 s: one every 5 s) and once it is of 24 s or later, and each
-    # restart resumes the snapshot.  (A restart from theta0 is measured offline,
+    # restart resumes the snapshot.  The respawn delay (3 s) keeps each controller down for
+    # several wrench timeouts of the simulator's time even while a busy machine slows it.  (A restart from theta0 is measured offline,
     # marine_dp_restart; in real time here it went out beyond the 10 m limit in two runs of
     # three, docs/deployment.md.)
     import signal
@@ -369,7 +370,7 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
     snap, bag = tmp_path / 'controller.json', tmp_path / 'respawn'
     script = (f'source {ROS2_SETUP} && source {workspace / "install" / "setup.bash"} && '
               'exec ros2 launch marine_dp paper.launch.py rate:=100.0 duration:=50.0 '
-              f'respawn:=true respawn_delay:=1.0 snapshot:={snap} record:=true bag:={bag}')
+              f'respawn:=true respawn_delay:=3.0 snapshot:={snap} record:=true bag:={bag}')
     env = {**os.environ, 'PATH': BIN + os.pathsep + os.environ.get('PATH', ''),
            'PYTHONUNBUFFERED': '1'}
     log = tmp_path / 'launch.log'
