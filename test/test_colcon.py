@@ -358,9 +358,9 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
     # The paper's loop in real time; dp_controller is SIGKILLed twice, once its snapshot
     # is of 12 s or later (15 s: one every 5 s) and once it is of 24 s or later, and each
     # restart resumes the snapshot.  The respawn delay (3 s) keeps each controller down for
-    # several wrench timeouts of the simulator's time even while a busy machine slows it.  (A restart from theta0 is measured offline,
-    # marine_dp_restart; in real time here it went out beyond the 10 m limit in two runs of
-    # three, docs/deployment.md.)
+    # several wrench timeouts of the simulator's time even while a busy machine slows it.
+    # (A restart from theta0 is measured offline, marine_dp_restart; in real time here it
+    # went out beyond the 10 m limit in two runs of three, docs/deployment.md.)
     import signal
     from marine_dp.recording.reader import open_bag
     from marine_dp.recording.report import Run
