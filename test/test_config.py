@@ -158,6 +158,22 @@ def test_not_a_params_file(tmp_path):
         load_scenario(write(tmp_path, 'boat:\n  ros__parameters: {}\n'))
     with pytest.raises(ConfigError, match='cannot be read'):
         load_params_file(str(tmp_path / 'missing.yaml'))
+    bad = tmp_path / 'latin1.yaml'
+    bad.write_bytes('vessel_sim:\n  ros__parameters: {name: "f\xf6hn"}\n'.encode('latin-1'))
+    with pytest.raises(ConfigError, match=r'latin1.yaml: is not UTF-8 text'):
+        load_params_file(str(bad))
+
+
+def test_a_file_read_again_is_its_text_now_and_a_copy(tmp_path):
+    # A parsed text is kept (a study reads the same files for every run): a rewrite of the
+    # same size in the same instant is still read as it is now, and no caller's change to
+    # what it was given reaches the next.
+    path = write(tmp_path, 'vessel_sim:\n  ros__parameters: {wind: {speed: 5.0}, ids: [1, 2]}\n')
+    first = load_params_file(path)
+    first['vessel_sim']['ids'].append(3)
+    assert load_params_file(path)['vessel_sim'] == {'wind.speed': 5.0, 'ids': [1, 2]}
+    write(tmp_path, 'vessel_sim:\n  ros__parameters: {wind: {speed: 7.0}, ids: [1, 2]}\n')
+    assert load_params_file(path)['vessel_sim'] == {'wind.speed': 7.0, 'ids': [1, 2]}
 
 
 def test_core_imports_without_rclpy():

@@ -5,8 +5,9 @@ import os
 
 from hypothesis import given, settings, strategies as st
 from marine_dp.config.sea_states import named_sea_state
+from marine_dp.core.batch_sea import BatchProcesses
 from marine_dp.core.environment import (Current, drift_from_elevation, GaussMarkov, jonswap,
-                                        Waves, Wind)
+                                        wave_motion, Waves, Wind)
 from marine_dp.core.errors import ConfigError
 from marine_dp.core.model import HullTerms, VesselParameters
 from marine_dp.config.files import load_params_file
@@ -89,6 +90,47 @@ def test_gauss_markov_has_its_stationary_statistics_and_its_seed():
     lag = int(10.0 / 0.5)  # the autocorrelation at one time constant is 1/e
     x = a - a.mean()
     assert np.dot(x[:-lag], x[lag:]) / np.dot(x, x) == pytest.approx(math.exp(-1.0), abs=0.03)
+
+
+def test_a_batch_of_gauss_markov_processes_is_each_run_s_processes_bit_for_bit():
+    # Runs of a current (two processes, one generator), one whose direction is constant,
+    # one without any; over more steps than a block of draws, and a step change on the way.
+    def currents():
+        return [Current(0.5, 1.0, 0.1, 0.2, 60.0, np.random.default_rng([seed, 1]))
+                for seed in (0, 1)] + [
+                Current(0.3, 2.0, 0.1, 0.0, 60.0, np.random.default_rng([2, 1])), None]
+    single, batch = currents(), currents()
+    procs = BatchProcesses([None if c is None else (c.speed, c.direction) for c in batch],
+                           2, 0.05)
+    for k in range(2 * BatchProcesses.BLOCK + 7):
+        procs.step()
+        for c in single:
+            if c is not None:
+                c.step(0.05)
+        if k == 300:
+            single[1].speed.mean = single[1].speed.value = 0.9
+            procs.reset(np.array([False, True, False, False]), 0, 0.9)
+        want = [(c.speed.value, c.direction.value) if c else (0.0, 0.0) for c in single]
+        assert np.array_equal(procs.value, np.array(want)), k
+    assert procs.value[2, 1] == 2.0 and procs.value[0, 0] != 0.5
+
+
+@settings(max_examples=60, deadline=None)
+@given(t=st.floats(0.0, 5000.0), psi=st.floats(-10.0, 10.0), seed=st.integers(0, 10 ** 6))
+def test_the_wave_yaw_is_the_sum_over_components_for_every_heading(t, psi, seed):
+    # The heading is taken out of the sum by sin(2 (beta + pi - psi)) = sin 2beta cos 2psi
+    # - cos 2beta sin 2psi: the yaw of a spread sea equals the sum over its components.
+    w = Waves(3.0, 9.0, 3.3, 0.7, 2.0, 50, 76.2, (0.0, 0.0, 0.0), np.random.default_rng(seed))
+    s = w.amplitude * w.rao * np.sin(w.omega * t + w.phase)
+    direct = np.dot(s, 0.5 * w.k * np.sin(2.0 * (w.direction + math.pi - psi)))
+    scale = np.dot(w.amplitude * w.rao, 0.5 * w.k)
+    assert abs(w.motion(t, psi)[2] - direct) <= 1e-14 * scale
+    # A batch of headings is each heading's own.
+    many = wave_motion(*(np.tile(a, (3, 1)) for a in (
+        w.amplitude * w.rao, w.omega, w.phase, w._cos, w._sin, w._yaw_sin, w._yaw_cos)), t,
+        np.array([psi, psi + 1.0, -psi]))
+    for j, p in enumerate((psi, psi + 1.0, -psi)):
+        assert np.allclose([m[j] for m in many], w.motion(t, p), rtol=0.0, atol=1e-14 * scale)
 
 
 def test_current_is_its_mean_without_variation():

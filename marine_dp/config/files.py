@@ -18,6 +18,7 @@ ROS 2 params files.
 Reading one, a scenario of several layered in order, the installed config/paper.yaml.
 """
 
+import copy
 import os
 import sys
 
@@ -47,6 +48,41 @@ def _flatten(prefix, tree, out):
 SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
+#: The documents parsed, by the text they were parsed from (at most :data:`PARSED_MAX`).
+_PARSED = {}
+PARSED_MAX = 64
+
+
+def read_yaml(path):
+    """
+    Return the YAML document of the file ``path`` (a new copy on every call).
+
+    A text parsed before is not parsed again: a study of many runs reads the same few
+    files for every run.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file, if it cannot be read or is not YAML.
+
+    """
+    try:
+        with open(path, encoding='utf-8') as f:
+            text = f.read()
+        if text not in _PARSED:
+            doc = yaml.load(text, Loader=SAFE_LOADER)
+            if len(_PARSED) >= PARSED_MAX:
+                _PARSED.clear()
+            _PARSED[text] = doc
+    except OSError as exc:
+        raise ConfigError(str(path), f'cannot be read ({exc.strerror})') from None
+    except UnicodeDecodeError:
+        raise ConfigError(str(path), 'is not UTF-8 text') from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f'is not valid YAML ({exc})') from None
+    return copy.deepcopy(_PARSED[text])
+
+
 def load_params_file(path):
     """
     Read a ROS 2 params file into ``{node_name: {dotted_param: value}}``.
@@ -61,13 +97,7 @@ def load_params_file(path):
         If the file is not a params file.
 
     """
-    try:
-        with open(path, encoding='utf-8') as f:
-            doc = yaml.load(f, Loader=SAFE_LOADER)
-    except OSError as exc:
-        raise ConfigError(str(path), f'cannot be read ({exc.strerror})') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), f'is not valid YAML ({exc})') from None
+    doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise ConfigError(str(path), 'is not a ROS 2 params file (no node sections)')
     sections = {}

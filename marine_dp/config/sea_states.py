@@ -20,9 +20,7 @@ The parameters a name of config/environment/sea_states.yaml sets, Froude-scaled.
 
 import os
 
-import yaml
-
-from marine_dp.config.files import default_config
+from marine_dp.config.files import default_config, read_yaml
 from marine_dp.config.schema import SCHEMAS
 from marine_dp.core.errors import ConfigError
 
@@ -47,8 +45,7 @@ def named_sea_state(name, froude_scale=1.0):
         ``environment.sea_state`` if the name is not in the table.
 
     """
-    with open(sea_states_file(), encoding='utf-8') as f:
-        table = yaml.safe_load(f)
+    table = read_yaml(sea_states_file())
     if name not in table:
         raise ConfigError('environment.sea_state', f'{name!r} is not one of {sorted(table)}')
     return {key: float(value) * froude_scale ** SEA_STATE_KEYS[key]

@@ -76,15 +76,36 @@ class GaussMarkov:
             raise ConfigError(f'{name}_time_constant', f'must be > 0, got {time_constant}')
         self.mean, self.sigma, self.T = float(mean), float(sigma), float(time_constant)
         self.value = self.mean
-        self._rng = rng
+        self.rng = rng  # its own, or shared with the processes of one Current
 
     def step(self, h):
         """Advance by ``h`` seconds; return the new value."""
         if self.sigma > 0.0:
-            a = math.exp(-h / self.T)
-            self.value = (self.mean + (self.value - self.mean) * a
-                          + self.sigma * math.sqrt(1.0 - a * a) * self._rng.standard_normal())
+            a, g = gauss_markov_factors(self.sigma, self.T, h)
+            self.value = gauss_markov_step(self.value, self.mean, a, g,
+                                           self.rng.standard_normal())
         return self.value
+
+
+def gauss_markov_factors(sigma, time_constant, h):
+    """
+    Return ``(a, g)`` of a Gauss-Markov step of ``h`` s (:class:`GaussMarkov`).
+
+    ``a = e^{-h/T}``, ``g = sigma sqrt(1 - a^2)`` (the unit of ``sigma``); ``sigma > 0``,
+    ``T > 0`` (s).
+    """
+    a = math.exp(-h / time_constant)
+    return a, sigma * math.sqrt(1.0 - a * a)
+
+
+def gauss_markov_step(value, mean, a, g, n):
+    """
+    Return ``mean + (value - mean) a + g n``: one exact step of :class:`GaussMarkov`.
+
+    ``a``, ``g`` from :func:`gauss_markov_factors`, ``n`` standard normal; floats, or
+    arrays of one shape for a batch of processes.
+    """
+    return mean + (value - mean) * a + g * n
 
 
 class Current:
@@ -114,8 +135,17 @@ class Current:
 
     def world(self):
         """Return the current velocity ``[north, east]`` (m/s)."""
-        v, b = max(self.speed.value, 0.0), self.direction.value
-        return v * math.cos(b), v * math.sin(b)
+        return current_velocity(max(self.speed.value, 0.0), self.direction.value)
+
+
+def current_velocity(speed, towards, cos=math.cos, sin=math.sin):
+    """
+    Return the current's world velocity ``[north, east]`` (m/s).
+
+    ``speed`` (m/s, >= 0) and the direction it flows ``towards`` (rad, NED): floats, or
+    arrays (N,) for a batch of runs with numpy's ``cos``, ``sin``.
+    """
+    return speed * cos(towards), speed * sin(towards)
 
 
 class Wind:
@@ -148,7 +178,7 @@ class Wind:
         return wind_force(a, (self.cx, self.cy, self.cn), self.A_F, self.A_L, self.L)
 
 
-def apparent_wind(speed, direction_from, psi, u, v):
+def apparent_wind(speed, direction_from, psi, u, v, cos=math.cos, sin=math.sin):
     """
     Return the apparent wind: the air's velocity relative to the hull, body FRD.
 
@@ -162,6 +192,8 @@ def apparent_wind(speed, direction_from, psi, u, v):
         Heading (rad, NED).
     u, v : float
         Body velocity over ground (m/s, FRD).
+    cos, sin : callable
+        ``math``'s; a batch of runs passes arrays of shape (N,), with numpy's.
 
     Returns
     -------
@@ -170,10 +202,11 @@ def apparent_wind(speed, direction_from, psi, u, v):
 
     """
     towards = direction_from + math.pi
-    return (speed * math.cos(towards - psi) - u, speed * math.sin(towards - psi) - v)
+    return (speed * cos(towards - psi) - u, speed * sin(towards - psi) - v)
 
 
-def wind_force(apparent, coefficients, frontal_area, lateral_area, length):
+def wind_force(apparent, coefficients, frontal_area, lateral_area, length, cos=math.cos,
+               sin=math.sin, atan2=math.atan2):
     """
     Return Fossen's wind wrench of an apparent wind; see the module.
 
@@ -187,6 +220,8 @@ def wind_force(apparent, coefficients, frontal_area, lateral_area, length):
         ``A_FW``, ``A_LW`` (m^2).
     length : float
         ``L_oa`` (m).
+    cos, sin, atan2 : callable
+        ``math``'s; a batch of runs passes arrays of shape (N,), with numpy's.
 
     Returns
     -------
@@ -197,10 +232,10 @@ def wind_force(apparent, coefficients, frontal_area, lateral_area, length):
     u_rw, v_rw = -apparent[0], -apparent[1]
     cx, cy, cn = coefficients
     q = 0.5 * RHO_AIR * (u_rw * u_rw + v_rw * v_rw)
-    gamma = -math.atan2(v_rw, u_rw)
-    return (-q * cx * math.cos(gamma) * frontal_area,
-            q * cy * math.sin(gamma) * lateral_area,
-            q * cn * math.sin(2.0 * gamma) * lateral_area * length)
+    gamma = -atan2(v_rw, u_rw)
+    return (-q * cx * cos(gamma) * frontal_area,
+            q * cy * sin(gamma) * lateral_area,
+            q * cn * sin(2.0 * gamma) * lateral_area * length)
 
 
 def jonswap(omega, hs, tp, gamma):
@@ -282,6 +317,8 @@ class Waves:
         # Going-to unit vectors of each component (NED).
         towards = self.direction + math.pi
         self._cos, self._sin = np.cos(towards), np.sin(towards)
+        self._yaw_sin = 0.5 * self.k * np.sin(2.0 * self.direction)
+        self._yaw_cos = 0.5 * self.k * np.cos(2.0 * self.direction)
 
     def elevation(self, t):
         """Return the wave elevation zeta(t) (m) at the origin."""
@@ -291,7 +328,7 @@ class Waves:
         """Return the first-order wave-frequency motion ``[x, y, psi]`` (m, m, rad), NED."""
         return tuple(float(m) for m in wave_motion(
             self.amplitude * self.rao, self.omega, self.phase, self._cos, self._sin,
-            self.k, self.direction, t, psi))
+            self._yaw_sin, self._yaw_cos, t, psi))
 
     def drift(self, t, psi):
         """Return the second-order drift wrench ``[X, Y, N]`` (N, N, N m), body FRD."""
@@ -327,21 +364,27 @@ def wave_elevation(amplitude, omega, phase, t):
     return _rows_dot(amplitude, np.cos(omega * t + phase))
 
 
-def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, k, direction, t, psi):
+def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, yaw_sin, yaw_cos, t,
+                psi):
     """
     Return the first-order wave-frequency motion ``[x, y, psi]`` (m, m, rad), NED.
 
     See :class:`Waves`.  ``amplitude_rao`` is ``a_i exp(-k_i L / 4)`` (m);
     ``towards_cos``, ``towards_sin`` the going-to unit vector of each component (NED);
-    ``k`` the wave numbers (rad/m); ``direction`` where each comes from (rad, NED); all of
-    shape (n,), or (N, n) for N runs; ``t`` (s); ``psi`` the heading (rad): a float, or
-    shape (N, 1).  Returns three floats, or three arrays of shape (N,).
+    ``yaw_sin``, ``yaw_cos`` are ``k_i sin(2 beta_i) / 2`` and ``k_i cos(2 beta_i) / 2``
+    (rad/m) of each component's coming-from direction ``beta_i`` (rad, NED); all of shape
+    (n,), or (N, n) for N runs; ``t`` (s); ``psi`` the heading (rad): a float, or shape
+    (N,).  Returns three floats, or three arrays of shape (N,).
+
+    The yaw's ``sin(2 beta_rel)``, ``beta_rel = beta_i + pi - psi``, is
+    ``sin(2 beta_i) cos(2 psi) - cos(2 beta_i) sin(2 psi)``: the heading leaves the sum
+    over the components, which is then taken once per direction term.
     """
-    c = amplitude_rao * np.cos(omega * t + phase)
-    beta_rel = direction + math.pi - psi
-    s = amplitude_rao * np.sin(omega * t + phase)
-    yaw = 0.5 * k * np.sin(2.0 * beta_rel)
-    return _rows_dot(c, towards_cos), _rows_dot(c, towards_sin), _rows_dot(s, yaw)
+    arg = omega * t + phase
+    c = amplitude_rao * np.cos(arg)
+    s = amplitude_rao * np.sin(arg)
+    yaw = np.cos(2.0 * psi) * _rows_dot(s, yaw_sin) - np.sin(2.0 * psi) * _rows_dot(s, yaw_cos)
+    return _rows_dot(c, towards_cos), _rows_dot(c, towards_sin), yaw
 
 
 def drift_wrench(amplitude, omega, phase, direction, coefficients, length, t, psi):
