@@ -176,6 +176,47 @@ def test_every_run_of_a_batch_on_its_sensors_is_its_own_single_run(sim, estimato
         assert np.all(est.resets > 0) and len(set(est.resets.tolist())) > 1
 
 
+def test_runs_of_a_batch_on_gnss_of_their_own_noise_are_each_their_own_single_run():
+    # The suite's GNSS (0.5 m) and a DGNSS (0.1 m) in one batch, with a GNSS dropout: each
+    # run's filter takes its own fixes' variance, at its start and restart too.
+    sigmas = (0.5, 0.1, 0.1, 0.3)
+    scenarios = [supply_vessel(seed, sim={'sensors.gnss.sigma': s, 'sensors.gnss.dropouts':
+                                          [8.0, 4.0]}, estimator={'innovation.gate': 2.0,
+                                                                  'innovation.reset_after': 2})
+                 for seed, s in zip((0, 1, 2, 0), sigmas)]
+    loop = BatchLoop(scenarios, supervised=True)
+    out = loop.run(30.0)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
+    print('restarts per run', loop.estimator.resets)
+    assert np.all(loop.estimator.resets > 0)
+    # The same seed on a GNSS five times noisier: a different run, not the same one.
+    assert np.abs(out['eta'][-1, 3] - out['eta'][-1, 0]).max() > 1e-3
+    with pytest.raises(ConfigError) as info:
+        BatchLoop([supply_vessel(0), supply_vessel(1, sim={'sensors.gnss.sigma': 0.0})])
+    assert info.value.name == 'vessel_sim.sensors.gnss.sigma'
+
+
+def test_runs_of_a_batch_each_with_its_own_thruster_failure_are_their_own_single_runs():
+    # No failure, the port main at 10 s, a bow tunnel at 5 s, the port main at 20 s.
+    failures = (('', 0.0), ('main_port', 10.0), ('bow_1', 5.0), ('main_port', 20.0))
+    scenarios = [supply_vessel(seed, sim={'thrusters.failure': name,
+                                          'thrusters.failure_time': at})
+                 for seed, (name, at) in zip((0, 1, 2, 1), failures)]
+    loop = BatchLoop(scenarios, supervised=True)
+    out = loop.run(30.0)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
+    # The plant's thrusts at the end: each failed thruster at zero in its own run only.
+    names = [t.name for t in loop.actuators.thrusters]
+    port, bow = names.index('main_port'), names.index('bow_1')
+    thrust = np.array(loop.actuators.thrust)  # (n, N)
+    print('port main per run', thrust[port], 'bow_1 per run', thrust[bow])
+    assert thrust[port, 1] == thrust[port, 3] == thrust[bow, 2] == 0.0
+    assert thrust[port, 0] != 0.0 and thrust[port, 2] != 0.0 and thrust[bow, 1] != 0.0
+    with pytest.raises(ConfigError) as info:
+        loop.actuators.fail_per_run(['main_port', 'keel'], [0.0, 0.0])
+    assert info.value.name == 'thrusters.failure'
+
+
 def test_the_wind_model_is_refused_in_a_batch():
     sc = supply_vessel(0, sim={'sensors.wind.enabled': True},
                        estimator={'wind_model.enabled': True}, thrusters=False)
@@ -226,7 +267,8 @@ def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, 
 
 def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():
     # Level 3's batches: each run its own wind speed and direction (hence waves, current and
-    # the sea the estimator is told), a thruster failed in all, seeds apart.
+    # the sea the estimator is told), the intact vessel and a failed thruster (the plant's
+    # and the allocator's) together, seeds apart.
     from marine_dp.cli.capability import loads_from_params, vessel_section
     from marine_dp.core.evaluation import seeded_sections
     from marine_dp.core.level3 import environment_overrides
@@ -235,10 +277,13 @@ def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():
     files = [CONFIG, *vessel, *(os.path.join(os.path.dirname(CONFIG), f) for f in (
         'scenarios/station_keeping.yaml', 'controllers/supply_vessel.yaml'))]
     scenarios = [Scenario.from_file(files, seeded_sections(
-        environment_overrides(loads, V, deg, 'bow_1'), seed))
-        for V, deg, seed in ((8.0, 0.0, 0), (14.0, 90.0, 1), (20.0, 225.0, 0), (3.0, 300.0, 2))]
+        environment_overrides(loads, V, deg, failed), seed))
+        for V, deg, seed, failed in ((8.0, 0.0, 0, 'bow_1'), (14.0, 90.0, 1, ''),
+                                     (20.0, 225.0, 0, 'bow_1'), (3.0, 300.0, 2, ''))]
     loop = BatchLoop(scenarios, supervised=True)
     assert loop.estimator.observer.model.Phi_w.shape == (4, 6, 6)  # a wave model per run
+    bow = [t.name for t in loop.actuators.thrusters].index('bow_1')
+    assert loop.allocator.dead[:, bow].tolist() == [True, False, True, False]
     out = loop.run(30.0)
     each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
     # The seas differ: the wind of the 20 m/s run moves it further than the 3 m/s run's.

@@ -107,23 +107,54 @@ def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
     assert '## station_keeping_moderate' in report and 'footprint_p95 (m)' in report
 
 
+def test_pairs_that_differ_only_in_their_sea_share_the_batch_engines_tasks():
+    # A controller's station keeping in three seas, through the current's turn, on a DGNSS
+    # and after a thruster failure is one batch's kind of runs; a wave gauge (another
+    # estimator) or a move (another reference, another duration) is not.
+    suite = load_suite()
+    names = ['station_keeping_calm', 'station_keeping_moderate', 'station_keeping_rough',
+             'current_step', 'station_keeping_moderate_dgnss', 'thruster_failure',
+             'station_keeping_moderate_wave_gauge', 'box_trial']
+    tasks = evaluate.trials(suite, names, ['paper', 'pid'], 10, None, 'batch', 25)
+    runs = [(t[4], t[5], t[2]) for task, _ in tasks for t in task]
+    assert len(runs) == len(set(runs)) == 8 * 2 * 10  # every trial once
+    for cname in ('paper', 'pid'):
+        mine = [task for task, _ in tasks if {t[5] for t in task} == {cname}]
+        shared = [task for task in mine if len({t[4] for t in task}) > 1]
+        # 60 runs in three tasks of 20, each pair whole in one.
+        assert sorted(len(task) for task in shared) == [20, 20, 20]
+        assert {t[4] for task in shared for t in task} == set(names[:6])
+        alone = sorted(task[0][4] for task in mine if task not in shared)
+        assert alone == ['box_trial', 'station_keeping_moderate_wave_gauge']
+    assert tasks[0][0][0][4] == 'box_trial'  # the longest first
+    small = evaluate.trials(suite, names[:4], ['paper'], 10, None, 'batch', 12)
+    assert sorted(len(task) for task, _ in small) == [10, 10, 10, 10]  # 40 in 4, not 12+
+    single = evaluate.trials(suite, names, ['paper'], 2, None, 'single', 25)
+    assert all(len(task) == 1 and engine == 'single' for task, engine in single)
+    assert len(single) == 8 * 2
+
+
 @pytest.mark.slow
 def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path):
     # The supply vessel on thrusters, sensors and observer through the current's turn
-    # (moved to 65 s), its three controllers, three seeds, one worker.
-    args = ['--scenarios', 'current_step', '--runs', '3', '--duration', '75',
+    # (moved to 65 s), on a DGNSS and through a thruster failure (moved to 60 s), in one
+    # batch of each controller: its three controllers, three seeds, one worker.
+    args = ['--scenarios', 'current_step,station_keeping_moderate_dgnss,thruster_failure',
+            '--runs', '3', '--duration', '75',
             '--no-progress', '--no-figures', '--workers', '1']
     shutil.copytree(os.path.dirname(CONFIG), tmp_path / 'config')
     suite = tmp_path / 'config' / 'scenarios' / 'suite.yaml'
     text = suite.read_text()
     assert 'current.step_time: 150.0' in text
-    suite.write_text(text.replace('step_time: 150.0', 'step_time: 65.0'))  # and its score
+    assert 'thrusters.failure_time: 150.0' in text
+    suite.write_text(text.replace('step_time: 150.0', 'step_time: 65.0').replace(  # its score
+        'thrusters.failure_time: 150.0', 'thrusters.failure_time: 60.0'))
     for engine in ('batch', 'single'):
         assert evaluate.main(args + ['--suite', str(suite), '--engine', engine,
                                      '--output', str(tmp_path / engine)]) == 0
     batch = json.loads((tmp_path / 'batch' / 'results.json').read_text())
     single = json.loads((tmp_path / 'single' / 'results.json').read_text())
-    assert len(batch) == len(single) == 3 * 3
+    assert len(batch) == len(single) == 3 * 3 * 3
     worst = 0.0
     for b, s in zip(batch, single):
         assert (b['scenario'], b['controller'], b['seed']) == (

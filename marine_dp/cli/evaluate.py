@@ -39,7 +39,7 @@ import json
 import os
 import sys
 
-from marine_dp.cli import cluster
+from marine_dp.cli import cluster, even_parts
 from marine_dp.core.errors import ConfigError, exits_on_config_error
 from marine_dp.core.evaluation import load_suite, run_trials, summary
 
@@ -52,39 +52,64 @@ HEADLINE = {'footprint_p95': 'm', 'footprint_total_p95': 'm', 'wave_floor_p95': 
 TRACK_EVERY = 50
 
 
-#: Seeds of one (scenario, controller) a task runs at most (a batch's memory: about 6 MB
-#: per run of 300 s at 50 Hz).
+#: Runs a task of the batch engine steps at most (a batch's memory: about 6 MB per run of
+#: 300 s at 50 Hz).
 BATCH_SIZE = 25
 
 
+def _pairs(trials):
+    """Return ``'scenario, controller; ...'`` of the pairs of ``trials``, in order."""
+    return '; '.join(dict.fromkeys(f'{t[4]}, {t[5]}' for t in trials))
+
+
 def _trials(args):
-    """Run a task's seeds; return ``(rows, engine note)``: rows as ``run_all`` gives them."""
-    scenario, controller, seeds, duration, name, cname, engine = args
+    """Run a task's trials; return ``(rows, engine note)``: rows as ``run_all`` gives them."""
+    tasks, engine = args
     try:
-        rows, fallback = run_trials(scenario, controller, seeds, duration, TRACK_EVERY,
-                                    engine)
+        rows, fallback = run_trials([t[:3] for t in tasks], tasks[0][3], TRACK_EVERY, engine)
     except ConfigError as exc:  # name the trials as well as the parameter
-        raise ConfigError(f'{name}, {cname}, seeds {seeds[0]}-{seeds[-1]}: {exc.name}',
+        seeds = sorted({t[2] for t in tasks})
+        raise ConfigError(f'{_pairs(tasks)}, seeds {seeds[0]}-{seeds[-1]}: {exc.name}',
                           exc.problem) from None
     used = 'single' if engine == 'single' or fallback is not None else 'batch'
-    note = None if fallback is None else f'{name}, {cname}: one run at a time ({fallback})'
-    return [(name, cname, seed, metrics, track, used) for seed, metrics, track in rows], note
+    note = None if fallback is None else f'{_pairs(tasks)}: one run at a time ({fallback})'
+    return [(t[4], t[5], t[2], metrics, track, used)
+            for t, (metrics, track) in zip(tasks, rows)], note
 
 
 def trials(suite, scenarios, controllers, runs, duration, engine='batch',
            batch_size=BATCH_SIZE):
-    """Return the tasks: (scenario, controller, seeds, duration, names, engine) each."""
-    out = []
+    """
+    Return the tasks, ``(trials, engine)`` each.
+
+    A trial is ``(scenario, controller, seed, duration, scenario name, controller name)``.
+    The single engine runs a trial a task.  The batch engine runs together the trials of
+    every pair whose runs one batch may hold (the same
+    :func:`~marine_dp.core.batch.batch_key` and duration: with one controller, the suite's
+    station keeping in its three seas, on the DGNSS, through the current's turn and the
+    thruster failure), pair after pair, in tasks of at most ``batch_size`` runs and of
+    nearly equal size, the longest first.
+    """
+    from marine_dp.core.batch import batch_key
+    from marine_dp.core.evaluation import trial_scenario
+    groups = {}
     for name in scenarios:
         sc = suite[name]
-        for cname in sc['controllers']:
+        for cname, controller in sc['controllers'].items():
             if controllers and cname not in controllers:
                 continue
-            size = batch_size if engine == 'batch' else 1
-            for first in range(0, runs, size):
-                seeds = list(range(first, min(runs, first + size)))
-                out.append((sc, sc['controllers'][cname], seeds, duration, name, cname,
-                            engine))
+            d = sc['duration'] if duration is None else duration
+            pair = [(sc, controller, seed, d, name, cname) for seed in range(runs)]
+            if engine == 'single':
+                groups.update({(name, cname, seed): [t] for seed, t in enumerate(pair)})
+                continue
+            try:
+                key = (batch_key(trial_scenario(sc, controller, 0)), d)
+            except ConfigError as exc:
+                raise ConfigError(f'{name}, {cname}: {exc.name}', exc.problem) from None
+            groups.setdefault(key, []).extend(pair)
+    out = [(part, engine) for group in groups.values() for part in even_parts(group, batch_size)]
+    out.sort(key=lambda task: -len(task[0]) * task[0][0][3])
     return out
 
 
@@ -281,10 +306,10 @@ def main(argv=None):
                         help="override every scenario's duration (s)")
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--engine', default='batch', choices=('batch', 'single'),
-                        help="'batch' steps a task's seeds together (default), 'single' "
+                        help="'batch' steps a task's runs together (default), 'single' "
                              'runs them one at a time')
     parser.add_argument('--batch-size', type=int, default=BATCH_SIZE,
-                        help=f'seeds per task of the batch engine (default {BATCH_SIZE})')
+                        help=f'runs per task of the batch engine (default {BATCH_SIZE})')
     cluster.add_arguments(parser)
     parser.add_argument('--output', default='evaluation')
     parser.add_argument('--no-progress', action='store_true')

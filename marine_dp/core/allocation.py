@@ -428,9 +428,25 @@ class ThrusterDynamics:
         self.thrusters = list(thrusters)
         self.T = [float(c) for c in time_constants]
         self.failure, self.failure_time = failure, float(failure_time)
+        self._failed = None  # per thruster, the runs it fails in (fail_per_run)
         self.thrust = [0.0] * len(thrusters)
         self.angle = [t.alpha for t in thrusters]
         self.command = [(0.0, t.alpha) for t in thrusters]
+
+    def fail_per_run(self, failures, failure_times):
+        """
+        Give each of N runs its own failure: ``failures`` (N,) thruster names ('' none).
+
+        From ``failure_times`` (N,; s) on, each run's thruster is stuck at zero thrust, as a
+        single run's ``failure`` at its ``failure_time``.
+        """
+        names = [t.name for t in self.thrusters]
+        for name in failures:
+            if name and name not in names:
+                raise ConfigError('thrusters.failure', f'{name!r} is not one of {names}')
+        failures = np.array(failures, dtype=object)
+        self.failure_time = np.asarray(failure_times, float)
+        self._failed = [failures == name for name in names]
 
     def set_command(self, thrusts, angles):
         """
@@ -449,7 +465,12 @@ class ThrusterDynamics:
         X = Y = N = 0.0
         for i, th in enumerate(self.thrusters):
             f_c, a_c = self.command[i]
-            if self.failure == th.name and t + 1e-12 >= self.failure_time:
+            if self._failed is not None:  # each run's own failure
+                failed = self._failed[i] & (t + 1e-12 >= self.failure_time)
+                if failed.any():
+                    f_c = np.where(failed, 0.0, f_c)
+                    self.thrust[i] = np.where(failed, 0.0, self.thrust[i])
+            elif self.failure == th.name and t + 1e-12 >= self.failure_time:
                 f_c = 0.0
                 self.thrust[i] = 0.0
             low = 0.0 if th.kind == 'azimuth' else th.f_min

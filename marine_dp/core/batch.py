@@ -23,9 +23,11 @@ given arrays with one entry per run instead of floats, so there is one formula o
 A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
 
 What may differ between the runs: the initial pose and velocity, the disturbance (bias,
-amplitudes, frequencies, phases) and the seeds (the sea's); everything else (vessel, sea
-state, reference, controller and its gains, periods) is shared, and a batch of scenarios
-that differ there is refused naming the parameter.  A sea (current, wind, waves, the hull
+amplitudes, frequencies, phases), the seeds, the sea (wind, waves and current, and the sea
+the state estimator is told), the GNSS's noise and the thruster that fails, and when;
+everything else (vessel, reference, controller and its gains, periods) is shared, and a
+batch of scenarios that differ there is refused naming the parameter (:data:`_PER_RUN`;
+:func:`batch_key` says which scenarios may share a batch).  A sea (current, wind, waves, the hull
 terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`), and so do the
 sensors (:class:`~marine_dp.core.sensors.Sensors` of the runs' seeds) and the state
 estimator (:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vessel_sim's
@@ -44,6 +46,9 @@ holds and clipping as masks: :class:`~marine_dp.core.batch_safety.BatchSuperviso
 (:attr:`BatchLoop.supervisor_needed`: a wrench beyond ``safety.max_wrench``, a tracking
 error beyond ``safety.max_tracking_error``, or a non-finite value).
 """
+
+from dataclasses import replace
+import json
 
 import numpy as np
 
@@ -65,8 +70,11 @@ from marine_dp.core.sensors import Sensors
 
 #: Sections whose parameters every run of a batch must share, but for these names.
 #: What the runs of a batch may differ in, besides their seeds: the start, the disturbance,
-#: the sea (its wind, waves and current; each run's own Sea) and the sea the state
-#: estimator is told (its wave model per run: ``batch_estimation.stack_observers``).
+#: the sea (its wind, waves and current; each run's own Sea), the sea the state estimator
+#: is told (its wave model per run: ``batch_estimation.stack_observers``), the GNSS's noise
+#: (``sensors.Channel`` of the runs' sigmas) and the failed thruster
+#: (``ThrusterDynamics.fail_per_run``) and the allocator's unavailable ones
+#: (``BatchAllocator.dead``).
 _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'disturbance.bias',
                            'disturbance.amplitude', 'disturbance.frequency',
                            'disturbance.phase', 'environment.sea_state', 'current.speed',
@@ -75,21 +83,44 @@ _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'dis
                            'current.step_time', 'current.step_speed', 'current.step_direction',
                            'wind.speed', 'wind.direction', 'wind.gust_sigma',
                            'wind.gust_time_constant', 'waves.hs', 'waves.tp', 'waves.gamma',
-                           'waves.direction', 'waves.spreading'),
-            'state_estimator': ('waves.sea_state', 'waves.hs', 'waves.tp')}
+                           'waves.direction', 'waves.spreading', 'sensors.gnss.sigma',
+                           'thrusters.failure', 'thrusters.failure_time'),
+            'state_estimator': ('waves.sea_state', 'waves.hs', 'waves.tp'),
+            'thrust_allocator': ('allocation.unavailable',)}
+
+
+def _shared(sections):
+    """Return ``{node: {name: value}}`` of ``sections`` that every run of a batch shares."""
+    return {node: {name: value for name, value in values.items()
+                   if name not in _PER_RUN.get(node, ()) and not name.endswith('seed')}
+            for node, values in sections.items()}
 
 
 def _check_shared(scenarios):
-    first = scenarios[0].sections
+    first = _shared(scenarios[0].sections)
     for sc in scenarios[1:]:
         for node, values in first.items():
-            skip = _PER_RUN.get(node, ())
             for name, value in values.items():
-                if (name not in skip and not name.endswith('seed')
-                        and sc.sections[node].get(name) != value):
+                if sc.sections[node].get(name) != value:
                     raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
                                                        '(only the start, the disturbance, the '
-                                                       'sea and the seeds may)')
+                                                       'sea, the GNSS noise, the failure and '
+                                                       'the seeds may)')
+
+
+def batch_key(scenario):
+    """
+    Return what ``scenario``'s runs share with the others of a batch, as a string.
+
+    Scenarios of equal keys may run in one :class:`BatchLoop` (it may still refuse what it
+    does not run at all, as an azimuth): their parameters but for those a run may have of
+    its own (:data:`_PER_RUN`: the start, the disturbance, the sea, the GNSS's noise, the
+    failure; the seeds) are equal, and each has a sea with waves, a sea without, or the
+    paper's plant.
+    """
+    sea = scenario.sea()
+    plant = 'paper' if sea is None else ('waves' if sea.waves is not None else 'calm')
+    return json.dumps([plant, _shared(scenario.sections)], sort_keys=True, default=repr)
 
 
 class BatchLoop:
@@ -100,7 +131,8 @@ class BatchLoop:
     ----------
     scenarios : sequence of Scenario
         One per run; they may differ only in the start, the disturbance, the sea (wind,
-        waves and current, and the sea the state estimator is told) and the seeds.
+        waves and current, and the sea the state estimator is told), the GNSS's noise, the
+        thruster that fails and when, and the seeds.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
     supervised : bool
@@ -165,16 +197,36 @@ class BatchLoop:
         # On thrusters: the allocator of every run at once (fixed-direction layouts), and
         # the thrusters' dynamics on (N, n) arrays, as SampledLoop runs them one run.
         self.actuators = actuators_from_params(sp)
+        failures = [(s.sim_params['thrusters.failure'], s.sim_params['thrusters.failure_time'])
+                    for s in scenarios]
+        if self.actuators is not None and len(set(failures)) > 1:  # each run's own
+            self.actuators.fail_per_run(*zip(*failures))
         self.allocator = None
         if self.actuators is not None:
             single = allocator_from_params(self.actuators.thrusters,
                                            sc.sections['thrust_allocator'], self.period)
             self.allocator = BatchAllocator(single, self.n)
+            unavailable = [s.sections['thrust_allocator']['allocation.unavailable']
+                           for s in scenarios]
+            if any(u != unavailable[0] for u in unavailable):  # each run's own
+                names = [t.name for t in self.actuators.thrusters]
+                for u in unavailable:
+                    for name in u:
+                        if name and name not in names:
+                            raise ConfigError('allocation.unavailable',
+                                              f'{name!r} is not one of {names}')
+                self.allocator.dead = np.array([[t in u for t in names] for u in unavailable])
             self._angles = np.tile([t.alpha for t in self.actuators.thrusters], (self.n, 1))
         self.sensors = self.estimator = None
         if sp['sensors.enabled'] and not sp['publish_odom']:
-            self.sensors = Sensors(sensors_config(sp),
-                                   [s.sim_params['environment.seed'] for s in scenarios])
+            config = sensors_config(sp)
+            sigma = np.array([s.sim_params['sensors.gnss.sigma'] for s in scenarios])
+            if np.ptp(sigma) > 0.0:  # a GNSS of each run's own noise
+                if not np.all(sigma > 0.0):
+                    raise NotInBatch('vessel_sim.sensors.gnss.sigma', 'zero in some runs of a '
+                                                                      'batch and not in others')
+                config = replace(config, gnss=replace(config.gnss, sigma=sigma))
+            self.sensors = Sensors(config, [s.sim_params['environment.seed'] for s in scenarios])
             p = section(sc.sections, 'state_estimator',
                         'vessel_sim runs on its sensors without odometry (sensors.enabled '
                         'true, publish_odom false): the state estimator closes the loop')

@@ -130,15 +130,17 @@ class BatchObserver:
         Start (or restart) the filters of the runs ``runs`` (bool, (N,)) at rest.
 
         ``eta``: the poses (NED) of all runs, shape (N, 3), of which the runs' are taken;
-        ``eta_variance``: three variances shared by the runs (m^2, m^2, rad^2).
+        ``eta_variance``: three variances (m^2, m^2, rad^2), each shared by the runs or an
+        array (N,) of theirs (a GNSS of each run's own noise).
         """
         self.x[runs] = 0.0
         self.x[runs, 0:3] = eta[runs]
-        if self._observers is None:
+        if self._observers is None and all(np.ndim(v) == 0 for v in eta_variance):
             self.P[runs] = np.diag(self.model.start_variance(eta_variance))
         else:
-            var = np.array([self._observers[i].start_variance(eta_variance)
-                            for i in np.flatnonzero(runs)])
+            each = np.stack(np.broadcast_arrays(*eta_variance, np.zeros(self.n)), axis=1)
+            var = np.array([(self._observers or [self.model] * self.n)[i].start_variance(
+                each[i, :3]) for i in np.flatnonzero(runs)])
             self.P[runs] = var[:, :, None] * np.eye(N_STATE)
         self.initialised[runs] = True
         for count in self.rejected_in_a_row.values():

@@ -226,45 +226,46 @@ def trial_scenario(scenario, controller, seed):
     return sc
 
 
-def run_trials(scenario, controller, seeds, duration=None, track_every=0, engine='batch'):
+def run_trials(trials, duration=None, track_every=0, engine='batch'):
     """
-    Run the trials ``seeds`` of one (scenario, controller) offline; return a list.
+    Run ``trials`` offline, each ``(scenario, controller, seed)``; return ``(rows, note)``.
 
-    One ``(seed, metrics, track)`` per seed, as :func:`run_trial` gives them (``track``
-    of seed 0 only, None for the others).  ``engine`` ``'batch'`` steps the seeds together
-    (:class:`~marine_dp.core.batch.BatchLoop`, supervised: each run equals its single run to
-    rounding); a configuration the batch engine does not run
-    (:class:`~marine_dp.core.errors.NotInBatch`) and ``'single'`` run them one at a time.
-    The second element of the return is None, or the NotInBatch that sent the trials to the
-    single engine.
+    ``rows``: one ``(metrics, track)`` per trial, in order, as :func:`run_trial` gives them
+    (``track`` of seed 0 only, None for the others).  ``duration`` None: each scenario's.
+    ``engine`` ``'batch'`` steps the trials together (:class:`~marine_dp.core.batch.
+    BatchLoop`, supervised: each run equals its single run to rounding), which needs one
+    duration and scenarios of one :func:`~marine_dp.core.batch.batch_key` (the seeds of
+    one pair, or of pairs that differ only in their sea, GNSS or failure); a configuration
+    the batch engine does not run (:class:`~marine_dp.core.errors.NotInBatch`) and
+    ``'single'`` run them one at a time.  ``note`` is None, or the NotInBatch that sent the
+    trials to the single engine.
     """
-    seeds = list(seeds)
-    duration = scenario['duration'] if duration is None else duration
+    trials = list(trials)
+    durations = [sc['duration'] if duration is None else duration for sc, _, _ in trials]
     if engine not in ('batch', 'single'):
         raise ConfigError('--engine', f"{engine!r} is not 'batch' or 'single'")
     fallback = None
     if engine == 'batch':
         from marine_dp.core.batch import BatchLoop, RunOfBatch
-        scs = [trial_scenario(scenario, controller, seed) for seed in seeds]
+        scs = [trial_scenario(scenario, controller, seed) for scenario, controller, seed in trials]
         try:
+            if len(set(durations)) > 1:
+                raise NotInBatch('duration', 'differs between the runs of a batch')
             loop = BatchLoop(scs, supervised=True)
         except NotInBatch as exc:
             fallback = exc
         else:
-            out = loop.run(duration)
+            out = loop.run(durations[0])
             rows = []
-            for j, seed in enumerate(seeds):
+            for j, (scenario, _, seed) in enumerate(trials):
                 run = RunOfBatch(out, j)
                 track = (run.z1[::track_every, :2].tolist()
                          if track_every and seed == 0 else None)
-                rows.append((seed, dp_metrics(run, scenario['step_time'],
-                                              score_from=scenario['score_from']), track))
+                rows.append((dp_metrics(run, scenario['step_time'],
+                                        score_from=scenario['score_from']), track))
             return rows, None
-    rows = []
-    for seed in seeds:
-        metrics, track = run_trial(scenario, controller, seed, duration,
-                                   track_every if seed == 0 else 0)
-        rows.append((seed, metrics, track))
+    rows = [run_trial(scenario, controller, seed, d, track_every if seed == 0 else 0)
+            for (scenario, controller, seed), d in zip(trials, durations)]
     return rows, fallback
 
 

@@ -140,7 +140,8 @@ class Channel:
     rate : float
         Samples per second (Hz), > 0 and no faster than the simulator's step.
     sigma : float
-        Standard deviation of the white noise on each value (the value's units), >= 0.
+        Standard deviation of the white noise on each value (the value's units), >= 0; for
+        the sensors of a batch, an array (N,) of the runs' (all zero or none).
     latency : float
         Delay from the sample's time to its delivery (s), >= 0.
 
@@ -219,7 +220,7 @@ class Sensors:
             ch = getattr(c, sensor)
             if ch is None:
                 return None
-            if not ch.sigma >= 0.0:
+            if not np.all(np.asarray(ch.sigma) >= 0.0):
                 raise ConfigError(name(sensor, 'sigma'), f'must be >= 0, got {ch.sigma}')
             return _Schedule(ch.rate, ch.latency, f'{c.prefix}.{sensor}', step)
 
@@ -257,7 +258,7 @@ class Sensors:
         return any(a <= t < b for a, b in self.dropouts)
 
     def _w(self, sigma, rng=None):
-        if not sigma > 0.0:
+        if not np.any(sigma > 0.0):  # a batch's per-run sigmas are all zero or none is
             return 0.0
         return sigma * (self._noise if rng is None else rng).standard_normal()
 
