@@ -270,6 +270,36 @@ def test_thruster_dynamics_lag_rate_saturation_and_failure():
     assert info.value.name == 'thrusters.failure'
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(['', 'bow', 'main']), st.booleans())
+def test_a_batch_of_fixed_thrusters_steps_each_run_as_its_own_thrusters_to_the_bit(
+        seed, failure, per_run):
+    # The rows form (every thruster of every run at once) against the loop over the
+    # thrusters of one run on floats, as SampledLoop steps them: equal, not close.
+    from marine_dp.core.allocation import ThrusterDynamics
+    layout = [Thruster('bow', 'tunnel', (30.0, 1.5), 0.5 * math.pi, 100.0, -80.0, 60.0, 0.0),
+              Thruster('main', 'main', (-30.0, -8.0), 0.0, 400.0, -150.0, 90.0, 0.0),
+              Thruster('skew', 'main', (-28.0, 8.0), 0.3, 300.0, -100.0, 1e9, 0.0)]
+    rng = np.random.default_rng(seed)
+    runs, h = 4, 0.02
+    names = [failure if rng.random() < 0.5 else '' for _ in range(runs)]
+    times = rng.uniform(0.0, 0.4, runs)
+    batch = ThrusterDynamics(layout, [2.0, 0.5, 1.0], failure if not per_run else '', 0.2)
+    if per_run:
+        batch.fail_per_run(names, times)
+    singles = [ThrusterDynamics(layout, [2.0, 0.5, 1.0], names[j] if per_run else failure,
+                                times[j] if per_run else 0.2) for j in range(runs)]
+    f_max = np.array([t.f_max for t in layout])
+    for k in range(40):
+        command = rng.uniform(-1.3, 1.3, (runs, len(layout))) * f_max
+        batch.set_command(command, np.tile([t.alpha for t in layout], (runs, 1)))
+        wrench = batch.step(k * h, h)
+        for j, single in enumerate(singles):
+            single.set_command(command[j], [t.alpha for t in layout])
+            assert tuple(w[j] for w in wrench) == single.step(k * h, h)
+            assert [f[j] for f in batch.thrust] == single.thrust
+
+
 VESSELS = os.path.join(os.path.dirname(__file__), '..', 'config', 'vessels')
 
 

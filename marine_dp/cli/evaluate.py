@@ -54,7 +54,7 @@ TRACK_EVERY = 50
 
 #: Runs a task of the batch engine steps at most (a batch's memory: about 6 MB per run of
 #: 300 s at 50 Hz).
-BATCH_SIZE = 25
+BATCH_SIZE = 30
 
 
 def _pairs(trials):

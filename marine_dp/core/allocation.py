@@ -432,6 +432,9 @@ class ThrusterDynamics:
         self.thrust = [0.0] * len(thrusters)
         self.angle = [t.alpha for t in thrusters]
         self.command = [(0.0, t.alpha) for t in thrusters]
+        self._rows = None  # a batch of fixed thrusters: the commands (n, N)
+        self._thrust_rows = None  # and the thrusts (n, N)
+        self._columns = None  # and their constants as columns, for one step h
 
     def fail_per_run(self, failures, failure_times):
         """
@@ -457,11 +460,16 @@ class ThrusterDynamics:
         if np.ndim(thrusts) == 2:
             thrusts, angles = np.asarray(thrusts, float), np.asarray(angles, float)
             self.command = [(thrusts[:, i], angles[:, i]) for i in range(thrusts.shape[1])]
+            if all(t.kind != 'azimuth' for t in self.thrusters):
+                self._rows = thrusts.T  # (n, N): the fixed thrusters' step as rows
         else:
+            self._rows = self._thrust_rows = None
             self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]
 
     def step(self, t, h):
         """Advance the thrusters by ``h`` s from ``t``; return the wrench they produce."""
+        if self._rows is not None:
+            return self._step_rows(t, h)
         X = Y = N = 0.0
         for i, th in enumerate(self.thrusters):
             f_c, a_c = self.command[i]
@@ -490,4 +498,44 @@ class ThrusterDynamics:
             X += fx
             Y += fy
             N += th.lx * fy - th.ly * fx
+        return X, Y, N
+
+    def _step_rows(self, t, h):
+        """
+        :meth:`step` of a batch of fixed thrusters, every thruster a row (n, N) at once.
+
+        The same operations on the same values as the loop over the thrusters, the wrench
+        summed thruster by thruster in its order: equal to it to the bit.
+        """
+        ths = self.thrusters
+        if self._columns is None or self._columns[0] != h:
+            col = np.array  # per-thruster constants as columns (n, 1) of the loop's floats
+            self._columns = (h, col([[th.f_min] for th in ths]), col([[th.f_max] for th in ths]),
+                             col([[math.exp(-h / T)] for T in self.T]),
+                             col([[th.rate * h] for th in ths]),
+                             col([[math.cos(a)] for a in self.angle]),
+                             col([[math.sin(a)] for a in self.angle]),
+                             col([[th.lx] for th in ths]), col([[th.ly] for th in ths]),
+                             col([[self.failure == th.name] for th in ths]))
+        _, low, high, lag, step, cos, sin, lx, ly, named = self._columns
+        f_c = self._rows
+        thrust = (self._thrust_rows if self._thrust_rows is not None
+                  else np.array(self.thrust, float)[:, None])
+        if self._failed is not None:
+            failed = np.array(self._failed) & (t + 1e-12 >= self.failure_time)
+        else:
+            failed = named & (t + 1e-12 >= self.failure_time)
+        if failed.any():
+            f_c = np.where(failed, 0.0, f_c)
+            thrust = np.where(failed, 0.0, thrust)
+        f_c = _clip(f_c, low, high)
+        target = f_c + (thrust - f_c) * lag
+        f = _clip(thrust + _clip(target - thrust, -step, step), low, high)
+        self._thrust_rows = f
+        self.thrust = list(f)
+        fx, fy = f * cos, f * sin
+        moment = lx * fy - ly * fx
+        X = Y = N = 0.0
+        for i in range(len(ths)):
+            X, Y, N = X + fx[i], Y + fy[i], N + moment[i]
         return X, Y, N

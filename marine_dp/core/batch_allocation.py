@@ -162,13 +162,13 @@ def solve_box_programme(E, t, lo, hi, Q, lam=None):
     grad, v = _gradient(lam, E, Q, t, lo, hi)
     solved = np.max(np.abs(grad), axis=1) <= TOLERANCE
     for _ in range(MAX_STEPS):
-        todo = np.flatnonzero(~solved)
-        if not len(todo):
+        if solved.all():
             break
+        todo = slice(None) if not solved.any() else np.flatnonzero(~solved)  # a view, or rows
         sub = (E, Q, t[todo], lo[todo], hi[todo])
         lt, gt = lam[todo], grad[todo]
         a = lt @ E
-        free = ((a > lo[todo]) & (a < hi[todo])).astype(float)
+        free = ((a > sub[3]) & (a < sub[4])).astype(float)
         H = np.einsum('ik,nk,jk->nij', E, free, E) + Q
         # Newton on the range of H; while the gradient has a part in its null space (no
         # free thruster moves the gradient there), down that part first: it frees one.
@@ -177,8 +177,17 @@ def solve_box_programme(E, t, lo, hi, Q, lam=None):
         stuck = (np.linalg.norm(null, axis=1)
                  > 1e-9 * np.maximum(np.linalg.norm(gt, axis=1), TOLERANCE))
         d = np.where(stuck[:, None], -null, -newton)
-        lam[todo] = lt + _exact_step(lt, d, *sub)[:, None] * d
-        grad[todo], v[todo] = _gradient(lam[todo], *sub)
+        # The whole Newton step first: it ends the programme once the bounds at their
+        # limit are found (most steps of a trial, warm from the last one's multipliers).
+        full = lt + d
+        g_full, v_full = _gradient(full, *sub)
+        done = ~stuck & (np.max(np.abs(g_full), axis=1) <= TOLERANCE)
+        if not done.all():
+            rest = np.flatnonzero(~done)
+            part = (E, Q, sub[2][rest], sub[3][rest], sub[4][rest])
+            full[rest] = lt[rest] + _exact_step(lt[rest], d[rest], *part)[:, None] * d[rest]
+            g_full[rest], v_full[rest] = _gradient(full[rest], *part)
+        lam[todo], grad[todo], v[todo] = full, g_full, v_full
         solved = np.max(np.abs(grad), axis=1) <= TOLERANCE
     return v, lam, solved
 
@@ -281,7 +290,9 @@ class BatchAllocator:
         lo, hi = self.bounds()
         v, lam = np.zeros_like(lo), self._lam.copy()
         exact = reachable(self.E, self.normals, t, lo, hi)
-        if exact.any():
+        if exact.all():  # the usual step: no run's rows picked out
+            v, lam, exact = solve_box_programme(self.E, t, lo, hi, self.zero, lam)
+        elif exact.any():
             e = exact
             v[e], lam[e], exact[e] = solve_box_programme(self.E, t[e], lo[e], hi[e], self.zero,
                                                          lam[e])

@@ -134,6 +134,9 @@ class BatchSea:
                           for name in ('amplitude', 'omega', 'phase', 'direction', 'k',
                                        '_cos', '_sin', '_yaw_sin', '_yaw_cos')}
             self.waves['amplitude_rao'] = np.array([v.amplitude * v.rao for v in waves])
+            d = self.waves['direction']
+            if np.all(d == d[:, :1]):  # long-crested: each run's drift shapes taken once
+                self.waves['direction'] = d[:, :1]
             self._wave_constants = (w.drift_coefficients(), w.L)
         self._clock = self.seas[0]  # one update period for all
         h = self._clock.update_period

@@ -395,7 +395,9 @@ def drift_wrench(amplitude, omega, phase, direction, coefficients, length, t, ps
     ----------
     amplitude, omega, phase, direction : numpy.ndarray, shape (n,) or (N, n)
         The components' ``a_i`` (m), ``omega_i`` (rad/s), ``phi_i`` and coming-from
-        directions (rad, NED); one row per run for a batch of N runs.
+        directions (rad, NED); one row per run for a batch of N runs.  ``direction`` may
+        be (N, 1) where each run's components share one (a long-crested sea): the same
+        values, its shapes taken once a run.
     coefficients : (float, float, float)
         ``c_dx``, ``c_dy``, ``c_dn L``.
     length : float
