@@ -194,6 +194,7 @@ class BatchLoop:
         self._error_limit = np.array(lim['safety.max_tracking_error'])
         self.supervisor_needed = np.zeros(self.n, bool)
         self.k = 0
+        self._wave_memo = None  # (k, t, the wave motion) the sensors took at step k
         # On thrusters: the allocator of every run at once (fixed-direction layouts), and
         # the thrusters' dynamics on (N, n) arrays, as SampledLoop runs them one run.
         self.actuators = actuators_from_params(sp)
@@ -250,7 +251,7 @@ class BatchLoop:
         k, x, sea = self.k, self.x, self.sea
         # The plant's time as SampledLoop's VesselSimulator keeps it (the last start + period).
         ts = 0.0 if k == 0 else (k - 1) * self.period + self.period
-        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, x[2]))
+        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: self._wave_of_step(ts, x[2]))
         elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
         wind = None if sea is None else (lambda: sea.apparent_wind(x[2], x[3], x[4]))
         stamp = k * self._period_ns
@@ -261,6 +262,11 @@ class BatchLoop:
             raise ConfigError('state_estimator', f'no GNSS fix and heading by t = {ts} s: '
                                                  'the estimator cannot start')
         return estimate
+
+    def _wave_of_step(self, t, psi):
+        """Return the sea's wave motion at ``t``, ``psi``, kept for the record of this step."""
+        self._wave_memo = (self.k, t, self.sea.wave_motion(t, psi))
+        return self._wave_memo[2]
 
     def step(self):
         """Run one control period of every run; return ``(t, eta, nu, reference, tau)``."""
@@ -335,8 +341,11 @@ class BatchLoop:
                     out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             if 'theta_hat' in out:
                 out['theta_hat'][k] = self.controller.theta_hat
-            if waves:
-                out['wave'][k] = np.array(self.sea.wave_motion(t, eta[:, 2])).T
+            if waves:  # the sensors' of this step where they took it at t (same state)
+                memo = self._wave_memo
+                out['wave'][k] = np.array(
+                    memo[2] if memo is not None and memo[0] == k and memo[1] == t
+                    else self.sea.wave_motion(t, eta[:, 2])).T
             if 'thrust' in out:
                 out['thrust'][k] = self.allocator.u
             if 'limited' in out:

@@ -40,11 +40,12 @@ Newton step on the thrusters that are inside their bounds (``E_f E_f^T + Q``; wh
 gradient has a part no free thruster moves, down that part first, which frees one), of
 the length that minimises g along it exactly (among the breaks of its slope), ends in a
 few steps once the bounds at their limit are found: the solution is then exact to
-rounding.  Which runs can meet tau exactly is decided first, by whether tau lies in the
-box's image (a zonotope; :func:`reachable`); the others, and any whose exact programme
-does not end in :data:`MAX_STEPS`, get the slack programme, as DAQP's do.  An azimuth's
-polygon and cone are not boxes: an azimuth layout is refused here (its runs take the
-per-run solver).
+rounding.  The whole step is tried first: where it ends the programme (a trial's usual
+step, warm from the last one's multipliers) no search along it is needed.  Which runs
+can meet tau exactly is decided first, by whether tau lies in the box's image (a
+zonotope; :func:`reachable`); the others, and any whose exact programme does not end in
+:data:`MAX_STEPS`, get the slack programme, as DAQP's do.  An azimuth's polygon and cone
+are not boxes: an azimuth layout is refused here (its runs take the per-run solver).
 """
 
 import numpy as np
