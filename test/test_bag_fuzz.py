@@ -262,6 +262,36 @@ def test_the_mutator_makes_what_it_says(tmp_path):
     assert _digest(tmp_path / 'bag') == original
 
 
+def test_a_summary_whose_channel_names_a_missing_schema_is_repaired_from_the_chunks(tmp_path):
+    # A flipped byte of the summary's copy of a channel record (the case the fuzz found:
+    # its schema id 1 became one the file lacks): repair rebuilds the file from the data
+    # section's own records, every message kept; info refuses it in one line naming it.
+    from marine_dp.cli.bag import main
+    from marine_dp.recording.reader import open_bag
+    from marine_dp.recording.writer import BagWriter
+    w = BagWriter(str(tmp_path / 'bag'), chunk_size=200)
+    w.add_topic('/a', 'std_msgs/msg/Int32', definition='int32 data\n')
+    for i in range(100):
+        w.write('/a', b'\x00\x01\x00\x00' + i.to_bytes(4, 'little'), i)
+    w.close()
+    mcap = next((tmp_path / 'bag').glob('*.mcap'))
+    data = bytearray(mcap.read_bytes())
+    channels = [pos for pos, opcode, _ in records(bytes(data)) if opcode == 0x04]
+    assert len(channels) == 1  # the summary's: the data section's is inside a chunk
+    struct.pack_into('<H', data, channels[0] + 9 + 2, 7)  # Channel: id u16, schema_id u16
+    mcap.write_bytes(bytes(data))
+    original = _digest(tmp_path / 'bag')
+    code, _, err, error = _run(main, ['info', str(tmp_path / 'bag')])
+    assert error is None and code == 2 and len(err.strip().splitlines()) == 1, (code, err)
+    assert mcap.name in err and 'schema' in err
+    code, out, err, error = _run(main, ['repair', str(tmp_path / 'bag'),
+                                        '--output', str(tmp_path / 'fixed')])
+    assert error is None and code == 0, (code, err, error)
+    assert 'repaired' in out and ': 100 messages on 1 topics' in out
+    assert _digest(tmp_path / 'bag') == original  # the input as it was
+    assert sum(1 for _ in open_bag(str(tmp_path / 'fixed')).decoded()) == 100
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_player_command_refuses_or_stops_on_a_hostile_bag_in_one_line(recorded, tmp_path):

@@ -64,9 +64,10 @@ def repair(path, output=None):
         os.makedirs(target)
     complete = {}
     for p in paths:
-        try:
-            summary_of(p)
-            complete[p] = True
+        try:  # a summary whose channel names a schema it lacks (a flipped byte): rebuilt
+            summary = summary_of(p)
+            complete[p] = all(summary.schemas.get(ch.schema_id) is not None
+                              for ch in summary.channels.values())
         except BagError:
             complete[p] = False
     meta = os.path.join(target, 'metadata.yaml')
@@ -125,10 +126,11 @@ def _rebuild_file(mcap_path, directory, in_place):
         with open(mcap_path, 'rb') as f:
             try:
                 for record in StreamReader(_Bounded(f), skip_magic=False).records:
+                    # The first of a record's copies: the data section's, not the summary's.
                     if isinstance(record, Schema):
-                        schemas[record.id] = record
+                        schemas.setdefault(record.id, record)
                     elif isinstance(record, Channel):
-                        channels[record.id] = record
+                        channels.setdefault(record.id, record)
                     elif isinstance(record, Message):
                         messages.append(record)
             except Exception as exc:  # noqa: B902 - any decode error marks the truncation
@@ -179,8 +181,12 @@ def metadata_of_files(directory, names):
             compression = index.compression or compression
         counts = stats.channel_message_counts if stats else {}
         for cid, ch in summary.channels.items():
+            schema = summary.schemas.get(ch.schema_id)
+            if schema is None:
+                raise BagError(os.path.join(directory, name), f'topic {ch.topic}: its schema '
+                                                              f'{ch.schema_id} is not in the file')
             t = topics.setdefault(ch.topic, {
-                'type': summary.schemas[ch.schema_id].name,
+                'type': schema.name,
                 'qos': offered_profiles(ch.metadata.get('offered_qos_profiles'),
                                         os.path.join(directory, name)),
                 'hash': ch.metadata.get('topic_type_hash', ''), 'count': 0})
