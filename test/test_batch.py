@@ -67,12 +67,16 @@ def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
     assert info.value.name == key
 
 
-def test_runs_that_differ_beyond_start_and_disturbance_are_refused():
+@pytest.mark.parametrize('overrides, key', [
+    ({'trajectory': {'reference.frequency': 0.3}}, 'trajectory.reference.frequency'),
+    ({'dp_controller': {'control_period': 0.002}}, 'dp_controller.control_period'),
+])
+def test_runs_that_differ_beyond_start_disturbance_and_controller_are_refused(overrides, key):
     a = Scenario.from_file(CONFIG)
-    b = Scenario.from_file(CONFIG, {'dp_controller': {'k1': [7.0, 7.0, 8.0]}})
+    b = Scenario.from_file(CONFIG, overrides)
     with pytest.raises(ConfigError) as info:
         BatchLoop([a, b])
-    assert info.value.name == 'dp_controller.k1'
+    assert info.value.name == key
 
 
 def test_runs_the_supervisor_would_act_on_are_flagged():
@@ -263,6 +267,32 @@ def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, 
     counts = loop.supervisor.counts[latch]
     print(f'{latch} per run', counts)
     assert counts.sum() > 0  # the safe state is exercised
+
+
+def test_runs_of_three_controllers_in_one_batch_are_each_their_own_single_run():
+    # The suite's three (the law, the unadapted law, the PID; each its own gains, limits and
+    # supervisor) in one batch, their runs interleaved; the current turns, so each one's
+    # supervisor acts.
+    turn = {'current.step_time': 10.0, 'current.step_speed': 0.5,
+            'current.step_direction': 1.5707963267948966}
+    names = ('supply_vessel', 'supply_vessel_backstepping', 'supply_vessel_pid')
+    scenarios = [supply_vessel(seed, name, turn) for seed in (0, 1) for name in names]
+    loop = BatchLoop(scenarios, supervised=True)
+    assert [g.runs.tolist() for g in loop.groups] == [[0, 3], [1, 4], [2, 5]]
+    assert loop.controller is None and loop.supervisor is None  # no one controller
+    out = loop.run(30.0)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
+    # Every run's supervisor acted (the anti-windup, on thrusters that cannot follow).
+    assert all(g.supervisor.counts['actuator_limited'].min() > 0 for g in loop.groups)
+    # The controllers differ: the same seed's wrenches are not one controller's.
+    assert np.abs(out['tau'][:, 0] - out['tau'][:, 2]).max() > 1e3
+    # Unsupervised, each group flags its own runs (a wrench limit only the PID's exceeds).
+    pid_peak = np.abs(out['tau'][:, 2, 0]).max()
+    tight = [supply_vessel(0, name, turn, law={'safety.max_wrench': [
+        0.5 * pid_peak if name.endswith('pid') else 1e12, 1e12, 1e12]}) for name in names]
+    loose = BatchLoop(tight)
+    loose.run(30.0, record=False)
+    assert loose.supervisor_needed.tolist() == [False, False, True]
 
 
 def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():

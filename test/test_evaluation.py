@@ -107,9 +107,9 @@ def test_evaluate_gives_the_same_numbers_with_one_worker_or_two(tmp_path):
     assert '## station_keeping_moderate' in report and 'footprint_p95 (m)' in report
 
 
-def test_pairs_that_differ_only_in_their_sea_share_the_batch_engines_tasks():
-    # A controller's station keeping in three seas, through the current's turn, on a DGNSS
-    # and after a thruster failure is one batch's kind of runs; a wave gauge (another
+def test_pairs_that_differ_only_in_their_sea_or_controller_share_the_batch_engines_tasks():
+    # The controllers' station keeping in three seas, through the current's turn, on a
+    # DGNSS and after a thruster failure is one batch's kind of runs; a wave gauge (another
     # estimator) or a move (another reference, another duration) is not.
     suite = load_suite()
     names = ['station_keeping_calm', 'station_keeping_moderate', 'station_keeping_rough',
@@ -118,14 +118,13 @@ def test_pairs_that_differ_only_in_their_sea_share_the_batch_engines_tasks():
     tasks = evaluate.trials(suite, names, ['paper', 'pid'], 10, None, 'batch', 25)
     runs = [(t[4], t[5], t[2]) for task, _ in tasks for t in task]
     assert len(runs) == len(set(runs)) == 8 * 2 * 10  # every trial once
-    for cname in ('paper', 'pid'):
-        mine = [task for task, _ in tasks if {t[5] for t in task} == {cname}]
-        shared = [task for task in mine if len({t[4] for t in task}) > 1]
-        # 60 runs in three tasks of 20, each pair whole in one.
-        assert sorted(len(task) for task in shared) == [20, 20, 20]
-        assert {t[4] for task in shared for t in task} == set(names[:6])
-        alone = sorted(task[0][4] for task in mine if task not in shared)
-        assert alone == ['box_trial', 'station_keeping_moderate_wave_gauge']
+    shared = [task for task, _ in tasks if len({t[4] for t in task}) > 1]
+    # 120 runs (6 scenarios, 2 controllers) in five tasks of 24, both controllers in each.
+    assert sorted(len(task) for task in shared) == [24] * 5
+    assert {t[4] for task in shared for t in task} == set(names[:6])
+    assert all({t[5] for t in task} == {'paper', 'pid'} for task in shared)
+    alone = sorted((task[0][4], len(task)) for task, _ in tasks if len({t[4] for t in task}) == 1)
+    assert alone == [('box_trial', 20), ('station_keeping_moderate_wave_gauge', 20)]
     assert tasks[0][0][0][4] == 'box_trial'  # the longest first
     small = evaluate.trials(suite, names[:4], ['paper'], 10, None, 'batch', 12)
     assert sorted(len(task) for task, _ in small) == [10, 10, 10, 10]  # 40 in 4, not 12+

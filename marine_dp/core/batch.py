@@ -23,14 +23,16 @@ given arrays with one entry per run instead of floats, so there is one formula o
 A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
 
 What may differ between the runs: the initial pose and velocity, the disturbance (bias,
-amplitudes, frequencies, phases), the seeds, the sea (wind, waves and current, and the sea
-the state estimator is told), the GNSS's noise and the thruster that fails, and when;
-everything else (vessel, reference, controller and its gains, periods) is shared, and a
-batch of scenarios that differ there is refused naming the parameter (:data:`_PER_RUN`;
-:func:`batch_key` says which scenarios may share a batch).  A sea (current, wind, waves, the hull
-terms) runs in a batch (:class:`~marine_dp.core.batch_sea.BatchSea`), and so do the
-sensors (:class:`~marine_dp.core.sensors.Sensors` of the runs' seeds) and the state
-estimator (:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vessel_sim's
+amplitudes, frequencies, phases), the seeds, the sea (wind, waves and current, and the
+sea the state estimator is told), the GNSS's noise and the thruster that fails, and when,
+and the controller (its law, gains and limits: the runs of each controller step together
+as a :class:`ControlGroup`); everything else (vessel, reference, periods) is shared, and
+a batch of scenarios that differ there is refused naming the parameter (:data:`_PER_RUN`,
+:data:`_LOOP_CONTROLLER`; :func:`batch_key` says which scenarios may share a batch).  A
+sea (current, wind, waves, the hull terms) runs in a batch
+(:class:`~marine_dp.core.batch_sea.BatchSea`), and so do the sensors
+(:class:`~marine_dp.core.sensors.Sensors` of the runs' seeds) and the state estimator
+(:class:`~marine_dp.core.batch_estimation.BatchEstimator`): with vessel_sim's
 ``sensors.enabled`` and ``publish_odom`` false the law acts on each run's estimate, as
 ``SampledLoop`` does.  On thrusters (vessel_sim ``input: thrusters``) the wrench of every
 run is allocated at once (:class:`~marine_dp.core.batch_allocation.BatchAllocator`, equal
@@ -89,11 +91,83 @@ _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'dis
             'thrust_allocator': ('allocation.unavailable',)}
 
 
+#: dp_controller's parameters every run of a batch shares: the loop's period and what it
+#: does around the law.  The rest (the law, its gains and its limits) may differ: the runs
+#: of each controller step together (:class:`ControlGroup`).
+_LOOP_CONTROLLER = ('control_period', 'feedforward.enabled', 'actuation_feedback')
+
+
 def _shared(sections):
     """Return ``{node: {name: value}}`` of ``sections`` that every run of a batch shares."""
     return {node: {name: value for name, value in values.items()
-                   if name not in _PER_RUN.get(node, ()) and not name.endswith('seed')}
+                   if name not in _PER_RUN.get(node, ()) and not name.endswith('seed')
+                   and (node != 'dp_controller' or name in _LOOP_CONTROLLER)}
             for node, values in sections.items()}
+
+
+#: The controller types a batch runs (``controller.type``).
+_IN_BATCH = ('paper', 'backstepping', 'pid')
+
+
+class ControlGroup:
+    """
+    The runs of a batch that share one controller: its law, gains, limits and supervisor.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        One of the group's runs (its ``dp_controller`` section is the group's).
+    runs : slice or numpy.ndarray of int
+        The group's runs in the batch: ``slice(None)`` when it is the whole batch.
+    count : int
+        How many runs the group has.
+    supervised : bool
+        Step the law through the runs' safety supervisor (``BatchLoop``'s).
+
+    Attributes
+    ----------
+    controller : AdaptiveController or NonlinearPID
+        Its estimates hold a row per run of the group (``batch_safety.tile_state``).
+    supervisor : BatchSupervisor or None
+        None unsupervised.
+
+    Raises
+    ------
+    NotInBatch
+        ``controller.type``: a controller the batch does not run.
+
+    """
+
+    def __init__(self, scenario, runs, count, supervised):
+        single = scenario.supervisor()
+        self.controller = single.controller
+        if not isinstance(self.controller, (AdaptiveController, NonlinearPID)):
+            law = scenario.controller_params['controller.type']
+            raise NotInBatch('controller.type', f'{law!r} does not run in a batch (paper, '
+                                                'backstepping and pid do)')
+        self.runs = runs
+        self.supervisor = BatchSupervisor(single, count) if supervised else None
+        if not supervised:
+            tile_state(self.controller, count)
+        lim = scenario.controller_params
+        self._wrench_limit = np.array(lim['safety.max_wrench'])
+        self._error_limit = np.array(lim['safety.max_tracking_error'])
+
+    def step(self, period, eta, nu, reference):
+        """
+        Return the group's wrenches (n, 3) and whether each run needed the supervisor.
+
+        ``eta``, ``nu`` (n, 3) the group's; the second value is None when supervised (the
+        supervisor acted), else whether each run's wrench went beyond ``safety.max_wrench``,
+        its tracking error beyond ``safety.max_tracking_error``, or a value was not finite.
+        """
+        if self.supervisor is not None:
+            return self.supervisor.step(period, eta, nu, reference), None
+        tau = self.controller.step(period, eta, nu, reference)
+        law = self.controller.last  # (NaN compares False: the isfinite term catches it.)
+        return tau, (np.any(np.abs(tau) > self._wrench_limit, axis=1)
+                     | np.any(np.abs(law.z1) > self._error_limit, axis=1)
+                     | ~np.all(np.isfinite(tau), axis=1))
 
 
 def _check_shared(scenarios):
@@ -104,8 +178,8 @@ def _check_shared(scenarios):
                 if sc.sections[node].get(name) != value:
                     raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
                                                        '(only the start, the disturbance, the '
-                                                       'sea, the GNSS noise, the failure and '
-                                                       'the seeds may)')
+                                                       'sea, the GNSS noise, the failure, the '
+                                                       'controller and the seeds may)')
 
 
 def batch_key(scenario):
@@ -120,7 +194,9 @@ def batch_key(scenario):
     """
     sea = scenario.sea()
     plant = 'paper' if sea is None else ('waves' if sea.waves is not None else 'calm')
-    return json.dumps([plant, _shared(scenario.sections)], sort_keys=True, default=repr)
+    law = scenario.controller_params['controller.type']
+    law = 'batch' if law in _IN_BATCH else law
+    return json.dumps([plant, law, _shared(scenario.sections)], sort_keys=True, default=repr)
 
 
 class BatchLoop:
@@ -132,7 +208,7 @@ class BatchLoop:
     scenarios : sequence of Scenario
         One per run; they may differ only in the start, the disturbance, the sea (wind,
         waves and current, and the sea the state estimator is told), the GNSS's noise, the
-        thruster that fails and when, and the seeds.
+        thruster that fails and when, the controller, and the seeds.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
     supervised : bool
@@ -144,8 +220,13 @@ class BatchLoop:
     ----------
     x : list of 6 numpy.ndarray, shape (N,)
         The plant states ``[x, y, psi, u, v, r]``, one entry per run.
-    controller : AdaptiveController
-        Its ``theta_hat`` (N, 9) and ``W`` (N, 3 (2h+1), 3) hold every run's estimates.
+    groups : list of ControlGroup
+        The runs of each controller, in the order of their first runs.
+    controller : AdaptiveController, NonlinearPID or None
+        The batch's one controller (None when its runs have several: see ``groups``); its
+        ``theta_hat`` (N, 9) and ``W`` (N, 3 (2h+1), 3) hold every run's estimates.
+    supervisor : BatchSupervisor or None
+        Likewise, supervised; None unsupervised.
     supervisor_needed : numpy.ndarray of bool, shape (N,)
         Unsupervised: whether each run ever needed the supervisor (the module docstring).
         Supervised: all False (the supervisor acted).
@@ -159,12 +240,18 @@ class BatchLoop:
         _check_shared(scenarios)
         sc = scenarios[0]
         sp = sc.sim_params
-        single = sc.supervisor()
-        self.controller = single.controller
-        if not isinstance(self.controller, (AdaptiveController, NonlinearPID)):
-            raise NotInBatch('controller.type', f'{sc.controller_params["controller.type"]!r}'
-                                                ' does not run in a batch (paper, backstepping '
-                                                'and pid do)')
+        # A group of runs per controller, in the order of their first runs.
+        laws = [json.dumps(s.sections['dp_controller'], sort_keys=True, default=repr)
+                for s in scenarios]
+        self.groups = []
+        for law in dict.fromkeys(laws):
+            runs = np.flatnonzero([other == law for other in laws])
+            self.groups.append(ControlGroup(scenarios[runs[0]], slice(None) if len(runs) ==
+                                            len(laws) else runs, len(runs), supervised))
+        one = len(self.groups) == 1
+        self.controller = self.groups[0].controller if one else None
+        self.supervisor = self.groups[0].supervisor if one else None
+        self.supervised = bool(supervised)
         self.scenario = sc
         self.n = len(scenarios)
         self.period = (sc.controller_params['control_period']
@@ -172,10 +259,6 @@ class BatchLoop:
         step = sp['integration_step'] if integration_step is None else integration_step
         self.substeps = max(1, int(round(self.period / step)))
         self.h = self.period / self.substeps
-        c = self.controller
-        self.supervisor = BatchSupervisor(single, self.n) if supervised else None
-        if not supervised:
-            tile_state(c, self.n)
         if sc.controller_params['feedforward.enabled']:
             raise NotInBatch('feedforward.enabled', 'does not run in a batch (yet)')
         self.feedback = supervised and sc.controller_params['actuation_feedback']
@@ -189,9 +272,6 @@ class BatchLoop:
         self.sea = None if seas[0] is None else BatchSea(seas)
         if self.sea is not None:
             self.sea.begin_step(0.0, self.x, self.h)  # the sea at the start, as the plant's
-        lim = sc.controller_params
-        self._wrench_limit = np.array(lim['safety.max_wrench'])
-        self._error_limit = np.array(lim['safety.max_tracking_error'])
         self.supervisor_needed = np.zeros(self.n, bool)
         self.k = 0
         self._wave_memo = None  # (k, t, the wave motion) the sensors took at step k
@@ -263,6 +343,20 @@ class BatchLoop:
                                                  'the estimator cannot start')
         return estimate
 
+    def _control(self, eta, nu, reference):
+        """Return every run's wrench (N, 3): each group's controller on its runs."""
+        if len(self.groups) == 1:
+            tau, needed = self.groups[0].step(self.period, eta, nu, reference)
+            if needed is not None:
+                self.supervisor_needed |= needed
+            return tau
+        tau = np.empty((self.n, 3))
+        for g in self.groups:
+            tau[g.runs], needed = g.step(self.period, eta[g.runs], nu[g.runs], reference)
+            if needed is not None:
+                self.supervisor_needed[g.runs] |= needed
+        return tau
+
     def _wave_of_step(self, t, psi):
         """Return the sea's wave motion at ``t``, ``psi``, kept for the record of this step."""
         self._wave_memo = (self.k, t, self.sea.wave_motion(t, psi))
@@ -274,23 +368,18 @@ class BatchLoop:
         eta = np.array(self.x[0:3]).T
         nu = np.array(self.x[3:6]).T
         ref = self.scenario.reference(t)
-        step = self.controller.step if self.supervisor is None else self.supervisor.step
         if self.estimator is None:
-            tau = step(self.period, eta, nu, ref)
+            tau = self._control(eta, nu, ref)
         else:  # the law acts on the estimate; eta, nu stay the truth (recorded)
-            tau = step(self.period, *self._estimate(), ref)
+            tau = self._control(*self._estimate(), ref)
             self._tau = tau
-        if self.supervisor is None:  # (NaN compares False: the isfinite term catches it.)
-            law = self.controller.last
-            self.supervisor_needed |= (np.any(np.abs(tau) > self._wrench_limit, axis=1)
-                                       | np.any(np.abs(law.z1) > self._error_limit, axis=1)
-                                       | ~np.all(np.isfinite(tau), axis=1))
         u = [tau[:, 0], tau[:, 1], tau[:, 2]]
         actuators = self.actuators
         if actuators is not None:
             thrust, self.achieved = self.allocator.allocate(tau)
             if self.feedback:  # the anti-windup, as dp_controller reads wrench/achieved
-                self.supervisor.report_actuation(tau, self.achieved)
+                for g in self.groups:
+                    g.supervisor.report_actuation(tau[g.runs], self.achieved[g.runs])
             actuators.set_command(thrust, self._angles)
         x, h, params, sea = self.x, self.h, self.scenario.params, self.sea
         for i in range(self.substeps):
@@ -317,7 +406,7 @@ class BatchLoop:
                 self.step()
             return None
         shapes = {'eta': (3,), 'nu': (3,), 'z1': (3,), 'tau': (3,),
-                  'theta_hat': (self.controller.theta0.size,)}
+                  'theta_hat': (self.groups[0].controller.theta0.size,)}
         if self.actuators is not None:
             shapes.update(thrust=(len(self.actuators.thrusters),), limited=())
         if self.sea is not None and self.sea.waves is not None:
@@ -335,12 +424,14 @@ class BatchLoop:
                     out[key][k] = value
             if 'z1' in out:
                 if self.estimator is None:
-                    out['z1'][k] = self.controller.last.z1
+                    for g in self.groups:
+                        out['z1'][k, g.runs] = g.controller.last.z1
                 else:  # the true error, not the law's (on the estimate)
                     out['z1'][k] = eta - ref[0]
                     out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             if 'theta_hat' in out:
-                out['theta_hat'][k] = self.controller.theta_hat
+                for g in self.groups:
+                    out['theta_hat'][k, g.runs] = g.controller.theta_hat
             if waves:  # the sensors' of this step where they took it at t (same state)
                 memo = self._wave_memo
                 out['wave'][k] = np.array(
@@ -349,8 +440,10 @@ class BatchLoop:
             if 'thrust' in out:
                 out['thrust'][k] = self.allocator.u
             if 'limited' in out:
-                saturated = (False if self.supervisor is None
-                             else self.supervisor.saturated)
+                saturated = np.zeros(self.n, bool)
+                for g in self.groups:
+                    if g.supervisor is not None:
+                        saturated[g.runs] = g.supervisor.saturated
                 size = np.maximum(np.linalg.norm(tau, axis=1), 1e-9)
                 out['limited'][k] = saturated | (
                     np.linalg.norm(tau - self.achieved, axis=1) > 1e-6 * size)
