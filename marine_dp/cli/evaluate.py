@@ -21,10 +21,11 @@ the suite
 (``config/scenarios/suite.yaml``: scenarios as params files, each with the controllers it
 compares) offline, seed ``0..N-1`` each (the environment's seed: wave phases, gusts,
 current, sensor noise; and the initial pose's offset), in a process pool with a progress
-bar (a task per (scenario, controller) and ``--batch-size`` seeds: the batch engine steps
-them together, :class:`~marine_dp.core.batch.BatchLoop`, each run equal to its single run
-to rounding; a pair the batch engine does not run, and every pair with ``--engine
-single``, runs one seed after the other, and the output says which), and writes
+bar (tasks of up to ``--batch-size`` runs of the pairs (scenario, controller) one batch may
+hold, :func:`trials`: the batch engine steps them together,
+:class:`~marine_dp.core.batch.BatchLoop`, each run equal to its single run to rounding; a
+pair the batch engine does not run, and every pair with ``--engine single``, runs one
+seed after the other, and the output says which), and writes
 ``results.json`` (every run's metrics and engine), ``report.md`` (per scenario and metric
 the mean, standard deviation and 95 % interval per controller, and the winner),
 ``report.json`` (the same), box plots of the main metrics per controller and a footprint
@@ -85,9 +86,9 @@ def trials(suite, scenarios, controllers, runs, duration, engine='batch',
     A trial is ``(scenario, controller, seed, duration, scenario name, controller name)``.
     The single engine runs a trial a task.  The batch engine runs together the trials of
     every pair whose runs one batch may hold (the same
-    :func:`~marine_dp.core.batch.batch_key` and duration: with one controller, the suite's
-    station keeping in its three seas, on the DGNSS, through the current's turn and the
-    thruster failure), pair after pair, in tasks of at most ``batch_size`` runs and of
+    :func:`~marine_dp.core.batch.batch_key` and duration: a scenario's controllers, and the
+    suite's station keeping in its three seas, on the DGNSS, through the current's turn and
+    the thruster failure), pair after pair, in tasks of at most ``batch_size`` runs and of
     nearly equal size, the longest first.
     """
     from marine_dp.core.batch import batch_key

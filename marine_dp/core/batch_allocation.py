@@ -61,7 +61,7 @@ MAX_STEPS = 60
 
 def _gradient(lam, E, Q, t, lo, hi):
     """Return ``(gradient, v)`` of g at ``lam`` (..., 3): ``E v + Q lam - t``."""
-    v = np.clip(lam @ E, lo, hi)
+    v = np.minimum(np.maximum(lam @ E, lo), hi)  # np.clip's values, without its wrapper
     return v @ E.T + lam @ Q.T - t, v
 
 
@@ -217,7 +217,7 @@ def reachable(E, normals, t, lo, hi, tolerance=1e-9):
     centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     proj = normals @ E  # (k, n)
     offset = np.abs((t - centre @ E.T) @ normals.T)
-    return np.all(offset <= half @ np.abs(proj).T + tolerance, axis=1)
+    return (offset <= half @ np.abs(proj).T + tolerance).all(axis=1)
 
 
 class BatchAllocator:
@@ -285,7 +285,7 @@ class BatchAllocator:
         :meth:`Allocator.allocate` would, to rounding.
         """
         tau = np.asarray(tau, float)
-        if tau.shape != (len(self.u), 3) or not np.all(np.isfinite(tau)):
+        if tau.shape != (len(self.u), 3) or not np.isfinite(tau).all():
             raise ValueError(f'tau must be ({len(self.u)}, 3) finite numbers')
         t = tau / self.tau_scale
         lo, hi = self.bounds()
@@ -306,6 +306,6 @@ class BatchAllocator:
                                       f'converge in {MAX_STEPS} steps')
             self._lam_slack[s] = lam[s]
         self._lam = np.where(s[:, None], 0.0, lam)
-        u = np.clip(v, lo, hi) * self.f_max
+        u = np.minimum(np.maximum(v, lo), hi) * self.f_max
         self.u = u
         return u.copy(), u @ self.B.T

@@ -206,7 +206,7 @@ class BatchObserver:
 
     def finite(self):
         """Return, per run, whether its state and covariance are finite."""
-        return np.all(np.isfinite(self.x), axis=1) & np.all(np.isfinite(self.P), axis=(1, 2))
+        return np.isfinite(self.x).all(axis=1) & np.isfinite(self.P).all(axis=(1, 2))
 
 
 class BatchEstimator:

@@ -97,7 +97,8 @@ class BatchSupervisor:
         c, lim = self.controller, self.limits
         # A run with a non-finite input gets zero and keeps its estimates, as the single
         # supervisor (the controller refuses it before the estimates): evaluated at zero.
-        bad_input = ~(np.all(np.isfinite(eta), axis=1) & np.all(np.isfinite(nu), axis=1))
+        # (ndarray's own reductions: numpy's functions add a dispatch a call, at every step)
+        bad_input = ~(np.isfinite(eta).all(axis=1) & np.isfinite(nu).all(axis=1))
         if bad_input.any():
             eta = np.where(bad_input[:, None], 0.0, eta)
             nu = np.where(bad_input[:, None], 0.0, nu)
@@ -105,7 +106,7 @@ class BatchSupervisor:
         with np.errstate(over='ignore', invalid='ignore'):
             tau = c.step(dt, eta, nu, reference, adapt=~hold)
         law = c.last
-        non_finite = ~np.all(np.isfinite(tau), axis=1) & ~bad_input
+        non_finite = ~np.isfinite(tau).all(axis=1) & ~bad_input
         if non_finite.any():
             self._reset(non_finite)
         theta, W = c.theta_hat, c.W
@@ -119,15 +120,15 @@ class BatchSupervisor:
                 tau = np.where(bad[:, None], control_from(law, c.theta_hat, c.W), tau)
         z1 = np.abs(law.z1)
         er = lim.max_tracking_error
-        over = np.any(z1 > er, axis=1)
-        release = self.frozen & np.all(z1 < 0.5 * er, axis=1)
+        over = (z1 > er).any(axis=1)
+        release = self.frozen & (z1 < 0.5 * er).all(axis=1)
         live = ~(non_finite | bad_input)  # the runs that went on past the first check
         self.frozen = np.where(live, over | (self.frozen & ~release), self.frozen)
         self.counts['frozen'] += live & self.frozen
         wr = lim.max_wrench
-        clipped = np.clip(tau, -wr, wr)
+        clipped = np.minimum(np.maximum(tau, -wr), wr)  # np.clip's values, NaN kept
         self.saturated = np.where(bad_input, self.saturated,
-                                  live & np.any((tau > wr) | (tau < -wr), axis=1))
+                                  live & ((tau > wr) | (tau < -wr)).any(axis=1))
         self.counts['saturated'] += self.saturated & ~bad_input
         self.counts['non_finite'] += non_finite | bad_input
         self.counts['implausible'] += bad
