@@ -460,8 +460,8 @@ class ThrusterDynamics:
         if np.ndim(thrusts) == 2:
             thrusts, angles = np.asarray(thrusts, float), np.asarray(angles, float)
             self.command = [(thrusts[:, i], angles[:, i]) for i in range(thrusts.shape[1])]
-            if all(t.kind != 'azimuth' for t in self.thrusters):
-                self._rows = thrusts.T  # (n, N): the fixed thrusters' step as rows
+            fixed = all(t.kind != 'azimuth' for t in self.thrusters)
+            self._rows = thrusts.T if fixed else None  # (n, N): the fixed ones' step as rows
         else:
             self._rows = self._thrust_rows = None
             self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]

@@ -251,7 +251,6 @@ class BatchLoop:
         one = len(self.groups) == 1
         self.controller = self.groups[0].controller if one else None
         self.supervisor = self.groups[0].supervisor if one else None
-        self.supervised = bool(supervised)
         self.scenario = sc
         self.n = len(scenarios)
         self.period = (sc.controller_params['control_period']
@@ -435,7 +434,7 @@ class BatchLoop:
             if waves:  # the sensors' of this step where they took it at t (same state)
                 memo = self._wave_memo
                 out['wave'][k] = np.array(
-                    memo[2] if memo is not None and memo[0] == k and memo[1] == t
+                    memo[2] if memo is not None and memo[0] == self.k - 1 and memo[1] == t
                     else self.sea.wave_motion(t, eta[:, 2])).T
             if 'thrust' in out:
                 out['thrust'][k] = self.allocator.u
