@@ -449,7 +449,7 @@ class ThrusterDynamics:
                 raise ConfigError('thrusters.failure', f'{name!r} is not one of {names}')
         failures = np.array(failures, dtype=object)
         self.failure_time = np.asarray(failure_times, float)
-        self._failed = [failures == name for name in names]
+        self._failed = np.array([failures == name for name in names])  # (n, N)
 
     def set_command(self, thrusts, angles):
         """
@@ -459,9 +459,11 @@ class ThrusterDynamics:
         """
         if np.ndim(thrusts) == 2:
             thrusts, angles = np.asarray(thrusts, float), np.asarray(angles, float)
-            self.command = [(thrusts[:, i], angles[:, i]) for i in range(thrusts.shape[1])]
-            fixed = all(t.kind != 'azimuth' for t in self.thrusters)
-            self._rows = thrusts.T if fixed else None  # (n, N): the fixed ones' step as rows
+            if all(t.kind != 'azimuth' for t in self.thrusters):
+                self._rows = thrusts.T  # (n, N): the fixed thrusters' step as rows
+            else:
+                self._rows = None
+                self.command = [(thrusts[:, i], angles[:, i]) for i in range(thrusts.shape[1])]
         else:
             self._rows = self._thrust_rows = None
             self.command = [(float(f), float(a)) for f, a in zip(thrusts, angles)]
@@ -522,7 +524,7 @@ class ThrusterDynamics:
         thrust = (self._thrust_rows if self._thrust_rows is not None
                   else np.array(self.thrust, float)[:, None])
         if self._failed is not None:
-            failed = np.array(self._failed) & (t + 1e-12 >= self.failure_time)
+            failed = self._failed & (t + 1e-12 >= self.failure_time)
         else:
             failed = named & (t + 1e-12 >= self.failure_time)
         if failed.any():

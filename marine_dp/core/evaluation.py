@@ -235,10 +235,10 @@ def run_trials(trials, duration=None, track_every=0, engine='batch'):
     ``engine`` ``'batch'`` steps the trials together (:class:`~marine_dp.core.batch.
     BatchLoop`, supervised: each run equals its single run to rounding), which needs one
     duration and scenarios of one :func:`~marine_dp.core.batch.batch_key` (the seeds of
-    one pair, or of pairs that differ only in their sea, GNSS or failure); a configuration
-    the batch engine does not run (:class:`~marine_dp.core.errors.NotInBatch`) and
-    ``'single'`` run them one at a time.  ``note`` is None, or the NotInBatch that sent the
-    trials to the single engine.
+    one pair, or of pairs that differ only in their sea, GNSS, failure or controller); a
+    configuration the batch engine does not run (:class:`~marine_dp.core.errors.
+    NotInBatch`) and ``'single'`` run them one at a time.  ``note`` is None, or the
+    NotInBatch that sent the trials to the single engine.
     """
     trials = list(trials)
     durations = [sc['duration'] if duration is None else duration for sc, _, _ in trials]
