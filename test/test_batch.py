@@ -39,6 +39,21 @@ def test_a_batch_of_one_is_the_single_run_loop(changes, period):
     assert np.abs(trace.tau).max() > 10.0  # a run that moves: the comparison is not trivial
 
 
+def test_a_batch_of_one_of_our_reconstruction_of_du_et_al_is_its_single_run_to_rounding():
+    # Not to the bit: the batch takes Y^T alpha_hat_i as a (3, 6) by (6,) product per run,
+    # the single run as the (3, 18) block-diagonal Y_d by (18,), whose sums hold the zeros.
+    sc = Scenario.from_file(CONFIG, {'dp_controller': CONTROLLERS['du2018']})
+    trace = single(sc, 8.0)
+    out = BatchLoop([sc]).run(8.0)
+    scale = np.abs(trace.tau).max(axis=0)
+    diff = np.abs(out['tau'][:, 0] - trace.tau).max(axis=0)
+    print(f'the wrench differs by {diff / scale} of its scale')
+    assert np.all(diff <= 1e-12 * scale)
+    for name in ('eta', 'nu', 'z1', 'theta_hat'):
+        assert np.abs(out[name][:, 0] - getattr(trace, name)).max() <= 1e-12, name
+    assert np.abs(trace.tau).max() > 10.0
+
+
 def test_every_run_of_a_batch_is_its_own_single_run():
     overrides = batch_overrides(5, seed=3)
     scenarios = [Scenario.from_file(CONFIG, o) for o in overrides]
@@ -58,13 +73,14 @@ def test_every_run_of_a_batch_is_its_own_single_run():
     assert np.ptp(np.array(finals), axis=0).max() > 1e-3
 
 
-@pytest.mark.parametrize('overrides, key', [
-    ({'dp_controller': CONTROLLERS['du2018']}, 'controller.type'),
-    ({'dp_controller': {'feedforward.enabled': True}}, 'feedforward.enabled'),
+@pytest.mark.parametrize('overrides, supervised, key', [
+    ({'dp_controller': {'discretisation.integration': 'trapezoidal'}}, True,
+     'discretisation.integration'),
+    ({'dp_controller': {'feedforward.enabled': True}}, False, 'feedforward.enabled'),
 ])
-def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, key):
+def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, supervised, key):
     with pytest.raises(ConfigError) as info:
-        BatchLoop([Scenario.from_file(CONFIG, overrides)])
+        BatchLoop([Scenario.from_file(CONFIG, overrides)], supervised=supervised)
     assert info.value.name == key
 
 
@@ -391,3 +407,77 @@ def test_waves_in_some_runs_of_a_batch_and_not_in_others_are_refused_by_name():
     with pytest.raises(NotInBatch) as info:
         BatchLoop([supply_vessel(0), calm], supervised=True)
     assert info.value.name == 'vessel_sim.waves.hs'
+
+
+def paper_section5(law, seeds=(0, 1)):
+    """Return the suite's paper_section5 runs of its four controllers, ``law`` on each."""
+    from marine_dp.core.evaluation import load_suite, trial_scenario
+    suite = load_suite(os.path.join(os.path.dirname(CONFIG), 'scenarios', 'suite.yaml'))
+    sc = suite['paper_section5']
+    out = []
+    for seed in seeds:
+        for name in ('paper', 'du2018', 'pid', 'backstepping'):
+            controller = dict(sc['controllers'][name])
+            overrides = dict(controller.get('overrides', {}))
+            overrides['dp_controller'] = {**overrides.get('dp_controller', {}), **law}
+            controller['overrides'] = overrides
+            out.append(trial_scenario(sc, controller, seed))
+    return out
+
+
+@pytest.mark.parametrize('law, latch', [
+    ({}, None),
+    ({'safety.max_tracking_error': [0.1, 0.1, 0.1]}, 'frozen'),
+    ({'safety.max_fourier_weight': 0.002}, 'implausible'),
+    ({'safety.max_wrench': [40.0, 50.0, 12.0]}, 'saturated'),
+])
+def test_runs_of_our_reconstruction_of_du_et_al_in_a_batch_are_each_their_own_single_run(
+        law, latch):
+    # The paper's Section 5 with its four controllers, our reconstruction of Du et al. (2018)
+    # a group of its own, two seeds (their disturbances apart), each run supervised.
+    scenarios = paper_section5(law)
+    loop = BatchLoop(scenarios, supervised=True)
+    assert [g.runs.tolist() for g in loop.groups] == [[0, 4], [1, 5], [2, 6], [3, 7]]
+    du2018 = loop.groups[1]
+    assert type(du2018.controller).__name__ == 'Du2018'
+    out = loop.run(10.0)
+    for j, sc in enumerate(scenarios):
+        trace = SampledLoop(sc).run(10.0)
+        scale = np.abs(trace.tau).max(axis=0)
+        diff = np.abs(out['tau'][:, j] - trace.tau).max(axis=0)
+        print(f'run {j}: wrench differs by {diff / scale} of its scale')
+        assert np.all(diff <= 1e-9 * scale)
+        assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        p = trace.theta_hat.shape[1]  # 18 for the reconstruction, 9 else (NaN beyond)
+        assert np.abs(out['theta_hat'][:, j, :p] - trace.theta_hat).max() <= 1e-9
+        assert np.all(np.isnan(out['theta_hat'][:, j, p:]))
+    counts = du2018.supervisor.counts
+    print('the reconstruction\'s safe states per run', counts)
+    assert all(v.sum() == 0 for k, v in counts.items() if k != latch)
+    if latch is not None:
+        assert counts[latch].min() > 0  # the safe state is exercised in both runs
+
+
+def test_a_run_of_the_reconstruction_refused_its_input_in_a_batch_keeps_all_it_has():
+    # Its regressor filters run even where its estimates hold: a non-finite input stops
+    # them as well, as the single controller refuses it; the other run goes on.
+    from marine_dp.core.batch_safety import BatchSupervisor
+    sc = paper_section5({}, seeds=(0,))[1]
+    single = sc.supervisor()
+    batch = BatchSupervisor(sc.supervisor(), 2)
+    eta = np.array([[0.3, -0.2, 0.1], [0.3, -0.2, 0.1]])
+    nu = np.array([[0.1, 0.0, 0.02], [0.1, 0.0, 0.02]])
+    reference = sc.reference(0.0)
+    for _ in range(3):
+        single.step(0.001, eta[0], nu[0], reference)
+        batch.step(0.001, eta, nu, reference)
+    c = batch.controller
+    kept = {name: getattr(c, name)[1].copy() for name in c.state_names}
+    eta[1, 0] = np.nan
+    tau = batch.step(0.001, eta, nu, reference)
+    want = single.step(0.001, eta[0], nu[0], reference)
+    assert np.array_equal(tau[1], np.zeros(3)) and batch.counts['non_finite'].tolist() == [0, 1]
+    assert np.abs(tau[0] - want).max() <= 1e-12 * np.abs(want).max()
+    for name, value in kept.items():
+        assert np.array_equal(getattr(c, name)[1], value), name
+    assert np.abs(c.filters[0] - kept['filters']).max() > 0.0  # run 0's filters moved on

@@ -170,20 +170,40 @@ def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path):
     assert worst <= 1e-9
 
 
-def test_a_pair_the_batch_engine_does_not_run_runs_singly_and_says_so(tmp_path, capsys):
+def test_a_task_the_batch_engine_does_not_run_runs_singly_and_says_so(tmp_path, capsys):
+    # The law integrated by the trapezoidal rule, which the batch's supervisor refuses,
+    # beside the law: their task runs one run at a time, saying which and why.
+    shutil.copytree(os.path.dirname(CONFIG), tmp_path / 'config')
+    suite = tmp_path / 'config' / 'scenarios' / 'suite.yaml'
+    text = suite.read_text()
+    line = '      paper: {}\n'
+    assert line in text
+    suite.write_text(text.replace(line, line + '      trapezoidal: {overrides: {dp_controller: '
+                                  '{discretisation.integration: trapezoidal}}}\n', 1))
+    args = ['--suite', str(suite), '--scenarios', 'paper_section5', '--controllers',
+            'paper,trapezoidal', '--runs', '2', '--duration', '0.5', '--no-progress',
+            '--no-figures', '--workers', '1', '--output', str(tmp_path / 'out')]
+    assert evaluate.main(args) == 0
+    err = capsys.readouterr().err
+    assert ('paper_section5, paper; paper_section5, trapezoidal: one run at a time '
+            "(discretisation.integration: 'trapezoidal' does not run supervised") in err
+    rows = json.loads((tmp_path / 'out' / 'results.json').read_text())
+    engines = {(r['controller'], r['engine']) for r in rows}
+    assert engines == {('paper', 'single'), ('trapezoidal', 'single')}
+
+
+def test_our_reconstruction_of_du_et_al_shares_the_batch_of_its_scenario(tmp_path):
+    # Du et al.'s runs step in the batch of the paper's Section 5 with the other three.
+    tasks = evaluate.trials(load_suite(), ['paper_section5'], None, 3, None)
+    assert len(tasks) == 1
+    assert sorted({t[5] for t in tasks[0][0]}) == ['backstepping', 'du2018', 'paper', 'pid']
     args = ['--scenarios', 'paper_section5', '--controllers', 'paper,du2018', '--runs', '2',
             '--duration', '0.5', '--no-progress', '--no-figures', '--workers', '1',
             '--output', str(tmp_path)]
     assert evaluate.main(args) == 0
-    err = capsys.readouterr().err
-    assert "paper_section5, du2018: one run at a time (controller.type: 'du2018'" in err
     engines = {r['controller']: r['engine']
                for r in json.loads((tmp_path / 'results.json').read_text())}
-    assert engines == {'paper': 'batch', 'du2018': 'single'}
-    # Its trials are a task each (the pool spreads them); the law's two share one.
-    tasks = evaluate.trials(load_suite(), ['paper_section5'], ['paper', 'du2018'], 3, None)
-    sizes = sorted((task[0][5], len(task)) for task, _ in tasks)
-    assert sizes == [('du2018', 1)] * 3 + [('paper', 3)]
+    assert engines == {'paper': 'batch', 'du2018': 'batch'}
 
 
 def test_an_azimuth_layout_runs_in_the_batch_allocated_run_by_run_and_says_so(tmp_path,
@@ -280,3 +300,20 @@ def test_every_trial_of_the_suite_runs_and_scores_finite():
             m, _ = run.result()
             for key in ('iae_x', 'iae_y', 'iae_psi', 'footprint_p95', 'l2_tau_x'):
                 assert math.isfinite(m[key]), (name, cname, key)
+
+
+def test_each_scenarios_figures_are_drawn_once_its_last_trial_has_come(tmp_path):
+    args = ['--scenarios', 'paper_section5', '--controllers', 'paper,pid', '--runs', '2',
+            '--duration', '0.5', '--no-progress', '--workers', '1',
+            '--output', str(tmp_path / 'out')]
+    assert evaluate.main(args) == 0
+    for name in ('paper_section5_boxplots.png', 'paper_section5_footprint.png'):
+        assert (tmp_path / 'out' / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    rows = [(r['scenario'], r['controller'], r['seed'], r['metrics'], None, r['engine'])
+            for r in json.loads((tmp_path / 'out' / 'results.json').read_text())]
+    drawn = evaluate.FiguresAsTheyCome({'paper_section5': len(rows)}, str(tmp_path / 'figs'))
+    drawn((rows[:1], None))
+    assert drawn.paths == [] and not (tmp_path / 'figs').exists()
+    drawn((rows[1:], None))
+    assert sorted(os.path.basename(p) for p in drawn.paths) == [
+        'paper_section5_boxplots.png', 'paper_section5_footprint.png']

@@ -36,6 +36,7 @@ seed): the same with any number of workers, here or on a cluster.
 """
 
 import argparse
+from collections import Counter
 import json
 import os
 import sys
@@ -57,6 +58,10 @@ TRACK_EVERY = 50
 #: task of 30 runs (docs/controllers.md), so the suite's station keeping is one task; its
 #: memory, what the metrics read of its record: about 2 MB per run of 300 s at 50 Hz.
 BATCH_SIZE = 256
+#: The runs whose share of a batch's step costs as much as its fixed share: about 100 on
+#: the suite's tasks here (0.75 ms a sample and 7.5 us a run a sample), so a task of 40
+#: runs of 50 000 samples comes before one of 210 runs of 15 000 (:func:`trials`).
+RUNS_AS_A_STEP = 100.0
 
 
 def _pairs(trials):
@@ -92,12 +97,13 @@ def trials(suite, scenarios, controllers, runs, duration, engine='batch',
     :func:`~marine_dp.core.batch.batch_key` and duration: a scenario's controllers, and the
     suite's station keeping in its three seas, on the DGNSS, through the current's turn and
     the thruster failure), pair after pair, in tasks of at most ``batch_size`` runs and of
-    nearly equal size, the longest first; a controller a batch does not run (Du et al.'s
-    reconstruction) a trial a task, so that the pool spreads its single runs.
+    nearly equal size (a task the batch engine refuses runs its trials one at a time:
+    :func:`~marine_dp.core.evaluation.run_trials`).  The costliest first, so that the pool
+    ends together: a batch task's cost is its samples times ``1 + runs / RUNS_AS_A_STEP``.
     """
-    from marine_dp.core.batch import batch_key, law_in_batch
+    from marine_dp.core.batch import batch_key
     from marine_dp.core.evaluation import trial_scenario
-    groups = {}
+    groups, samples = {}, {}
     for name in scenarios:
         sc = suite[name]
         for cname, controller in sc['controllers'].items():
@@ -105,30 +111,34 @@ def trials(suite, scenarios, controllers, runs, duration, engine='batch',
                 continue
             d = sc['duration'] if duration is None else duration
             pair = [(sc, controller, seed, d, name, cname) for seed in range(runs)]
-            if engine == 'single':
-                groups.update({(name, cname, seed): [t] for seed, t in enumerate(pair)})
-                continue
             try:
                 first = trial_scenario(sc, controller, 0)
-                key = (batch_key(first), d)
+                key = None if engine == 'single' else (batch_key(first), d)
             except ConfigError as exc:
                 raise ConfigError(f'{name}, {cname}: {exc.name}', exc.problem) from None
-            if not law_in_batch(first):
-                groups.update({(name, cname, seed): [t] for seed, t in enumerate(pair)})
-                continue
-            groups.setdefault(key, []).extend(pair)
-    out = [(part, engine) for group in groups.values() for part in even_parts(group, batch_size)]
-    out.sort(key=lambda task: -len(task[0]) * task[0][0][3])
-    return out
+            if key is None:
+                keys = [(name, cname, seed) for seed in range(runs)]
+                groups.update({k: [t] for k, t in zip(keys, pair)})
+            else:
+                keys = [key]
+                groups.setdefault(key, []).extend(pair)
+            samples.update(dict.fromkeys(keys, d / first.controller_params['control_period']))
+    out = [(part, engine, samples[key]) for key, group in groups.items()
+           for part in even_parts(group, batch_size)]
+    out.sort(key=lambda task: -task[2] * (1.0 + len(task[0]) / RUNS_AS_A_STEP))
+    return [task[:2] for task in out]
 
 
-def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='tasks'):
+def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='tasks',
+            on_result=None):
     """
     Run ``fn(job)`` of each of ``jobs``; return their results (in no particular order).
 
     On the Dask distributed scheduler ``scheduler`` (a :class:`~marine_dp.cli.cluster.
     Scheduler`, or a ``tcp://`` address) if given, else in a process pool when ``workers``
     > 1, else here.  ``fn`` is a module-level function (the pool and Dask send it by name).
+    ``on_result``, if given, is called with each result as it comes, here (while the
+    others run).
     """
     from tqdm import tqdm
     bar = tqdm(total=len(jobs), desc=desc, unit='task', disable=not progress,
@@ -142,19 +152,26 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='task
         with scheduler.client() as client:
             for future in as_completed(client.map(fn, jobs, pure=False)):
                 results.append(future.result())
-                bar.update()
+                _arrived(results[-1], bar, on_result)
     elif workers <= 1:
         for job in jobs:
             results.append(fn(job))
-            bar.update()
+            _arrived(results[-1], bar, on_result)
     else:
+        from concurrent.futures import as_completed
         from marine_dp.cli import process_pool
         with process_pool(workers) as pool:
-            for r in pool.map(fn, jobs, chunksize=1):
-                results.append(r)
-                bar.update()
+            for future in as_completed([pool.submit(fn, job) for job in jobs]):
+                results.append(future.result())
+                _arrived(results[-1], bar, on_result)
     bar.close()
     return results
+
+
+def _arrived(result, bar, on_result):
+    bar.update()
+    if on_result is not None:
+        on_result(result)
 
 
 def per_seed(results):
@@ -260,46 +277,74 @@ def headline_markdown(stats, seeds=None,
     return '\n'.join(lines)
 
 
-def figures(stats, results, directory):
-    """Write a box plot per scenario (main metrics) and a footprint plot; return paths."""
+class FiguresAsTheyCome:
+    """
+    Draw each scenario's figures once its last trial has come (``run_all``'s on_result).
+
+    So the figures are drawn while the pool runs the last tasks.  ``expected`` is
+    ``{scenario: trials}``; :attr:`paths` the figures written.
+    """
+
+    def __init__(self, expected, directory):
+        self.expected, self.directory = dict(expected), directory
+        self.rows = {name: [] for name in self.expected}
+        self.paths = []
+
+    def __call__(self, result):
+        for row in result[0]:
+            rows = self.rows[row[0]]
+            rows.append(row)
+            if len(rows) == self.expected[row[0]]:
+                rows.sort(key=lambda r: (r[1], r[2]))
+                os.makedirs(self.directory, exist_ok=True)
+                self.paths += scenario_figures(row[0], aggregate(rows)[row[0]], rows,
+                                               self.directory)
+
+
+def scenario_figures(name, ctrls, results, directory):
+    """
+    Write scenario ``name``'s box plots and footprint plot; return their paths.
+
+    ``ctrls`` is its entry of :func:`aggregate`; ``results`` rows of any scenarios, sorted.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     out = []
-    for name, ctrls in stats.items():
-        names = list(ctrls)
-        metrics = [m for m in ('footprint_p95', 'iae_x', 'iae_y', 'thrust_energy')
-                   if any(ctrls[c][m]['n'] for c in names)]
-        fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.6),
-                                 squeeze=False)
-        for ax, m in zip(axes[0], metrics):
-            data = [[r[3][m] for r in results if r[0] == name and r[1] == c] for c in names]
-            ax.boxplot(data)
-            ax.set_xticks(range(1, len(names) + 1), names, rotation=20)
-            ax.set_title(f'{m} ({HEADLINE.get(m, "")})', fontsize=9)
-            ax.grid(True, alpha=0.3)
-        fig.suptitle(name)
-        fig.tight_layout()
-        path = os.path.join(directory, f'{name}_boxplots.png')
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        out.append(path)
-        fig, ax = plt.subplots(figsize=(5, 5))
-        for r in results:
-            if r[0] == name and r[4]:
-                xy = list(zip(*r[4]))
-                ax.plot(xy[1], xy[0], lw=0.8, label=f'{r[1]} (seed 0)')  # east, north
-        ax.set_xlabel('east error [m]')
-        ax.set_ylabel('north error [m]')
-        ax.set_aspect('equal', 'datalim')
+    names = list(ctrls)
+    metrics = [m for m in ('footprint_p95', 'iae_x', 'iae_y', 'thrust_energy')
+               if any(ctrls[c][m]['n'] for c in names)]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.6),
+                             squeeze=False)
+    for ax, m in zip(axes[0], metrics):
+        data = [[r[3][m] for r in results if r[0] == name and r[1] == c] for c in names]
+        ax.boxplot(data)
+        ax.set_xticks(range(1, len(names) + 1), names, rotation=20)
+        ax.set_title(f'{m} ({HEADLINE.get(m, "")})', fontsize=9)
         ax.grid(True, alpha=0.3)
+    fig.suptitle(name)
+    fig.tight_layout()
+    path = os.path.join(directory, f'{name}_boxplots.png')
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    out.append(path)
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for r in results:
+        if r[0] == name and r[4]:
+            xy = list(zip(*r[4]))
+            ax.plot(xy[1], xy[0], lw=0.8, label=f'{r[1]} (seed 0)')  # east, north
+    ax.set_xlabel('east error [m]')
+    ax.set_ylabel('north error [m]')
+    ax.set_aspect('equal', 'datalim')
+    ax.grid(True, alpha=0.3)
+    if ax.lines:  # (no seed 0 among the rows: no track)
         ax.legend(fontsize=8)
-        ax.set_title(f'{name}: footprint')
-        fig.tight_layout()
-        path = os.path.join(directory, f'{name}_footprint.png')
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        out.append(path)
+    ax.set_title(f'{name}: footprint')
+    fig.tight_layout()
+    path = os.path.join(directory, f'{name}_footprint.png')
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    out.append(path)
     return out
 
 
@@ -340,7 +385,10 @@ def main(argv=None):
         if not jobs:
             raise ConfigError('--controllers', f'{controllers} match no controller of '
                                                f'{scenarios}')
-        done = run_all(jobs, args.workers, not args.no_progress, cluster.scheduler_of(args))
+        drawn = None if args.no_figures else FiguresAsTheyCome(
+            Counter(t[4] for job, _ in jobs for t in job), args.output)
+        done = run_all(jobs, args.workers, not args.no_progress, cluster.scheduler_of(args),
+                       on_result=drawn)
     except ConfigError as exc:
         print(f'marine_dp_evaluate: {exc}', file=sys.stderr)
         return 2
@@ -359,8 +407,6 @@ def main(argv=None):
     text = report_markdown(suite, stats, args.runs, seeds)
     with open(os.path.join(args.output, 'report.md'), 'w', encoding='utf-8') as f:
         f.write(text + '\n\n## Headline\n\n' + headline_markdown(stats, seeds) + '\n')
-    if not args.no_figures:
-        figures(stats, results, args.output)
     print(text)
     print(f'\nwrote {os.path.abspath(args.output)}')
     return 0

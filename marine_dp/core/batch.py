@@ -40,9 +40,8 @@ to each run's DAQP to its tolerance; fixed-direction layouts; an azimuth layout 
 allocated run by run, each run's DAQP: ``RunByRunAllocator``) and
 the thrusters' dynamics step (N, n) arrays (``ThrusterDynamics``, the single run's).  The
 feedforward of each run's estimated environment (``feedforward.enabled``) goes through its
-supervisor, as ``SampledLoop``'s.  Not in a batch: controllers other than the paper's law,
-its unadapted form and the PID (``controller.type`` ``paper``, ``backstepping`` and
-``pid``).
+supervisor, as ``SampledLoop``'s.  Every ``controller.type`` runs in a batch: the paper's
+law, its unadapted form, the PID and the reconstruction of Du et al. (2018).
 
 With ``supervised`` the law steps through every run's safety supervisor (its resets,
 holds and clipping as masks: :class:`~marine_dp.core.batch_safety.BatchSupervisor`), as
@@ -67,6 +66,7 @@ from marine_dp.core.baselines import NonlinearPID
 from marine_dp.core.batch_safety import BatchSupervisor, tile_state
 from marine_dp.core.batch_sea import BatchSea
 from marine_dp.core.controller import AdaptiveController
+from marine_dp.core.du2018 import Du2018
 from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.model import _plant_rk4, BatchDisturbance
@@ -106,15 +106,6 @@ def _shared(sections):
                    if name not in _PER_RUN.get(node, ()) and not name.endswith('seed')
                    and (node != 'dp_controller' or name in _LOOP_CONTROLLER)}
             for node, values in sections.items()}
-
-
-#: The controller types a batch runs (``controller.type``).
-_IN_BATCH = ('paper', 'backstepping', 'pid')
-
-
-def law_in_batch(scenario):
-    """Return whether a batch runs ``scenario``'s controller (its ``controller.type``)."""
-    return scenario.controller_params['controller.type'] in _IN_BATCH
 
 
 #: What the unadapted law's runs may differ in from the paper's law's runs they share a
@@ -193,7 +184,7 @@ class ControlGroup:
 
     Attributes
     ----------
-    controller : AdaptiveController or NonlinearPID
+    controller : AdaptiveController, NonlinearPID or Du2018
         Its estimates hold a row per run of the group (``batch_safety.tile_state``).
     supervisor : BatchSupervisor or None
         None unsupervised.
@@ -210,10 +201,10 @@ class ControlGroup:
     def __init__(self, scenario, runs, count, supervised, members=None):
         single = scenario.supervisor()
         self.controller = single.controller
-        if not isinstance(self.controller, (AdaptiveController, NonlinearPID)):
+        if not isinstance(self.controller, (AdaptiveController, NonlinearPID, Du2018)):
             law = scenario.controller_params['controller.type']
             raise NotInBatch('controller.type', f'{law!r} does not run in a batch (paper, '
-                                                'backstepping and pid do)')
+                                                'backstepping, pid and du2018 do)')
         self.runs = runs
         self.held = None
         if members is not None:
@@ -263,15 +254,14 @@ def batch_key(scenario):
     Return what ``scenario``'s runs share with the others of a batch, as a string.
 
     Scenarios of equal keys may run in one :class:`BatchLoop` (it may still refuse what it
-    does not run at all, as an azimuth): their parameters but for those a run may have of
-    its own (:data:`_PER_RUN`: the start, the disturbance, the sea, the GNSS's noise, the
-    failure; the seeds) are equal, and each has a sea with waves, a sea without, or the
-    paper's plant.
+    does not run at all, as trapezoidal integration supervised): their parameters but for
+    those a run may have of its own (:data:`_PER_RUN`: the start, the disturbance, the sea,
+    the GNSS's noise, the failure; the seeds) are equal, and each has a sea with waves, a
+    sea without, or the paper's plant.
     """
     sea = scenario.sea()
     plant = 'paper' if sea is None else ('waves' if sea.waves is not None else 'calm')
-    law = 'batch' if law_in_batch(scenario) else scenario.controller_params['controller.type']
-    return json.dumps([plant, law, _shared(scenario.sections)], sort_keys=True, default=repr)
+    return json.dumps([plant, _shared(scenario.sections)], sort_keys=True, default=repr)
 
 
 class BatchLoop:
@@ -498,8 +488,10 @@ class BatchLoop:
         Run every run for ``duration`` s; return a dict of arrays (n samples, N runs, ...).
 
         Keys ``t`` (n,), ``eta``, ``nu``, ``z1``, ``tau`` (n, N, 3), ``theta_hat``
-        (n, N, 9), on thrusters ``thrust`` (n, N, thrusters: the commands) and ``limited``
-        (n, N), in a sea with waves ``wave`` (n, N, 3: the first-order wave motion).
+        (n, N, p: p the most estimates of the batch's controllers, 9 for the paper's law
+        and 18 for the reconstruction of Du et al.; NaN beyond a run's own), on
+        thrusters ``thrust`` (n, N, thrusters: the commands) and ``limited`` (n, N), in a
+        sea with waves ``wave`` (n, N, 3: the first-order wave motion).
         ``record``: True for all, False for None, or the keys to keep (with ``t``).
         """
         n = int(round(duration / self.period))
@@ -508,7 +500,7 @@ class BatchLoop:
                 self.step()
             return None
         shapes = {'eta': (3,), 'nu': (3,), 'z1': (3,), 'tau': (3,),
-                  'theta_hat': (self.groups[0].controller.theta0.size,)}
+                  'theta_hat': (max(g.controller.theta0.size for g in self.groups),)}
         if self.actuators is not None:
             shapes.update(thrust=(len(self.actuators.thrusters),), limited=())
         if self.sea is not None and self.sea.waves is not None:
@@ -517,6 +509,8 @@ class BatchLoop:
         out = {'t': np.empty(n)}
         out.update({key: np.empty((n, self.n, *shapes[key]), bool if key == 'limited' else float)
                     for key in keep})
+        if 'theta_hat' in out:
+            out['theta_hat'].fill(np.nan)
         waves = 'wave' in out
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
@@ -533,7 +527,8 @@ class BatchLoop:
                     out['z1'][k, :, 2] = wrap_angle(out['z1'][k, :, 2])
             if 'theta_hat' in out:
                 for g in self.groups:
-                    out['theta_hat'][k, g.runs] = g.controller.theta_hat
+                    theta = g.controller.theta_hat
+                    out['theta_hat'][k, g.runs, :theta.shape[1]] = theta
             if waves:  # the sensors' of this step where they took it at t (same state)
                 memo = self._wave_memo
                 out['wave'][k] = np.array(

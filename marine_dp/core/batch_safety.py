@@ -17,21 +17,25 @@ The safety supervisor of N runs at once: its safe states as masks, run by run.
 
 :class:`BatchSupervisor` is :class:`~marine_dp.core.safety.Supervisor`'s step for a batch
 of the paper's law (an :class:`~marine_dp.core.controller.AdaptiveController` stepping
-(N, 3) arrays) or of the PID (:class:`~marine_dp.core.baselines.NonlinearPID`), in the
-same order (see :mod:`marine_dp.core.safety`): a run whose command
-is not finite gets zero and its estimates back at theta0; a run whose estimates are beyond
-their plausibility limits is reset and commanded from theta0; a run whose tracking error
-is beyond its limit has its adaptation frozen until every error is below half the limit;
-every run's command is clipped to ``safety.max_wrench``, and a clipped command, or one the
-thrusters fell short of (:meth:`report_actuation`), holds that run's estimates on the next
-sample.  Each decision is a boolean array (N,), so runs go in and out of their safe states
-on their own; the estimates of the runs that hold are kept by the controller's
-``adapt`` mask.  The health monitor's warnings (a status, not an action) are not kept.
+(N, 3) arrays), of the PID (:class:`~marine_dp.core.baselines.NonlinearPID`) or of the
+reconstruction of Du et al. (2018) (:class:`~marine_dp.core.du2018.Du2018`), in the same
+order (see :mod:`marine_dp.core.safety`): a run whose command is not finite gets zero
+and its estimates back at theta0; a run whose estimates are beyond their plausibility
+limits is reset and commanded from theta0; a run whose tracking error is beyond its limit
+has its adaptation frozen until every error is below half the limit; every run's command
+is clipped to ``safety.max_wrench``, and a clipped command, or one the thrusters fell
+short of (:meth:`report_actuation`), holds that run's estimates on the next sample.  Each
+decision is a boolean array (N,), so runs go in and out of their safe states on their
+own; the estimates of the runs that hold are kept by the controller's ``adapt`` mask.
+The health monitor's warnings (a status, not an action) are not kept.
 """
+
+import math
 
 import numpy as np
 
 from marine_dp.core.controller import AdaptiveController, control_from
+from marine_dp.core.du2018 import Du2018
 from marine_dp.core.errors import NotInBatch
 
 
@@ -107,46 +111,81 @@ class BatchSupervisor:
         c, lim = self.controller, self.limits
         # A run with a non-finite input gets zero and keeps its estimates, as the single
         # supervisor (the controller refuses it before the estimates): evaluated at zero.
-        # (ndarray's own reductions: numpy's functions add a dispatch a call, at every step)
-        bad_input = ~(np.isfinite(eta).all(axis=1) & np.isfinite(nu).all(axis=1))
-        if bad_input.any():
+        # Each mask below is None where no run is in it, as nearly always: one sum or
+        # maximum of the batch says so (ndarray's own reductions: numpy's functions add a
+        # dispatch a call, at every step).
+        bad_input = None
+        if not math.isfinite(eta.sum() + nu.sum()):  # (or a sum overflowed: looked at)
+            bad_input = _some(~(np.isfinite(eta).all(axis=1) & np.isfinite(nu).all(axis=1)))
+        if bad_input is not None:
             eta = np.where(bad_input[:, None], 0.0, eta)
             nu = np.where(bad_input[:, None], 0.0, nu)
-        hold = self.frozen | self.saturated | self.actuator_limited | bad_input
+            # What such a run's controller has, kept whole (the reconstruction's filters
+            # run even where its estimates hold): the single controller refuses the input.
+            before = {name: getattr(c, name) for name in c.state_names}
+        hold = self.frozen | self.saturated | self.actuator_limited
+        if bad_input is not None:
+            hold |= bad_input
         if self.held is not None:
             hold |= self.held
         with np.errstate(over='ignore', invalid='ignore'):
             tau = c.step(dt, eta, nu, reference, adapt=~hold)
         law = c.last
-        non_finite = ~np.isfinite(tau).all(axis=1) & ~bad_input
-        if non_finite.any():
-            self._reset(non_finite)
+        if bad_input is not None:
+            for name, value in before.items():
+                now = getattr(c, name)
+                setattr(c, name, np.where(bad_input.reshape((-1,) + (1,) * (now.ndim - 1)),
+                                          value, now))
+        non_finite = None
+        if not math.isfinite(tau.sum()):
+            non_finite = ~np.isfinite(tau).all(axis=1)
+            if bad_input is not None:
+                non_finite &= ~bad_input
+            non_finite = _some(non_finite)
+            if non_finite is not None:
+                self._reset(non_finite)
+        # The runs that did not go on past the first check (None: every run went on).
+        stopped = (non_finite if bad_input is None else bad_input if non_finite is None
+                   else non_finite | bad_input)
         theta, W = c.theta_hat, c.W
-        bad = ((np.abs(theta).max(axis=1) > lim.max_parameter_estimate)
-               | ((np.abs(W).max(axis=(1, 2)) > lim.max_fourier_weight) if W[0].size
-                  else np.zeros(self.n, bool)))
-        bad &= ~non_finite & ~bad_input
-        if bad.any():
+        bad = None
+        if (np.abs(theta).max() > lim.max_parameter_estimate
+                or (W[0].size and np.abs(W).max() > lim.max_fourier_weight)):
+            bad = ((np.abs(theta).max(axis=1) > lim.max_parameter_estimate)
+                   | ((np.abs(W).max(axis=(1, 2)) > lim.max_fourier_weight) if W[0].size
+                      else np.zeros(self.n, bool)))
+            bad = _some(bad if stopped is None else bad & ~stopped)
+        if bad is not None:
             self._reset(bad)
-            if isinstance(c, AdaptiveController):  # a baseline's Yd and phi are zero
+            if isinstance(c, AdaptiveController):  # the PID's Yd and phi are zero
                 tau = np.where(bad[:, None], control_from(law, c.theta_hat, c.W), tau)
+            elif isinstance(c, Du2018):
+                tau = np.where(bad[:, None], c.command(law, c.theta_hat, c.W), tau)
         z1 = np.abs(law.z1)
         er = lim.max_tracking_error
-        over = (z1 > er).any(axis=1)
-        release = self.frozen & (z1 < 0.5 * er).all(axis=1)
-        live = ~(non_finite | bad_input)  # the runs that went on past the first check
-        self.frozen = np.where(live, over | (self.frozen & ~release), self.frozen)
-        self.counts['frozen'] += live & self.frozen
+        # Frozen beyond the limit, released once every error is below half of it.
+        frozen = (z1 > er).any(axis=1)
+        if self.frozen.any():
+            frozen |= self.frozen & ~(z1 < 0.5 * er).all(axis=1)
+        if stopped is not None:
+            frozen = np.where(stopped, self.frozen, frozen)
+        self.frozen = frozen
+        self.counts['frozen'] += frozen if stopped is None else frozen & ~stopped
         if feedforward is not None:  # off the law's command, whichever made it, then limited
             tau = tau - feedforward
         wr = lim.max_wrench
         clipped = np.minimum(np.maximum(tau, -wr), wr)  # np.clip's values, NaN kept
-        self.saturated = np.where(bad_input, self.saturated,
-                                  live & ((tau > wr) | (tau < -wr)).any(axis=1))
-        self.counts['saturated'] += self.saturated & ~bad_input
-        self.counts['non_finite'] += non_finite | bad_input
-        self.counts['implausible'] += bad
-        return np.where(live[:, None], clipped, 0.0)
+        saturated = ((tau > wr) | (tau < -wr)).any(axis=1)
+        if stopped is not None:
+            saturated &= ~stopped
+            if bad_input is not None:
+                saturated = np.where(bad_input, self.saturated, saturated)
+            self.counts['non_finite'] += stopped
+        self.saturated = saturated
+        self.counts['saturated'] += saturated if bad_input is None else saturated & ~bad_input
+        if bad is not None:
+            self.counts['implausible'] += bad
+        return clipped if stopped is None else np.where(stopped[:, None], 0.0, clipped)
 
     def report_actuation(self, commanded, achieved):
         """Tell every run's supervisor what its thrusters gave of its command (N, 3)."""
@@ -158,3 +197,8 @@ class BatchSupervisor:
         r = commanded - achieved
         self.actuator_limited = np.sqrt(np.sum(r * r, axis=1)) > limit * np.maximum(size, 1e-9)
         self.counts['actuator_limited'] += self.actuator_limited
+
+
+def _some(runs):
+    """Return the mask ``runs`` (N,), or None where it holds no run."""
+    return runs if runs.any() else None

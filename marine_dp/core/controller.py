@@ -135,9 +135,15 @@ def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
                                      *_floats(eta_d_ddot), *_floats(k1)))
 
 
-def alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, v0, v1, v2, w0, w1, w2, k0, k1_, k2):
-    """:func:`alpha_dot` on floats: the state, the reference and K1's diagonal."""
-    c, s = math.cos(psi), math.sin(psi)
+def alpha_dot_floats(e0, e1, psi, n0, n1, r, d0, d1, v0, v1, v2, w0, w1, w2, k0, k1_, k2,
+                     cos=math.cos, sin=math.sin):
+    """
+    :func:`alpha_dot` on floats: the state, the reference and K1's diagonal.
+
+    Or the state as arrays with one entry per run (a batch, with numpy's ``cos`` and
+    ``sin``), as :func:`tracking_errors` takes them.
+    """
+    c, s = cos(psi), sin(psi)
     # K1 z1 - eta_d_dot; its yaw entry is not needed: S has a zero third row and column.
     u0, u1 = k0 * (e0 - d0) - v0, k1_ * (e1 - d1) - v1
     q0 = w0 + k0 * (v0 - (c * n0 - s * n1))      # eta_dot = J nu

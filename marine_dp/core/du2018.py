@@ -65,8 +65,8 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import (AdaptiveController, alpha_dot_floats, Gains, LawSample,
-                                       P, state_floats, tracking_errors)
+from marine_dp.core.controller import (_floats, AdaptiveController, alpha_dot_floats, Gains,
+                                       LawSample, P, state_floats, tracking_errors)
 from marine_dp.core.errors import ConfigError, require_finite, require_vector
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -139,20 +139,20 @@ def project(estimate, rate, bound):
     """
     Return the projection of ``rate`` for estimates in a ball (Ioannou and Sun, Sec. 4.4).
 
-    Each column of ``estimate`` (k, n) is kept within ``|.| <= bound``: where a column is on
-    or beyond the sphere and its rate points outward, the outward part is removed.
+    Each column of ``estimate`` (k, n), or of each run's (N, k, n) in a batch, is kept
+    within ``|.| <= bound``: where a column is on or beyond the sphere and its rate points
+    outward, the outward part is removed.
     """
-    norm2 = np.einsum('ij,ij->j', estimate, estimate)
+    norm2 = np.einsum('...ij,...ij->...j', estimate, estimate)
     on = norm2 >= bound * bound
     if not on.any():  # inside the ball (nearly always): nothing to remove
         return rate
-    outward = np.einsum('ij,ij->j', estimate, rate)
+    outward = np.einsum('...ij,...ij->...j', estimate, rate)
     active = on & (outward > 0.0)
     if not active.any():
         return rate
-    out = rate.copy()
-    out[:, active] -= estimate[:, active] * (outward[active] / norm2[active])
-    return out
+    share = np.divide(outward, norm2, out=np.zeros_like(norm2), where=active)
+    return rate - estimate * share[..., None, :]
 
 
 class _Sample(LawSample):
@@ -171,6 +171,14 @@ class Du2018:
     theta0 : array_like, shape (9,)
         Initial estimate in the paper's theta (m11 ... d33); the other entries of M and D
         start at 0.
+
+    Notes
+    -----
+    A batch of runs (the batch engine, ``core/batch.py``): ``eta`` and ``nu`` of shape
+    (N, 3), ``theta_hat`` (N, 18), ``W`` (N, 228, 3) and ``filters`` (N, 12, 19), one
+    reference for all (``batch_safety.tile_state`` gives a fresh controller those rows);
+    every output then has a leading axis N, from the same expressions on arrays.  A batch
+    is not checked for NaN (its engine flags such runs).
 
     """
 
@@ -213,71 +221,131 @@ class Du2018:
         Raises
         ------
         NonFiniteInput
-            If an input holds NaN or Inf.
+            If an input holds NaN or Inf (one run).
 
         """
         g = self.gains
-        (e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2, w0, w1,
-         w2) = state_floats(eta, nu, *reference)
-        z1, z2, feedback = tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2,
-                                           g.law)
         out = _Sample()
-        out.z1, out.z2, out.tau_feedback = np.array(z1), np.array(z2), np.array(feedback)
-        out.Y = Y = np.array([*alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1, v2,
-                                                w0, w1, w2, *g.law.k1_rows), n0, n1, n2])
-        # Yd = blockdiag(Y^T, Y^T, Y^T), so Yd @ theta_hat = [Y^T alpha_hat_i] (np.kron's
-        # matrix, built without its per-call cost: this runs four times per RK4 step).
-        out.Yd = Yd = np.zeros((3, 18))
-        Yd[0, 0:6], Yd[1, 6:12], Yd[2, 12:18] = Y, Y, Y
-        out.KL = (g.L_column * Y[3:]).reshape(3 * ORDER, 9)  # column 3 j + k: L e_j nu_k
+        if isinstance(eta, np.ndarray) and eta.ndim == 2:  # a batch: a run per row
+            d0, d1, d2 = _floats(reference[0])
+            v0, v1, v2 = _floats(reference[1])
+            w0, w1, w2 = _floats(reference[2])
+            e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
+            n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
+            trig = (np.cos, np.sin)
+            z1, z2, feedback = tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1,
+                                               v2, g.law, *trig)
+            out.z1, out.z2 = np.array(z1).T, np.array(z2).T
+            out.tau_feedback = np.array(feedback).T
+            out.Y = Y = np.array([*alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1,
+                                                    v2, w0, w1, w2, *g.law.k1_rows, *trig),
+                                  n0, n1, n2]).T
+            out.Yd = None  # (3, 18) per run: Y_d alpha_hat is :meth:`command`'s sum
+            out.neg_qz = -(g.q_alpha * out.z2)
+            out.neg_kz = -(g.q_kappa * out.z2)
+        else:
+            (e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1, v2, w0, w1,
+             w2) = state_floats(eta, nu, *reference)
+            z1, z2, feedback = tracking_errors(e0, e1, psi, n0, n1, n2, d0, d1, d2, v0, v1,
+                                               v2, g.law)
+            out.z1, out.z2, out.tau_feedback = np.array(z1), np.array(z2), np.array(feedback)
+            out.Y = Y = np.array([*alpha_dot_floats(e0, e1, psi, n0, n1, n2, d0, d1, v0, v1,
+                                                    v2, w0, w1, w2, *g.law.k1_rows),
+                                  n0, n1, n2])
+            # Yd = blockdiag(Y^T, Y^T, Y^T), so Yd @ theta_hat = [Y^T alpha_hat_i] (np.kron's
+            # matrix, built without its per-call cost: this runs four times per RK4 step).
+            out.Yd = Yd = np.zeros((3, 18))
+            Yd[0, 0:6], Yd[1, 6:12], Yd[2, 12:18] = Y, Y, Y
+            out.neg_qz = [-(q * z) for q, z in zip(g.q_alpha_rows, z2)]
+            out.neg_kz = [-(q * z) for q, z in zip(g.q_kappa_rows, z2)]
+        # column 3 j + k: L e_j nu_k, (12, 9) (per run in a batch)
+        out.KL = (g.L_column * Y[..., None, None, 3:]).reshape(filters.shape[:-1] + (9,))
         xi = filters.copy()
-        xi[:, 1:10] -= out.KL                        # Xi = [p, q_jk - L e_j nu_k, r_jk]
-        out.phi = xi.ravel()
-        out.neg_qz = [-(q * z) for q, z in zip(g.q_alpha_rows, z2)]
-        out.neg_kz = [-(q * z) for q, z in zip(g.q_kappa_rows, z2)]
+        xi[..., 1:10] -= out.KL                      # Xi = [p, q_jk - L e_j nu_k, r_jk]
+        out.phi = xi.reshape(filters.shape[:-2] + (PHI,))
         return out
+
+    @staticmethod
+    def command(sample, theta_hat, W):
+        """
+        Return tau ``-K2 z2 - J^T z1 + [Y^T alpha_hat_i]_i + [kappa_hat_i^T phi]_i``.
+
+        At the evaluated ``sample`` with the estimates ``theta_hat`` (18,) and ``W``
+        (228, 3), or a batch's (N, 18) and (N, 228, 3): tau (3,) or (N, 3).
+        """
+        if sample.Yd is not None:
+            return sample.tau_feedback + sample.Yd @ theta_hat + W.T @ sample.phi
+        # A batch: the same dot products per run (Y^T alpha_hat_i, W^T phi)
+        n = theta_hat.shape[0]
+        return (sample.tau_feedback
+                + (theta_hat.reshape(n, 3, 6) @ sample.Y[:, :, None])[:, :, 0]
+                + (np.swapaxes(W, 1, 2) @ sample.phi[:, :, None])[:, :, 0])
 
     def rates(self, sample, tau, theta_hat, W, filters):
         """
         Return the rates ``(theta_hat_dot (18,), W_dot (228, 3), filters_dot (12, 19))``.
 
-        The adaptive laws with projection and the regressor filters, at command ``tau``.
+        The adaptive laws with projection and the regressor filters, at command ``tau``
+        (a batch's with a leading axis N).
         """
         g = self.gains
         # -Q_alpha_i Y z2_i and -Q_kappa phi z2_i (the products of floats -(q_i z2_i) first)
-        a_rate = np.multiply.outer(sample.neg_qz, sample.Y)          # (3, 6)
-        a_rate = project(theta_hat.reshape(3, 6).T, a_rate.T, g.alpha_bound).T
-        k_rate = project(W, np.multiply.outer(sample.phi, sample.neg_kz), g.kappa_bound)
+        if tau.ndim == 2:
+            a_rate = sample.neg_qz[:, :, None] * sample.Y[:, None, :]       # (N, 3, 6)
+            k_rate = sample.phi[:, :, None] * sample.neg_kz[:, None, :]     # (N, 228, 3)
+            drive = tau @ g.L.T                                             # (N, 12)
+        else:
+            a_rate = np.multiply.outer(sample.neg_qz, sample.Y)             # (3, 6)
+            k_rate = np.multiply.outer(sample.phi, sample.neg_kz)           # (228, 3)
+            drive = g.L @ tau
+        a_rate = np.swapaxes(project(_columns(theta_hat), np.swapaxes(a_rate, -1, -2),
+                                     g.alpha_bound), -1, -2)
+        k_rate = project(W, k_rate, g.kappa_bound)
         f_rate = np.empty_like(filters)
-        np.add(g.g * filters[:, 0], g.L @ tau, out=f_rate[:, 0])
-        np.multiply(g.g_column, np.subtract(filters[:, 1:10], sample.KL), out=f_rate[:, 1:10])
-        np.subtract(np.multiply(g.g_column, filters[:, 10:]), sample.KL, out=f_rate[:, 10:])
-        return a_rate.ravel(), k_rate, f_rate
+        np.add(g.g * filters[..., 0], drive, out=f_rate[..., 0])
+        np.multiply(g.g_column, np.subtract(filters[..., 1:10], sample.KL),
+                    out=f_rate[..., 1:10])
+        np.subtract(np.multiply(g.g_column, filters[..., 10:]), sample.KL,
+                    out=f_rate[..., 10:])
+        return a_rate.reshape(theta_hat.shape), k_rate, f_rate
 
     def step(self, dt, eta, nu, reference, adapt=True):
         """
         Return tau (body FRD; N, N, N m) for this sample; advance by ``dt`` (forward Euler).
 
         ``adapt`` False holds alpha_hat and kappa_hat (the filters always run: they observe
-        the regressor).
+        the regressor); in a batch (``eta`` of shape (N, 3)) it may be one per run, (N,),
+        held where False.
 
         Raises
         ------
         NonFiniteInput
-            If an input holds NaN or Inf; nothing is changed then.
+            If an input holds NaN or Inf (one run); nothing is changed then.
 
         """
         s = self.evaluate(eta, nu, reference, self.filters)
-        tau = s.tau_feedback + s.Yd @ self.theta_hat + self.W.T @ s.phi
+        tau = self.command(s, self.theta_hat, self.W)
         a_rate, k_rate, f_rate = self.rates(s, tau, self.theta_hat, self.W, self.filters)
-        if adapt:
-            g = self.gains
-            self.theta_hat = _into_ball((self.theta_hat + dt * a_rate).reshape(3, 6).T,
-                                        g.alpha_bound).T.ravel()
-            self.W = _into_ball(self.W + dt * k_rate, g.kappa_bound)
+        if isinstance(adapt, np.ndarray) and adapt.all():
+            adapt = True
+        if isinstance(adapt, np.ndarray):  # a batch's, one per run
+            if adapt.any():
+                theta_hat, W = self._advanced(dt, a_rate, k_rate)
+                self.theta_hat = np.where(adapt[:, None], theta_hat, self.theta_hat)
+                self.W = np.where(adapt[:, None, None], W, self.W)
+        elif adapt:
+            self.theta_hat, self.W = self._advanced(dt, a_rate, k_rate)
         self.filters = self.filters + dt * f_rate
         self.last = s
         return tau
+
+    def _advanced(self, dt, a_rate, k_rate):
+        """Return the estimates one Euler step of ``dt`` on, back into their balls."""
+        g = self.gains
+        theta_hat = np.swapaxes(_into_ball(_columns(self.theta_hat + dt * a_rate),
+                                           g.alpha_bound), -1, -2)
+        return (theta_hat.reshape(self.theta_hat.shape),
+                _into_ball(self.W + dt * k_rate, g.kappa_bound))
 
     # --- the continuous-time form (reproduce_paper's Table 2 row) -------------------------
 
@@ -307,11 +375,15 @@ class Du2018:
         return tau, s
 
 
+def _columns(theta_hat):
+    """Return alpha_hat_i as the columns of a (6, 3) array (a batch's: (N, 6, 3))."""
+    return np.swapaxes(theta_hat.reshape(theta_hat.shape[:-1] + (3, 6)), -1, -2)
+
+
 def _into_ball(columns, bound):
-    """Scale each column of ``columns`` beyond ``bound`` back onto the sphere."""
-    norm = np.sqrt(np.einsum('ij,ij->j', columns, columns))
+    """Scale each column of ``columns`` (k, n), or (N, k, n), beyond ``bound`` onto the sphere."""
+    norm = np.sqrt(np.einsum('...ij,...ij->...j', columns, columns))
     over = norm > bound
     if over.any():
-        columns = columns.copy()
-        columns[:, over] *= bound / norm[over]
+        columns = columns * np.where(over, bound / np.where(over, norm, 1.0), 1.0)[..., None, :]
     return columns
