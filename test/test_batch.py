@@ -434,10 +434,13 @@ def paper_section5(law, seeds=(0, 1)):
 def test_runs_of_our_reconstruction_of_du_et_al_in_a_batch_are_each_their_own_single_run(
         law, latch):
     # The paper's Section 5 with its four controllers, our reconstruction of Du et al. (2018)
-    # a group of its own, two seeds (their disturbances apart), each run supervised.
+    # a group of its own, two seeds (their disturbances apart), each run supervised.  The
+    # unadapted law (theta0 the vessel's nominal model) joins the law's group (theta0 = 0),
+    # each run held at its own.
     scenarios = paper_section5(law)
     loop = BatchLoop(scenarios, supervised=True)
-    assert [g.runs.tolist() for g in loop.groups] == [[0, 4], [1, 5], [2, 6], [3, 7]]
+    assert [g.runs.tolist() for g in loop.groups] == [[0, 3, 4, 7], [1, 5], [2, 6]]
+    assert loop.groups[0].held.tolist() == [False, True, False, True]
     du2018 = loop.groups[1]
     assert type(du2018.controller).__name__ == 'Du2018'
     out = loop.run(10.0)

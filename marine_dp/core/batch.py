@@ -111,8 +111,8 @@ def _shared(sections):
 #: What the unadapted law's runs may differ in from the paper's law's runs they share a
 #: group with: it is that law with its estimates held and no Fourier weights
 #: (``baselines.FixedBackstepping``), so in the group it is the law with each run's K1 and
-#: K2, the weights zero and the estimates held.
-_JOINS_APART = ('controller.type', 'k1', 'k2', 'harmonics')
+#: K2, the weights zero and the estimates held at each run's own theta0.
+_JOINS_APART = ('controller.type', 'k1', 'k2', 'harmonics', 'theta0')
 
 
 def _join_key(section):
@@ -180,7 +180,7 @@ class ControlGroup:
     members : list of Scenario, optional
         Each run's, where the group holds the unadapted law's runs beside the paper's law's
         (``scenario`` one of the latter): each run's K1 and K2, the unadapted law's runs'
-        estimates held.
+        estimates held at their own theta0.
 
     Attributes
     ----------
@@ -206,14 +206,18 @@ class ControlGroup:
             raise NotInBatch('controller.type', f'{law!r} does not run in a batch (paper, '
                                                 'backstepping, pid and du2018 do)')
         self.runs = runs
-        self.held = None
+        self.held = theta0 = None
         if members is not None:
             self.held = np.array([m.controller_params['controller.type'] == 'backstepping'
                                   for m in members])
             self.controller.gains = _per_run_gains(self.controller.gains, members)
-        self.supervisor = BatchSupervisor(single, count, self.held) if supervised else None
+            starts = np.array([m.controller_params['theta0'] for m in members], float)
+            if np.ptp(starts, axis=0).any():  # the held runs' own nominal model
+                theta0 = starts
+        self.supervisor = (BatchSupervisor(single, count, self.held, theta0) if supervised
+                           else None)
         if not supervised:
-            tile_state(self.controller, count)
+            tile_state(self.controller, count, theta0)
         lim = scenario.controller_params
         self._wrench_limit = np.array(lim['safety.max_wrench'])
         self._error_limit = np.array(lim['safety.max_tracking_error'])

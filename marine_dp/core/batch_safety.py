@@ -39,18 +39,23 @@ from marine_dp.core.du2018 import Du2018
 from marine_dp.core.errors import NotInBatch
 
 
-def tile_state(controller, runs):
+def tile_state(controller, runs, theta0=None):
     """
     Give a fresh ``controller`` one copy of its state per run; return the single start.
 
     Its estimates and what it adapts (``theta_hat``, ``W`` and ``state_names``: the
     paper's law's, the PID's integral ``xi``) become arrays with a leading axis of
     ``runs``; the returned ``{name: array}`` is each one's start (theta0, zeros).
+    ``theta0`` (runs, 9), if given, is each run's own start of ``theta_hat`` (returned as
+    that).
     """
     names = dict.fromkeys(('theta_hat', 'W') + tuple(controller.state_names))
     start = {name: np.array(getattr(controller, name), float) for name in names}
     for name, value in start.items():
         setattr(controller, name, np.repeat(value[None], runs, axis=0))
+    if theta0 is not None:
+        start['theta_hat'] = np.array(theta0, float)
+        controller.theta_hat = start['theta_hat'].copy()
     return start
 
 
@@ -69,6 +74,9 @@ class BatchSupervisor:
     held : numpy.ndarray of bool, shape (N,), optional
         Runs whose estimates never move: the unadapted law's in a group of the paper's law
         (``batch.ControlGroup``), as ``FixedBackstepping`` holds its own.
+    theta0 : numpy.ndarray, shape (N, 9), optional
+        Each run's start of ``theta_hat`` where they differ (the unadapted law's nominal
+        model beside the paper's law's theta0): where a reset sets it back.
 
     Attributes
     ----------
@@ -79,14 +87,14 @@ class BatchSupervisor:
 
     """
 
-    def __init__(self, supervisor, runs, held=None):
+    def __init__(self, supervisor, runs, held=None, theta0=None):
         self.controller, self.limits = supervisor.controller, supervisor.limits
         self.held = held
         if getattr(self.controller, 'integration', '') == 'trapezoidal':
             raise NotInBatch('discretisation.integration', "'trapezoidal' does not run "
                                                            'supervised in a batch')
         self.n = int(runs)
-        self._initial = tile_state(self.controller, self.n)
+        self._initial = tile_state(self.controller, self.n, theta0)
         self.frozen = np.zeros(self.n, bool)
         self.saturated = np.zeros(self.n, bool)
         self.actuator_limited = np.zeros(self.n, bool)
@@ -98,7 +106,7 @@ class BatchSupervisor:
         c = self.controller
         for name, start in self._initial.items():
             now = getattr(c, name)
-            setattr(c, name, np.where(runs.reshape((-1,) + (1,) * start.ndim), start, now))
+            setattr(c, name, np.where(runs.reshape((-1,) + (1,) * (now.ndim - 1)), start, now))
 
     def step(self, dt, eta, nu, reference, feedforward=None):
         """
