@@ -317,3 +317,11 @@ def test_each_scenarios_figures_are_drawn_once_its_last_trial_has_come(tmp_path)
     drawn((rows[1:], None))
     assert sorted(os.path.basename(p) for p in drawn.paths) == [
         'paper_section5_boxplots.png', 'paper_section5_footprint.png']
+    # A figure that fails as its trials come is drawn (and fails) again once the results
+    # are written: nothing of the run is lost to it.
+    (tmp_path / 'file').write_text('not a directory')
+    late = evaluate.FiguresAsTheyCome({'paper_section5': len(rows)}, str(tmp_path / 'file'))
+    late((rows, None))
+    assert late.later == ['paper_section5'] and late.paths == []
+    with pytest.raises(OSError):
+        late.finish()

@@ -282,23 +282,36 @@ class FiguresAsTheyCome:
     Draw each scenario's figures once its last trial has come (``run_all``'s on_result).
 
     So the figures are drawn while the pool runs the last tasks.  ``expected`` is
-    ``{scenario: trials}``; :attr:`paths` the figures written.
+    ``{scenario: trials}``; :attr:`paths` the figures written.  A scenario whose figures
+    fail here is drawn again by :meth:`finish`, once the results are written, so that
+    such a failure loses no result.
     """
 
     def __init__(self, expected, directory):
         self.expected, self.directory = dict(expected), directory
         self.rows = {name: [] for name in self.expected}
         self.paths = []
+        self.later = []
 
     def __call__(self, result):
         for row in result[0]:
             rows = self.rows[row[0]]
             rows.append(row)
             if len(rows) == self.expected[row[0]]:
-                rows.sort(key=lambda r: (r[1], r[2]))
-                os.makedirs(self.directory, exist_ok=True)
-                self.paths += scenario_figures(row[0], aggregate(rows)[row[0]], rows,
-                                               self.directory)
+                try:
+                    self._draw(row[0])
+                except Exception:  # finish() draws it again, and raises then
+                    self.later.append(row[0])
+
+    def _draw(self, name):
+        rows = sorted(self.rows[name], key=lambda r: (r[1], r[2]))
+        os.makedirs(self.directory, exist_ok=True)
+        self.paths += scenario_figures(name, aggregate(rows)[name], rows, self.directory)
+
+    def finish(self):
+        """Draw the figures that failed as their trials came (their error raised now)."""
+        while self.later:
+            self._draw(self.later.pop(0))
 
 
 def scenario_figures(name, ctrls, results, directory):
@@ -407,6 +420,8 @@ def main(argv=None):
     text = report_markdown(suite, stats, args.runs, seeds)
     with open(os.path.join(args.output, 'report.md'), 'w', encoding='utf-8') as f:
         f.write(text + '\n\n## Headline\n\n' + headline_markdown(stats, seeds) + '\n')
+    if drawn is not None:
+        drawn.finish()
     print(text)
     print(f'\nwrote {os.path.abspath(args.output)}')
     return 0
