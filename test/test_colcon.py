@@ -1,6 +1,7 @@
 """`colcon build` puts the executables where `ros2 run` looks and the YAML in share/."""
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -386,8 +387,8 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
             controllers = [pid for pid, cmd in _descendants(proc.pid).items()
                            if 'lib/marine_dp/dp_controller' in cmd]
             assert len(controllers) == 1, _descendants(proc.pid)
+            killed.append(time.time())  # the log's stamps are this clock's (realtime)
             os.kill(controllers[0], signal.SIGKILL)
-            killed.append(controllers[0])
         assert proc.wait(timeout=120) == 0, log.read_text()
     finally:
         if proc.poll() is None:  # a failure above: the launch ends its nodes on SIGINT
@@ -406,13 +407,17 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
     lines = out.splitlines()
     timeout = '(wrench_timeout 0.5 s): zero wrench until one comes'
     resumed = f'snapshot.file {snap}: resumed the adaptive estimates'
-    for pid in killed:
-        # Each kill: the simulator's watchdog, then the restart from the snapshot.  (Launch
-        # says the death at once, the watchdog 0.5 s after the last wrench.)
-        died = next(i for i, line in enumerate(lines)
-                    if f'process has died [pid {pid}, exit code -9' in line)
-        back = next(i for i in range(died, len(lines)) if resumed in lines[i])
-        assert any(timeout in line for line in lines[died:back]), out
+
+    def stamps(text):
+        """Return the ROS log stamps (s) of the lines that say ``text``."""
+        return [float(re.search(r'\] \[(\d+\.\d+)\] \[', line).group(1))
+                for line in lines if text in line]
+
+    for at in killed:
+        # Each kill: the simulator's watchdog, then the restart from the snapshot, by the
+        # nodes' stamps (a busy machine may print launch's word of the death after them).
+        back = min(t for t in stamps(resumed) if t > at)
+        assert any(at < t < back for t in stamps(timeout)), out
     assert out.count(resumed) == 2, out
     # A busy machine may stall the realtime loop past the watchdog besides the kills: each
     # is said (and counted in the simulator's late wrenches), not a failure of the restart.
