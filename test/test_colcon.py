@@ -409,7 +409,7 @@ def test_ros2_launch_respawns_a_killed_controller_which_resumes_its_snapshot(
     resumed = f'snapshot.file {snap}: resumed the adaptive estimates'
 
     def stamps(text):
-        """Return the ROS log stamps (s) of the lines that say ``text``."""
+        """Return the ROS log time (s) of each line that says ``text``."""
         return [float(re.search(r'\] \[(\d+\.\d+)\] \[', line).group(1))
                 for line in lines if text in line]
 
