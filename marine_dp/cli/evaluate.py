@@ -138,7 +138,7 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='task
     Scheduler`, or a ``tcp://`` address) if given, else in a process pool when ``workers``
     > 1, else here.  ``fn`` is a module-level function (the pool and Dask send it by name).
     ``on_result``, if given, is called with each result as it comes, here (while the
-    others run).
+    others run); without it the process pool gives the results in the jobs' order.
     """
     from tqdm import tqdm
     bar = tqdm(total=len(jobs), desc=desc, unit='task', disable=not progress,
@@ -161,9 +161,13 @@ def run_all(jobs, workers, progress=True, scheduler=None, fn=_trials, desc='task
         from concurrent.futures import as_completed
         from marine_dp.cli import process_pool
         with process_pool(workers) as pool:
-            for future in as_completed([pool.submit(fn, job) for job in jobs]):
-                results.append(future.result())
-                _arrived(results[-1], bar, on_result)
+            # In the jobs' order without on_result (Level 3 writes its trials in it), else
+            # each as it comes.
+            done = (pool.map(fn, jobs, chunksize=1) if on_result is None else
+                    (f.result() for f in as_completed([pool.submit(fn, j) for j in jobs])))
+            for r in done:
+                results.append(r)
+                _arrived(r, bar, on_result)
     bar.close()
     return results
 
