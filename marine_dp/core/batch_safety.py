@@ -105,8 +105,7 @@ class BatchSupervisor:
         """Set the estimates of ``runs`` (bool, (N,)) back to their start (theta0, zeros)."""
         c = self.controller
         for name, start in self._initial.items():
-            now = getattr(c, name)
-            setattr(c, name, np.where(runs.reshape((-1,) + (1,) * (now.ndim - 1)), start, now))
+            setattr(c, name, _where_runs(runs, start, getattr(c, name)))
 
     def step(self, dt, eta, nu, reference, feedforward=None):
         """
@@ -141,9 +140,7 @@ class BatchSupervisor:
         law = c.last
         if bad_input is not None:
             for name, value in before.items():
-                now = getattr(c, name)
-                setattr(c, name, np.where(bad_input.reshape((-1,) + (1,) * (now.ndim - 1)),
-                                          value, now))
+                setattr(c, name, _where_runs(bad_input, value, getattr(c, name)))
         non_finite = None
         if not math.isfinite(tau.sum()):
             non_finite = ~np.isfinite(tau).all(axis=1)
@@ -210,3 +207,8 @@ class BatchSupervisor:
 def _some(runs):
     """Return the mask ``runs`` (N,), or None where it holds no run."""
     return runs if runs.any() else None
+
+
+def _where_runs(runs, value, now):
+    """Return ``now`` (N, ...) with the rows of ``runs`` (bool, (N,)) from ``value``."""
+    return np.where(runs.reshape((-1,) + (1,) * (now.ndim - 1)), value, now)

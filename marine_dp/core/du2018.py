@@ -65,8 +65,9 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import (_floats, AdaptiveController, alpha_dot_floats, Gains,
-                                       LawSample, P, state_floats, tracking_errors)
+from marine_dp.core.controller import (_floats, AdaptiveController, alpha_dot_floats,
+                                       control_from, Gains, LawSample, P, state_floats,
+                                       tracking_errors)
 from marine_dp.core.errors import ConfigError, require_finite, require_vector
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -273,8 +274,8 @@ class Du2018:
         At the evaluated ``sample`` with the estimates ``theta_hat`` (18,) and ``W``
         (228, 3), or a batch's (N, 18) and (N, 228, 3): tau (3,) or (N, 3).
         """
-        if sample.Yd is not None:
-            return sample.tau_feedback + sample.Yd @ theta_hat + W.T @ sample.phi
+        if sample.Yd is not None:  # one run: the law's eq. (24) with this Y_d and phi
+            return control_from(sample, theta_hat, W)
         # A batch: the same dot products per run (Y^T alpha_hat_i, W^T phi)
         n = theta_hat.shape[0]
         return (sample.tau_feedback
@@ -366,7 +367,7 @@ class Du2018:
         """
         theta_hat, W, filters = self.split(x)
         s = self.evaluate(eta, nu, reference, filters)
-        tau = s.tau_feedback + s.Yd @ theta_hat + W.T @ s.phi
+        tau = self.command(s, theta_hat, W)
         a, k, f = self.rates(s, tau, theta_hat, W, filters)
         _, k_out, f_out = self.split(out)
         out[:a.size] = a
