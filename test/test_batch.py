@@ -137,6 +137,9 @@ def test_every_run_of_a_batch_in_a_sea_is_its_own_single_run(sim):
         print(f'seed {j}: wrench differs by {diff / scale} of its scale')
         assert np.all(diff <= 1e-9 * scale)
         assert np.abs(out['eta'][:, j] - trace.eta).max() <= 1e-9
+        # The wave motion, taken after the run from each sample's heading, is the single
+        # run's of each sample.
+        assert np.abs(out['wave'][:, j] - trace.wave).max() <= 1e-9
         finals.append(trace.eta[-1])
     # Three seas, not one: the surge differs (the waves and wind come from the bow, so the
     # sway is nearly the same for each).
@@ -395,10 +398,13 @@ def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():
 def test_only_what_is_asked_is_recorded():
     scenarios = [supply_vessel(seed) for seed in (0, 1)]
     full = BatchLoop(scenarios, supervised=True).run(2.0)
-    some = BatchLoop(scenarios, supervised=True).run(2.0, record=('z1', 'limited'))
-    assert set(some) == {'t', 'z1', 'limited'}
+    some = BatchLoop(scenarios, supervised=True).run(2.0, record=('z1', 'limited', 'wave_xy'))
+    assert set(some) == {'t', 'z1', 'limited', 'wave_xy'}
     assert np.array_equal(some['z1'], full['z1'])
     assert np.array_equal(some['limited'], full['limited'])
+    # The wave motion's horizontal part alone (what the metrics read) is the whole's.
+    assert some['wave_xy'].shape == (100, 2, 2) and np.ptp(some['wave_xy']) > 0.01
+    assert np.abs(some['wave_xy'] - full['wave'][..., :2]).max() <= 1e-12
 
 
 def test_waves_in_some_runs_of_a_batch_and_not_in_others_are_refused_by_name():

@@ -349,7 +349,6 @@ class BatchLoop:
             self.sea.begin_step(0.0, self.x, self.h)  # the sea at the start, as the plant's
         self.supervisor_needed = np.zeros(self.n, bool)
         self.k = 0
-        self._wave_memo = None  # (k, t, the wave motion) the sensors took at step k
         # On thrusters: the allocator of every run at once (fixed-direction layouts), and
         # the thrusters' dynamics on (N, n) arrays, as SampledLoop runs them one run.
         self.actuators = actuators_from_params(sp)
@@ -422,7 +421,7 @@ class BatchLoop:
         k, x, sea = self.k, self.x, self.sea
         # The plant's time as SampledLoop's VesselSimulator keeps it (the last start + period).
         ts = 0.0 if k == 0 else (k - 1) * self.period + self.period
-        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: self._wave_of_step(ts, x[2]))
+        wave = (0.0, 0.0, 0.0) if sea is None else (lambda: sea.wave_motion(ts, x[2]))
         elevation = 0.0 if sea is None else (lambda: sea.elevation(ts))
         wind = None if sea is None else (lambda: sea.apparent_wind(x[2], x[3], x[4]))
         stamp = k * self._period_ns
@@ -451,11 +450,6 @@ class BatchLoop:
             if needed is not None:
                 self.supervisor_needed[g.runs] |= needed
         return tau
-
-    def _wave_of_step(self, t, psi):
-        """Return the sea's wave motion at ``t``, ``psi``, kept for the record of this step."""
-        self._wave_memo = (self.k, t, self.sea.wave_motion(t, psi))
-        return self._wave_memo[2]
 
     def step(self):
         """Run one control period of every run; return ``(t, eta, nu, reference, tau)``."""
@@ -495,7 +489,9 @@ class BatchLoop:
         (n, N, p: p the most estimates of the batch's controllers, 9 for the paper's law
         and 18 for the reconstruction of Du et al.; NaN beyond a run's own), on
         thrusters ``thrust`` (n, N, thrusters: the commands) and ``limited`` (n, N), in a
-        sea with waves ``wave`` (n, N, 3: the first-order wave motion).
+        sea with waves ``wave`` (n, N, 3: the first-order wave motion; taken after the run,
+        from each sample's time and heading) and, only when asked for, ``wave_xy`` (n, N, 2:
+        its horizontal part alone, what ``evaluation.dp_metrics`` reads, at half the cost).
         ``record``: True for all, False for None, or the keys to keep (with ``t``).
         """
         n = int(round(duration / self.period))
@@ -509,13 +505,15 @@ class BatchLoop:
             shapes.update(thrust=(len(self.actuators.thrusters),), limited=())
         if self.sea is not None and self.sea.waves is not None:
             shapes['wave'] = (3,)
-        keep = set(shapes) if record is True else set(record) & set(shapes)
+        keep = set(shapes) if record is True else set(record) & (set(shapes) | {'wave_xy'})
+        waves = keep & {'wave', 'wave_xy'} if 'wave' in shapes else set()
+        keep -= {'wave', 'wave_xy'}
         out = {'t': np.empty(n)}
         out.update({key: np.empty((n, self.n, *shapes[key]), bool if key == 'limited' else float)
                     for key in keep})
         if 'theta_hat' in out:
             out['theta_hat'].fill(np.nan)
-        waves = 'wave' in out
+        heading = np.empty((n, self.n)) if 'wave' in waves else None
         for k in range(n):
             t, eta, nu, ref, tau = self.step()
             out['t'][k] = t
@@ -533,11 +531,8 @@ class BatchLoop:
                 for g in self.groups:
                     theta = g.controller.theta_hat
                     out['theta_hat'][k, g.runs, :theta.shape[1]] = theta
-            if waves:  # the sensors' of this step where they took it at t (same state)
-                memo = self._wave_memo
-                out['wave'][k] = np.array(
-                    memo[2] if memo is not None and memo[0] == self.k - 1 and memo[1] == t
-                    else self.sea.wave_motion(t, eta[:, 2])).T
+            if heading is not None:
+                heading[k] = eta[:, 2]
             if 'thrust' in out:
                 out['thrust'][k] = self.allocator.u
             if 'limited' in out:
@@ -548,6 +543,10 @@ class BatchLoop:
                 size = np.maximum(np.linalg.norm(tau, axis=1), 1e-9)
                 out['limited'][k] = saturated | (
                     np.linalg.norm(tau - self.achieved, axis=1) > 1e-6 * size)
+        if 'wave' in waves:
+            out['wave'] = self.sea.wave_motion_series(out['t'], heading)
+        elif waves:
+            out['wave_xy'] = self.sea.wave_motion_series(out['t'])
         return out
 
 
@@ -558,3 +557,5 @@ class RunOfBatch:
         self.t = out['t']
         for name in ('eta', 'nu', 'z1', 'tau', 'theta_hat', 'thrust', 'limited', 'wave'):
             setattr(self, name, out[name][:, j] if name in out else None)
+        if 'wave_xy' in out:  # (its yaw not taken)
+            self.wave = out['wave_xy'][:, j]

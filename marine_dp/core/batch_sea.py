@@ -203,6 +203,29 @@ class BatchSea:
         return wave_motion(w['amplitude_rao'], w['omega'], w['phase'], w['_cos'], w['_sin'],
                            w['_yaw_sin'], w['_yaw_cos'], t, psi)
 
+    def wave_motion_series(self, t, psi=None):
+        """
+        Return every run's first-order wave motion at the times ``t`` (K,), (K, N, 3).
+
+        ``psi`` (K, N) the headings (rad) then; None for the horizontal ``[x, y]`` alone,
+        (K, N, 2).  Each entry is :meth:`wave_motion`'s at its time and heading, taken a
+        block of times at a time (a record's, after its run).
+        """
+        w = self.waves
+        t = np.asarray(t, float)
+        out = np.empty((t.size, self.n, 2 if psi is None else 3))
+        if w is None:
+            out.fill(0.0)
+            return out
+        block = max(1, (1 << 14) // w['omega'].size)  # arrays of 128 KiB: in the cache
+        for i in range(0, t.size, block):
+            rows = slice(i, i + block)
+            out[rows] = np.stack(wave_motion(
+                w['amplitude_rao'], w['omega'], w['phase'], w['_cos'], w['_sin'],
+                w['_yaw_sin'], w['_yaw_cos'], t[rows, None, None],
+                None if psi is None else psi[rows]), axis=-1)
+        return out
+
     def elevation(self, t):
         """Return the wave elevation at every run's vessel (m, up; (N,)), 0 without waves."""
         if self.waves is None:

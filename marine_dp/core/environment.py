@@ -350,8 +350,14 @@ class Waves:
 
 
 def _rows_dot(a, b):
-    """Return the dot product of 1-D ``a, b``, or of each row of 2-D ones, shape (N,)."""
-    return np.dot(a, b) if a.ndim == 1 else np.einsum('ij,ij->i', a, b)
+    """
+    Return the dot product of 1-D ``a, b``, or of each row of 2-D ones, shape (N,).
+
+    ``a`` of more axes (K, N, n) takes ``b`` (N, n) for each of its K: shape (K, N).
+    """
+    if a.ndim == 1:
+        return np.dot(a, b)
+    return np.einsum('ij,ij->i' if a.ndim == 2 else '...i,...i->...', a, b)
 
 
 def wave_elevation(amplitude, omega, phase, t):
@@ -374,7 +380,9 @@ def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, yaw_sin, 
     ``yaw_sin``, ``yaw_cos`` are ``k_i sin(2 beta_i) / 2`` and ``k_i cos(2 beta_i) / 2``
     (rad/m) of each component's coming-from direction ``beta_i`` (rad, NED); all of shape
     (n,), or (N, n) for N runs; ``t`` (s); ``psi`` the heading (rad): a float, or shape
-    (N,).  Returns three floats, or three arrays of shape (N,).
+    (N,).  Returns three floats, or three arrays of shape (N,).  ``t`` of shape (K, 1, 1)
+    with ``psi`` (K, N) gives the motion at K times, arrays (K, N).  ``psi`` None: the
+    horizontal motion ``[x, y]`` alone (the yaw's sines not taken).
 
     The yaw's ``sin(2 beta_rel)``, ``beta_rel = beta_i + pi - psi``, is
     ``sin(2 beta_i) cos(2 psi) - cos(2 beta_i) sin(2 psi)``: the heading leaves the sum
@@ -382,9 +390,12 @@ def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, yaw_sin, 
     """
     arg = omega * t + phase
     c = amplitude_rao * np.cos(arg)
+    x, y = _rows_dot(c, towards_cos), _rows_dot(c, towards_sin)
+    if psi is None:
+        return x, y
     s = amplitude_rao * np.sin(arg)
     yaw = np.cos(2.0 * psi) * _rows_dot(s, yaw_sin) - np.sin(2.0 * psi) * _rows_dot(s, yaw_cos)
-    return _rows_dot(c, towards_cos), _rows_dot(c, towards_sin), yaw
+    return x, y, yaw
 
 
 def drift_wrench(amplitude, omega, phase, direction, coefficients, length, t, psi):

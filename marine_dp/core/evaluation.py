@@ -227,8 +227,9 @@ def trial_scenario(scenario, controller, seed):
 
 
 #: What :func:`dp_metrics` reads of a batch's record (:meth:`~marine_dp.core.batch.
-#: BatchLoop.run` keeps only these: half the memory of the whole record).
-METRIC_RECORDS = ('z1', 'tau', 'thrust', 'limited', 'wave')
+#: BatchLoop.run` keeps only these: half the memory of the whole record; of the wave
+#: motion its horizontal part).
+METRIC_RECORDS = ('z1', 'tau', 'thrust', 'limited', 'wave_xy')
 
 
 def run_trials(trials, duration=None, track_every=0, engine='batch'):
