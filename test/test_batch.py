@@ -85,7 +85,7 @@ def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, supervised, key
 
 
 @pytest.mark.parametrize('overrides, key', [
-    ({'trajectory': {'reference.frequency': 0.3}}, 'trajectory.reference.frequency'),
+    ({'vessel_sim': {'integration_step': 0.0005}}, 'vessel_sim.integration_step'),
     ({'dp_controller': {'control_period': 0.002}}, 'dp_controller.control_period'),
 ])
 def test_runs_that_differ_beyond_start_disturbance_and_controller_are_refused(overrides, key):
@@ -147,7 +147,7 @@ def test_every_run_of_a_batch_in_a_sea_is_its_own_single_run(sim):
 
 
 def supply_vessel(seed, controller='supply_vessel', sim=None, estimator=None, law=None,
-                  thrusters=True):
+                  thrusters=True, trajectory=None):
     """
     Return the suite's station keeping of the supply vessel, the law fed the estimate.
 
@@ -161,7 +161,7 @@ def supply_vessel(seed, controller='supply_vessel', sim=None, estimator=None, la
                        'initial_eta': [0.5 * seed, -0.3, 0.01],
                        **({} if thrusters else {'input': 'wrench'}), **(sim or {})},
         'state_estimator': {'waves.sea_state': 'moderate', **(estimator or {})},
-        'dp_controller': law or {}})
+        'dp_controller': law or {}, 'trajectory': trajectory or {}})
 
 
 @pytest.mark.parametrize('sim, estimator', [
@@ -368,6 +368,34 @@ def test_runs_of_three_controllers_in_one_batch_are_each_their_own_single_run():
     assert loose.supervisor_needed.tolist() == [False, False, True]
 
 
+def test_runs_of_a_batch_each_on_its_own_reference_are_each_their_own_single_run():
+    # The suite's heading change beside its station keeping (and an eq. 48 circle), three
+    # controllers: each distinct reference taken once a sample, rows (N, 3) to the laws.
+    move = {'reference.type': 'waypoints', 'reference.waypoints': [2.0, 4.0, -2.0, 0.5],
+            'reference.move_time': 12.0}
+    circle = {'reference.type': 'eq48', 'reference.amplitude': [3.0, 3.0, 0.1],
+              'reference.frequency': 0.2, 'reference.phase': [0.0, 1.5707963267948966, 0.0],
+              'reference.ramp_rate': 0.3}
+    names = ('supply_vessel', 'supply_vessel_backstepping', 'supply_vessel_pid')
+    scenarios = [supply_vessel(seed, name, trajectory=trajectory)
+                 for seed, trajectory in ((0, move), (1, None), (2, circle)) for name in names]
+    loop = BatchLoop(scenarios, supervised=True)
+    own = [runs.tolist() for _, runs in loop._references]
+    assert own == [[0, 1, 2], [3, 4, 5], [6, 7, 8]]
+    out = loop.run(16.0)
+    each_run_is_its_supervised_single_run(loop, out, scenarios, 16.0)
+    # Each run followed its own: the moved runs' references and poses left the others'.
+    eta_d = out['eta'] - out['z1']
+    assert np.abs(eta_d[-1, 0, :2] - [4.0, -2.0]).max() < 1e-9
+    assert np.abs(eta_d[-1, 3]).max() < 1e-9 and np.ptp(eta_d[:, 6, 0]) > 2.0
+    assert out['eta'][-1, 0, 2] > 0.1 > abs(out['eta'][-1, 3, 2])  # turning towards 0.5 rad
+    # A reference of each run's own and the law's normalisation: refused, by its name.
+    normalised = [supply_vessel(0, law={'adaptation.normalisation': 0.1}), scenarios[0]]
+    with pytest.raises(NotInBatch) as info:
+        BatchLoop(normalised, supervised=True)
+    assert info.value.name == 'dp_controller.adaptation.normalisation'
+
+
 def test_runs_in_different_seas_of_one_batch_are_each_their_own_single_run():
     # Level 3's batches: each run its own wind speed and direction (hence waves, current and
     # the sea the estimator is told), the intact vessel and a failed thruster (the plant's
@@ -415,8 +443,12 @@ def test_waves_in_some_runs_of_a_batch_and_not_in_others_are_refused_by_name():
     assert info.value.name == 'vessel_sim.waves.hs'
 
 
-def paper_section5(law, seeds=(0, 1)):
-    """Return the suite's paper_section5 runs of its four controllers, ``law`` on each."""
+def paper_section5(law, seeds=(0, 1), reference=None):
+    """
+    Return the suite's paper_section5 runs of its four controllers, ``law`` on each.
+
+    ``reference``: the trajectory overrides of the last seed's runs (their own reference).
+    """
     from marine_dp.core.evaluation import load_suite, trial_scenario
     suite = load_suite(os.path.join(os.path.dirname(CONFIG), 'scenarios', 'suite.yaml'))
     sc = suite['paper_section5']
@@ -426,25 +458,29 @@ def paper_section5(law, seeds=(0, 1)):
             controller = dict(sc['controllers'][name])
             overrides = dict(controller.get('overrides', {}))
             overrides['dp_controller'] = {**overrides.get('dp_controller', {}), **law}
+            if reference and seed == seeds[-1]:
+                overrides['trajectory'] = {**overrides.get('trajectory', {}), **reference}
             controller['overrides'] = overrides
             out.append(trial_scenario(sc, controller, seed))
     return out
 
 
-@pytest.mark.parametrize('law, latch', [
-    ({}, None),
-    ({'safety.max_tracking_error': [0.1, 0.1, 0.1]}, 'frozen'),
-    ({'safety.max_fourier_weight': 0.002}, 'implausible'),
-    ({'safety.max_wrench': [40.0, 50.0, 12.0]}, 'saturated'),
+@pytest.mark.parametrize('law, latch, reference', [
+    ({}, None, None),
+    ({'safety.max_tracking_error': [0.1, 0.1, 0.1]}, 'frozen', None),
+    ({'safety.max_fourier_weight': 0.002}, 'implausible', None),
+    ({'safety.max_wrench': [40.0, 50.0, 12.0]}, 'saturated', None),
+    ({}, None, {'reference.amplitude': [6.0, 12.0, 0.1], 'reference.frequency': 0.3}),
 ])
 def test_runs_of_our_reconstruction_of_du_et_al_in_a_batch_are_each_their_own_single_run(
-        law, latch):
+        law, latch, reference):
     # The paper's Section 5 with its four controllers, our reconstruction of Du et al. (2018)
     # a group of its own, two seeds (their disturbances apart), each run supervised.  The
     # unadapted law (theta0 the vessel's nominal model) joins the law's group (theta0 = 0),
-    # each run held at its own.
-    scenarios = paper_section5(law)
+    # each run held at its own.  Last, the second seed's runs on a reference of their own.
+    scenarios = paper_section5(law, reference=reference)
     loop = BatchLoop(scenarios, supervised=True)
+    assert (loop._references is None) == (reference is None)
     assert [g.runs.tolist() for g in loop.groups] == [[0, 3, 4, 7], [1, 5], [2, 6]]
     assert loop.groups[0].held.tolist() == [False, True, False, True]
     du2018 = loop.groups[1]

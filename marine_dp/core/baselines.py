@@ -104,8 +104,8 @@ def pid_law(gains, M, D, eta, nu, reference, xi, dt, adapt):
         The feedforward's nominal model.
     eta, nu : numpy.ndarray, shape (N, 3)
         Pose (NED) and velocity (FRD) of each run.
-    reference : tuple of 3 array_like, shape (3,)
-        ``(eta_d, eta_d_dot, eta_d_ddot)``, shared by the runs.
+    reference : tuple of 3 array_like, shape (3,) or (N, 3)
+        ``(eta_d, eta_d_dot, eta_d_ddot)``, shared by the runs, or each run's own.
     xi : numpy.ndarray, shape (N, 3)
         The integrals (m s, m s, rad s); not changed.
     dt : float
@@ -131,10 +131,15 @@ def pid_law(gains, M, D, eta, nu, reference, xi, dt, adapt):
                    np.stack([zero, zero, one], -1)], axis=1)
     e = eta - eta_d
     e[:, 2] = wrap_angle(e[:, 2])
-    nu_d = RT @ eta_d_dot
+    if eta_d_dot.ndim == 2:  # each run's own reference: a matrix-vector product per run
+        nu_d = (RT @ eta_d_dot[:, :, None])[:, :, 0]
+        desired_accel = (RT @ eta_d_ddot[:, :, None])[:, :, 0]
+    else:
+        nu_d = RT @ eta_d_dot
+        desired_accel = RT @ eta_d_ddot
     S = np.stack([np.stack([zero, -r, zero], -1), np.stack([r, zero, zero], -1),
                   np.stack([zero, zero, zero], -1)], axis=1)
-    nu_d_dot = RT @ eta_d_ddot - (S @ nu_d[:, :, None])[:, :, 0]
+    nu_d_dot = desired_accel - (S @ nu_d[:, :, None])[:, :, 0]
     integrated = np.clip(xi + dt * e, -gains.integral_limit, gains.integral_limit)
     xi = np.where(adapt[:, None], integrated, xi)
     z2 = nu - nu_d

@@ -25,8 +25,9 @@ A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
 What may differ between the runs: the initial pose and velocity, the disturbance (bias,
 amplitudes, frequencies, phases), the seeds, the sea (wind, waves and current, and the
 sea the state estimator is told), the GNSS's noise and the thruster that fails, and when,
+the reference (each distinct one evaluated once a sample, :meth:`BatchLoop.reference`)
 and the controller (its law, gains and limits: the runs of each controller step together
-as a :class:`ControlGroup`); everything else (vessel, reference, periods) is shared, and
+as a :class:`ControlGroup`); everything else (vessel, periods, sensors) is shared, and
 a batch of scenarios that differ there is refused naming the parameter (:data:`_PER_RUN`,
 :data:`_LOOP_CONTROLLER`; :func:`batch_key` says which scenarios may share a batch).  A
 sea (current, wind, waves, the hull terms) runs in a batch
@@ -73,11 +74,17 @@ from marine_dp.core.model import _plant_rk4, BatchDisturbance
 from marine_dp.core.observer import pending_of
 from marine_dp.core.sensors import Sensors
 
+#: The reference's parameters (trajectory's): each run may have its own
+#: (:meth:`BatchLoop.step` evaluates each distinct one, rows (N, 3)).
+_REFERENCE = ('reference.type', 'reference.amplitude', 'reference.frequency',
+              'reference.phase', 'reference.ramp_rate', 'reference.yaw_unit',
+              'reference.setpoint', 'reference.waypoints', 'reference.move_time')
+
 #: Sections whose parameters every run of a batch must share, but for these names.
 #: What the runs of a batch may differ in, besides their seeds: the start, the disturbance,
-#: the sea (its wind, waves and current; each run's own Sea), the sea the state estimator
-#: is told (its wave model per run: ``batch_estimation.stack_observers``), the GNSS's noise
-#: (``sensors.Channel`` of the runs' sigmas) and the failed thruster
+#: the sea (its wind, waves and current; each run's own Sea), the reference, the sea the
+#: state estimator is told (its wave model per run: ``batch_estimation.stack_observers``),
+#: the GNSS's noise (``sensors.Channel`` of the runs' sigmas) and the failed thruster
 #: (``ThrusterDynamics.fail_per_run``) and the allocator's unavailable ones
 #: (``BatchAllocator.dead``).
 _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'disturbance.bias',
@@ -90,6 +97,7 @@ _PER_RUN = {'vessel_sim': ('initial_eta', 'initial_nu', 'disturbance.type', 'dis
                            'wind.gust_time_constant', 'waves.hs', 'waves.tp', 'waves.gamma',
                            'waves.direction', 'waves.spreading', 'sensors.gnss.sigma',
                            'thrusters.failure', 'thrusters.failure_time'),
+            'trajectory': _REFERENCE,
             'state_estimator': ('waves.sea_state', 'waves.hs', 'waves.tp'),
             'thrust_allocator': ('allocation.unavailable',)}
 
@@ -250,7 +258,8 @@ def _check_shared(scenarios):
                     raise NotInBatch(f'{node}.{name}', 'differs between the runs of a batch '
                                                        '(only the start, the disturbance, the '
                                                        'sea, the GNSS noise, the failure, the '
-                                                       'controller and the seeds may)')
+                                                       'reference, the controller and the '
+                                                       'seeds may)')
 
 
 def batch_key(scenario):
@@ -260,8 +269,8 @@ def batch_key(scenario):
     Scenarios of equal keys may run in one :class:`BatchLoop` (it may still refuse what it
     does not run at all, as trapezoidal integration supervised): their parameters but for
     those a run may have of its own (:data:`_PER_RUN`: the start, the disturbance, the sea,
-    the GNSS's noise, the failure; the seeds) are equal, and each has a sea with waves, a
-    sea without, or the paper's plant.
+    the GNSS's noise, the failure, the reference; the seeds) are equal, and each has a sea
+    with waves, a sea without, or the paper's plant.
     """
     sea = scenario.sea()
     plant = 'paper' if sea is None else ('waves' if sea.waves is not None else 'calm')
@@ -277,7 +286,7 @@ class BatchLoop:
     scenarios : sequence of Scenario
         One per run; they may differ only in the start, the disturbance, the sea (wind,
         waves and current, and the sea the state estimator is told), the GNSS's noise, the
-        thruster that fails and when, the controller, and the seeds.
+        thruster that fails and when, the reference, the controller, and the seeds.
     control_period, integration_step : float, optional
         As :class:`~marine_dp.core.simulation.SampledLoop`'s.
     supervised : bool
@@ -324,6 +333,19 @@ class BatchLoop:
         self.supervisor = self.groups[0].supervisor if one else None
         self.scenario = sc
         self.n = len(scenarios)
+        # Each distinct reference and its runs; None where they share one (the first's).
+        own = {}
+        for j, s in enumerate(scenarios):
+            key = json.dumps([s.trajectory_params[k] for k in _REFERENCE], default=repr)
+            own.setdefault(key, (s.reference, []))[1].append(j)
+        self._references = (None if len(own) == 1
+                            else [(ref, np.array(runs)) for ref, runs in own.values()])
+        if self._references is not None:
+            for g in self.groups:
+                if getattr(g.controller, 'normalisation', 0.0) > 0.0:
+                    raise NotInBatch('dp_controller.adaptation.normalisation',
+                                     'runs with references of their own do not run it in a '
+                                     'batch')
         self.period = (sc.controller_params['control_period']
                        if control_period is None else float(control_period))
         step = sp['integration_step'] if integration_step is None else integration_step
@@ -435,6 +457,20 @@ class BatchLoop:
             self._feedforward = self.estimator.feedforward(stamp)
         return estimate
 
+    def reference(self, t):
+        """
+        Return ``(eta_d, eta_d_dot, eta_d_ddot)`` at ``t`` (s).
+
+        Each (3,) where the runs share one reference; else (N, 3), each run's own.
+        """
+        if self._references is None:
+            return self.scenario.reference(t)
+        out = (np.empty((self.n, 3)), np.empty((self.n, 3)), np.empty((self.n, 3)))
+        for ref, runs in self._references:
+            for rows, value in zip(out, ref(t)):
+                rows[runs] = value
+        return out
+
     def _control(self, eta, nu, reference):
         """Return every run's wrench (N, 3): each group's controller on its runs."""
         ff = self._feedforward
@@ -444,8 +480,10 @@ class BatchLoop:
                 self.supervisor_needed |= needed
             return tau
         tau = np.empty((self.n, 3))
+        own = self._references is not None
         for g in self.groups:
-            tau[g.runs], needed = g.step(self.period, eta[g.runs], nu[g.runs], reference,
+            ref = tuple(r[g.runs] for r in reference) if own else reference
+            tau[g.runs], needed = g.step(self.period, eta[g.runs], nu[g.runs], ref,
                                          None if ff is None else ff[g.runs])
             if needed is not None:
                 self.supervisor_needed[g.runs] |= needed
@@ -456,7 +494,7 @@ class BatchLoop:
         t = self.t
         eta = np.array(self.x[0:3]).T
         nu = np.array(self.x[3:6]).T
-        ref = self.scenario.reference(t)
+        ref = self.reference(t)
         if self.estimator is None:
             tau = self._control(eta, nu, ref)
         else:  # the law acts on the estimate; eta, nu stay the truth (recorded)

@@ -86,9 +86,14 @@ def _desired_body(psi_d, eta_d_dot, eta_d_ddot):
                              *(float(v) for v in eta_d_ddot))
 
 
-def _body_from_floats(psi_d, xd, yd, rd, xdd, ydd, rdd):
-    """:func:`_desired_body` of the reference's nine floats."""
-    c, s = math.cos(psi_d), math.sin(psi_d)
+def _body_from_floats(psi_d, xd, yd, rd, xdd, ydd, rdd, cos=math.cos, sin=math.sin):
+    """
+    :func:`_desired_body` of the reference's nine floats.
+
+    Or arrays with one entry per run (a batch's references of their own, with numpy's
+    ``cos`` and ``sin``).
+    """
+    c, s = cos(psi_d), sin(psi_d)
     ud, vd = c * xd + s * yd, -s * xd + c * yd
     return ud, vd, rd, c * xdd + s * ydd + rd * vd, -s * xdd + c * ydd - rd * ud, rdd
 
@@ -116,6 +121,18 @@ def _regressor_matrix(b1, b2, b3, a1, a2, a3):
 def _floats(x):
     """Return a 3-vector (numpy array, list or tuple) as a list of floats."""
     return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _reference_columns(x):
+    """
+    Return a batch's reference term as three columns.
+
+    Three floats of a 3-vector the runs share, or the three columns (N,) of an (N, 3)
+    array: a reference of each run's own.
+    """
+    if isinstance(x, np.ndarray) and x.ndim == 2:
+        return x[:, 0], x[:, 1], x[:, 2]
+    return _floats(x)
 
 
 def alpha_dot(eta, nu, eta_d, eta_d_dot, eta_d_ddot, k1):
@@ -442,9 +459,11 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     Notes
     -----
     A batch of runs (the batch engine, ``core/batch.py``): ``eta`` and ``nu`` of shape
-    (N, 3), ``theta_hat`` (N, 9), ``W`` (N, 3 (2h+1), 3), one reference for all; every
-    output then has a leading axis N (``Yd`` is the reference's, shared), computed by the
-    same expressions on arrays.  A batch is not checked for NaN (its engine flags such runs).
+    (N, 3), ``theta_hat`` (N, 9), ``W`` (N, 3 (2h+1), 3), and the reference one for all
+    (3,), or each run's own (N, 3); every output then has a leading axis N (``Yd`` is the
+    shared reference's: ``yd_parts`` are arrays (N,) where each run has its own), computed
+    by the same expressions on arrays.  A batch is not checked for NaN (its engine flags
+    such runs).
 
     """
     one = not (isinstance(eta, np.ndarray) and eta.ndim == 2)
@@ -455,9 +474,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
         w = f[12:]
         cos, sin, stack = math.cos, math.sin, np.array
     else:  # a batch: a component per column, one entry per run
-        d0, d1, d2 = _floats(eta_d)
-        v0, v1, v2 = _floats(eta_d_dot)
-        w = _floats(eta_d_ddot)
+        d0, d1, d2 = _reference_columns(eta_d)
+        v0, v1, v2 = _reference_columns(eta_d_dot)
+        w = _reference_columns(eta_d_ddot)
         e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
         n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
         cos, sin = np.cos, np.sin
@@ -472,7 +491,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     out.z2 = z2
     out._feedback = out_feedback
     out.tau_feedback = stack(out_feedback)
-    parts = _body_from_floats(d2, v0, v1, v2, w[0], w[1], w[2])
+    own = isinstance(d2, np.ndarray)  # a batch's references of their own
+    parts = _body_from_floats(d2, v0, v1, v2, w[0], w[1], w[2],
+                              *((np.cos, np.sin) if own else ()))
     b1, b2, b3, a1, a2, a3 = parts
     if one:
         u = _BEYOND  # errors and regressor this large are no vessel's: refused, as NaN is
@@ -501,6 +522,9 @@ def evaluate_law(eta, nu, eta_d, eta_d_dot, eta_d_ddot, theta_hat, W, gains, the
     else:
         W_rate = (gains.neg_psi_all * phi)[:, :, None] * z2_out[:, None, :]
     if normalisation > 0.0:
+        if own:
+            raise NotInBatch('adaptation.normalisation', 'runs with references of their own '
+                                                         'do not run it in a batch')
         scale = 1.0 + normalisation * float(np.sum(out.Yd * out.Yd))
         rates = [r / scale for r in rates]
         W_rate /= (1.0 + normalisation * np.einsum('...i,...i->...', phi, phi))[..., None, None]

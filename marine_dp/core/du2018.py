@@ -65,9 +65,9 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import (_floats, AdaptiveController, alpha_dot_floats,
-                                       control_from, Gains, LawSample, P, state_floats,
-                                       tracking_errors)
+from marine_dp.core.controller import (_reference_columns, AdaptiveController,
+                                       alpha_dot_floats, control_from, Gains, LawSample, P,
+                                       state_floats, tracking_errors)
 from marine_dp.core.errors import ConfigError, require_finite, require_vector
 
 #: Names of the 18 entries of theta_hat: row i of M and D (alpha_i of the reconstruction).
@@ -228,9 +228,9 @@ class Du2018:
         g = self.gains
         out = _Sample()
         if isinstance(eta, np.ndarray) and eta.ndim == 2:  # a batch: a run per row
-            d0, d1, d2 = _floats(reference[0])
-            v0, v1, v2 = _floats(reference[1])
-            w0, w1, w2 = _floats(reference[2])
+            d0, d1, d2 = _reference_columns(reference[0])  # floats, or each run's own (N,)
+            v0, v1, v2 = _reference_columns(reference[1])
+            w0, w1, w2 = _reference_columns(reference[2])
             e0, e1, psi = eta[:, 0], eta[:, 1], eta[:, 2]
             n0, n1, n2 = nu[:, 0], nu[:, 1], nu[:, 2]
             trig = (np.cos, np.sin)
