@@ -60,7 +60,7 @@ TRACK_EVERY = 50
 BATCH_SIZE = 256
 #: The runs whose share of a batch's step costs as much as its fixed share: about 100 on
 #: the suite's tasks here (0.75 ms a sample and 7.5 us a run a sample), so a task of 40
-#: runs of 50 000 samples comes before one of 210 runs of 15 000 (:func:`trials`).
+#: runs of 50 000 samples comes before one of 240 runs of 15 000 (:func:`trials`).
 RUNS_AS_A_STEP = 100.0
 
 

@@ -75,7 +75,7 @@ from marine_dp.core.observer import pending_of
 from marine_dp.core.sensors import Sensors
 
 #: The reference's parameters (trajectory's): each run may have its own
-#: (:meth:`BatchLoop.step` evaluates each distinct one, rows (N, 3)).
+#: (:meth:`BatchLoop.reference` evaluates each distinct one, rows (N, 3)).
 _REFERENCE = ('reference.type', 'reference.amplitude', 'reference.frequency',
               'reference.phase', 'reference.ramp_rate', 'reference.yaw_unit',
               'reference.setpoint', 'reference.waypoints', 'reference.move_time')

@@ -382,7 +382,7 @@ def wave_motion(amplitude_rao, omega, phase, towards_cos, towards_sin, yaw_sin, 
     (n,), or (N, n) for N runs; ``t`` (s); ``psi`` the heading (rad): a float, or shape
     (N,).  Returns three floats, or three arrays of shape (N,).  ``t`` of shape (K, 1, 1)
     with ``psi`` (K, N) gives the motion at K times, arrays (K, N).  ``psi`` None: the
-    horizontal motion ``[x, y]`` alone (the yaw's sines not taken).
+    horizontal motion ``[x, y]`` alone, two values (the yaw's sines not taken).
 
     The yaw's ``sin(2 beta_rel)``, ``beta_rel = beta_i + pi - psi``, is
     ``sin(2 beta_i) cos(2 psi) - cos(2 beta_i) sin(2 psi)``: the heading leaves the sum
