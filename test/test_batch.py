@@ -74,8 +74,6 @@ def test_every_run_of_a_batch_is_its_own_single_run():
 
 
 @pytest.mark.parametrize('overrides, supervised, key', [
-    ({'dp_controller': {'discretisation.integration': 'trapezoidal'}}, True,
-     'discretisation.integration'),
     ({'dp_controller': {'feedforward.enabled': True}}, False, 'feedforward.enabled'),
 ])
 def test_what_a_batch_cannot_run_is_refused_naming_it(overrides, supervised, key):
@@ -276,6 +274,10 @@ def each_run_is_its_supervised_single_run(loop, out, scenarios, duration):
                            'current.step_direction': 1.5707963267948966}, {},
      'actuator_limited'),
     ('supply_vessel_pid', {}, {'safety.max_tracking_error': [1.0, 1.0, 0.05]}, 'frozen'),
+    ('supply_vessel', {}, {'discretisation.integration': 'trapezoidal',  # each run's rates
+                           'safety.max_tracking_error': [1.0, 1.0, 0.05]}, 'frozen'),
+    ('supply_vessel', {}, {'discretisation.integration': 'trapezoidal',
+                           'safety.max_fourier_weight': 1e4}, 'implausible'),
 ])
 def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, law, latch):
     # Thrusters, allocation, sensors, observer and the supervisor, each run its own.
@@ -283,6 +285,8 @@ def test_every_supervised_run_of_a_batch_is_its_own_single_run(controller, sim, 
     loop = BatchLoop(scenarios, supervised=True)
     out = loop.run(30.0)
     each_run_is_its_supervised_single_run(loop, out, scenarios, 30.0)
+    if law.get('discretisation.integration') == 'trapezoidal':  # each run's rates of before
+        assert len(loop.supervisor.controller._last_rates) == 3
     counts = loop.supervisor.counts[latch]
     print(f'{latch} per run', counts)
     assert counts.sum() > 0  # the safe state is exercised
@@ -501,6 +505,38 @@ def test_runs_of_our_reconstruction_of_du_et_al_in_a_batch_are_each_their_own_si
     assert all(v.sum() == 0 for k, v in counts.items() if k != latch)
     if latch is not None:
         assert counts[latch].min() > 0  # the safe state is exercised in both runs
+
+
+def test_trapezoidal_runs_keep_their_rates_of_before_through_a_refused_input_in_a_batch():
+    # The trapezoidal rule takes the mean of this sample's rates and the last one's: a run
+    # whose input is refused keeps its rates of before (the single controller refuses the
+    # input before touching them), and its next step is its single run's.
+    from marine_dp.core.batch_safety import BatchSupervisor
+    sc = paper_section5({'discretisation.integration': 'trapezoidal'}, seeds=(0,))[0]
+    singles = [sc.supervisor(), sc.supervisor()]
+    batch = BatchSupervisor(sc.supervisor(), 2)
+    eta = np.array([[0.3, -0.2, 0.1], [0.25, -0.1, 0.05]])
+    nu = np.array([[0.1, 0.0, 0.02], [0.05, 0.01, 0.0]])
+    reference = sc.reference(0.0)
+
+    def both(eta):
+        got = batch.step(0.001, eta, nu, reference)
+        want = np.array([s.step(0.001, eta[j], nu[j], reference) for j, s in enumerate(singles)])
+        return got, want
+
+    for _ in range(3):
+        both(eta)
+    bad = eta.copy()
+    bad[1, 0] = np.nan
+    got, want = both(bad)
+    assert np.array_equal(got[1], np.zeros(3)) and batch.counts['non_finite'].tolist() == [0, 1]
+    assert batch.controller._last_rates[2].tolist() == [True, True]  # run 1 kept its rates
+    for _ in range(2):
+        got, want = both(eta)
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+        for j, s in enumerate(singles):
+            assert np.abs(batch.controller.theta_hat[j] - s.controller.theta_hat).max() <= 1e-12
+            assert np.abs(batch.controller.W[j] - s.controller.W).max() <= 1e-12
 
 
 def test_a_run_of_the_reconstruction_refused_its_input_in_a_batch_keeps_all_it_has():

@@ -304,14 +304,16 @@ def level3_jobs(*overlays, vessel=SUPPLY):
              criteria) for deg in (0.0, 90.0)]
 
 
-def test_trials_the_batch_engine_refuses_run_one_at_a_time_and_say_why(tmp_path):
+def test_trials_the_batch_engine_refuses_run_one_at_a_time_and_say_why():
+    # A trial in no wind (no sea at all: the paper's plant, without the hull terms) beside
+    # one in a sea: a batch holds a sea in every run or in none.
     from marine_dp.core import level3 as l3
-    overlay = tmp_path / 'trapezoidal.yaml'
-    overlay.write_text('dp_controller:\n  ros__parameters:\n    discretisation:\n'
-                       '      integration: trapezoidal\n')
-    jobs = level3_jobs(str(overlay))
+    jobs = level3_jobs()
+    key, _, seed, files, _, criteria = jobs[0]
+    loads = cli.loads_from_params(cli.vessel_section(SUPPLY))
+    jobs[0] = (key, 0.0, seed, files, l3.environment_overrides(loads, 0.0, key[1]), criteria)
     used, results = l3.run_batch_job(jobs)
-    assert 'discretisation.integration' in used
+    assert 'vessel_sim.environment' in used
     assert results == [l3.run_job(job) for job in jobs]
 
 

@@ -171,25 +171,32 @@ def test_the_batch_engine_gives_the_single_engines_numbers_run_by_run(tmp_path):
 
 
 def test_a_task_the_batch_engine_does_not_run_runs_singly_and_says_so(tmp_path, capsys):
-    # The law integrated by the trapezoidal rule, which the batch's supervisor refuses,
-    # beside the law: their task runs one run at a time, saying which and why.
+    # The law with its rates normalised (by the reference's Y_d) on the heading change and
+    # the station keeping, which share a task on references of their own: the batch refuses
+    # that pair, so the task runs one run at a time, saying which and why.
     shutil.copytree(os.path.dirname(CONFIG), tmp_path / 'config')
     suite = tmp_path / 'config' / 'scenarios' / 'suite.yaml'
     text = suite.read_text()
-    line = '      paper: {}\n'
+    line = '      paper: {files: [controllers/supply_vessel.yaml]}\n'
     assert line in text
-    suite.write_text(text.replace(line, line + '      trapezoidal: {overrides: {dp_controller: '
-                                  '{discretisation.integration: trapezoidal}}}\n', 1))
-    args = ['--suite', str(suite), '--scenarios', 'paper_section5', '--controllers',
-            'paper,trapezoidal', '--runs', '2', '--duration', '0.5', '--no-progress',
+    suite.write_text(text.replace(line, line + '      normalised: {files: [controllers/'
+                                  'supply_vessel.yaml], overrides: {dp_controller: '
+                                  '{adaptation.normalisation: 1.0}}}\n', 1))
+    args = ['--suite', str(suite), '--scenarios',
+            'heading_change_beam_wind,station_keeping_moderate', '--controllers',
+            'paper,normalised', '--runs', '1', '--duration', '61', '--no-progress',
             '--no-figures', '--workers', '1', '--output', str(tmp_path / 'out')]
     assert evaluate.main(args) == 0
     err = capsys.readouterr().err
-    assert ('paper_section5, paper; paper_section5, trapezoidal: one run at a time '
-            "(discretisation.integration: 'trapezoidal' does not run supervised") in err
+    assert ('heading_change_beam_wind, paper; heading_change_beam_wind, normalised; '
+            'station_keeping_moderate, paper; station_keeping_moderate, normalised: one run '
+            'at a time (dp_controller.adaptation.normalisation: runs with references of their '
+            'own do not run it in a batch)') in err
     rows = json.loads((tmp_path / 'out' / 'results.json').read_text())
-    engines = {(r['controller'], r['engine']) for r in rows}
-    assert engines == {('paper', 'single'), ('trapezoidal', 'single')}
+    engines = {(r['scenario'], r['controller'], r['engine']) for r in rows}
+    assert engines == {(s, c, 'single') for s in ('heading_change_beam_wind',
+                                                  'station_keeping_moderate')
+                       for c in ('paper', 'normalised')}
 
 
 def test_our_reconstruction_of_du_et_al_shares_the_batch_of_its_scenario(tmp_path):

@@ -267,10 +267,10 @@ def batch_key(scenario):
     Return what ``scenario``'s runs share with the others of a batch, as a string.
 
     Scenarios of equal keys may run in one :class:`BatchLoop` (it may still refuse what it
-    does not run at all, as trapezoidal integration supervised): their parameters but for
-    those a run may have of its own (:data:`_PER_RUN`: the start, the disturbance, the sea,
-    the GNSS's noise, the failure, the reference; the seeds) are equal, and each has a sea
-    with waves, a sea without, or the paper's plant.
+    does not run at all, as references of their own with the law's normalisation): their
+    parameters but for those a run may have of its own (:data:`_PER_RUN`: the start, the
+    disturbance, the sea, the GNSS's noise, the failure, the reference; the seeds) are
+    equal, and each has a sea with waves, a sea without, or the paper's plant.
     """
     sea = scenario.sea()
     plant = 'paper' if sea is None else ('waves' if sea.waves is not None else 'calm')

@@ -34,9 +34,8 @@ import math
 
 import numpy as np
 
-from marine_dp.core.controller import AdaptiveController, control_from
+from marine_dp.core.controller import AdaptiveController, control_from, rows_with_rates
 from marine_dp.core.du2018 import Du2018
-from marine_dp.core.errors import NotInBatch
 
 
 def tile_state(controller, runs, theta0=None):
@@ -90,9 +89,6 @@ class BatchSupervisor:
     def __init__(self, supervisor, runs, held=None, theta0=None):
         self.controller, self.limits = supervisor.controller, supervisor.limits
         self.held = held
-        if getattr(self.controller, 'integration', '') == 'trapezoidal':
-            raise NotInBatch('discretisation.integration', "'trapezoidal' does not run "
-                                                           'supervised in a batch')
         self.n = int(runs)
         self._initial = tile_state(self.controller, self.n, theta0)
         self.frozen = np.zeros(self.n, bool)
@@ -106,6 +102,9 @@ class BatchSupervisor:
         c = self.controller
         for name, start in self._initial.items():
             setattr(c, name, _where_runs(runs, start, getattr(c, name)))
+        last = getattr(c, '_last_rates', None)
+        if last is not None:  # trapezoidal: as the single reset, no rates of before
+            c._last_rates = (last[0], last[1], rows_with_rates(last, self.n) & ~runs)
 
     def step(self, dt, eta, nu, reference, feedforward=None):
         """
@@ -128,8 +127,10 @@ class BatchSupervisor:
             eta = np.where(bad_input[:, None], 0.0, eta)
             nu = np.where(bad_input[:, None], 0.0, nu)
             # What such a run's controller has, kept whole (the reconstruction's filters
-            # run even where its estimates hold): the single controller refuses the input.
+            # run even where its estimates hold; the trapezoidal rule's rates of before):
+            # the single controller refuses the input.
             before = {name: getattr(c, name) for name in c.state_names}
+            rates_before = getattr(c, '_last_rates', None)
         hold = self.frozen | self.saturated | self.actuator_limited
         if bad_input is not None:
             hold |= bad_input
@@ -141,6 +142,13 @@ class BatchSupervisor:
         if bad_input is not None:
             for name, value in before.items():
                 setattr(c, name, _where_runs(bad_input, value, getattr(c, name)))
+            now = getattr(c, '_last_rates', None)
+            if now is not None:
+                old = now if rates_before is None else rates_before
+                c._last_rates = (_where_runs(bad_input, old[0], now[0]),
+                                 _where_runs(bad_input, old[1], now[1]),
+                                 np.where(bad_input, rows_with_rates(rates_before, self.n),
+                                          rows_with_rates(now, self.n)))
         non_finite = None
         if not math.isfinite(tau.sum()):
             non_finite = ~np.isfinite(tau).all(axis=1)

@@ -562,6 +562,18 @@ def control_from(law, theta_hat, W):
             + (np.swapaxes(W, 1, 2) @ law.phi[:, :, None])[:, :, 0])
 
 
+def rows_with_rates(last_rates, runs):
+    """
+    Return which runs of a batch have the rates of the sample before (N,) bool.
+
+    ``last_rates`` is a trapezoidal controller's ``_last_rates``: None (none has them),
+    ``(theta rates, W rates)`` of every run, or ``(theta rates, W rates, had)``.
+    """
+    if last_rates is None:
+        return np.zeros(runs, bool)
+    return last_rates[2] if len(last_rates) == 3 else np.ones(runs, bool)
+
+
 class AdaptiveController:
     """
     The sampled controller: the law at a fixed period with its own adaptive state.
@@ -636,8 +648,7 @@ class AdaptiveController:
             ``(eta_d, eta_d_dot, eta_d_ddot)``.
         adapt : bool, or numpy.ndarray of bool, shape (N,)
             False holds the estimates (the safety supervisor's frozen adaptation); in a
-            batch (``eta`` of shape (N, 3)) one per run, held where False (forward-Euler
-            integration only).
+            batch (``eta`` of shape (N, 3)) one per run, held where False.
 
         Raises
         ------
@@ -661,7 +672,7 @@ class AdaptiveController:
                            self.theta0, self.normalisation, self.leakage, self.e_modification,
                            work)
         if isinstance(adapt, np.ndarray):  # a batch's, one per run
-            if adapt.any() and not adapt.all():
+            if self.integration == 'trapezoidal' or (adapt.any() and not adapt.all()):
                 return self._step_some(dt, law, adapt)
             adapt = bool(adapt.all())
         if self.tau_uses == 'before_update' or not adapt:
@@ -688,14 +699,29 @@ class AdaptiveController:
         return tau
 
     def _step_some(self, dt, law, adapt):
-        """Step a batch whose runs ``adapt`` (N,) adapt and whose others hold."""
-        if self.integration == 'trapezoidal':
-            raise NotInBatch('discretisation.integration', "a batch holds some runs' "
-                                                           'estimates by forward Euler only')
+        """
+        Step a batch whose runs ``adapt`` (N,) adapt and whose others hold.
+
+        Trapezoidal integration keeps each run's rates of the sample before, and whether
+        it has them (``_last_rates`` is then ``(theta rates, W rates, had)``): a run that
+        held, or was reset, takes this sample's rates alone at its next step, as the
+        single controller does after ``_last_rates = None``.
+        """
         before = control_from(law, self.theta_hat, self.W)
-        self.theta_hat = np.where(adapt[:, None], self.theta_hat + dt * law.theta_rate,
-                                  self.theta_hat)
-        self.W = np.where(adapt[:, None, None], self.W + dt * law.W_rate, self.W)
+        if self.integration == 'trapezoidal':
+            rates = (law.theta_rate, law.W_rate)
+            had = rows_with_rates(self._last_rates, len(adapt))
+            last = rates if self._last_rates is None else self._last_rates
+            prev = (np.where(had[:, None], last[0], rates[0]),
+                    np.where(had[:, None, None], last[1], rates[1]))
+            theta = self.theta_hat + (0.5 * dt) * (rates[0] + prev[0])
+            W = self.W + (0.5 * dt) * (rates[1] + prev[1])
+            self._last_rates = (rates[0], rates[1], adapt.copy())
+        else:
+            theta = self.theta_hat + dt * law.theta_rate
+            W = self.W + dt * law.W_rate
+        self.theta_hat = np.where(adapt[:, None], theta, self.theta_hat)
+        self.W = np.where(adapt[:, None, None], W, self.W)
         self.last = law
         if self.tau_uses == 'before_update':
             return before
