@@ -305,7 +305,7 @@ def level3_jobs(*overlays, vessel=SUPPLY):
 
 
 def test_trials_the_batch_engine_refuses_run_one_at_a_time_and_say_why():
-    # A trial in no wind (no sea at all: the paper's plant, without the hull terms) beside
+    # A trial in no wind (no sea at all: the supply vessel's M and D alone, eq. (1)) beside
     # one in a sea: a batch holds a sea in every run or in none.
     from marine_dp.core import level3 as l3
     jobs = level3_jobs()
