@@ -176,10 +176,11 @@ class Du2018:
     Notes
     -----
     A batch of runs (the batch engine, ``core/batch.py``): ``eta`` and ``nu`` of shape
-    (N, 3), ``theta_hat`` (N, 18), ``W`` (N, 228, 3) and ``filters`` (N, 12, 19), one
-    reference for all (``batch_safety.tile_state`` gives a fresh controller those rows);
-    every output then has a leading axis N, from the same expressions on arrays.  A batch
-    is not checked for NaN (its engine flags such runs).
+    (N, 3), ``theta_hat`` (N, 18), ``W`` (N, 228, 3) and ``filters`` (N, 12, 19)
+    (``batch_safety.tile_state`` gives a fresh controller those rows), the reference one
+    for all (3,) or each run's own (N, 3); every output then has a leading axis N, from the
+    same expressions on arrays.  A batch is not checked for NaN (its engine flags such
+    runs).
 
     """
 
