@@ -37,9 +37,12 @@ returns tau (body FRD), ``last`` holds the sample's ``z1``, ``z2``, ``tau_feedba
   adaptation: a clipped or short-fallen command, a tracking error beyond its limit.
 """
 
+import math
+
 import numpy as np
 
-from marine_dp.core.controller import AdaptiveController, LawSample, P, THETA_NAMES
+from marine_dp.core.controller import (_reference_columns, AdaptiveController, LawSample, P,
+                                       THETA_NAMES)
 from marine_dp.core.errors import (ConfigError, NonFiniteInput, require_finite,
                                    require_vector)
 from marine_dp.core.kinematics import wrap_angle
@@ -126,24 +129,23 @@ def pid_law(gains, M, D, eta, nu, reference, xi, dt, adapt):
     eta_d, eta_d_dot, eta_d_ddot = (np.asarray(v, float) for v in reference)
     psi, r = eta[:, 2], nu[:, 2]
     c, s = np.cos(psi), np.sin(psi)
-    zero, one = 0.0 * c, 1.0 + 0.0 * c
-    RT = np.stack([np.stack([c, s, zero], -1), np.stack([-s, c, zero], -1),
-                   np.stack([zero, zero, one], -1)], axis=1)
     e = eta - eta_d
     e[:, 2] = wrap_angle(e[:, 2])
-    if eta_d_dot.ndim == 2:  # each run's own reference: a matrix-vector product per run
-        nu_d = (RT @ eta_d_dot[:, :, None])[:, :, 0]
-        desired_accel = (RT @ eta_d_ddot[:, :, None])[:, :, 0]
-    else:
-        nu_d = RT @ eta_d_dot
-        desired_accel = RT @ eta_d_ddot
-    S = np.stack([np.stack([zero, -r, zero], -1), np.stack([r, zero, zero], -1),
-                  np.stack([zero, zero, zero], -1)], axis=1)
-    nu_d_dot = desired_accel - (S @ nu_d[:, :, None])[:, :, 0]
-    integrated = np.clip(xi + dt * e, -gains.integral_limit, gains.integral_limit)
+    # nu_d = R(psi)^T eta_d_dot and nu_d_dot = R(psi)^T eta_d_ddot - S(r) nu_d, a column
+    # (N,) each (the reference's columns floats where the runs share it).
+    xd, yd, rd = _reference_columns(eta_d_dot)
+    xdd, ydd, rdd = _reference_columns(eta_d_ddot)
+    ud, vd = c * xd + s * yd, c * yd - s * xd
+    zero = 0.0 * c
+    nu_d = np.array([ud, vd, rd + zero]).T
+    nu_d_dot = np.array([c * xdd + s * ydd + r * vd, c * ydd - s * xdd - r * ud, rdd + zero]).T
+    lim = gains.integral_limit
+    integrated = np.minimum(np.maximum(xi + dt * e, -lim), lim)  # np.clip's values
     xi = np.where(adapt[:, None], integrated, xi)
     z2 = nu - nu_d
-    feedback = (RT @ (gains.kp * e + gains.ki * xi)[:, :, None])[:, :, 0]
+    w = gains.kp * e + gains.ki * xi  # R(psi)^T of it is the feedback's
+    w0, w1 = w[:, 0], w[:, 1]
+    feedback = np.array([c * w0 + s * w1, c * w1 - s * w0, w[:, 2]]).T
     tau = nu_d_dot @ M.T + nu_d @ D.T - feedback - gains.kd * z2
     return e, z2, xi, tau
 
@@ -203,10 +205,13 @@ class NonlinearPID:
 
         """
         eta_d, eta_d_dot, eta_d_ddot = reference
-        for name, v in (('eta', eta), ('nu', nu), ('eta_d', eta_d), ('eta_d_dot', eta_d_dot),
-                        ('eta_d_ddot', eta_d_ddot)):
-            if not np.all(np.isfinite(v)):
-                raise NonFiniteInput(f'{name} holds a non-finite value: {np.asarray(v)}')
+        inputs = (('eta', eta), ('nu', nu), ('eta_d', eta_d), ('eta_d_dot', eta_d_dot),
+                  ('eta_d_ddot', eta_d_ddot))
+        # One sum says whether all are finite (or it overflowed: then each is looked at).
+        if not math.isfinite(sum(np.asarray(v, float).sum() for _, v in inputs)):
+            for name, v in inputs:
+                if not np.all(np.isfinite(v)):
+                    raise NonFiniteInput(f'{name} holds a non-finite value: {np.asarray(v)}')
         batch = np.ndim(eta) == 2
         if not batch:  # a batch of one
             eta, nu = np.asarray(eta, float)[None], np.asarray(nu, float)[None]

@@ -707,7 +707,10 @@ class AdaptiveController:
         held, or was reset, takes this sample's rates alone at its next step, as the
         single controller does after ``_last_rates = None``.
         """
-        before = control_from(law, self.theta_hat, self.W)
+        # A run that holds keeps its estimates, so the command after the update is its
+        # command before: one evaluation of eq. (24) gives every run's.
+        before = (control_from(law, self.theta_hat, self.W)
+                  if self.tau_uses == 'before_update' else None)
         if self.integration == 'trapezoidal':
             rates = (law.theta_rate, law.W_rate)
             had = rows_with_rates(self._last_rates, len(adapt))
@@ -723,9 +726,9 @@ class AdaptiveController:
         self.theta_hat = np.where(adapt[:, None], theta, self.theta_hat)
         self.W = np.where(adapt[:, None, None], W, self.W)
         self.last = law
-        if self.tau_uses == 'before_update':
+        if before is not None:
             return before
-        return np.where(adapt[:, None], control_from(law, self.theta_hat, self.W), before)
+        return control_from(law, self.theta_hat, self.W)
 
     def retune(self, other):
         """Take the gains and robustness terms of ``other`` (built from new parameters)."""

@@ -443,11 +443,20 @@ class BatchDisturbance:
     The disturbances of a batch of runs, ``values(t)`` three arrays (one entry per run).
 
     The terms of every run, in the single run's order: a run without a term has amplitude
-    0 there (adding an exact zero leaves its sum unchanged).
+    0 there (adding an exact zero leaves its sum unchanged).  Where every run has the same
+    ``d(t)``, as in all of the suite's batches, ``values(t)`` is the single run's three
+    floats, which the plant adds to every run's arrays.
     """
 
     def __init__(self, disturbances):
         n = len(disturbances)
+        first = disturbances[0]
+        self.shared = all(d._bias == first._bias and d._terms == first._terms
+                          for d in disturbances[1:])
+        if self.shared:
+            self.bias, self.terms, self._sin = first._bias, first._terms, math.sin
+            return
+        self._sin = np.sin
         self.bias = [np.array([d._bias[i] for d in disturbances]) for i in range(3)]
         keys = []
         for d in disturbances:
@@ -465,8 +474,8 @@ class BatchDisturbance:
             self.terms.append((i, a, w, p))
 
     def values(self, t):
-        """Return ``d(t)`` of every run as three arrays (N, N, N m), body frame."""
-        return _disturbance_values(self.bias, self.terms, t, np.sin)
+        """Return ``d(t)`` of every run as three arrays (N, N, N m; or floats), body frame."""
+        return _disturbance_values(self.bias, self.terms, t, self._sin)
 
 
 def make_disturbance(kind, bias=(0.0, 0.0, 0.0), amplitude=(), frequency=(), phase=()):

@@ -132,19 +132,22 @@ def ekf_predict(obs, x, P, tau):
     psi, u, v, r = x[:, 2], x[:, 3], x[:, 4], x[:, 5]
     bx, by = x[:, 6], x[:, 7]
     c, s = np.cos(psi), np.sin(psi)
+    hc, hs = h * c, h * s
     nu = x[:, NU]
     quad = obs.Dq * np.abs(nu)
-    # R(psi)^T b (the bias force in the body frame) and its derivative in psi.
-    bb = _body_bias(c, s, bx, by, x[:, 8])
-    dbb = np.stack([-s * bx + c * by, -c * bx - s * by, 0.0 * c], axis=-1)
+    bb = _body_bias(c, s, bx, by, x[:, 8])  # R(psi)^T b, the bias force in the body frame
     Mh = obs._Mh
-    F = np.broadcast_to(obs._F, (len(x), N_STATE, N_STATE)).copy()
-    F[:, 0, 2] = h * (-s * u - c * v)
-    F[:, 1, 2] = h * (c * u - s * v)
-    F[:, 0, 3], F[:, 0, 4], F[:, 1, 3], F[:, 1, 4] = h * c, -h * s, h * s, h * c
-    F[:, NU, 2] = dbb @ Mh.T
-    rot = np.stack([np.stack([c, s], axis=-1), np.stack([-s, c], axis=-1)], axis=1)
-    F[:, 3:6, 6:8] = Mh[:, :2] @ rot
+    F = np.empty((len(x), N_STATE, N_STATE))
+    F[:] = obs._F
+    F[:, 0, 2] = -hs * u - hc * v
+    F[:, 1, 2] = hc * u - hs * v
+    F[:, 0, 3], F[:, 0, 4], F[:, 1, 3], F[:, 1, 4] = hc, -hs, hs, hc
+    # Mh times d(R^T b)/d psi = [-s b_x + c b_y, -c b_x - s b_y, 0], and times R^T's
+    # columns of b_x and b_y: column by column, each an outer product over the runs.
+    m0, m1 = Mh[:, 0], Mh[:, 1]
+    F[:, NU, 2] = (c * by - s * bx)[:, None] * m0 - (c * bx + s * by)[:, None] * m1
+    F[:, NU, 6] = c[:, None] * m0 - s[:, None] * m1
+    F[:, NU, 7] = s[:, None] * m0 + c[:, None] * m1
     F[:, NU, NU] = obs._F_nunu - Mh * (2.0 * quad)[:, None, :]  # d(D_q |nu| nu)/d nu
     nu_dot = (tau + bb - quad * nu) @ obs.Minv.T - nu @ obs.MinvD.T
     new = np.empty_like(x)
