@@ -379,7 +379,7 @@ class Observer:
         """
         Advance the estimate by one step ``h`` with the commanded ``tau`` (body FRD).
 
-        The scalar form of :func:`ekf_predict` (a batch of one through it costs 2.4 times
+        The scalar form of :func:`ekf_predict` (a batch of one through it costs about twice
         as much; test_batch holds the two equal, run by run, to 1e-9 of the wrench).
         """
         x, h = self.x, self.h
