@@ -1,7 +1,7 @@
 """The baselines beside the paper's law: fixed backstepping and the nonlinear PID."""
 
 from hypothesis import given, settings, strategies as st
-from marine_dp.core.errors import ConfigError
+from marine_dp.core.errors import ConfigError, NonFiniteInput
 from marine_dp.core.assembly import make_supervisor
 from marine_dp.core.simulation import SampledLoop, Scenario
 import numpy as np
@@ -51,6 +51,31 @@ def test_the_pid_integral_stops_when_held_and_stays_within_its_limit():
     for _ in range(100):
         pid.step(0.1, eta, np.zeros(3), ref)
     np.testing.assert_allclose(pid.xi, [0.5, -0.5, 0.5])
+
+
+PID_INPUTS = ('eta', 'nu', 'eta_d', 'eta_d_dot', 'eta_d_ddot')
+
+
+@settings(max_examples=40, deadline=None)
+@given(which=st.integers(0, 4), entry=st.integers(0, 2),
+       bad=st.sampled_from([float('nan'), float('inf'), -float('inf')]))
+def test_the_pid_refuses_a_non_finite_input_naming_it_and_keeps_its_xi(which, entry, bad):
+    pid = scenario('pid').controller()
+    pid.step(0.1, np.array([1.0, -1.0, 0.2]), np.zeros(3), (np.zeros(3),) * 3)
+    xi = pid.xi.copy()
+    inputs = [np.array([1.0, -1.0, 0.2])] + [np.zeros(3) for _ in range(4)]
+    inputs[which][entry] = bad
+    with pytest.raises(NonFiniteInput, match=f'^{PID_INPUTS[which]} holds a non-finite'):
+        pid.step(0.1, inputs[0], inputs[1], tuple(inputs[2:]))
+    np.testing.assert_array_equal(pid.xi, xi)
+
+
+def test_the_pid_takes_finite_inputs_however_large():
+    sc = scenario('pid', **{'pid.integral_limit': [0.5, 0.5, 0.5]})
+    pid = sc.controller()
+    with np.errstate(over='ignore', invalid='ignore'):  # its products overflow, not its check
+        pid.step(1.0, np.array([1e308, 1e308, 0.0]), np.zeros(3), (np.zeros(3),) * 3)
+    np.testing.assert_array_equal(pid.xi, [0.5, 0.5, 0.0])
 
 
 finite = st.floats(-1e9, 1e9, allow_nan=False)

@@ -37,8 +37,6 @@ returns tau (body FRD), ``last`` holds the sample's ``z1``, ``z2``, ``tau_feedba
   adaptation: a clipped or short-fallen command, a tracking error beyond its limit.
 """
 
-import math
-
 import numpy as np
 
 from marine_dp.core.controller import (_reference_columns, AdaptiveController, LawSample, P,
@@ -207,8 +205,8 @@ class NonlinearPID:
         eta_d, eta_d_dot, eta_d_ddot = reference
         inputs = (('eta', eta), ('nu', nu), ('eta_d', eta_d), ('eta_d_dot', eta_d_dot),
                   ('eta_d_ddot', eta_d_ddot))
-        # One sum says whether all are finite (or it overflowed: then each is looked at).
-        if not math.isfinite(sum(np.asarray(v, float).sum() for _, v in inputs)):
+        # One array says whether all are finite; then each is looked at, to name it.
+        if not np.isfinite(np.concatenate([np.ravel(v) for _, v in inputs])).all():
             for name, v in inputs:
                 if not np.all(np.isfinite(v)):
                     raise NonFiniteInput(f'{name} holds a non-finite value: {np.asarray(v)}')
