@@ -196,7 +196,12 @@ class BatchSea:
         return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
 
     def wave_motion(self, t, psi):
-        """Return every run's first-order wave motion ``[x, y, psi]`` (NED; 3 arrays (N,))."""
+        """
+        Return every run's first-order wave motion ``[x, y, psi]`` (NED; 3 arrays (N,)).
+
+        ``t`` of shape (K, 1, 1) with ``psi`` (K, N) gives arrays (K, N); ``psi`` None the
+        horizontal ``[x, y]`` alone (:func:`~marine_dp.core.environment.wave_motion`).
+        """
         if self.waves is None:
             return (0.0, 0.0, 0.0)
         w = self.waves
@@ -220,10 +225,8 @@ class BatchSea:
         block = max(1, (1 << 14) // w['omega'].size)  # arrays of 128 KiB: in the cache
         for i in range(0, t.size, block):
             rows = slice(i, i + block)
-            out[rows] = np.stack(wave_motion(
-                w['amplitude_rao'], w['omega'], w['phase'], w['_cos'], w['_sin'],
-                w['_yaw_sin'], w['_yaw_cos'], t[rows, None, None],
-                None if psi is None else psi[rows]), axis=-1)
+            out[rows] = np.stack(self.wave_motion(t[rows, None, None],
+                                                  None if psi is None else psi[rows]), axis=-1)
         return out
 
     def elevation(self, t):
