@@ -35,7 +35,8 @@
   <!-- No rosdep key, pip only (setup.py): mcap, mcap-ros2-support and rosbags (recording;
        the report decodes with rosbags, and the nodes their inputs, with rclpy where it is
        missing) and daqp (the thrust allocation's QP solver, allocation.solver's default)
-       are install_requires; distributed (marine_dp_evaluate scheduler) is the extra
+       are install_requires; so is numba (the batch engine's compiled steps), declared for
+       pip alone here; distributed (marine_dp_evaluate scheduler) is the extra
        'cluster'. -->
 
   <test_depend>ament_flake8</test_depend>

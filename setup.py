@@ -59,7 +59,7 @@ setup(
     python_requires='>=3.10',
     # Only what a sourced ROS 2 install does not bring.
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support',
-                      'rosbags', 'matplotlib', 'tqdm', 'daqp'],
+                      'rosbags', 'matplotlib', 'tqdm', 'daqp', 'numba'],
     extras_require={
         'ros': JAZZY_WHEELS,
         'cluster': ['distributed'],  # marine_dp_evaluate --scheduler ADDRESS

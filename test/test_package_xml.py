@@ -15,7 +15,7 @@ PYTHON_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'pyth
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm'}
 #: Python imports without a rosdep key and their pip names (package.xml says so).
 PIP_ONLY = {'daqp': 'daqp', 'mcap': 'mcap', 'mcap_ros2': 'mcap-ros2-support',
-            'rosbags': 'rosbags', 'distributed': 'distributed'}
+            'rosbags': 'rosbags', 'distributed': 'distributed', 'numba': 'numba'}
 
 
 def top_level_imports():

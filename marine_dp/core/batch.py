@@ -16,11 +16,12 @@
 The batch engine: N runs of the sampled loop stepped together as arrays.
 
 :class:`BatchLoop` is :class:`~marine_dp.core.simulation.SampledLoop` with
-``supervised=False`` (the law alone) for N runs at once: the plant's RK4
-(``model._plant_rk4``), the law (``controller.evaluate_law``, eq. 24 in ``control_from``)
-and the disturbance (``model._disturbance_values``) are the single run's own functions,
-given arrays with one entry per run instead of floats, so there is one formula of each.
-A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
+``supervised=False`` (the law alone) for N runs at once: the law
+(``controller.evaluate_law``, eq. 24 in ``control_from``) and the disturbance
+(``model._disturbance_values``) are the single run's own functions, given arrays with one
+entry per run instead of floats, and the plant's RK4 step (``model._plant_step``) is the
+single run's own, compiled (:mod:`marine_dp.core.compiled`), so there is one formula of
+each.  A batch of one equals the single-run loop to 1e-12 (``test/test_batch.py``).
 
 What may differ between the runs: the initial pose and velocity, the disturbance (bias,
 amplitudes, frequencies, phases), the seeds, the sea (wind, waves and current, and the
@@ -70,7 +71,8 @@ from marine_dp.core.controller import AdaptiveController
 from marine_dp.core.du2018 import Du2018
 from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.kinematics import wrap_angle
-from marine_dp.core.model import _plant_rk4, BatchDisturbance
+from marine_dp.core.compiled import plant_step_runs
+from marine_dp.core.model import BatchDisturbance
 from marine_dp.core.observer import pending_of
 from marine_dp.core.sensors import Sensors
 
@@ -360,7 +362,7 @@ class BatchLoop:
                                                      'run the batch supervised')
         self.feedback = supervised and sc.controller_params['actuation_feedback']
         start = np.array([np.concatenate([s.eta0, s.nu0]) for s in scenarios])
-        self.x = [start[:, i].copy() for i in range(6)]
+        self.x = np.ascontiguousarray(start.T)  # (6, N): a row per state
         self.disturbance = BatchDisturbance([s.disturbance for s in scenarios])
         seas = [s.sea() for s in scenarios]
         if any((sea is None) != (seas[0] is None) for sea in seas):
@@ -500,7 +502,7 @@ class BatchLoop:
         else:  # the law acts on the estimate; eta, nu stay the truth (recorded)
             tau = self._control(*self._estimate(), ref)
             self._tau = tau
-        u = [tau[:, 0], tau[:, 1], tau[:, 2]]
+        u = np.ascontiguousarray(tau.T)
         actuators = self.actuators
         if actuators is not None:
             thrust, self.achieved = self.allocator.allocate(tau)
@@ -510,11 +512,15 @@ class BatchLoop:
             actuators.set_command(thrust, self.allocator.angles if self._angles is None
                                   else self._angles)
         x, h, params, sea = self.x, self.h, self.scenario.params, self.sea
+        d = np.empty((3, 3, self.n))
+        values = self.disturbance.values
         for i in range(self.substeps):
             if actuators is not None:
-                u = list(actuators.step(t + i * h, h))
-            extra = None if sea is None else sea.begin_step(t + i * h, x, h)
-            x = _plant_rk4(x, t + i * h, h, u, params, self.disturbance, extra)
+                u = np.array(actuators.step(t + i * h, h), float).reshape(3, self.n)
+            held = None if sea is None else sea.begin_step(t + i * h, x, h)
+            for stage, ts in enumerate((t + i * h, t + i * h + 0.5 * h, t + i * h + h)):
+                d[stage] = np.reshape(values(ts), (3, -1))
+            x = plant_step_runs(x, u, d, h, params, held)
         self.x = x
         self.k += 1
         return t, eta, nu, ref, tau

@@ -27,8 +27,9 @@ each of the single run's functions (``current_velocity``, ``wind_force``,
 ``apparent_wind``, ``drift_wrench``) on arrays, and so are the first-order wave motion
 and the elevation the sensors see (``wave_motion``, ``wave_elevation``).  The fast part,
 the hull terms and the current through the relative velocity, is evaluated at every RK4
-stage: :meth:`extra_now` evaluates ``HullTerms.wrench`` once for all runs, on arrays.  So
-there is one formula of each.  The runs may differ in their sea (wind, waves and
+stage: :meth:`begin_step` gives the plant what it holds over the step, and the compiled
+plant step (:mod:`marine_dp.core.compiled`) evaluates ``model._hull_wrench`` for each
+run.  So there is one formula of each.  The runs may differ in their sea (wind, waves and
 current), as DP capability's Level 3 batches them: only the vessel's constants are
 shared.  The runs' own Sea objects are not advanced.
 """
@@ -156,14 +157,17 @@ class BatchSea:
         self._wind_constants = (tuple(constants[1:4]), *constants[4:])
         self._current = (np.zeros(self.n), np.zeros(self.n))
         self._env = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.n))
+        self._held = np.zeros((5, self.n))
 
     def begin_step(self, t, x, h):
         """
-        Update what is due at ``t``; return ``extra(x)`` for the RK4 stages.
+        Update what is due at ``t``; return ``(hull, env)``, what the plant holds over the step.
 
-        ``x`` is the batch's state, six arrays of shape (N,).  As each run's
-        ``Sea.begin_step``: the processes step (after the first update), the current's step
-        change applies, then the current's velocity and the wind and drift forces are taken.
+        ``x`` is the batch's state, (6, N).  As each run's ``Sea.begin_step``: the
+        processes step (after the first update), the current's step change applies, then
+        the current's velocity and the wind and drift forces are taken.  ``hull`` is the
+        hull terms' constants, ``env`` (5, N) every run's ``(north, east, X, Y, N)``: the
+        current's world velocity (m/s) and tau_env (body FRD; N, N, N m).
         """
         if self._clock.due(t):
             self._clock.schedule_after(t)
@@ -187,13 +191,8 @@ class BatchSea:
                 waves = drift_wrench(w['amplitude'], w['omega'], w['phase'], w['direction'],
                                      *self._wave_constants, t, x[2][:, None])
             self._env = environment_sum(wind, waves)
-        return self.extra_now
-
-    def extra_now(self, x):
-        """Return the hull, current and environment wrench ``d'`` of every run at ``x``."""
-        e = self.hull.wrench(x, self._current, np.cos, np.sin, np.abs)
-        te = self._env
-        return (e[0] - te[0], e[1] - te[1], e[2] - te[2])
+            self._held = np.array(np.broadcast_arrays(*self._current, *self._env), float)
+        return self.hull.constants, self._held
 
     def wave_motion(self, t, psi):
         """

@@ -590,11 +590,19 @@ class Sea:
         self._next = (math.floor(t / self.update_period + 1e-9) + 1) * self.update_period
 
     def begin_step(self, t, x, h):
-        """Update what is due at ``t`` (state ``x``); return ``extra(x)`` for the RK4 stages."""
+        """
+        Update what is due at ``t`` (state ``x``); return what the plant holds over the step.
+
+        ``(hull, env)`` as ``model._plant_step`` takes them: the hull terms' constants and
+        ``(north, east, X, Y, N)``, the current's world velocity (m/s) and tau_env (body FRD;
+        N, N, N m).
+        """
         if self.due(t):
             self._update(t, x)
             self.schedule_after(t)
-        return self.extra_now
+        c, te = self._current_ne, self._tau_env
+        return self.hull.constants, (float(c[0]), float(c[1]), float(te[0]), float(te[1]),
+                                     float(te[2]))
 
     def extra_now(self, x):
         """Return the hull, current and environment wrench ``d'`` at state ``x`` (held env)."""

@@ -123,51 +123,140 @@ def vessel_dynamics(t, x, u, params, disturbance=None):
 
 def _plant_rhs(x, tau, d, minv, minvd):
     """
-    Eqs. (1)-(2) on plain floats (lists of 6, 3, 3): the one formula of the plant.
+    Eqs. (1)-(2) on plain floats (6, 3, 3 of them, then M^-1 and M^-1 D by rows, 9 each).
 
-    A batch of runs (core/batch.py) passes arrays, one entry per run, for the floats.
+    The one formula of the plant; returns the rates ``[eta_dot, nu_dot]`` as a tuple.  A
+    batch of runs compiles it (:mod:`marine_dp.core.compiled`), so it keeps to what numba
+    compiles: floats, tuples, ``math``.
     """
-    psi = x[2]
-    if isinstance(psi, float):
-        c, s = math.cos(psi), math.sin(psi)
-    else:
-        c, s = np.cos(psi), np.sin(psi)
+    c, s = math.cos(x[2]), math.sin(x[2])
     u, v, r = x[3], x[4], x[5]
     f0, f1, f2 = tau[0] - d[0], tau[1] - d[1], tau[2] - d[2]
     a, b = minv, minvd
-    return [c * u - s * v, s * u + c * v, r,
+    return (c * u - s * v, s * u + c * v, r,
             a[0] * f0 + a[1] * f1 + a[2] * f2 - (b[0] * u + b[1] * v + b[2] * r),
             a[3] * f0 + a[4] * f1 + a[5] * f2 - (b[3] * u + b[4] * v + b[5] * r),
-            a[6] * f0 + a[7] * f1 + a[8] * f2 - (b[6] * u + b[7] * v + b[8] * r)]
+            a[6] * f0 + a[7] * f1 + a[8] * f2 - (b[6] * u + b[7] * v + b[8] * r))
 
 
-def _plant_rk4(x, t, h, tau, params, disturbance, extra=None):
+#: :attr:`HullTerms.constants` of no hull terms: the paper's plant alone.
+NO_HULL = (0.0,) * 22
+#: What a sea holds over a step (``(north, east)`` current, m/s; the environment's wrench,
+#: body FRD, N, N, N m) where there is none.
+NO_ENV = (0.0,) * 5
+
+
+def _plant_stage(x, tau, d, minv, minvd, hull, env):
     """
-    One RK4 step of the plant on plain floats, tau held, d(t) at the stage times.
+    Return the plant's rates at ``x`` (floats): eqs. (1)-(2) with the sea's wrench, if any.
 
-    ``extra(x)``, if given, is the wrench of what the paper's model leaves out (Coriolis,
-    quadratic damping, current, the environment held over the step; see ``Sea``), added
-    to d at every stage: ``M nu_dot + D nu + d + extra = tau``.
+    ``hull`` is :attr:`HullTerms.constants` (:data:`NO_HULL`: none) and ``env`` what the
+    sea holds over the step, ``(north, east, X, Y, N)``: the current's world velocity
+    (m/s) and the environment's wrench tau_env (body FRD; N, N, N m).  With a hull the
+    disturbance is ``d + d'`` (``M nu_dot + D nu + d + d' = tau``; :class:`HullTerms`).
     """
-    minv, minvd = params.M_inv_rows, params.M_inv_D_rows
-    dist = disturbance.values if disturbance is not None else (lambda _t: (0.0, 0.0, 0.0))
+    if hull[0] != 0.0:
+        e = _hull_wrench(x, env[0], env[1], hull)
+        d = (d[0] + (e[0] - env[2]), d[1] + (e[1] - env[3]), d[2] + (e[2] - env[4]))
+    return _plant_rhs(x, tau, d, minv, minvd)
+
+
+def _plant_step(x, tau, d0, dm, d1, h, minv, minvd, hull, env):
+    """
+    One RK4 step of the plant on floats: ``x`` (6) at t to t + h, tau held (3).
+
+    ``d0``, ``dm``, ``d1`` the disturbance at t, t + h/2 and t + h (3 each); ``hull`` and
+    ``env`` as :func:`_plant_stage` (held over the step).  Returns the state as a tuple.
+    """
     half = 0.5 * h
-    d0, dm, d1 = dist(t), dist(t + half), dist(t + h)
-    if extra is None:
-        k1 = _plant_rhs(x, tau, d0, minv, minvd)
-        k2 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k1)], tau, dm, minv, minvd)
-        k3 = _plant_rhs([xi + half * ki for xi, ki in zip(x, k2)], tau, dm, minv, minvd)
-        k4 = _plant_rhs([xi + h * ki for xi, ki in zip(x, k3)], tau, d1, minv, minvd)
-    else:
-        def rhs(xs, d):
-            e = extra(xs)
-            return _plant_rhs(xs, tau, (d[0] + e[0], d[1] + e[1], d[2] + e[2]), minv, minvd)
-        k1 = rhs(x, d0)
-        k2 = rhs([xi + half * ki for xi, ki in zip(x, k1)], dm)
-        k3 = rhs([xi + half * ki for xi, ki in zip(x, k2)], dm)
-        k4 = rhs([xi + h * ki for xi, ki in zip(x, k3)], d1)
+    k1 = _plant_stage(x, tau, d0, minv, minvd, hull, env)
+    k2 = _plant_stage((x[0] + half * k1[0], x[1] + half * k1[1], x[2] + half * k1[2],
+                       x[3] + half * k1[3], x[4] + half * k1[4], x[5] + half * k1[5]),
+                      tau, dm, minv, minvd, hull, env)
+    k3 = _plant_stage((x[0] + half * k2[0], x[1] + half * k2[1], x[2] + half * k2[2],
+                       x[3] + half * k2[3], x[4] + half * k2[4], x[5] + half * k2[5]),
+                      tau, dm, minv, minvd, hull, env)
+    k4 = _plant_stage((x[0] + h * k3[0], x[1] + h * k3[1], x[2] + h * k3[2],
+                       x[3] + h * k3[3], x[4] + h * k3[4], x[5] + h * k3[5]),
+                      tau, d1, minv, minvd, hull, env)
     w = h / 6.0
-    return [xi + w * (a + 2.0 * (b + c) + e) for xi, a, b, c, e in zip(x, k1, k2, k3, k4)]
+    return (x[0] + w * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+            x[1] + w * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+            x[2] + w * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+            x[3] + w * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
+            x[4] + w * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),
+            x[5] + w * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5]))
+
+
+def _plant_step_runs(x, tau, d, h, minv, minvd, hull, env):
+    """
+    Return :func:`_plant_step` of every run, (6, N).
+
+    ``x`` (6, N), ``tau`` (3, N), ``d`` (3 stage times, 3, N) and ``env`` (5, N) a column
+    per run, the rest shared.  A loop over the runs, for numba to compile
+    (:mod:`marine_dp.core.compiled`); the inputs are not modified.
+    """
+    out = np.empty_like(x)
+    for j in range(x.shape[1]):
+        y = _plant_step((x[0, j], x[1, j], x[2, j], x[3, j], x[4, j], x[5, j]),
+                        (tau[0, j], tau[1, j], tau[2, j]),
+                        (d[0, 0, j], d[0, 1, j], d[0, 2, j]),
+                        (d[1, 0, j], d[1, 1, j], d[1, 2, j]),
+                        (d[2, 0, j], d[2, 1, j], d[2, 2, j]),
+                        h, minv, minvd, hull,
+                        (env[0, j], env[1, j], env[2, j], env[3, j], env[4, j]))
+        for i in range(6):
+            out[i, j] = y[i]
+    return out
+
+
+def _plant_rk4(x, t, h, tau, params, disturbance, held=None):
+    """
+    One RK4 step of the plant (:func:`_plant_step`) of one run, d(t) at the stage times.
+
+    ``held``, if given, is ``(hull, env)`` of what the paper's model leaves out (Coriolis,
+    quadratic damping, current, the environment held over the step; ``Sea.begin_step``),
+    added to d at every stage: ``M nu_dot + D nu + d + d' = tau``.
+    """
+    dist = disturbance.values if disturbance is not None else (lambda _t: (0.0, 0.0, 0.0))
+    d0, dm, d1 = dist(t), dist(t + 0.5 * h), dist(t + h)
+    hull, env = (NO_HULL, NO_ENV) if held is None else held
+    return _plant_step(x, tau, d0, dm, d1, h, params.M_inv_rows, params.M_inv_D_rows, hull,
+                       env)
+
+
+def _hull_wrench(x, cn, ce, k):
+    """
+    Return ``d'`` of :class:`HullTerms` without tau_env (floats; body FRD, N, N, N m).
+
+    ``x`` the state (6), ``(cn, ce)`` the current's world velocity (m/s, north and east),
+    ``k`` :attr:`HullTerms.constants`.  Compiled for a batch as :func:`_plant_rhs` is.
+    """
+    (_, coriolis, D0, D1, D3, D4, D6, D7, qu, qv, qr, m, xg, a11, a22, a23,
+     ma0, ma1, ma3, ma4, ma6, ma7) = k
+    c, s = math.cos(x[2]), math.sin(x[2])
+    u, v, r = x[3], x[4], x[5]
+    uc = c * cn + s * ce
+    vc = -s * cn + c * ce
+    ur, vr = u - uc, v - vc
+    out0 = -(D0 * uc + D1 * vc) + qu * abs(ur) * ur
+    out1 = -(D3 * uc + D4 * vc) + qv * abs(vr) * vr
+    out2 = -(D6 * uc + D7 * vc) + qr * abs(r) * r
+    if coriolis != 0.0:
+        # C_RB(nu) nu
+        out0 += -m * (xg * r + v) * r
+        out1 += m * u * r
+        out2 += m * (xg * r + v) * u - m * u * v
+        # C_A(nu_r) nu_r
+        out0 += -(a22 * vr + a23 * r) * r
+        out1 += a11 * ur * r
+        out2 += (a22 * vr + a23 * r) * ur - a11 * ur * vr
+        # -M_A nu_c_dot, nu_c_dot = r [v_c, -u_c, 0]
+        dc0, dc1 = r * vc, -r * uc
+        out0 -= ma0 * dc0 + ma1 * dc1
+        out1 -= ma3 * dc0 + ma4 * dc1
+        out2 -= ma6 * dc0 + ma7 * dc1
+    return out0, out1, out2
 
 
 class HullTerms:
@@ -195,6 +284,14 @@ class HullTerms:
     quadratic : (float, float, float)
         ``[X_|u|u, Y_|v|v, N_|r|r]`` as positive magnitudes: ``D_q(nu_r) nu_r =
         [X |u_r| u_r, Y |v_r| v_r, N |r| r]`` (N, N, N m).
+
+    Attributes
+    ----------
+    constants : tuple of 22 floats
+        What :func:`_hull_wrench` reads: 1 (a hull), 1 or 0 (Coriolis terms or none), the
+        entries 0, 1, 3, 4, 6, 7 of D (row-major), the three quadratic magnitudes, m,
+        x_g, the added masses ``X_u_dot, Y_v_dot, Y_r_dot`` as ``M_A[0, 0], M_A[1, 1],
+        M_A[1, 2]``, and the entries 0, 1, 3, 4, 6, 7 of M_A.
 
     Raises
     ------
@@ -230,44 +327,20 @@ class HullTerms:
         if q.shape != (3,) or not np.all(q >= 0.0):
             raise ConfigError('quadratic_damping', f'must be 3 magnitudes >= 0, got {list(q)}')
         self.qu, self.qv, self.qr = (float(v) for v in q)
-        self.D = tuple(float(v) for v in params.D.ravel())
-        self._ma = tuple(float(v) for v in self.M_A.ravel())
+        D, ma = params.D.ravel(), self.M_A.ravel()
+        self.constants = tuple(float(v) for v in (
+            1.0, 1.0 if self.coriolis else 0.0, D[0], D[1], D[3], D[4], D[6], D[7],
+            self.qu, self.qv, self.qr, self.m, self.xg, self.a11, self.a22, self.a23,
+            ma[0], ma[1], ma[3], ma[4], ma[6], ma[7]))
 
-    def wrench(self, x, current_ne, cos=math.cos, sin=math.sin, fabs=abs):
+    def wrench(self, x, current_ne):
         """
         Return ``d'`` of the class docstring without tau_env, body FRD (N, N, N m).
 
         ``x`` the state (6 floats), ``current_ne`` the current's world velocity
-        ``(north, east)`` (m/s).  A batch of runs passes arrays, one entry per run, with
-        ``cos``, ``sin`` and ``fabs`` of numpy.
+        ``(north, east)`` (m/s); :func:`_hull_wrench` on :attr:`constants`.
         """
-        c, s = cos(x[2]), sin(x[2])
-        u, v, r = x[3], x[4], x[5]
-        uc = c * current_ne[0] + s * current_ne[1]
-        vc = -s * current_ne[0] + c * current_ne[1]
-        ur, vr = u - uc, v - vc
-        D = self.D
-        out0 = -(D[0] * uc + D[1] * vc) + self.qu * fabs(ur) * ur
-        out1 = -(D[3] * uc + D[4] * vc) + self.qv * fabs(vr) * vr
-        out2 = -(D[6] * uc + D[7] * vc) + self.qr * fabs(r) * r
-        if self.coriolis:
-            m, xg = self.m, self.xg
-            # C_RB(nu) nu
-            out0 += -m * (xg * r + v) * r
-            out1 += m * u * r
-            out2 += m * (xg * r + v) * u - m * u * v
-            # C_A(nu_r) nu_r
-            a11, a22, a23 = self.a11, self.a22, self.a23
-            out0 += -(a22 * vr + a23 * r) * r
-            out1 += a11 * ur * r
-            out2 += (a22 * vr + a23 * r) * ur - a11 * ur * vr
-            # -M_A nu_c_dot, nu_c_dot = r [v_c, -u_c, 0]
-            ma = self._ma
-            dc0, dc1 = r * vc, -r * uc
-            out0 -= ma[0] * dc0 + ma[1] * dc1
-            out1 -= ma[3] * dc0 + ma[4] * dc1
-            out2 -= ma[6] * dc0 + ma[7] * dc1
-        return out0, out1, out2
+        return _hull_wrench(x, float(current_ne[0]), float(current_ne[1]), self.constants)
 
 
 def rk4_step(f, t, x, dt, *args, k1=None):
@@ -368,8 +441,8 @@ class VesselSimulator:
         for i in range(n):
             if actuators is not None:
                 tau = list(actuators.step(t0 + i * h, h))
-            extra = None if sea is None else sea.begin_step(t0 + i * h, x, h)
-            x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance, extra)
+            held = None if sea is None else sea.begin_step(t0 + i * h, x, h)
+            x = _plant_rk4(x, t0 + i * h, h, tau, self.params, self.disturbance, held)
         self.applied = tau
         self.x = np.array(x)
         self.t = t0 + duration
