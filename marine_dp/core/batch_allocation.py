@@ -15,8 +15,9 @@
 """
 Thrust allocation for N runs at once: the per-run programme of a fixed-direction layout.
 
-:class:`BatchAllocator` solves, for every run of a batch in one set of array operations,
-the programme :class:`~marine_dp.core.allocation.Allocator` gives DAQP (see
+:class:`BatchAllocator` solves, for every run of a batch in one compiled loop over the
+runs (numba's ``njit``, cached beside this file), the programme
+:class:`~marine_dp.core.allocation.Allocator` gives DAQP (see
 :mod:`marine_dp.core.allocation`): in the scaled thrust ``v = u / f_max`` and the scaled
 wrench ``t = tau / tau_scale``,
 
@@ -46,8 +47,15 @@ can meet tau exactly is decided first, by whether tau lies in the box's image (a
 zonotope; :func:`reachable`); the others, and any whose exact programme does not end in
 :data:`MAX_STEPS`, get the slack programme, as DAQP's do.  An azimuth's polygon and cone
 are not boxes: an azimuth layout is refused here (its runs take the per-run solver).
+
+Each run's programme is solved on its own, in a loop over the runs (:func:`_solve_runs`,
+on a few floats a run: 3 multipliers, n thrusters), rather than as arrays of all runs,
+whose every operation would cost numpy's call overhead for a few floats each.
 """
 
+import math
+
+import numba
 import numpy as np
 
 from marine_dp.core.allocation import fixed_window
@@ -59,10 +67,23 @@ TOLERANCE = 1e-12
 MAX_STEPS = 60
 
 
-def _gradient(lam, E, Q, t, lo, hi):
-    """Return ``(gradient, v)`` of g at ``lam`` (..., 3): ``E v + Q lam - t``."""
-    v = np.minimum(np.maximum(lam @ E, lo), hi)  # np.clip's values, without its wrapper
-    return v @ E.T + lam @ Q.T - t, v
+def _gradient(l0, l1, l2, E, Q, t, lo, hi, v):
+    """Return the gradient of g at ``lam = (l0, l1, l2)``: ``E v + Q lam - t``; set ``v``."""
+    g0 = g1 = g2 = 0.0
+    for k in range(E.shape[1]):
+        vk = min(max(l0 * E[0, k] + l1 * E[1, k] + l2 * E[2, k], lo[k]), hi[k])
+        v[k] = vk
+        g0 += E[0, k] * vk
+        g1 += E[1, k] * vk
+        g2 += E[2, k] * vk
+    return (g0 + (Q[0, 0] * l0 + Q[0, 1] * l1 + Q[0, 2] * l2) - t[0],
+            g1 + (Q[1, 0] * l0 + Q[1, 1] * l1 + Q[1, 2] * l2) - t[1],
+            g2 + (Q[2, 0] * l0 + Q[2, 1] * l1 + Q[2, 2] * l2) - t[2])
+
+
+def _largest(g):
+    """Return ``max |g_i|`` of three floats."""
+    return max(abs(g[0]), abs(g[1]), abs(g[2]))
 
 
 #: A Newton system whose determinant is below this share of its trace cubed is solved by
@@ -72,35 +93,31 @@ SINGULAR = 1e-9
 
 def _newton(H, g):
     """
-    Return ``H^+ g`` per run: ``H`` (N, 3, 3) symmetric positive semi-definite, ``g`` (N, 3).
+    Return ``H^+ g``: ``H`` (3, 3) symmetric positive semi-definite, ``g`` three floats.
 
-    The adjugate's closed form where ``H`` is well conditioned (the usual case: a
-    quarter of the pseudo-inverse's cost at the batch sizes of a trial), the
-    pseudo-inverse on the rest.
+    The adjugate's closed form where ``H`` is well conditioned (the usual case), the
+    pseudo-inverse otherwise.
     """
     a = H
-    c00 = a[:, 1, 1] * a[:, 2, 2] - a[:, 1, 2] * a[:, 2, 1]
-    c01 = a[:, 1, 2] * a[:, 2, 0] - a[:, 1, 0] * a[:, 2, 2]
-    c02 = a[:, 1, 0] * a[:, 2, 1] - a[:, 1, 1] * a[:, 2, 0]
-    c11 = a[:, 0, 0] * a[:, 2, 2] - a[:, 0, 2] * a[:, 2, 0]
-    c12 = a[:, 0, 1] * a[:, 2, 0] - a[:, 0, 0] * a[:, 2, 1]
-    c22 = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
-    det = a[:, 0, 0] * c00 + a[:, 0, 1] * c01 + a[:, 0, 2] * c02
-    trace = a[:, 0, 0] + a[:, 1, 1] + a[:, 2, 2]
-    good = det > SINGULAR * trace ** 3
-    x0, x1, x2 = g[:, 0], g[:, 1], g[:, 2]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        out = np.stack([c00 * x0 + c01 * x1 + c02 * x2, c01 * x0 + c11 * x1 + c12 * x2,
-                        c02 * x0 + c12 * x1 + c22 * x2], axis=1) / det[:, None]
-    bad = np.flatnonzero(~good)
-    if len(bad):
-        out[bad] = np.einsum('nij,nj->ni', np.linalg.pinv(H[bad], hermitian=True), g[bad])
-    return out
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    c11 = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
+    c12 = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
+    c22 = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    trace = a[0, 0] + a[1, 1] + a[2, 2]
+    if det > SINGULAR * trace ** 3:
+        return ((c00 * g[0] + c01 * g[1] + c02 * g[2]) / det,
+                (c01 * g[0] + c11 * g[1] + c12 * g[2]) / det,
+                (c02 * g[0] + c12 * g[1] + c22 * g[2]) / det)
+    out = np.linalg.pinv(H) @ np.array([g[0], g[1], g[2]])
+    return out[0], out[1], out[2]
 
 
-def _exact_step(lam, d, E, Q, t, lo, hi):
+def _exact_step(lam, d, E, Q, t, lo, hi, v):
     """
-    Return the step length > 0 that minimises g along ``d`` from ``lam``, per run.
+    Return the step length > 0 that minimises g along ``d`` from ``lam`` (three floats each).
 
     g is a convex piecewise quadratic along a line: its slope is piecewise linear, with
     breaks where a thruster's ``(E^T lam)_j`` meets a bound.  The slope at every break
@@ -108,89 +125,123 @@ def _exact_step(lam, d, E, Q, t, lo, hi):
     thruster is free and the slope grows at ``d^T Q d`` (unbounded below with no slack: a
     unit step past it is taken, and the caller's step count ends it).
     """
-    a, c = lam @ E, d @ E
-    with np.errstate(divide='ignore', invalid='ignore'):
-        breaks = np.concatenate([(lo - a) / c, (hi - a) / c], axis=1)
-    breaks = np.where(breaks > 0.0, breaks, np.inf)  # NaN (c = 0) too
-    alphas = np.sort(np.concatenate([np.zeros((len(a), 1)), breaks], axis=1), axis=1)
-    last = np.max(np.where(np.isfinite(alphas), alphas, 0.0), axis=1)
-    alphas = np.where(np.isfinite(alphas), alphas, last[:, None])
-    points = lam[:, None, :] + alphas[:, :, None] * d[:, None, :]
-    grads, _ = _gradient(points, E, Q, t[:, None, :], lo[:, None, :], hi[:, None, :])
-    slopes = np.einsum('nki,ni->nk', grads, d)
-    up = slopes >= 0.0
-    turns = up.any(axis=1)
-    k = up.argmax(axis=1)
-    rows = np.arange(len(a))
-    k0 = np.maximum(k - 1, 0)
-    a0, a1, s0, s1 = alphas[rows, k0], alphas[rows, k], slopes[rows, k0], slopes[rows, k]
-    with np.errstate(divide='ignore', invalid='ignore'):
-        inside = np.clip(a0 - s0 * (a1 - a0) / (s1 - s0), a0, a1)
-        curvature = np.einsum('ni,ij,nj->n', d, Q, d)
-        beyond = last - slopes[:, -1] / curvature
-    inside = np.where(s1 > s0, inside, a1)
-    beyond = np.where(curvature > 0.0, beyond, last + 1.0)
-    return np.where(turns, inside, beyond)
+    n = E.shape[1]
+    alphas = np.empty(2 * n + 1)
+    alphas[0] = 0.0
+    for k in range(n):
+        a = lam[0] * E[0, k] + lam[1] * E[1, k] + lam[2] * E[2, k]
+        c = d[0] * E[0, k] + d[1] * E[1, k] + d[2] * E[2, k]
+        b_lo, b_hi = (lo[k] - a) / c, (hi[k] - a) / c  # inf or NaN where c = 0
+        alphas[1 + k] = b_lo if b_lo > 0.0 else np.inf
+        alphas[1 + n + k] = b_hi if b_hi > 0.0 else np.inf
+    alphas.sort()
+    last = 0.0
+    for alpha in alphas:
+        if np.isfinite(alpha):
+            last = max(last, alpha)
+    a0 = s0 = slope = 0.0
+    for i in range(alphas.size):
+        alpha = alphas[i] if np.isfinite(alphas[i]) else last
+        g = _gradient(lam[0] + alpha * d[0], lam[1] + alpha * d[1], lam[2] + alpha * d[2],
+                      E, Q, t, lo, hi, v)
+        slope = g[0] * d[0] + g[1] * d[1] + g[2] * d[2]
+        if slope >= 0.0:  # the piece where the slope turns: its root there
+            if i > 0 and slope > s0:
+                return min(max(a0 - s0 * (alpha - a0) / (slope - s0), a0), alpha)
+            return alpha
+        a0, s0 = alpha, slope
+    curvature = 0.0
+    for i in range(3):
+        for j in range(3):
+            curvature += d[i] * Q[i, j] * d[j]
+    if curvature > 0.0:
+        return last - slope / curvature
+    return last + 1.0
 
 
-def solve_box_programme(E, t, lo, hi, Q, lam=None):
+def _solve(E, t, lo, hi, Q, lam, v, scratch):
     """
-    Solve the programme of the module for every run; return ``(v, lam, solved)``.
+    Solve the programme of the module for one run; return ``(lam, solved)``, set ``v``.
 
-    Parameters
-    ----------
-    E : numpy.ndarray, shape (3, n)
-        The scaled configuration matrix (shared by the runs).
-    t : numpy.ndarray, shape (N, 3)
-        The scaled wrenches.
-    lo, hi : numpy.ndarray, shape (N, n)
-        The bounds on the scaled thrust, ``lo <= hi``.
-    Q : numpy.ndarray, shape (3, 3)
-        ``W^-1`` for the slack programme, zeros for tau met exactly.
-    lam : numpy.ndarray, shape (N, 3), optional
-        A start (the previous step's multipliers); the solution does not depend on it.
-
-    Returns
-    -------
-    v : numpy.ndarray, shape (N, n)
-    lam : numpy.ndarray, shape (N, 3)
-    solved : numpy.ndarray of bool, shape (N,)
-        The gradient vanished (to :data:`TOLERANCE`) within :data:`MAX_STEPS`: without
-        slack, False means the wrench is beyond reach.
-
+    ``E`` (3, n) the scaled configuration matrix, ``t`` (3,) the scaled wrench, ``lo``,
+    ``hi`` (n,) the bounds on the scaled thrust, ``Q`` (3, 3) ``W^-1`` for the slack
+    programme or zeros for tau met exactly, ``lam`` (3 floats) the start (the last step's
+    multipliers; the solution does not depend on it); ``v`` (n,) takes the scaled thrust,
+    ``scratch`` (n,) is work space.  ``solved``: the gradient vanished (to
+    :data:`TOLERANCE`) within :data:`MAX_STEPS`; without slack, False means the wrench is
+    beyond reach.
     """
-    lam = np.zeros(t.shape) if lam is None else np.array(lam, float)
-    grad, v = _gradient(lam, E, Q, t, lo, hi)
-    solved = np.max(np.abs(grad), axis=1) <= TOLERANCE
+    n = E.shape[1]
+    H = np.empty((3, 3))
+    grad = _gradient(lam[0], lam[1], lam[2], E, Q, t, lo, hi, v)
     for _ in range(MAX_STEPS):
-        if solved.all():
-            break
-        todo = slice(None) if not solved.any() else np.flatnonzero(~solved)  # a view, or rows
-        sub = (E, Q, t[todo], lo[todo], hi[todo])
-        lt, gt = lam[todo], grad[todo]
-        a = lt @ E
-        free = ((a > sub[3]) & (a < sub[4])).astype(float)
-        H = np.einsum('ik,nk,jk->nij', E, free, E) + Q
+        if _largest(grad) <= TOLERANCE:
+            return lam, True
+        H[:] = Q
+        for k in range(n):
+            a = lam[0] * E[0, k] + lam[1] * E[1, k] + lam[2] * E[2, k]
+            if lo[k] < a < hi[k]:  # a free thruster
+                for i in range(3):
+                    for j in range(3):
+                        H[i, j] += E[i, k] * E[j, k]
         # Newton on the range of H; while the gradient has a part in its null space (no
         # free thruster moves the gradient there), down that part first: it frees one.
-        newton = _newton(H, gt)
-        null = gt - np.einsum('nij,nj->ni', H, newton)
-        stuck = (np.linalg.norm(null, axis=1)
-                 > 1e-9 * np.maximum(np.linalg.norm(gt, axis=1), TOLERANCE))
-        d = np.where(stuck[:, None], -null, -newton)
+        x = _newton(H, grad)
+        null = (grad[0] - (H[0, 0] * x[0] + H[0, 1] * x[1] + H[0, 2] * x[2]),
+                grad[1] - (H[1, 0] * x[0] + H[1, 1] * x[1] + H[1, 2] * x[2]),
+                grad[2] - (H[2, 0] * x[0] + H[2, 1] * x[1] + H[2, 2] * x[2]))
+        size = math.sqrt(grad[0] ** 2 + grad[1] ** 2 + grad[2] ** 2)
+        stuck = (math.sqrt(null[0] ** 2 + null[1] ** 2 + null[2] ** 2)
+                 > 1e-9 * max(size, TOLERANCE))
+        d = (-null[0], -null[1], -null[2]) if stuck else (-x[0], -x[1], -x[2])
         # The whole Newton step first: it ends the programme once the bounds at their
         # limit are found (most steps of a trial, warm from the last one's multipliers).
-        full = lt + d
-        g_full, v_full = _gradient(full, *sub)
-        done = ~stuck & (np.max(np.abs(g_full), axis=1) <= TOLERANCE)
-        if not done.all():
-            rest = np.flatnonzero(~done)
-            part = (E, Q, sub[2][rest], sub[3][rest], sub[4][rest])
-            full[rest] = lt[rest] + _exact_step(lt[rest], d[rest], *part)[:, None] * d[rest]
-            g_full[rest], v_full[rest] = _gradient(full[rest], *part)
-        lam[todo], grad[todo], v[todo] = full, g_full, v_full
-        solved = np.max(np.abs(grad), axis=1) <= TOLERANCE
-    return v, lam, solved
+        full = (lam[0] + d[0], lam[1] + d[1], lam[2] + d[2])
+        g_full = _gradient(full[0], full[1], full[2], E, Q, t, lo, hi, scratch)
+        if stuck or _largest(g_full) > TOLERANCE:
+            alpha = _exact_step(lam, d, E, Q, t, lo, hi, scratch)
+            full = (lam[0] + alpha * d[0], lam[1] + alpha * d[1], lam[2] + alpha * d[2])
+            g_full = _gradient(full[0], full[1], full[2], E, Q, t, lo, hi, scratch)
+        lam, grad = full, g_full
+        v[:] = scratch
+    return lam, _largest(grad) <= TOLERANCE
+
+
+def _solve_runs(E, Q, t, lo, hi, exact, lam, lam_slack):
+    """
+    Solve every run's programme; return ``(v, lam, slack, lam_slack, failed)``.
+
+    A run whose wrench is reachable (``exact``) gets the exact programme from ``lam``; the
+    others, and any whose exact programme does not end, the slack programme (``Q``) from
+    ``lam_slack``, their last slack multipliers.  ``failed`` counts the slack programmes
+    that did not converge.
+    """
+    runs, n = lo.shape
+    zero = np.zeros((3, 3))
+    v, lam_out, lam_slack_out = np.zeros((runs, n)), lam.copy(), lam_slack.copy()
+    scratch = np.empty(n)
+    slack = np.zeros(runs, np.bool_)
+    failed = 0
+    for r in range(runs):
+        done = False
+        if exact[r]:
+            out, done = _solve(E, t[r], lo[r], hi[r], zero, (lam[r, 0], lam[r, 1], lam[r, 2]),
+                               v[r], scratch)
+            lam_out[r, 0], lam_out[r, 1], lam_out[r, 2] = out
+        if not done:
+            slack[r] = True
+            v[r] = 0.0
+            out, ok = _solve(E, t[r], lo[r], hi[r], Q,
+                             (lam_slack[r, 0], lam_slack[r, 1], lam_slack[r, 2]), v[r], scratch)
+            lam_out[r, 0], lam_out[r, 1], lam_out[r, 2] = out
+            lam_slack_out[r] = lam_out[r]
+            failed += 0 if ok else 1
+    return v, lam_out, slack, lam_slack_out, failed
+
+
+_jit = numba.njit(cache=True, error_model='numpy')  # x / 0 is inf or NaN, as numpy's
+_gradient, _largest, _newton, _exact_step, _solve, _solve_runs = (
+    _jit(f) for f in (_gradient, _largest, _newton, _exact_step, _solve, _solve_runs))
 
 
 def facet_normals(E):
@@ -255,7 +306,6 @@ class BatchAllocator:
         self.B, self.E, self.f_max, self.tau_scale = a.B, a.E, a.f_max, a.tau_scale
         self.Q = np.diag(1.0 / a.weights)
         self.normals = facet_normals(self.E)
-        self.zero = np.zeros((3, 3))
         self.f_min = np.array([t.f_min for t in a.thrusters]) / self.f_max
         self.step = np.array([t.rate for t in a.thrusters]) * a.dt / self.f_max
         self.dead = np.tile([t.name in a.failed for t in a.thrusters], (runs, 1))
@@ -289,23 +339,13 @@ class BatchAllocator:
             raise ValueError(f'tau must be ({len(self.u)}, 3) finite numbers')
         t = tau / self.tau_scale
         lo, hi = self.bounds()
-        v, lam = np.zeros_like(lo), self._lam.copy()
         exact = reachable(self.E, self.normals, t, lo, hi)
-        if exact.all():  # the usual step: no run's rows picked out
-            v, lam, exact = solve_box_programme(self.E, t, lo, hi, self.zero, lam)
-        elif exact.any():
-            e = exact
-            v[e], lam[e], exact[e] = solve_box_programme(self.E, t[e], lo[e], hi[e], self.zero,
-                                                         lam[e])
-        self.slack = s = ~exact
-        if s.any():
-            v[s], lam[s], done = solve_box_programme(self.E, t[s], lo[s], hi[s], self.Q,
-                                                     self._lam_slack[s])
-            if not done.all():
-                raise ArithmeticError(f'the slack programme of {np.sum(~done)} runs did not '
-                                      f'converge in {MAX_STEPS} steps')
-            self._lam_slack[s] = lam[s]
-        self._lam = np.where(s[:, None], 0.0, lam)
+        v, lam, self.slack, self._lam_slack, failed = _solve_runs(
+            self.E, self.Q, t, lo, hi, exact, self._lam, self._lam_slack)
+        if failed:
+            raise ArithmeticError(f'the slack programme of {failed} runs did not converge in '
+                                  f'{MAX_STEPS} steps')
+        self._lam = np.where(self.slack[:, None], 0.0, lam)
         u = np.minimum(np.maximum(v, lo), hi) * self.f_max
         self.u = u
         return u.copy(), u @ self.B.T
