@@ -332,3 +332,12 @@ def test_each_scenarios_figures_are_drawn_once_its_last_trial_has_come(tmp_path)
     assert late.later == ['paper_section5'] and late.paths == []
     with pytest.raises(OSError):
         late.finish()
+    # On a local pool a scenario complete while every worker is busy waits for an idle one:
+    # four tasks on two workers draw nothing until the third has come.
+    pooled = evaluate.FiguresAsTheyCome({'paper_section5': len(rows)},
+                                        str(tmp_path / 'pooled'), tasks=4, workers=2)
+    pooled((rows, None))
+    pooled(([], None))
+    assert pooled.ready == ['paper_section5'] and pooled.paths == []
+    pooled(([], None))
+    assert pooled.ready == [] and len(pooled.paths) == 2

@@ -283,29 +283,42 @@ def headline_markdown(stats, seeds=None,
 
 class FiguresAsTheyCome:
     """
-    Draw each scenario's figures once its last trial has come (``run_all``'s on_result).
+    Draw each scenario's figures once its trials have come (``run_all``'s on_result).
 
-    So the figures are drawn while the pool runs the last tasks.  ``expected`` is
-    ``{scenario: trials}``; :attr:`paths` the figures written.  A scenario whose figures
-    fail here is drawn again by :meth:`finish`, once the results are written, so that
-    such a failure loses no result.
+    ``expected`` is ``{scenario: trials}``; :attr:`paths` the figures written.  With
+    ``tasks`` and ``workers`` (a local pool's), a scenario's figures wait until fewer
+    tasks are left than workers: drawing is then on a core the pool leaves idle, not on
+    one a run needs (the figures are all drawn here, in the pool's parent).  Without
+    them (a cluster's workers are elsewhere), each is drawn as its last trial comes.  A
+    scenario whose figures fail here is drawn again by :meth:`finish`, once the results
+    are written, so that such a failure loses no result.
     """
 
-    def __init__(self, expected, directory):
+    def __init__(self, expected, directory, tasks=None, workers=None):
         self.expected, self.directory = dict(expected), directory
         self.rows = {name: [] for name in self.expected}
         self.paths = []
         self.later = []
+        self.ready = []  # scenarios whose trials have all come, not yet drawn
+        self.left = tasks  # tasks still to come (None: not counted)
+        self.workers = workers
 
     def __call__(self, result):
         for row in result[0]:
             rows = self.rows[row[0]]
             rows.append(row)
             if len(rows) == self.expected[row[0]]:
-                try:
-                    self._draw(row[0])
-                except Exception:  # finish() draws it again, and raises then
-                    self.later.append(row[0])
+                self.ready.append(row[0])
+        if self.left is not None:
+            self.left -= 1
+            if self.left >= self.workers:  # every worker still busy: wait
+                return
+        while self.ready:
+            name = self.ready.pop(0)
+            try:
+                self._draw(name)
+            except Exception:  # finish() draws it again, and raises then
+                self.later.append(name)
 
     def _draw(self, name):
         rows = sorted(self.rows[name], key=lambda r: (r[1], r[2]))
@@ -313,9 +326,9 @@ class FiguresAsTheyCome:
         self.paths += scenario_figures(name, aggregate(rows)[name], rows, self.directory)
 
     def finish(self):
-        """Draw the figures that failed as their trials came (their error raised now)."""
-        while self.later:
-            self._draw(self.later.pop(0))
+        """Draw what is left, and the figures that failed before (their error raised now)."""
+        while self.ready or self.later:
+            self._draw((self.ready or self.later).pop(0))
 
 
 def scenario_figures(name, ctrls, results, directory):
@@ -402,10 +415,12 @@ def main(argv=None):
         if not jobs:
             raise ConfigError('--controllers', f'{controllers} match no controller of '
                                                f'{scenarios}')
+        scheduler = cluster.scheduler_of(args)
+        local = not scheduler and args.workers > 1
         drawn = None if args.no_figures else FiguresAsTheyCome(
-            Counter(t[4] for job, _ in jobs for t in job), args.output)
-        done = run_all(jobs, args.workers, not args.no_progress, cluster.scheduler_of(args),
-                       on_result=drawn)
+            Counter(t[4] for job, _ in jobs for t in job), args.output,
+            len(jobs) if local else None, args.workers if local else None)
+        done = run_all(jobs, args.workers, not args.no_progress, scheduler, on_result=drawn)
     except ConfigError as exc:
         print(f'marine_dp_evaluate: {exc}', file=sys.stderr)
         return 2
