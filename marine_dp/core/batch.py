@@ -72,7 +72,7 @@ from marine_dp.core.du2018 import Du2018
 from marine_dp.core.errors import ConfigError, NotInBatch
 from marine_dp.core.kinematics import wrap_angle
 from marine_dp.core.compiled import plant_step_runs
-from marine_dp.core.model import BatchDisturbance
+from marine_dp.core.model import BatchDisturbance, NO_HULL
 from marine_dp.core.observer import pending_of
 from marine_dp.core.sensors import Sensors
 
@@ -369,6 +369,7 @@ class BatchLoop:
             raise NotInBatch('vessel_sim.environment', "the paper's plant in some runs of a "
                                                        'batch and a sea in others')
         self.sea = None if seas[0] is None else BatchSea(seas)
+        self._bare = (NO_HULL, np.zeros((5, self.n)))  # what the paper's plant holds: nothing
         if self.sea is not None:
             self.sea.begin_step(0.0, self.x, self.h)  # the sea at the start, as the plant's
         self.supervisor_needed = np.zeros(self.n, bool)
@@ -517,7 +518,7 @@ class BatchLoop:
         for i in range(self.substeps):
             if actuators is not None:
                 u = np.array(actuators.step(t + i * h, h), float).reshape(3, self.n)
-            held = None if sea is None else sea.begin_step(t + i * h, x, h)
+            held = self._bare if sea is None else sea.begin_step(t + i * h, x, h)
             for stage, ts in enumerate((t + i * h, t + i * h + 0.5 * h, t + i * h + h)):
                 d[stage] = np.reshape(values(ts), (3, -1))
             x = plant_step_runs(x, u, d, h, params, held)

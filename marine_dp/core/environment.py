@@ -555,12 +555,16 @@ class Sea:
         self.tau_wind = (0.0, 0.0, 0.0)
         self.tau_waves = (0.0, 0.0, 0.0)
         self._tau_env = (0.0, 0.0, 0.0)
+        self._held = (hull.constants, (0.0,) * 5)
 
     def _update(self, t, x):
         self.update_current_and_wind(t, x)
         if self.waves is not None:
             self.tau_waves = self.waves.drift(t, x[2])
         self._tau_env = environment_sum(self.tau_wind, self.tau_waves)
+        c, te = self._current_ne, self._tau_env
+        self._held = (self.hull.constants, (float(c[0]), float(c[1]), float(te[0]),
+                                            float(te[1]), float(te[2])))
 
     def update_current_and_wind(self, t, x):
         """
@@ -600,9 +604,7 @@ class Sea:
         if self.due(t):
             self._update(t, x)
             self.schedule_after(t)
-        c, te = self._current_ne, self._tau_env
-        return self.hull.constants, (float(c[0]), float(c[1]), float(te[0]), float(te[1]),
-                                     float(te[2]))
+        return self._held
 
     def extra_now(self, x):
         """Return the hull, current and environment wrench ``d'`` at state ``x`` (held env)."""

@@ -518,7 +518,7 @@ class BatchDisturbance:
     The terms of every run, in the single run's order: a run without a term has amplitude
     0 there (adding an exact zero leaves its sum unchanged).  Where every run has the same
     ``d(t)``, as in all of the suite's batches, ``values(t)`` is the single run's three
-    floats, which the plant adds to every run's arrays.
+    floats, which the batch gives every run.
     """
 
     def __init__(self, disturbances):
